@@ -1,0 +1,36 @@
+"""kr5sim: a MuJoCo testbed for robot manipulation through inverse kinematics on the KUKA KR5 Arc."""
+
+from kr5sim.errors import InputError, Kr5simError, ModelError
+from kr5sim.model import load_mjmodel, read_model_facts, robot_xml, scene_xml
+from kr5sim.robot import KR5
+from kr5sim.rotations import (
+    make_pose,
+    matrix_to_quat,
+    matrix_to_zyz,
+    pose_from_vector,
+    pose_to_vector,
+    quat_to_matrix,
+    rotation_angle,
+    zyz_to_matrix,
+)
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "KR5",
+    "InputError",
+    "Kr5simError",
+    "ModelError",
+    "load_mjmodel",
+    "make_pose",
+    "matrix_to_quat",
+    "matrix_to_zyz",
+    "pose_from_vector",
+    "pose_to_vector",
+    "quat_to_matrix",
+    "read_model_facts",
+    "robot_xml",
+    "rotation_angle",
+    "scene_xml",
+    "zyz_to_matrix",
+]

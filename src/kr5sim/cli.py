@@ -1,0 +1,139 @@
+"""The `kr5sim` command line: a thin layer over the Python API."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Sequence
+from typing import NoReturn
+
+import numpy as np
+
+from kr5sim.errors import InputError, Kr5simError
+from kr5sim.robot import KR5
+from kr5sim.rotations import matrix_to_zyz
+from kr5sim.summary import model_summary, pose_text
+
+
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are one line on stderr, exit code 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
+def finite_float(text: str) -> float:
+    """argparse type: a finite float."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"not a finite number: {text!r}")
+    return value
+
+
+def _add_tool(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--tool",
+        type=finite_float,
+        default=0.0,
+        metavar="B6",
+        help="tool offset b6 beyond the wrist centre along axis 6 [m] (default 0, the paper's "
+        "point C; 0.115 is the KR5 flange)",
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="kr5sim",
+        description="MuJoCo testbed for robot manipulation through inverse kinematics on the "
+        "KUKA KR5 Arc. Units are SI (metres, radians) unless a flag says otherwise.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    info = sub.add_parser(
+        "info",
+        help="print the model: DH table, limits, speeds, masses, home pose",
+        description="Print the KR5 Arc's DH table, joint limits, maximum speeds and link masses "
+        "(all read from models/kr5_arc.xml) and the end-effector pose at the home keyframe.",
+    )
+    _add_tool(info)
+    info.add_argument("--json", action="store_true", help="print the facts as JSON (SI units)")
+
+    fk = sub.add_parser(
+        "fk",
+        help="forward kinematics: joint angles -> end-effector pose",
+        description="Print the end-effector pose for six joint angles (paper eq. 1-4): position "
+        "[m] and ZYZ Euler angles R = Rz(phi) Ry(theta) Rz(psi).",
+    )
+    fk.add_argument("q", nargs="+", type=finite_float, metavar="Q", help="six joint angles theta1..6 [rad]")
+    fk.add_argument("--deg", action="store_true", help="read the joint angles in degrees")
+    _add_tool(fk)
+    fk.add_argument(
+        "--json",
+        action="store_true",
+        help='print {"position": [m], "zyz": [rad], "matrix": 4x4} as JSON',
+    )
+    return parser
+
+
+def _cmd_info(args: argparse.Namespace) -> str:
+    robot = KR5(tool_offset=args.tool)
+    if not args.json:
+        return model_summary(robot)
+    facts = {
+        "dh": {"a": robot.a.tolist(), "b": robot.b.tolist(), "alpha": robot.alpha.tolist()},
+        "joint_limits": robot.joint_limits.tolist(),
+        "max_speed": robot.max_speed.tolist(),
+        "link_masses": robot.link_masses.tolist(),
+        "base_mass": robot.base_mass,
+        "home": robot.home.tolist(),
+        "home_pose": robot.fk(robot.home).tolist(),
+    }
+    return json.dumps(facts)
+
+
+def _cmd_fk(args: argparse.Namespace) -> str:
+    if len(args.q) != 6:
+        raise InputError(f"expected 6 joint angles Q1..Q6, got {len(args.q)}")
+    q = np.deg2rad(args.q) if args.deg else np.asarray(args.q, dtype=np.float64)
+    robot = KR5(tool_offset=args.tool)
+    pose = robot.fk(q)
+    if args.json:
+        return json.dumps(
+            {
+                "position": pose[:3, 3].tolist(),
+                "zyz": matrix_to_zyz(pose[:3, :3]).tolist(),
+                "matrix": pose.tolist(),
+            }
+        )
+    warn = "" if robot.within_limits(q) else "\nnote: q is outside the joint limits"
+    return pose_text(pose) + warn
+
+
+COMMANDS = {"info": _cmd_info, "fk": _cmd_fk}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the `kr5sim` console script; returns the exit code."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help (0) or a usage error (2), already printed
+        return int(exc.code or 0)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    try:
+        print(COMMANDS[args.command](args))
+    except Kr5simError as exc:
+        print(f"kr5sim {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,157 @@
+"""Rotation and pose helpers, batched over leading axes.
+
+Conventions: ZYZ Euler angles R = Rz(phi) Ry(theta) Rz(psi) [rad]; quaternions (w, x, y, z) as in
+MuJoCo; poses are homogeneous (..., 4, 4) matrices; the paper's pose vector is
+[X, Y, Z, phi, theta, psi] in metres and radians.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from kr5sim.errors import InputError
+
+Array = NDArray[np.float64]
+
+# Below this sin(theta) the ZYZ angles phi and psi are not separable; all of the turn about z is
+# then reported in psi and phi = 0, so Rz(pi) reads back as the paper's (0, 0, pi).
+ZYZ_SINGULAR_SIN = 1e-12
+
+
+def as_array(x: ArrayLike, last_shape: tuple[int, ...], name: str) -> Array:
+    """Return `x` as a float array whose trailing axes are `last_shape`; reject NaN and inf."""
+    arr = np.asarray(x, dtype=np.float64)
+    n = len(last_shape)
+    if arr.ndim < n or arr.shape[arr.ndim - n :] != last_shape:
+        want = "(..., " + ", ".join(map(str, last_shape)) + ")"
+        raise InputError(f"{name} must have shape {want}, got {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise InputError(f"{name} contains NaN or inf: {arr.tolist() if arr.size <= 16 else '...'}")
+    return arr
+
+
+def zyz_to_matrix(zyz: ArrayLike) -> Array:
+    """ZYZ Euler angles (..., 3) [rad] -> rotation matrices (..., 3, 3)."""
+    a = as_array(zyz, (3,), "ZYZ angles")
+    c, s = np.cos(a), np.sin(a)
+    c1, c2, c3 = c[..., 0], c[..., 1], c[..., 2]
+    s1, s2, s3 = s[..., 0], s[..., 1], s[..., 2]
+    rows = [
+        [c1 * c2 * c3 - s1 * s3, -c1 * c2 * s3 - s1 * c3, c1 * s2],
+        [s1 * c2 * c3 + c1 * s3, -s1 * c2 * s3 + c1 * c3, s1 * s2],
+        [-s2 * c3, s2 * s3, c2],
+    ]
+    return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
+
+
+def matrix_to_zyz(rot: ArrayLike) -> Array:
+    """Rotation matrices (..., 3, 3) -> ZYZ angles (..., 3) [rad], theta in [0, pi].
+
+    phi, psi in (-pi, pi]. At theta = 0 or pi (sin theta < 1e-12) phi is set to 0 and the whole
+    turn about z goes to psi.
+    """
+    r = as_array(rot, (3, 3), "rotation matrix")
+    sin_theta = np.hypot(r[..., 0, 2], r[..., 1, 2])
+    theta = np.arctan2(sin_theta, r[..., 2, 2])
+    phi = np.arctan2(r[..., 1, 2], r[..., 0, 2])
+    psi = np.arctan2(r[..., 2, 1], -r[..., 2, 0])
+    singular = sin_theta < ZYZ_SINGULAR_SIN
+    up = r[..., 2, 2] > 0  # theta = 0: R = Rz(phi + psi); theta = pi: R00 = -cos(psi - phi)
+    psi_up = np.arctan2(r[..., 1, 0], r[..., 0, 0])
+    psi_down = np.arctan2(r[..., 0, 1], -r[..., 0, 0])
+    psi = np.where(singular, np.where(up, psi_up, psi_down), psi)
+    phi = np.where(singular, 0.0, phi)
+    theta = np.where(singular, np.where(up, 0.0, np.pi), theta)
+    return np.stack([phi, theta, psi], axis=-1)
+
+
+def quat_to_matrix(quat: ArrayLike) -> Array:
+    """Quaternions (..., 4) as (w, x, y, z), normalised here -> rotation matrices (..., 3, 3)."""
+    q = as_array(quat, (4,), "quaternion")
+    norm = np.linalg.norm(q, axis=-1, keepdims=True)
+    if (norm < 1e-12).any():
+        raise InputError("quaternion has zero norm")
+    w, x, y, z = np.moveaxis(q / norm, -1, 0)
+    rows = [
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ]
+    return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
+
+
+def matrix_to_quat(rot: ArrayLike) -> Array:
+    """Rotation matrices (..., 3, 3) -> unit quaternions (..., 4) (w, x, y, z) with w >= 0."""
+    r = as_array(rot, (3, 3), "rotation matrix")
+    # Largest of 4w^2, 4x^2, 4y^2, 4z^2 picks the well-conditioned formula (Shepperd's method).
+    m00, m11, m22 = r[..., 0, 0], r[..., 1, 1], r[..., 2, 2]
+    cand = np.stack(
+        [1 + m00 + m11 + m22, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22],
+        axis=-1,
+    )
+    k = np.argmax(cand, axis=-1)
+    s = np.sqrt(np.maximum(np.take_along_axis(cand, k[..., None], -1)[..., 0], 1e-300))
+    d21, d02, d10 = (
+        r[..., 2, 1] - r[..., 1, 2],
+        r[..., 0, 2] - r[..., 2, 0],
+        r[..., 1, 0] - r[..., 0, 1],
+    )
+    s01, s02, s12 = (
+        r[..., 0, 1] + r[..., 1, 0],
+        r[..., 0, 2] + r[..., 2, 0],
+        r[..., 1, 2] + r[..., 2, 1],
+    )
+    options = np.stack(
+        [
+            np.stack([s * s, d21, d02, d10], -1),
+            np.stack([d21, s * s, s01, s02], -1),
+            np.stack([d02, s01, s * s, s12], -1),
+            np.stack([d10, s02, s12, s * s], -1),
+        ],
+        axis=-2,
+    )
+    quat = np.take_along_axis(options, k[..., None, None], -2)[..., 0, :] / (2 * s[..., None])
+    quat = quat / np.linalg.norm(quat, axis=-1, keepdims=True)
+    out: Array = np.where(quat[..., :1] < 0, -quat, quat)
+    return out
+
+
+def rotation_angle(rot_a: ArrayLike, rot_b: ArrayLike) -> Array:
+    """Angle [rad] of the rotation taking `rot_a` to `rot_b`, (..., 3, 3) each; exact near 0."""
+    rel = np.swapaxes(np.asarray(rot_a, dtype=np.float64), -1, -2) @ np.asarray(rot_b, np.float64)
+    vee = np.stack(
+        [
+            rel[..., 2, 1] - rel[..., 1, 2],
+            rel[..., 0, 2] - rel[..., 2, 0],
+            rel[..., 1, 0] - rel[..., 0, 1],
+        ],
+        axis=-1,
+    )
+    cos = (np.trace(rel, axis1=-2, axis2=-1) - 1.0) / 2.0
+    angle: Array = np.arctan2(np.linalg.norm(vee, axis=-1) / 2.0, cos)
+    return angle
+
+
+def make_pose(position: ArrayLike, rotation: ArrayLike) -> Array:
+    """Position (..., 3) [m] and rotation matrix (..., 3, 3) -> homogeneous pose (..., 4, 4)."""
+    p = as_array(position, (3,), "position")
+    r = as_array(rotation, (3, 3), "rotation matrix")
+    shape = np.broadcast_shapes(p.shape[:-1], r.shape[:-2])
+    pose = np.zeros((*shape, 4, 4))
+    pose[..., :3, :3] = r
+    pose[..., :3, 3] = p
+    pose[..., 3, 3] = 1.0
+    return pose
+
+
+def pose_from_vector(vec: ArrayLike) -> Array:
+    """The paper's pose vector [X, Y, Z, phi, theta, psi] (..., 6) [m, rad] -> pose (..., 4, 4)."""
+    v = as_array(vec, (6,), "pose vector [X, Y, Z, phi, theta, psi]")
+    return make_pose(v[..., :3], zyz_to_matrix(v[..., 3:]))
+
+
+def pose_to_vector(pose: ArrayLike) -> Array:
+    """Pose (..., 4, 4) -> the paper's [X, Y, Z, phi, theta, psi] (..., 6) [m, rad]."""
+    t = as_array(pose, (4, 4), "pose")
+    return np.concatenate([t[..., :3, 3], matrix_to_zyz(t[..., :3, :3])], axis=-1)
