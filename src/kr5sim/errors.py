@@ -13,3 +13,17 @@ class InputError(Kr5simError, ValueError):
 
 class ModelError(Kr5simError):
     """The MJCF model is missing or does not follow the DH conventions kr5sim relies on."""
+
+
+class UnreachableError(Kr5simError):
+    """A pose (or a path sample) has no IK branch inside the joint limits.
+
+    Attributes:
+        reason: why, in words (outside the reachable shell, or which joints leave their limits).
+        index: the path sample's index, or None for a single pose.
+    """
+
+    def __init__(self, reason: str, index: int | None = None, pose: object = None) -> None:
+        self.reason, self.index, self.pose = reason, index, pose
+        where = "pose" if index is None else f"path sample {index}"
+        super().__init__(f"{where} is unreachable: {reason}")

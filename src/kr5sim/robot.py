@@ -7,9 +7,14 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from kr5sim import ik as closed_form
 from kr5sim import kinematics
+from kr5sim.angles import equivalent_in_limits
+from kr5sim.errors import InputError, UnreachableError
+from kr5sim.ik import BRANCH_LABELS, IKResult
 from kr5sim.model import check_tool_offset, read_model_facts
 from kr5sim.rotations import as_array
+from kr5sim.selection import BranchPath, check_criterion, deviation_cost, mass_weights, pick
 
 Array = NDArray[np.float64]
 
@@ -49,6 +54,8 @@ class KR5:
         self.link_masses = _read_only(facts.link_masses)
         self.base_mass = facts.base_mass
         self.home = _read_only(facts.home)
+        self.weights = _read_only(mass_weights(facts.link_masses))  # eq. 8, joints 1-3
+        closed_form.check_kr5_structure(self.a, self.b, self.alpha)
 
     def __repr__(self) -> str:
         return f"KR5(tool_offset={self.tool_offset!r})"
@@ -56,11 +63,12 @@ class KR5:
     def frames(self, q: ArrayLike) -> Array:
         """All DH frames 0..6 in the base frame: q (..., 6) [rad] -> (..., 7, 4, 4) [m]."""
         q = as_array(q, (6,), "joint angles q")
-        return kinematics.chain_frames(q, self.a, self.b, self.alpha)
+        return kinematics.all_frames(q, self.a, self.b, self.alpha)
 
     def fk(self, q: ArrayLike) -> Array:
         """End-effector pose T = T1...T6 (paper eq. 1-4): q (..., 6) [rad] -> (..., 4, 4) [m]."""
-        return self.frames(q)[..., 6, :, :]
+        q = as_array(q, (6,), "joint angles q")
+        return kinematics.end_frame(q, self.a, self.b, self.alpha)
 
     def wrist_center(self, q: ArrayLike) -> Array:
         """Wrist centre C, where axes 4, 5, 6 meet: q (..., 6) [rad] -> (..., 3) [m]."""
@@ -68,7 +76,8 @@ class KR5:
 
     def jacobian(self, q: ArrayLike) -> Array:
         """Geometric Jacobian (paper eq. 12), rows [angular; linear]: (..., 6) -> (..., 6, 6)."""
-        return kinematics.jacobian_from_frames(self.frames(q))
+        q = as_array(q, (6,), "joint angles q")
+        return kinematics.jacobian(q, self.a, self.b, self.alpha)
 
     def manipulability(self, q: ArrayLike) -> Array:
         """Yoshikawa's measure sqrt(det(J J^T)) (paper eq. 9), computed as |det J| (J is square)."""
@@ -81,3 +90,84 @@ class KR5:
         lo, hi = self.joint_limits[:, 0], self.joint_limits[:, 1]
         inside: NDArray[np.bool_] = np.all((q >= lo) & (q <= hi), axis=-1)
         return inside
+
+    def ik(self, pose: ArrayLike, q_ref: ArrayLike | None = None, check: bool = True) -> IKResult:
+        """All eight closed-form IK branches (paper section 2.1) for poses (..., 4, 4) [m].
+
+        Args:
+            pose: end-effector poses; build them with `make_pose` or `pose_from_vector`.
+            q_ref: previous joint angles (..., 6) [rad]: each joint is returned as its equivalent
+                nearest them, and angles undefined at an exact singularity keep their value.
+            check: compute each branch's FK residual.
+        Returns:
+            `IKResult` with branches in the fixed slots of `kr5sim.ik.BRANCH_LABELS`.
+        """
+        t = as_array(pose, (4, 4), "pose")
+        ref = None if q_ref is None else as_array(q_ref, (6,), "reference joint angles q_ref")
+        return closed_form.solve(t, self.a, self.b, self.alpha, self.joint_limits, ref, check)
+
+    def solutions(self, pose: ArrayLike, q_ref: ArrayLike | None = None) -> dict[str, Array]:
+        """The usable IK branches of one pose (4, 4): {label: q (6,) [rad]}, in slot order.
+
+        Raises:
+            UnreachableError: no branch exists inside the joint limits; the message says why.
+        """
+        t = as_array(pose, (4, 4), "pose")
+        if t.ndim != 2:
+            raise InputError(f"solutions() takes one (4, 4) pose, got shape {t.shape}; use ik() for batches")
+        res = self.ik(t, q_ref)
+        if not res.within_limits.any():
+            raise UnreachableError(str(res.reason), pose=t)
+        return {BRANCH_LABELS[k]: res.q[k] for k in np.flatnonzero(res.within_limits)}
+
+    def follow(
+        self, poses: ArrayLike, q_start: ArrayLike | None = None, criterion: str = "all"
+    ) -> BranchPath:
+        """Solve a path pose by pose, choosing one branch per sample with a selection criterion.
+
+        Args:
+            poses: (N, 4, 4) path samples [m].
+            q_start: the configuration the arm starts from [rad]; the first sample's branch is the
+                one nearest it by the criterion. Default: `home`, except that `manipulability` then
+                picks the first branch by eq. 9. Later samples use the criterion against the previous
+                sample (`manipulability` uses `all` there).
+            criterion: one of `kr5sim.selection.CRITERIA`.
+        Raises:
+            UnreachableError: naming the first sample with no usable branch, its pose and the reason.
+        """
+        check_criterion(criterion)
+        t = as_array(poses, (4, 4), "poses")
+        if t.ndim != 3 or len(t) == 0:
+            raise InputError(f"poses must have shape (N, 4, 4) with N >= 1, got {t.shape}")
+        res = self.ik(t, check=False)
+        lo, hi = self.joint_limits[:, 0], self.joint_limits[:, 1]
+        n = len(t)
+        q_out, slots = np.empty((n, 6)), np.empty(n, dtype=np.int_)
+        if criterion == "manipulability" and q_start is None:
+            prev = None
+        else:
+            start = self.home if q_start is None else as_array(q_start, (6,), "q_start")
+            prev = np.asarray(start, dtype=np.float64)
+        undefined = np.asarray((res.wrist_singular | res.shoulder_singular).any(axis=-1))
+        for k in range(n):
+            if prev is None:  # eq. 9 at the start only
+                usable = res.within_limits[k]
+                cand = res.q[k]
+                cost = -self.manipulability(np.where(usable[:, None], cand, 0.0))
+            else:
+                if undefined[k]:  # angles may be undefined here: solve again holding prev
+                    again = self.ik(t[k], q_ref=prev, check=False)
+                    cand, usable = again.q, again.within_limits
+                else:
+                    cand, ok = equivalent_in_limits(res.q[k], lo, hi, prev)
+                    usable = res.exists[k] & ok.all(axis=-1)
+                cost = deviation_cost(cand, prev, criterion, self.weights)
+            slot = pick(cost, usable)
+            if slot < 0:
+                raise UnreachableError(res.reason[k] or "no branch inside the joint limits", k, t[k])
+            q_out[k], slots[k] = cand[slot], slot
+            prev = q_out[k]
+        change = np.zeros(n, dtype=bool)
+        change[1:] = slots[1:] != slots[:-1]
+        singular: NDArray[np.bool_] = np.take_along_axis(res.singular, slots[:, None], axis=1)[:, 0]
+        return BranchPath(q=q_out, slot=slots, branch_change=change, singular=singular)
