@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from kr5sim import KR5, matrix_to_zyz
+from kr5sim import BRANCH_LABELS, KR5, matrix_to_zyz, pose_from_vector
 from kr5sim.cli import main
 
 
@@ -81,3 +81,39 @@ def test_help_is_complete() -> None:
     fk = subprocess.run([sys.executable, "-m", "kr5sim.cli", "fk", "--help"], capture_output=True, text=True)
     for flag in ("--deg", "--tool", "--json"):
         assert flag in fk.stdout
+
+
+def test_ik_json_equals_api(capsys: pytest.CaptureFixture[str]) -> None:
+    """ik --json lists the eight branches exactly as KR5.ik gives them, with the documented keys."""
+    code, out, _ = run_cli(capsys, "ik", "0.8", "-0.4", "1", "0", "0", "180", "--deg", "--json")
+    assert code == 0
+    got = json.loads(out)
+    assert got["singularity"] is None
+    res = KR5().ik(pose_from_vector([0.8, -0.4, 1, 0, 0, np.pi]))
+    assert [b["label"] for b in got["branches"]] == list(BRANCH_LABELS)
+    for k, branch in enumerate(got["branches"]):
+        assert set(branch) == {
+            "label",
+            "q",
+            "exists",
+            "within_limits",
+            "violations",
+            "residual_m",
+            "manipulability",
+        }
+        np.testing.assert_allclose(branch["q"], res.q[k], atol=1e-12)
+        assert branch["within_limits"] == res.within_limits[k]
+        assert branch["violations"] == [j + 1 for j in np.flatnonzero(res.violations[k])]
+    assert got["branches"][2]["violations"] == [3]  # front-down needs theta3 > 105 deg
+
+
+def test_ik_reports_wrist_singularity_and_unreachable_exits_2(capsys: pytest.CaptureFixture[str]) -> None:
+    """At KUKA's home the wrist is singular; an unreachable pose exits 2 and says why."""
+    code, out, _ = run_cli(capsys, "ik", "0.8", "0", "1.12", "0", "90", "180", "--deg", "--json")
+    assert code == 0 and json.loads(out)["singularity"] == "wrist"
+    code, out, err = run_cli(capsys, "ik", "2", "0", "1", "0", "0", "0")
+    assert code == 2
+    assert "outside the reachable shell" in err and len(err.strip().splitlines()) == 1
+    assert "does not exist" in out
+    code, _, err = run_cli(capsys, "ik", "1", "2", "3")
+    assert code == 2 and "expected a pose" in err

@@ -25,7 +25,7 @@ def equivalent_in_limits(
     previous angle as `reference` the one nearest it is taken, so a path crossing 180 deg never jumps
     by 360 deg. Without a reference the angle is wrapped by Algorithm 1 and, if that is outside the
     range, shifted by one turn (A2 at -180 deg becomes +180 deg). Where no equivalent is inside the
-    range, `ok` is False and the angle returned is only some equivalent.
+    range, `ok` is False and the angle nearest the reference (or the wrapped one) is returned.
 
     Returns:
         (angles [rad], ok) broadcast over the inputs; NaN angles stay NaN with ok False.
@@ -34,11 +34,11 @@ def equivalent_in_limits(
     lo, hi = np.asarray(lower, dtype=np.float64), np.asarray(upper, dtype=np.float64)
     # nearest equivalent to the reference; beyond one limit, the only candidate left is one turn back
     if reference is None:
-        cand = wrap_angle(t)
+        nearest = wrap_angle(t)
     else:
         ref = np.asarray(reference, dtype=np.float64)
-        cand = t + TWO_PI * np.round((ref - t) / TWO_PI)
-    cand = np.where(cand > hi, cand - TWO_PI, cand)
+        nearest = t + TWO_PI * np.round((ref - t) / TWO_PI)
+    cand = np.where(nearest > hi, nearest - TWO_PI, nearest)
     cand = np.where(cand < lo, cand + TWO_PI, cand)
     ok: NDArray[np.bool_] = (cand >= lo) & (cand <= hi)
-    return cand, ok
+    return np.where(ok, cand, nearest), ok

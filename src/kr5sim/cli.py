@@ -7,14 +7,15 @@ import json
 import math
 import sys
 from collections.abc import Sequence
-from typing import NoReturn
+from typing import Any, NoReturn
 
 import numpy as np
 
-from kr5sim.errors import InputError, Kr5simError
+from kr5sim.errors import InputError, Kr5simError, UnreachableError
+from kr5sim.ik import BRANCH_LABELS, IKResult
 from kr5sim.robot import KR5
-from kr5sim.rotations import matrix_to_zyz
-from kr5sim.summary import model_summary, pose_text
+from kr5sim.rotations import matrix_to_zyz, pose_from_vector
+from kr5sim.summary import format_table, model_summary, pose_text
 
 
 class _Parser(argparse.ArgumentParser):
@@ -77,6 +78,25 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help='print {"position": [m], "zyz": [rad], "matrix": 4x4} as JSON',
     )
+
+    ik = sub.add_parser(
+        "ik",
+        help="inverse kinematics: a pose -> all eight closed-form branches",
+        description="List the eight closed-form IK branches (paper section 2.1) of the pose "
+        "[X, Y, Z, PHI, THETA, PSI] (metres; ZYZ Euler angles R = Rz(phi) Ry(theta) Rz(psi)): each "
+        "branch's joint angles, whether it exists and lies inside the joint limits, the joints that "
+        "violate them, its FK residual and manipulability, and any singularity. Exit code 2 when no "
+        "branch is usable (the message says why).",
+    )
+    ik.add_argument("pose", nargs="+", type=finite_float, metavar="V", help="X Y Z [m] PHI THETA PSI [rad]")
+    ik.add_argument("--deg", action="store_true", help="read PHI THETA PSI in degrees (output stays SI)")
+    _add_tool(ik)
+    ik.add_argument(
+        "--json",
+        action="store_true",
+        help='print {"branches": [{"label", "q" [rad], "exists", "within_limits", "violations", '
+        '"residual_m", "manipulability"}], "singularity": str|null}',
+    )
     return parser
 
 
@@ -114,7 +134,64 @@ def _cmd_fk(args: argparse.Namespace) -> str:
     return pose_text(pose) + warn
 
 
-COMMANDS = {"info": _cmd_info, "fk": _cmd_fk}
+def _singularity(res: IKResult) -> str | None:
+    kinds = [
+        name
+        for name, flags in (
+            ("wrist", res.wrist_singular),
+            ("shoulder", res.shoulder_singular),
+            ("elbow", res.elbow_singular),
+        )
+        if flags.any()
+    ]
+    return "+".join(kinds) or None
+
+
+def _cmd_ik(args: argparse.Namespace) -> str:
+    if len(args.pose) != 6:
+        raise InputError(f"expected a pose X Y Z PHI THETA PSI (6 numbers), got {len(args.pose)}")
+    vec = np.asarray(args.pose, dtype=np.float64)
+    if args.deg:
+        vec[3:] = np.deg2rad(vec[3:])
+    robot = KR5(tool_offset=args.tool)
+    res = robot.ik(pose_from_vector(vec))
+    manip = robot.manipulability(np.where(res.exists[:, None], res.q, 0.0))
+    branches: list[dict[str, Any]] = [
+        {
+            "label": BRANCH_LABELS[k],
+            "q": [float(v) for v in res.q[k]],
+            "exists": bool(res.exists[k]),
+            "within_limits": bool(res.within_limits[k]),
+            "violations": [int(j) + 1 for j in np.flatnonzero(res.violations[k])],
+            "residual_m": float(res.residual_m[k]),
+            "manipulability": float(manip[k]) if res.exists[k] else float("nan"),
+        }
+        for k in range(8)
+    ]
+    singularity = _singularity(res)
+    if args.json:
+        text = json.dumps({"branches": branches, "singularity": singularity}).replace("NaN", "null")
+    else:
+        rows = [
+            [
+                b["label"],
+                "yes" if b["within_limits"] else ("no" if b["exists"] else "-"),
+                " ".join(f"{v:8.3f}" for v in np.rad2deg(b["q"])) if b["exists"] else "does not exist",
+                ",".join(map(str, b["violations"])) or "-",
+                f"{b['residual_m']:.1e}" if b["exists"] else "-",
+                f"{b['manipulability']:.4f}" if b["exists"] else "-",
+            ]
+            for b in branches
+        ]
+        header = ["branch", "valid", "theta1..6 [deg]", "violates", "residual [m]", "manipulability"]
+        text = format_table(header, rows) + f"\nsingularity: {singularity or 'none'}"
+    if not res.within_limits.any():
+        print(text)
+        raise UnreachableError(str(res.reason.item()))
+    return text
+
+
+COMMANDS = {"info": _cmd_info, "fk": _cmd_fk, "ik": _cmd_ik}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -210,13 +210,14 @@ def solve(
     shoulder_singular = exists & (radius < SHOULDER_TOL)[..., None]
     elbow_singular8 = exists & np.broadcast_to(elbow_singular[..., None, None], th4.shape).reshape(shape8)
 
-    reason = np.full(batch, "", dtype=object)
-    unusable = ~within.any(axis=-1)
+    reason_flat = np.full(int(np.prod(batch)), "", dtype=object)
+    unusable = ~within.reshape(-1, 8).any(axis=-1)
     if unusable.any():
         shell = (abs(a2 - arm_l), a2 + arm_l)
-        dist = np.sqrt(dist_sq[..., 0])
-        for idx in zip(*np.nonzero(unusable), strict=True):
-            reason[idx] = _reason(exists[idx], violations[idx], float(dist[idx]), shell)
+        dist = np.sqrt(dist_sq[..., 0]).reshape(-1)
+        ex, vio = exists.reshape(-1, 8), violations.reshape(-1, 8, 6)
+        for i in np.flatnonzero(unusable):
+            reason_flat[i] = _reason(ex[i], vio[i], float(dist[i]), shell)
 
     return IKResult(
         q=q,
@@ -228,5 +229,5 @@ def solve(
         wrist_singular=wrist_singular,
         shoulder_singular=shoulder_singular,
         elbow_singular=elbow_singular8,
-        reason=reason,
+        reason=reason_flat.reshape(batch),
     )

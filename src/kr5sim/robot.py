@@ -117,7 +117,7 @@ class KR5:
             raise InputError(f"solutions() takes one (4, 4) pose, got shape {t.shape}; use ik() for batches")
         res = self.ik(t, q_ref)
         if not res.within_limits.any():
-            raise UnreachableError(str(res.reason), pose=t)
+            raise UnreachableError(str(res.reason.item()), pose=t)
         return {BRANCH_LABELS[k]: res.q[k] for k in np.flatnonzero(res.within_limits)}
 
     def follow(
