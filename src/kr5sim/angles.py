@@ -38,6 +38,7 @@ def equivalent_in_limits(
     else:
         ref = np.asarray(reference, dtype=np.float64)
         nearest = t + TWO_PI * np.round((ref - t) / TWO_PI)
+    # beyond one limit, the only candidate left is one turn back
     cand = np.where(nearest > hi, nearest - TWO_PI, nearest)
     cand = np.where(cand < lo, cand + TWO_PI, cand)
     ok: NDArray[np.bool_] = (cand >= lo) & (cand <= hi)

@@ -174,11 +174,12 @@ def solve(
     th4 = np.arctan2(_WRIST_SIGN * row1[..., 2, None], _WRIST_SIGN * row0[..., 2, None])
     held = ref[..., None, None, 3:4] + np.array([0.0, np.pi])
     th4 = np.where((sin5 < EXACT_TOL)[..., None], held, th4)
-    c4, s4 = np.cos(th4)[..., None], np.sin(th4)[..., None]
-    m0 = c4 * row0[..., None, :] + s4 * row1[..., None, :]  # rows 0, 1 of Rz(-th4) R36
-    m1 = c4 * row1[..., None, :] - s4 * row0[..., None, :]
-    th5 = np.arctan2(m0[..., 2], row2[..., None, 2])
-    th6 = np.arctan2(m1[..., 0], m1[..., 1])
+    # Rz(-th4) R36 = Ry(th5) Rz(th6): th5 from its entries (0, 2), (2, 2); th6 from (1, 0), (1, 1)
+    c4, s4 = np.cos(th4), np.sin(th4)
+    th5 = np.arctan2(c4 * row0[..., None, 2] + s4 * row1[..., None, 2], row2[..., None, 2])
+    th6 = np.arctan2(
+        c4 * row1[..., None, 0] - s4 * row0[..., None, 0], c4 * row1[..., None, 1] - s4 * row0[..., None, 1]
+    )
 
     # multi-turn equivalents inside the limits, arm and wrist apart (the arm has 4 values a pose)
     lo, hi = limits[:, 0], limits[:, 1]
