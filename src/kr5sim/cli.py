@@ -47,6 +47,16 @@ def _add_tool(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_six_numbers(
+    p: argparse.ArgumentParser, dest: str, metavar: str, what: str, deg_help: str, json_help: str
+) -> None:
+    """The six positional numbers of `fk` and `ik` with their --deg, --tool and --json flags."""
+    p.add_argument(dest, nargs="+", type=finite_float, metavar=metavar, help=what)
+    p.add_argument("--deg", action="store_true", help=deg_help)
+    _add_tool(p)
+    p.add_argument("--json", action="store_true", help=json_help)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="kr5sim",
@@ -70,13 +80,13 @@ def build_parser() -> argparse.ArgumentParser:
         description="Print the end-effector pose for six joint angles (paper eq. 1-4): position "
         "[m] and ZYZ Euler angles R = Rz(phi) Ry(theta) Rz(psi).",
     )
-    fk.add_argument("q", nargs="+", type=finite_float, metavar="Q", help="six joint angles theta1..6 [rad]")
-    fk.add_argument("--deg", action="store_true", help="read the joint angles in degrees")
-    _add_tool(fk)
-    fk.add_argument(
-        "--json",
-        action="store_true",
-        help='print {"position": [m], "zyz": [rad], "matrix": 4x4} as JSON',
+    _add_six_numbers(
+        fk,
+        "q",
+        "Q",
+        "six joint angles theta1..6 [rad]",
+        "read the joint angles in degrees",
+        'print {"position": [m], "zyz": [rad], "matrix": 4x4} as JSON',
     )
 
     ik = sub.add_parser(
@@ -88,13 +98,13 @@ def build_parser() -> argparse.ArgumentParser:
         "violate them, its FK residual and manipulability, and any singularity. Exit code 2 when no "
         "branch is usable (the message says why).",
     )
-    ik.add_argument("pose", nargs="+", type=finite_float, metavar="V", help="X Y Z [m] PHI THETA PSI [rad]")
-    ik.add_argument("--deg", action="store_true", help="read PHI THETA PSI in degrees (output stays SI)")
-    _add_tool(ik)
-    ik.add_argument(
-        "--json",
-        action="store_true",
-        help='print {"branches": [{"label", "q" [rad], "exists", "within_limits", "violations", '
+    _add_six_numbers(
+        ik,
+        "pose",
+        "V",
+        "X Y Z [m] PHI THETA PSI [rad]",
+        "read PHI THETA PSI in degrees (output stays SI)",
+        'print {"branches": [{"label", "q" [rad], "exists", "within_limits", "violations", '
         '"residual_m", "manipulability"}], "singularity": str|null}',
     )
     return parser
