@@ -94,3 +94,20 @@ def test_unreachable_sample_names_its_index() -> None:
         robot.follow(poses)
     k = err.value.index
     assert k is not None and robot.ik(poses[k - 1]).reachable and not robot.ik(poses[k]).reachable
+
+
+def test_first3_tie_between_wrist_branches_goes_to_the_nearer_one() -> None:
+    """first3 ignores joints 4-6; starting on a flip branch keeps the flip branch."""
+    robot = KR5()
+    q_flip = np.array([0.2, 1.3, 0.1, 0.5 + np.pi, -0.8, 0.3 + np.pi])
+    path = robot.follow(robot.fk(q_flip)[None], q_start=q_flip, criterion="first3")
+    np.testing.assert_allclose(path.q[0], q_flip, atol=1e-9)
+    assert path.slot[0] % 2 == 1  # a flip slot
+
+
+def test_q_ref_that_does_not_broadcast_is_refused() -> None:
+    """A q_ref batch that does not match the poses raises InputError, one that does broadcasts."""
+    robot = KR5()
+    with pytest.raises(InputError, match="does not broadcast"):
+        robot.ik(np.stack([np.eye(4)] * 3), q_ref=np.zeros((2, 6)))
+    assert robot.ik(robot.fk(robot.home), q_ref=np.zeros((2, 6))).q.shape == (2, 8, 6)

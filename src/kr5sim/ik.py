@@ -47,8 +47,9 @@ ELBOW_TOL = 1e-6  # elbow this close to stretched or folded [rad]: elbow singula
 EXACT_TOL = 1e-12  # below this the angle is not defined at all: keep the reference value
 REACH_TOL = 1e-12  # relative slack on |cos(th3 - phi3)| <= 1 for rounding at the reach boundary
 
-# Elbow sign s in th3 = phi3 + s acos(..), per (shoulder, elbow): "up" puts the elbow above the
-# shoulder-wrist line in the arm's plane for both shoulder configurations.
+# Elbow sign s in th3 = phi3 + s acos(..), per (shoulder, elbow). "up" puts the elbow above the
+# shoulder-wrist line while the wrist centre lies ahead of the shoulder (away from axis 1); the labels
+# are a fixed sign of th3 - phi3 per shoulder, which is what keeps a path on one branch.
 _ELBOW_SIGN = np.array([[-1.0, 1.0], [1.0, -1.0]])
 _WRIST_SIGN = np.array([1.0, -1.0])
 _KR5_ALPHA = np.pi / 2 * np.array([1, 0, 1, -1, 1, 0])
@@ -177,6 +178,7 @@ def solve(
     # Rz(-th4) R36 = Ry(th5) Rz(th6): th5 from its entries (0, 2), (2, 2); th6 from (1, 0), (1, 1)
     c4, s4 = np.cos(th4), np.sin(th4)
     th5 = np.arctan2(c4 * row0[..., None, 2] + s4 * row1[..., None, 2], row2[..., None, 2])
+    th5 = np.where((sin5 < EXACT_TOL)[..., None], np.copysign(np.abs(th5), _WRIST_SIGN), th5)
     th6 = np.arctan2(
         c4 * row1[..., None, 0] - s4 * row0[..., None, 0], c4 * row1[..., None, 1] - s4 * row0[..., None, 1]
     )

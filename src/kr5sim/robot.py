@@ -104,6 +104,12 @@ class KR5:
         """
         t = as_array(pose, (4, 4), "pose")
         ref = None if q_ref is None else as_array(q_ref, (6,), "reference joint angles q_ref")
+        if ref is not None and ref.ndim > 1:
+            try:
+                shape = np.broadcast_shapes(t.shape[:-2], ref.shape[:-1])
+            except ValueError:
+                raise InputError(f"q_ref {ref.shape} does not broadcast with the poses {t.shape}") from None
+            t = np.broadcast_to(t, (*shape, 4, 4))
         return closed_form.solve(t, self.a, self.b, self.alpha, self.joint_limits, ref, check)
 
     def solutions(self, pose: ArrayLike, q_ref: ArrayLike | None = None) -> dict[str, Array]:
@@ -154,6 +160,7 @@ class KR5:
                 usable = res.within_limits[k]
                 cand = res.q[k]
                 cost = -self.manipulability(np.where(usable[:, None], cand, 0.0))
+                tiebreak = None
             else:
                 if undefined[k]:  # angles may be undefined here: solve again holding prev
                     again = self.ik(t[k], q_ref=prev, check=False)
@@ -162,7 +169,8 @@ class KR5:
                     cand, ok = equivalent_in_limits(res.q[k], lo, hi, prev)
                     usable = res.exists[k] & ok.all(axis=-1)
                 cost = deviation_cost(cand, prev, criterion, self.weights)
-            slot = pick(cost, usable)
+                tiebreak = deviation_cost(cand, prev, "all")
+            slot = pick(cost, usable, tiebreak)
             if slot < 0:
                 raise UnreachableError(res.reason[k] or "no branch inside the joint limits", k, t[k])
             q_out[k], slots[k] = cand[slot], slot

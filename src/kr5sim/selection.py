@@ -9,7 +9,7 @@ Criteria, by the names users type:
   (the paper: applying it at every step can flip the configuration); later steps then use `all`.
 - `linf`: not in the paper: the smallest largest single-joint change, max_i |dtheta_i|.
 Deviations are taken on the multi-turn-adjusted angles (each joint's 2 pi-equivalent inside its limits
-nearest the previous angle). Ties go to the lower branch slot.
+nearest the previous angle). Ties go to the smaller change of all six joints, then to the lower slot.
 """
 
 from __future__ import annotations
@@ -61,11 +61,19 @@ def deviation_cost(candidates: Array, q_prev: Array, criterion: str, weights: Ar
     return cost
 
 
-def pick(cost: Array, usable: NDArray[np.bool_]) -> int:
-    """Index of the smallest cost among usable candidates (lowest index on ties); -1 if none."""
+def pick(cost: Array, usable: NDArray[np.bool_], tiebreak: Array | None = None) -> int:
+    """Index of the smallest cost among usable candidates; -1 if none.
+
+    Ties (costs within 1e-12) go to the smallest `tiebreak`, then to the lowest index: `first3` and
+    `weighted` ignore joints 4-6, so their two wrist branches tie and the full deviation decides.
+    """
     if not usable.any():
         return -1
-    return int(np.argmin(np.where(usable, cost, np.inf)))
+    masked = np.where(usable, cost, np.inf)
+    if tiebreak is not None:
+        tied = masked <= masked.min() + 1e-12
+        return int(np.argmin(np.where(tied, tiebreak, np.inf)))
+    return int(np.argmin(masked))
 
 
 @dataclass(frozen=True)
