@@ -157,6 +157,11 @@ def _singularity(res: IKResult) -> str | None:
     return "+".join(kinds) or None
 
 
+def _number(x: float) -> float | None:
+    """A float for JSON, None (null) for NaN: a branch that does not exist has no numbers."""
+    return None if np.isnan(x) else float(x)
+
+
 def _cmd_ik(args: argparse.Namespace) -> str:
     if len(args.pose) != 6:
         raise InputError(f"expected a pose X Y Z PHI THETA PSI (6 numbers), got {len(args.pose)}")
@@ -169,18 +174,18 @@ def _cmd_ik(args: argparse.Namespace) -> str:
     branches: list[dict[str, Any]] = [
         {
             "label": BRANCH_LABELS[k],
-            "q": [float(v) for v in res.q[k]],
+            "q": [_number(v) for v in res.q[k]],
             "exists": bool(res.exists[k]),
             "within_limits": bool(res.within_limits[k]),
             "violations": [int(j) + 1 for j in np.flatnonzero(res.violations[k])],
-            "residual_m": float(res.residual_m[k]),
-            "manipulability": float(manip[k]) if res.exists[k] else float("nan"),
+            "residual_m": _number(res.residual_m[k]),
+            "manipulability": _number(manip[k]) if res.exists[k] else None,
         }
         for k in range(8)
     ]
     singularity = _singularity(res)
     if args.json:
-        text = json.dumps({"branches": branches, "singularity": singularity}).replace("NaN", "null")
+        text = json.dumps({"branches": branches, "singularity": singularity}, allow_nan=False)
     else:
         rows = [
             [
