@@ -89,7 +89,7 @@ def test_unreachable_sample_names_its_index() -> None:
     xs = np.linspace(0.8, 1.6, 20)
     poses = np.stack([pose_from_vector([x, 0, 1.0, 0, 0, np.pi]) for x in xs])
     with pytest.raises(
-        UnreachableError, match=r"path sample 1[0-9] is unreachable: outside the reachable shell"
+        UnreachableError, match=r"path sample 1[0-9] \(position \(1\.[0-9]+, 0\.0+, 1\.0+\) m\) is unreachable: outside the reachable shell"
     ) as err:
         robot.follow(poses)
     k = err.value.index

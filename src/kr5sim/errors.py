@@ -26,4 +26,25 @@ class UnreachableError(Kr5simError):
     def __init__(self, reason: str, index: int | None = None, pose: object = None) -> None:
         self.reason, self.index, self.pose = reason, index, pose
         where = "pose" if index is None else f"path sample {index}"
+        if index is not None and pose is not None:
+            where += f" (position {_position_text(pose)} m)"
         super().__init__(f"{where} is unreachable: {reason}")
+
+
+class PlanningError(Kr5simError):
+    """A planner cannot continue at a path sample (for example, a singular Jacobian).
+
+    Attributes:
+        index: the path sample's index.
+    """
+
+    def __init__(self, message: str, index: int) -> None:
+        self.index = index
+        super().__init__(f"path sample {index}: {message}")
+
+
+def _position_text(pose: object) -> str:
+    try:
+        return "(" + ", ".join(f"{float(pose[i][3]):.4f}" for i in range(3)) + ")"  # type: ignore[index]
+    except (TypeError, IndexError, ValueError):
+        return "?"

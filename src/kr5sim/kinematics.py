@@ -11,7 +11,8 @@ w = -sin(th) x + cos(th) y,
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+import math
+from collections.abc import Iterator, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -72,3 +73,86 @@ def jacobian(q: Array, a: Array, b: Array, alpha: Array) -> Array:
     arms = frames[-1][3][..., None] - np.stack([f[3] for f in frames[:-1]], axis=-1)
     lin = np.cross(axes, arms, axis=0)
     return np.moveaxis(np.concatenate([axes, lin], axis=0), 0, -2)
+
+
+Vec = tuple[float, float, float]
+DH = tuple[Sequence[float], Sequence[float], Sequence[float], Sequence[float]]  # a, b, cos, sin(alpha)
+
+
+def chain_one(q: Sequence[float], dh: DH) -> tuple[list[Vec], list[Vec], tuple[Vec, Vec, Vec, Vec]]:
+    """`walk_chain` for ONE configuration in plain floats: joint axes z_(i-1) and origins o_(i-1)
+    (i = 1..n), and the end frame's (x, y, z, p).
+
+    For the step-by-step planners, where numpy's per-call overhead on (3,) vectors would cost ten
+    times the arithmetic. `dh` holds a, b and the twists' cosines and sines, precomputed.
+    """
+    x0, x1, x2, y0, y1, y2, z0, z1, z2 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
+    p0 = p1 = p2 = 0.0
+    axes, origins = [], []
+    for qi, ai, bi, ca, sa in zip(q, *dh, strict=True):
+        axes.append((z0, z1, z2))
+        origins.append((p0, p1, p2))
+        c, s = math.cos(qi), math.sin(qi)
+        w0, w1, w2 = c * y0 - s * x0, c * y1 - s * x1, c * y2 - s * x2
+        p0, p1, p2 = p0 + bi * z0, p1 + bi * z1, p2 + bi * z2
+        x0, x1, x2 = c * x0 + s * y0, c * x1 + s * y1, c * x2 + s * y2
+        y0, y1, y2, z0, z1, z2 = (
+            ca * w0 + sa * z0, ca * w1 + sa * z1, ca * w2 + sa * z2,
+            ca * z0 - sa * w0, ca * z1 - sa * w1, ca * z2 - sa * w2,
+        )  # fmt: skip
+        p0, p1, p2 = p0 + ai * x0, p1 + ai * x1, p2 + ai * x2
+    return axes, origins, ((x0, x1, x2), (y0, y1, y2), (z0, z1, z2), (p0, p1, p2))
+
+
+def _cross(u: Vec, v: Vec) -> Vec:
+    return (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
+
+
+def pose_and_jacobian_one(q: Sequence[float], dh: DH) -> tuple[Array, Array]:
+    """End pose (4, 4) and geometric Jacobian (6, 6), rows [angular; linear], of ONE configuration."""
+    axes, origins, (x, y, z, p) = chain_one(q, dh)
+    cols = [
+        (*e, *_cross(e, (p[0] - o[0], p[1] - o[1], p[2] - o[2]))) for e, o in zip(axes, origins, strict=True)
+    ]
+    pose = np.array(
+        [[x[0], y[0], z[0], p[0]], [x[1], y[1], z[1], p[1]], [x[2], y[2], z[2], p[2]], [0.0, 0.0, 0.0, 1.0]]
+    )
+    return pose, np.array(cols).T
+
+
+def _solve3(c1: Vec, c2: Vec, c3: Vec, rhs: Vec) -> Vec | None:
+    """x with x1 c1 + x2 c2 + x3 c3 = rhs (Cramer's rule); None if the columns are dependent."""
+    det = _dot(c1, _cross(c2, c3))
+    if abs(det) < 1e-12:
+        return None
+    return (_dot(rhs, _cross(c2, c3)) / det, _dot(c1, _cross(rhs, c3)) / det, _dot(c1, _cross(c2, rhs)) / det)
+
+
+def _dot(u: Vec, v: Vec) -> float:
+    return u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
+
+
+def solve_jacobian_one(q: Sequence[float], dx: Sequence[float], dh: DH) -> list[float] | None:
+    """dq = J(q)^-1 dx for ONE configuration of a wrist-partitioned arm (axes 4-6 meet at frame 4).
+
+    dx = [angular (3); linear (3)] at the end point. Moving the linear part to the wrist centre c,
+    v_c = v - w x (p - c), leaves J block-triangular: joints 1-3 alone give v_c, then joints 4-6 give
+    the rest of w. Two 3x3 solves, the same dq as solving the 6x6 system. None if J is singular
+    (shoulder, elbow or wrist singularity).
+    """
+    axes, origins, (_, _, _, p) = chain_one(q, dh)
+    c = origins[4]  # the wrist centre: origin of frame 4 (b4 along z3 from frame 3)
+    w: Vec = (dx[0], dx[1], dx[2])
+    arm = _cross(w, (p[0] - c[0], p[1] - c[1], p[2] - c[2]))
+    v_c = (dx[3] - arm[0], dx[4] - arm[1], dx[5] - arm[2])
+    lin = [
+        _cross(e, (c[0] - o[0], c[1] - o[1], c[2] - o[2])) for e, o in zip(axes[:3], origins[:3], strict=True)
+    ]
+    first = _solve3(lin[0], lin[1], lin[2], v_c)
+    if first is None:
+        return None
+    rest = tuple(w[i] - sum(first[j] * axes[j][i] for j in range(3)) for i in range(3))
+    last = _solve3(axes[3], axes[4], axes[5], rest)  # type: ignore[arg-type]
+    if last is None:
+        return None
+    return [*first, *last]

@@ -9,12 +9,17 @@ from numpy.typing import ArrayLike, NDArray
 
 from kr5sim import ik as closed_form
 from kr5sim import kinematics
-from kr5sim.angles import equivalent_in_limits
+from kr5sim.angles import wrap_angle
 from kr5sim.errors import InputError, UnreachableError
 from kr5sim.ik import BRANCH_LABELS, IKResult
 from kr5sim.model import check_tool_offset, read_model_facts
 from kr5sim.rotations import as_array
-from kr5sim.selection import BranchPath, check_criterion, deviation_cost, mass_weights, pick
+from kr5sim.selection import (
+    BranchPath,
+    check_criterion,
+    follow_branches,
+    mass_weights,
+)
 
 Array = NDArray[np.float64]
 
@@ -56,6 +61,13 @@ class KR5:
         self.home = _read_only(facts.home)
         self.weights = _read_only(mass_weights(facts.link_masses))  # eq. 8, joints 1-3
         closed_form.check_kr5_structure(self.a, self.b, self.alpha)
+        # the DH table as plain floats, for the one-configuration kinematics of the step planners
+        self.dh_floats: kinematics.DH = (
+            self.a.tolist(),
+            self.b.tolist(),
+            np.cos(self.alpha).tolist(),
+            np.sin(self.alpha).tolist(),
+        )
 
     def __repr__(self) -> str:
         return f"KR5(tool_offset={self.tool_offset!r})"
@@ -112,6 +124,17 @@ class KR5:
             t = np.broadcast_to(t, (*shape, 4, 4))
         return closed_form.solve(t, self.a, self.b, self.alpha, self.joint_limits, ref, check)
 
+    def classify(self, q: ArrayLike) -> tuple[NDArray[np.int_], NDArray[np.bool_]]:
+        """Which IK branch each configuration q (N, 6) [rad] is on: slots (N,) (-1 if none matches to
+        1e-6 rad) and that branch's singularity flag (N,)."""
+        qn = as_array(q, (6,), "joint angles q").reshape(-1, 6)
+        res = self.ik(self.fk(qn), q_ref=qn, check=False)
+        gap = np.abs(wrap_angle(res.q - qn[:, None, :])).max(axis=-1)
+        match = res.exists & (gap < 1e-6)
+        slot = np.where(match.any(axis=-1), np.argmax(match, axis=-1), -1)
+        singular = res.singular[np.arange(len(qn)), np.maximum(slot, 0)] & (slot >= 0)
+        return slot, singular
+
     def solutions(self, pose: ArrayLike, q_ref: ArrayLike | None = None) -> dict[str, Array]:
         """The usable IK branches of one pose (4, 4): {label: q (6,) [rad]}, in slot order.
 
@@ -146,35 +169,21 @@ class KR5:
         if t.ndim != 3 or len(t) == 0:
             raise InputError(f"poses must have shape (N, 4, 4) with N >= 1, got {t.shape}")
         res = self.ik(t, check=False)
-        lo, hi = self.joint_limits[:, 0], self.joint_limits[:, 1]
-        n = len(t)
-        q_out, slots = np.empty((n, 6)), np.empty(n, dtype=np.int_)
         if criterion == "manipulability" and q_start is None:
-            prev = None
+            start = None
         else:
-            start = self.home if q_start is None else as_array(q_start, (6,), "q_start")
-            prev = np.asarray(start, dtype=np.float64)
-        undefined = np.asarray((res.wrist_singular | res.shoulder_singular).any(axis=-1))
-        for k in range(n):
-            if prev is None:  # eq. 9 at the start only
-                usable = res.within_limits[k]
-                cand = res.q[k]
-                cost = -self.manipulability(np.where(usable[:, None], cand, 0.0))
-                tiebreak = None
-            else:
-                if undefined[k]:  # angles may be undefined here: solve again holding prev
-                    again = self.ik(t[k], q_ref=prev, check=False)
-                    cand, usable = again.q, again.within_limits
-                else:
-                    cand, ok = equivalent_in_limits(res.q[k], lo, hi, prev)
-                    usable = res.exists[k] & ok.all(axis=-1)
-                cost = deviation_cost(cand, prev, criterion, self.weights)
-                tiebreak = deviation_cost(cand, prev, "all")
-            slot = pick(cost, usable, tiebreak)
-            if slot < 0:
-                raise UnreachableError(res.reason[k] or "no branch inside the joint limits", k, t[k])
-            q_out[k], slots[k] = cand[slot], slot
-            prev = q_out[k]
+            start = np.asarray(self.home if q_start is None else as_array(q_start, (6,), "q_start"))
+        q_out, slots = follow_branches(
+            res,
+            t,
+            start,
+            criterion,
+            self.weights,
+            self.joint_limits,
+            resolve=lambda k, prev: self.ik(t[k], q_ref=prev, check=False),
+            manipulability=self.manipulability,
+        )
+        n = len(t)
         change = np.zeros(n, dtype=bool)
         change[1:] = slots[1:] != slots[:-1]
         singular: NDArray[np.bool_] = np.take_along_axis(res.singular, slots[:, None], axis=1)[:, 0]

@@ -155,3 +155,60 @@ def pose_to_vector(pose: ArrayLike) -> Array:
     """Pose (..., 4, 4) -> the paper's [X, Y, Z, phi, theta, psi] (..., 6) [m, rad]."""
     t = as_array(pose, (4, 4), "pose")
     return np.concatenate([t[..., :3, 3], matrix_to_zyz(t[..., :3, :3])], axis=-1)
+
+
+def _skew(v: Array) -> Array:
+    """(..., 3) -> cross-product matrices (..., 3, 3)."""
+    zero = np.zeros(v.shape[:-1])
+    x, y, z = v[..., 0], v[..., 1], v[..., 2]
+    return np.stack(
+        [np.stack([zero, -z, y], -1), np.stack([z, zero, -x], -1), np.stack([-y, x, zero], -1)], -2
+    )
+
+
+def rotvec_to_matrix(rotvec: ArrayLike) -> Array:
+    """Rotation vectors (axis times angle) (..., 3) [rad] -> rotation matrices (..., 3, 3) (Rodrigues)."""
+    v = as_array(rotvec, (3,), "rotation vector")
+    angle = np.linalg.norm(v, axis=-1)[..., None, None]
+    small = angle < 1e-6
+    safe = np.where(small, 1.0, angle)
+    # sin(a)/a and (1 - cos(a))/a^2, with their series below 1e-6 rad
+    s = np.where(small, 1.0 - angle**2 / 6.0, np.sin(safe) / safe)
+    c = np.where(small, 0.5 - angle**2 / 24.0, (1.0 - np.cos(safe)) / safe**2)
+    k = _skew(v)
+    out: Array = np.eye(3) + s * k + c * (k @ k)
+    return out
+
+
+def matrix_to_rotvec(rot: ArrayLike) -> Array:
+    """Rotation matrices (..., 3, 3) -> rotation vectors (..., 3) [rad], angle in [0, pi]."""
+    quat = matrix_to_quat(rot)
+    w, vec = quat[..., :1], quat[..., 1:]
+    n = np.linalg.norm(vec, axis=-1, keepdims=True)
+    small = n < 1e-12
+    scale = np.where(small, 2.0 / np.maximum(w, 1e-300), 2.0 * np.arctan2(n, w) / np.where(small, 1.0, n))
+    out: Array = scale * vec
+    return out
+
+
+def slerp(rot_a: ArrayLike, rot_b: ArrayLike, u: ArrayLike) -> Array:
+    """Rotations from `rot_a` (u = 0) to `rot_b` (u = 1) along the shortest great arc: (..., 3, 3).
+
+    R(u) = R_a exp(u log(R_a^T R_b)); `u` (...,) broadcasts against the rotations.
+    """
+    ra = as_array(rot_a, (3, 3), "start rotation")
+    rb = as_array(rot_b, (3, 3), "end rotation")
+    local = matrix_to_rotvec(np.swapaxes(ra, -1, -2) @ rb)
+    out: Array = ra @ rotvec_to_matrix(np.asarray(u, dtype=np.float64)[..., None] * local)
+    return out
+
+
+def pose_error(desired: ArrayLike, actual: ArrayLike) -> Array:
+    """Pose error (..., 6) in the base frame, rows [angular; linear] like the Jacobian's.
+
+    Angular: the rotation vector of R_d R_a^T [rad]; linear: p_d - p_a [m]. Poses (..., 4, 4).
+    """
+    d = as_array(desired, (4, 4), "desired pose")
+    a = as_array(actual, (4, 4), "actual pose")
+    ang = matrix_to_rotvec(d[..., :3, :3] @ np.swapaxes(a[..., :3, :3], -1, -2))
+    return np.concatenate([ang, d[..., :3, 3] - a[..., :3, 3]], axis=-1)

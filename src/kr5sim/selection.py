@@ -14,12 +14,15 @@ nearest the previous angle). Ties go to the smaller change of all six joints, th
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from kr5sim.errors import InputError
+from kr5sim.angles import TWO_PI, wrap_angle
+from kr5sim.errors import InputError, UnreachableError
+from kr5sim.ik import IKResult
 
 Array = NDArray[np.float64]
 
@@ -40,24 +43,29 @@ def check_criterion(criterion: str) -> str:
     return criterion
 
 
-def deviation_cost(candidates: Array, q_prev: Array, criterion: str, weights: Array | None = None) -> Array:
-    """Cost of moving from q_prev (..., 6) to each candidate (..., k, 6) [rad]: (..., k).
+def criterion_weights(criterion: str, weights: Array | None = None) -> Array | None:
+    """Per-joint factors c (6,) with cost = sum_i c_i dtheta_i^2; None for `linf` (a max, not a sum).
 
-    `manipulability` is not a deviation criterion: for it (after the start) the cost is `all`'s.
+    `all` (and `manipulability` after the start): ones; `first3`: ones on joints 1-3; `weighted`:
+    w_i^2 on joints 1-3, w the eq. 8 link-mass weights.
     """
-    d = candidates - q_prev[..., None, :]
-    if criterion in ("all", "manipulability"):
-        cost: Array = np.sum(d * d, axis=-1)
-    elif criterion == "first3":
-        cost = np.sum(d[..., :3] ** 2, axis=-1)
-    elif criterion == "weighted":
+    check_criterion(criterion)
+    if criterion == "linf":
+        return None
+    if criterion == "weighted":
         if weights is None:
             raise InputError("the weighted criterion needs the link-mass weights")
-        cost = np.sum((d[..., :3] * weights) ** 2, axis=-1)
-    elif criterion == "linf":
-        cost = np.max(np.abs(d), axis=-1)
-    else:
-        check_criterion(criterion)
+        return np.concatenate([np.asarray(weights, dtype=np.float64) ** 2, np.zeros(3)])
+    if criterion == "first3":
+        return np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
+    return np.ones(6)
+
+
+def deviation_cost(candidates: Array, q_prev: Array, criterion: str, weights: Array | None = None) -> Array:
+    """Cost of moving from q_prev (..., 6) to each candidate (..., k, 6) [rad]: (..., k)."""
+    d = candidates - q_prev[..., None, :]
+    factors = criterion_weights(criterion, weights)
+    cost: Array = np.max(np.abs(d), axis=-1) if factors is None else (d * d) @ factors
     return cost
 
 
@@ -67,13 +75,21 @@ def pick(cost: Array, usable: NDArray[np.bool_], tiebreak: Array | None = None) 
     Ties (costs within 1e-12) go to the smallest `tiebreak`, then to the lowest index: `first3` and
     `weighted` ignore joints 4-6, so their two wrist branches tie and the full deviation decides.
     """
-    if not usable.any():
-        return -1
     masked = np.where(usable, cost, np.inf)
-    if tiebreak is not None:
-        tied = masked <= masked.min() + 1e-12
-        return int(np.argmin(np.where(tied, tiebreak, np.inf)))
-    return int(np.argmin(masked))
+    best = masked.min()
+    if best == np.inf:
+        return -1
+    tied = masked <= best + 1e-12
+    if tiebreak is None or np.count_nonzero(tied) == 1:
+        return int(np.argmax(tied))
+    return int(np.argmin(np.where(tied, tiebreak, np.inf)))
+
+
+def pick_deviation(d: Array, usable: NDArray[np.bool_], factors: Array | None) -> int:
+    """`pick` for joint changes d (k, 6) [rad] under `criterion_weights` factors, tie-broken by `all`."""
+    sq = d * d
+    cost = np.abs(d).max(axis=-1) if factors is None else sq @ factors
+    return pick(cost, usable, sq.sum(axis=-1))
 
 
 @dataclass(frozen=True)
@@ -91,3 +107,116 @@ class BranchPath:
     slot: NDArray[np.int_]
     branch_change: NDArray[np.bool_]
     singular: NDArray[np.bool_]
+
+
+def _best_successors(
+    base: Array, usable: NDArray[np.bool_], turns: NDArray[np.intp], factors: Array | None
+) -> tuple[NDArray[np.int_], Array]:
+    """For every sample k >= 1 and branch i at k - 1, the branch j the criterion picks at k.
+
+    Multi-turn joints move by their wrapped change (the nearest equivalent), limits ignored: the
+    caller checks the limits of the branch it takes. Returns j (N - 1, 8), -1 where no branch is
+    usable, and the multi-turn joints' changes (N - 1, 8, 8, len(turns)) [rad] for every i -> j.
+    """
+    d = base[1:, None, :, :] - base[:-1, :, None, :]  # (N - 1, from i, to j, 6)
+    d[..., turns] = wrap_angle(d[..., turns])
+    sq = d * d
+    cost = np.abs(d).max(axis=-1) if factors is None else sq @ factors
+    cost = np.where(usable[1:, None, :], cost, np.inf)  # also masks NaN (absent branches)
+    best = cost.min(axis=-1, keepdims=True)
+    tied = cost <= best + 1e-12
+    out: NDArray[np.int_] = np.argmin(np.where(tied, sq.sum(axis=-1), np.inf), axis=-1)
+    out[np.isinf(best[..., 0])] = -1
+    return out, d[..., turns]
+
+
+def follow_branches(
+    res: IKResult,
+    poses: Array,
+    q_start: Array | None,
+    criterion: str,
+    weights: Array,
+    limits: Array,
+    resolve: Callable[[int, Array], IKResult],
+    manipulability: Callable[[Array], Array],
+) -> tuple[Array, NDArray[np.int_]]:
+    """Choose one branch per sample of a solved path: joint angles (N, 6) [rad] and slots (N,).
+
+    Args:
+        res: `IKResult` of the N poses, solved without a reference.
+        poses: the (N, 4, 4) poses, for error messages.
+        q_start: the configuration before sample 0, or None to pick sample 0 by eq. 9.
+        criterion, weights: the selection criterion and the eq. 8 weights.
+        limits: (6, 2) joint limits [rad].
+        resolve: re-solves sample k holding the previous angles (used where angles are undefined).
+        manipulability: the eq. 9 measure of joint angles (..., 6).
+
+    The step from sample k - 1 to k is looked up in a table computed for all branch pairs at once;
+    a step is worked out on its own where the table does not apply: at the start, at and after
+    singular samples (angles held from the previous step), and where a multi-turn joint's nearest
+    equivalent leaves its range (the farther one is then the candidate, at a higher cost).
+    """
+    lo, hi = limits[:, 0], limits[:, 1]
+    turns = np.flatnonzero(hi - lo >= TWO_PI)  # A4, A6: two equivalents of most angles in range
+    lo_t, hi_t = lo[turns], hi[turns]
+    base = res.q  # ik() has already put every single-turn joint on its only equivalent in range
+    single_ok = res.exists & ~np.delete(res.violations, turns, axis=-1).any(axis=-1)
+    factors = criterion_weights(criterion, weights)
+    undefined = np.asarray((res.wrist_singular | res.shoulder_singular).any(axis=-1))
+    n = len(base)
+    if n > 1:
+        successor, turn_step = _best_successors(base, single_ok, turns, factors)
+        next_slot = successor.tolist()
+
+    def exact_step(k: int, prev: Array) -> tuple[int, Array]:
+        if undefined[k]:  # angles may be undefined here: solve again holding prev
+            again = resolve(k, prev)
+            cand, usable = again.q, again.within_limits
+        else:
+            cand = base[k].copy()
+            turned = cand[:, turns]
+            turned += TWO_PI * np.round((prev[turns] - turned) / TWO_PI)
+            turned -= TWO_PI * (turned > hi_t)
+            turned += TWO_PI * (turned < lo_t)
+            cand[:, turns] = turned
+            usable = single_ok[k] & ((turned >= lo_t) & (turned <= hi_t)).all(axis=-1)
+        slot = pick_deviation(cand - prev, usable, factors)
+        if slot < 0:
+            raise UnreachableError(res.reason[k] or "no branch inside the joint limits", k, poses[k])
+        return slot, cand[slot]
+
+    q_out, slots = np.empty((n, 6)), np.empty(n, dtype=np.int_)
+    if q_start is None:  # eq. 9 at the start only
+        usable = res.within_limits[0]
+        slot = pick(-manipulability(np.where(usable[:, None], base[0], 0.0)), usable)
+        if slot < 0:
+            raise UnreachableError(res.reason[0] or "no branch inside the joint limits", 0, poses[0])
+        q_out[0], slots[0] = base[0, slot], slot
+    else:
+        slots[0], q_out[0] = exact_step(0, q_start)
+    k = 1
+    while k < n:
+        if not (undefined[k - 1] or undefined[k]):
+            # follow the table from sample k - 1 until a singular sample or a dead end ...
+            run = [int(slots[k - 1])]
+            end = k
+            while end < n and not undefined[end] and next_slot[end - 1][run[-1]] >= 0:
+                run.append(next_slot[end - 1][run[-1]])
+                end += 1
+            # ... then put the multi-turn joints on the equivalents nearest step to step
+            steps, taken = np.arange(k, end), np.array(run)
+            turned = q_out[k - 1, turns] + np.cumsum(turn_step[steps - 1, taken[:-1], taken[1:]], axis=0)
+            rows = base[steps, taken[1:]]
+            on_base = rows[:, turns]
+            turned = on_base + TWO_PI * np.round((turned - on_base) / TWO_PI)
+            outside = ~((turned >= lo_t) & (turned <= hi_t)).all(axis=-1)
+            m = int(np.argmax(outside)) if outside.any() else len(steps)
+            rows[:, turns] = turned
+            q_out[k : k + m], slots[k : k + m] = rows[:m], taken[1 : m + 1]
+            k += m
+            if k == n:
+                break
+        # a step the table does not cover: singular, a dead end, or a joint leaving its range
+        slots[k], q_out[k] = exact_step(k, q_out[k - 1])
+        k += 1
+    return q_out, slots

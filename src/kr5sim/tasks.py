@@ -1,0 +1,224 @@
+"""Task files: paths written in TOML, and the paper's two paths built in as `line` and `circle`.
+
+A task file (see examples/ and the README's "Task files" section)::
+
+    name = "square"            # optional, shown in reports
+    speed = 0.25               # Cartesian speed [m/s] for every move (default 0.25)
+    accel = 1.0                # optional [m/s^2]: trapezoidal profile per move (default: constant speed)
+    angles = "deg"             # unit of phi, theta, psi and sweep: "deg" (default) or "rad"
+    start = "a"                # a name from [poses], or [x, y, z, phi, theta, psi]
+
+    [poses]                    # x, y, z [m] and ZYZ Euler angles phi, theta, psi
+    a = [0.8, -0.2, 1.0, 0, 0, 180]
+
+    [[moves]]
+    type = "line"              # straight line to `to` (a name or six numbers)
+    to = "b"
+    speed = 0.1                # optional, this move only (so is accel)
+
+    [[moves]]
+    type = "circle"            # arc from the current point, which must lie on the circle
+    center = [0.8, 0, 0.9]     # [m]
+    radius = 0.3               # [m]
+    normal = [0, 0, 1]         # axis; counter-clockwise seen from its tip
+    sweep = 360                # optional arc angle (default one full turn; negative: clockwise)
+    orientation = [0, 0, 180]  # optional orientation at the end (slerped); default: kept
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path as FilePath
+from typing import Any
+
+import numpy as np
+
+from kr5sim.errors import InputError
+from kr5sim.paths import Circle, Line, Path, Segment
+from kr5sim.rotations import make_pose, pose_from_vector, zyz_to_matrix
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib  # type: ignore[import-not-found,no-redef,unused-ignore]
+
+DEFAULT_SPEED = 0.25  # [m/s], the speed issue 5's simulations use for the paper's paths
+
+# The paper's experiments (section 3), in metres and radians; see ../shared/design/kr5-arc.md.
+PAPER_LINE = ([0.8, -0.4, 1.0, 0.0, 0.0, np.pi], [0.6, 0.4, 1.0, 0.0, 0.0, np.pi])
+PAPER_CIRCLE_CENTER, PAPER_CIRCLE_RADIUS = (0.8, 0.0, 0.9), 0.3
+PAPER_CIRCLE_NORMAL = (0.0, 0.0, 1.0)  # parallel to joint axis 1
+PAPER_CIRCLE_START = [1.1, 0.0, 0.9, 0.0, 0.0, np.pi]  # not given by the paper: our choice
+BUILTIN = ("line", "circle")
+
+
+def paper_line(speed: float = DEFAULT_SPEED, accel: float | None = None) -> Path:
+    """The paper's straight line, [0.8, -0.4, 1, 0, 0, pi] to [0.6, 0.4, 1, 0, 0, pi]."""
+    start, end = (pose_from_vector(v) for v in PAPER_LINE)
+    return Path((Line(start, end),), np.array([speed]), _accel(accel), "line")
+
+
+def paper_circle(speed: float = DEFAULT_SPEED, accel: float | None = None) -> Path:
+    """The paper's circle: centre (0.8, 0, 0.9) m, radius 0.3 m, vertical axis, one turn, constant
+    orientation (0, 0, pi), starting at (1.1, 0, 0.9) and running counter-clockwise seen from above."""
+    arc = Circle(
+        np.array(PAPER_CIRCLE_CENTER),
+        PAPER_CIRCLE_RADIUS,
+        np.array(PAPER_CIRCLE_NORMAL),
+        pose_from_vector(PAPER_CIRCLE_START),
+    )
+    return Path((arc,), np.array([speed]), _accel(accel), "circle")
+
+
+def _accel(accel: float | None) -> np.ndarray | None:
+    return None if accel is None else np.array([accel])
+
+
+def load_path(spec: str, speed: float | None = None, accel: float | None = None) -> Path:
+    """`line`, `circle` (the paper's) or a TOML task file; `speed`/`accel` override the task's."""
+    if spec in BUILTIN:
+        build = paper_line if spec == "line" else paper_circle
+        return build(DEFAULT_SPEED if speed is None else speed, accel)
+    file = FilePath(spec)
+    if not file.is_file():
+        raise InputError(f"--path {spec!r}: not 'line', 'circle' or an existing TOML task file")
+    try:
+        data = tomllib.loads(file.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"{file}: not valid TOML: {exc}") from None
+    path = parse_task(data, where=str(file))
+    if speed is not None or accel is not None:
+        path = retime(path, speed, accel)
+    return path
+
+
+def retime(path: Path, speed: float | None = None, accel: float | None = None) -> Path:
+    """The same path with every segment's speed and/or acceleration replaced."""
+    n = len(path.segments)
+    speeds = path.speeds if speed is None else np.full(n, speed)
+    accels = path.accels if accel is None else np.full(n, accel)
+    return Path(path.segments, speeds, accels, path.name)
+
+
+_TOP_KEYS = {"name", "speed", "accel", "angles", "start", "poses", "moves"}
+_MOVE_KEYS = {
+    "line": {"type", "to", "speed", "accel"},
+    "circle": {"type", "center", "radius", "normal", "sweep", "orientation", "speed", "accel"},
+}
+
+
+class _Reader:
+    """Typed access to one TOML table, with errors that name the file and the key."""
+
+    def __init__(self, table: dict[str, Any], where: str, known: set[str]) -> None:
+        self.table, self.where = table, where
+        unknown = sorted(set(table) - known)
+        if unknown:
+            raise InputError(f"{where}: unknown key {unknown[0]!r} (known keys: {', '.join(sorted(known))})")
+
+    def has(self, key: str) -> bool:
+        return key in self.table
+
+    def number(self, key: str, default: float | None = None, positive: bool = False) -> float:
+        if key not in self.table:
+            if default is None:
+                raise InputError(f"{self.where}: missing key {key!r}")
+            return default
+        value = self.table[key]
+        if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value):
+            raise InputError(f"{self.where}.{key}: must be a number, got {value!r}")
+        if positive and value <= 0:
+            raise InputError(f"{self.where}.{key}: must be > 0, got {value!r}")
+        return float(value)
+
+    def vector(self, key: str, size: int) -> np.ndarray:
+        if key not in self.table:
+            raise InputError(f"{self.where}: missing key {key!r}")
+        return _numbers(self.table[key], size, f"{self.where}.{key}")
+
+
+def _numbers(value: Any, size: int, where: str) -> np.ndarray:
+    if (
+        not isinstance(value, list)
+        or len(value) != size
+        or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
+    ):
+        raise InputError(f"{where}: must be a list of {size} numbers, got {value!r}")
+    arr = np.array(value, dtype=np.float64)
+    if not np.isfinite(arr).all():
+        raise InputError(f"{where}: contains NaN or inf: {value!r}")
+    return arr
+
+
+def parse_task(data: dict[str, Any], where: str = "task") -> Path:
+    """Build the `Path` a parsed TOML task describes; errors name the offending key."""
+    top = _Reader(data, where, _TOP_KEYS)
+    angles = data.get("angles", "deg")
+    if angles not in ("deg", "rad"):
+        raise InputError(f"{where}.angles: must be 'deg' or 'rad', got {angles!r}")
+    to_rad = np.pi / 180.0 if angles == "deg" else 1.0
+    speed = top.number("speed", DEFAULT_SPEED, positive=True)
+    accel = top.number("accel", positive=True) if top.has("accel") else None
+    names = data.get("poses", {})
+    if not isinstance(names, dict):
+        raise InputError(f"{where}.poses: must be a table of name = [x, y, z, phi, theta, psi]")
+    poses = {}
+    for name, value in names.items():
+        vec = _numbers(value, 6, f"{where}.poses.{name}")
+        poses[name] = pose_from_vector(np.concatenate([vec[:3], vec[3:] * to_rad]))
+
+    def pose_of(value: Any, key: str) -> np.ndarray:
+        if isinstance(value, str):
+            if value not in poses:
+                known = ", ".join(poses) or "none defined"
+                raise InputError(f"{key}: no pose named {value!r} in [poses] ({known})")
+            return poses[value]
+        vec = _numbers(value, 6, key)
+        return pose_from_vector(np.concatenate([vec[:3], vec[3:] * to_rad]))
+
+    if "start" not in data:
+        raise InputError(f"{where}: missing key 'start' (a pose name or [x, y, z, phi, theta, psi])")
+    current = pose_of(data["start"], f"{where}.start")
+    moves = data.get("moves")
+    if not isinstance(moves, list) or not moves or not all(isinstance(m, dict) for m in moves):
+        raise InputError(f"{where}: needs at least one [[moves]] table (type = 'line' or 'circle')")
+    segments: list[Segment] = []
+    speeds, accels = [], []
+    for k, move in enumerate(moves):
+        key = f"{where}.moves[{k}]"
+        kind = move.get("type")
+        if kind not in _MOVE_KEYS:
+            raise InputError(f"{key}.type: must be 'line' or 'circle', got {kind!r}")
+        m = _Reader(move, key, _MOVE_KEYS[kind])
+        try:
+            if kind == "line":
+                if not m.has("to"):
+                    raise InputError(f"{key}: missing key 'to' (a pose name or six numbers)")
+                segment: Segment = Line(current, pose_of(move["to"], f"{key}.to"))
+            else:
+                end_rot = None
+                if m.has("orientation"):
+                    end_rot = zyz_to_matrix(m.vector("orientation", 3) * to_rad)
+                segment = Circle(
+                    m.vector("center", 3),
+                    m.number("radius", positive=True),
+                    m.vector("normal", 3),
+                    current,
+                    m.number("sweep", 360.0 if angles == "deg" else 2 * np.pi) * to_rad,
+                    end_rot,
+                )
+        except InputError as exc:
+            message = str(exc)
+            raise InputError(message if message.startswith(key) else f"{key}: {message}") from None
+        segments.append(segment)
+        speeds.append(m.number("speed", speed, positive=True))
+        move_accel = m.number("accel", positive=True) if m.has("accel") else accel
+        accels.append(move_accel)
+        current = make_pose(segment.end[:3, 3], segment.end[:3, :3])
+    if any(a is None for a in accels) and any(a is not None for a in accels):
+        raise InputError(f"{where}: give accel for every move or for none (one profile per path)")
+    name = data.get("name", FilePath(where).stem)
+    if not isinstance(name, str):
+        raise InputError(f"{where}.name: must be a string, got {name!r}")
+    accel_arr = None if accels[0] is None else np.array(accels, dtype=np.float64)
+    return Path(tuple(segments), np.array(speeds), accel_arr, name)
