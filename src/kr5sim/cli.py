@@ -11,11 +11,17 @@ from typing import Any, NoReturn
 
 import numpy as np
 
+from kr5sim import paper
 from kr5sim.errors import InputError, Kr5simError, UnreachableError
+from kr5sim.export import plan_json, plan_text, write_plan
 from kr5sim.ik import BRANCH_LABELS, IKResult
+from kr5sim.paths import sample
+from kr5sim.planners import PLANNERS, plan
 from kr5sim.robot import KR5
 from kr5sim.rotations import matrix_to_zyz, pose_from_vector
+from kr5sim.selection import CRITERIA
 from kr5sim.summary import format_table, model_summary, pose_text
+from kr5sim.tasks import load_path
 
 
 class _Parser(argparse.ArgumentParser):
@@ -107,7 +113,64 @@ def build_parser() -> argparse.ArgumentParser:
         'print {"branches": [{"label", "q" [rad], "exists", "within_limits", "violations", '
         '"residual_m", "manipulability"}], "singularity": str|null}',
     )
+
+    pl = sub.add_parser(
+        "plan",
+        help="plan joint targets along a path with one of the planners",
+        description="Sample a path (the paper's `line` or `circle`, or a TOML task file) in equal "
+        "steps or in time at a control rate, plan joint targets with a planner, and print a summary: "
+        "the planner's own position and orientation error against the path, branch changes, "
+        "singular samples, joint-limit violations and the steps whose joint speeds exceed the KR5's "
+        "maximum speeds. Exit code 2 if a sample is unreachable or the planner cannot continue.",
+    )
+    pl.add_argument("--path", default="line", metavar="line|circle|FILE", help="the path (default line)")
+    pl.add_argument("--planner", default="analytic", choices=PLANNERS, help="default analytic")
+    pl.add_argument(
+        "--criterion", default="all", choices=CRITERIA, help="branch selection for analytic (default all)"
+    )
+    when = pl.add_mutually_exclusive_group()
+    when.add_argument("--steps", type=positive_int, metavar="N", help="N equal steps (default 100)")
+    when.add_argument("--rate", type=finite_float, metavar="HZ", help="samples per second instead of steps")
+    pl.add_argument(
+        "--speed", type=finite_float, metavar="M_S", help="Cartesian speed [m/s] (default: the task's, 0.25)"
+    )
+    pl.add_argument(
+        "--accel",
+        type=finite_float,
+        metavar="M_S2",
+        help="trapezoidal profile with this acceleration [m/s^2] (default: the task's, else constant speed)",
+    )
+    _add_tool(pl)
+    pl.add_argument("--json", action="store_true", help='print {"summary": {...}, "samples": {...}} as JSON')
+    pl.add_argument("--out", metavar="FILE", help="write the plan per sample to FILE (.csv, .json or .npz)")
+
+    pa = sub.add_parser(
+        "paper",
+        help="reproduce the paper's Tables 3 and 4 and Figure 5",
+        description="Rerun the paper's experiments: the Jacobian inverse at 100-800 steps (Table 3), the "
+        "analytic IK with each selection criterion (Table 4) and its error, on the paper's line and "
+        "circle. Prints the tables beside the paper's and writes report.md, report.json and "
+        "figure5.png into --out.",
+    )
+    pa.add_argument(
+        "--out", default="renders/paper", metavar="DIR", help="output folder (default renders/paper)"
+    )
+    pa.add_argument(
+        "--repeats", type=positive_int, default=5, metavar="N", help="timing runs per job; the median is kept"
+    )
+    pa.add_argument("--json", action="store_true", help="print the report.json object instead of the tables")
     return parser
+
+
+def positive_int(text: str) -> int:
+    """argparse type: a whole number >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
 
 
 def _cmd_info(args: argparse.Namespace) -> str:
@@ -206,7 +269,29 @@ def _cmd_ik(args: argparse.Namespace) -> str:
     return text
 
 
-COMMANDS = {"info": _cmd_info, "fk": _cmd_fk, "ik": _cmd_ik}
+def _cmd_plan(args: argparse.Namespace) -> str:
+    path = load_path(args.path, args.speed, args.accel)
+    steps = args.steps if args.steps is not None or args.rate is not None else 100
+    samples = sample(path, steps=steps, rate=args.rate)
+    result = plan(KR5(args.tool), samples, args.planner, args.criterion)
+    if args.out:
+        written = write_plan(result, args.out, path.name)
+        if not args.json:
+            return plan_text(result, path.name) + f"\nwrote {written}"
+    return plan_json(result, path.name) if args.json else plan_text(result, path.name)
+
+
+def _cmd_paper(args: argparse.Namespace) -> str:
+    result = paper.run(repeats=args.repeats)
+    written = paper.write_report(result, args.out)
+    files = ", ".join(str(p) for p in written)
+    if args.json:
+        print(f"kr5sim paper: wrote {files}", file=sys.stderr)
+        return json.dumps(result.report, indent=2, allow_nan=False)
+    return paper.tables_text(result.report) + f"\n\nwrote {files}"
+
+
+COMMANDS = {"info": _cmd_info, "fk": _cmd_fk, "ik": _cmd_ik, "plan": _cmd_plan, "paper": _cmd_paper}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

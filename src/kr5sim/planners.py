@@ -63,6 +63,7 @@ class Plan:
         branch_change: (N,) the branch differs from the previous sample's.
         within_limits: (N,) every joint is inside its range.
         joint_speed: (N, 6) |q_k - q_(k-1)| / (t_k - t_(k-1)) [rad/s]; 0 at sample 0.
+        max_speed: (6,) the KR5's maximum joint speeds [rad/s] the steps are checked against.
         speed_ratio: (N,) the largest joint_speed / max_speed over the six joints.
         feasible: (N,) speed_ratio <= 1: the KR5 can make the step in its time.
         pos_error: (N,) |p(FK(q)) - p_desired| [m]: the planner's own kinematic error.
@@ -80,6 +81,7 @@ class Plan:
     branch_change: Mask
     within_limits: Mask
     joint_speed: Array
+    max_speed: Array
     speed_ratio: Array
     feasible: Mask
     pos_error: Array
@@ -314,6 +316,7 @@ def _finish(
         branch_change=change,
         within_limits=robot.within_limits(q),
         joint_speed=joint_speed,
+        max_speed=np.array(robot.max_speed),
         speed_ratio=ratio,
         feasible=ratio <= 1.0,
         pos_error=pos_error,

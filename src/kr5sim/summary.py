@@ -9,12 +9,18 @@ from kr5sim.robot import KR5
 from kr5sim.rotations import matrix_to_zyz
 
 
-def format_table(header: list[str], rows: list[list[str]]) -> str:
-    """A right-aligned plain-text table."""
+def format_table(header: list[str], rows: list[list[str]], left: int = 0) -> str:
+    """A plain-text table: the first `left` columns left-aligned (text), the others right (numbers)."""
     widths = [max(len(r[i]) for r in [header, *rows]) for i in range(len(header))]
-    lines = ["  ".join(c.rjust(w) for c, w in zip(header, widths, strict=True))]
-    lines.append("  ".join("-" * w for w in widths))
-    lines += ["  ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)) for r in rows]
+
+    def line(cells: list[str]) -> str:
+        out = [
+            c.ljust(w) if i < left else c.rjust(w) for i, (c, w) in enumerate(zip(cells, widths, strict=True))
+        ]
+        return "  ".join(out).rstrip()
+
+    lines = [line(header), "  ".join("-" * w for w in widths)]
+    lines += [line(r) for r in rows]
     return "\n".join(lines)
 
 
