@@ -57,7 +57,7 @@ def test_angular_velocity_is_the_finite_difference_of_orientations(kind: str) ->
     rot = out.pose[:, :3, :3]
     finite = matrix_to_rotvec(rot[1:] @ np.swapaxes(rot[:-1], -1, -2)) / np.diff(out.t)[:, None]
     assert np.linalg.norm(out.velocity[:, :3], axis=1).min() > 0.1
-    np.testing.assert_allclose(finite, out.velocity[:-1, :3], atol=1e-8)
+    np.testing.assert_allclose(finite, out.velocity[:-1, :3], atol=1e-10)
 
 
 def test_paper_circle_is_on_the_circle_counter_clockwise() -> None:

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from kr5sim import CRITERIA, KR5, InputError, UnreachableError, make_pose, pose_from_vector
+from kr5sim import BRANCH_LABELS, CRITERIA, KR5, InputError, UnreachableError, make_pose, pose_from_vector
+from kr5sim.angles import equivalent_in_limits
 from kr5sim.selection import deviation_cost, mass_weights, pick
 
 # Deviations from q_prev = 0, built so that each criterion has its own winner (see each comment).
@@ -89,7 +90,9 @@ def test_unreachable_sample_names_its_index() -> None:
     xs = np.linspace(0.8, 1.6, 20)
     poses = np.stack([pose_from_vector([x, 0, 1.0, 0, 0, np.pi]) for x in xs])
     with pytest.raises(
-        UnreachableError, match=r"path sample 1[0-9] \(position \(1\.[0-9]+, 0\.0+, 1\.0+\) m\) is unreachable: outside the reachable shell"
+        UnreachableError,
+        match=r"path sample 1[0-9] \(position \(1\.[0-9]+, 0\.0+, 1\.0+\) m\) is unreachable: "
+        "outside the reachable shell",
     ) as err:
         robot.follow(poses)
     k = err.value.index
@@ -111,3 +114,111 @@ def test_q_ref_that_does_not_broadcast_is_refused() -> None:
     with pytest.raises(InputError, match="does not broadcast"):
         robot.ik(np.stack([np.eye(4)] * 3), q_ref=np.zeros((2, 6)))
     assert robot.ik(robot.fk(robot.home), q_ref=np.zeros((2, 6))).q.shape == (2, 8, 6)
+
+
+def reference_follow(robot: KR5, poses: np.ndarray, q_start: np.ndarray, criterion: str) -> np.ndarray:
+    """`KR5.follow` written step by step from its definition: the slow reference for the fast one."""
+    lo, hi = robot.joint_limits.T
+    prev, out = q_start, []
+    for pose in poses:
+        res = robot.ik(pose, check=False)
+        if (res.wrist_singular | res.shoulder_singular).any():
+            res = robot.ik(pose, q_ref=prev, check=False)
+            cand, usable = res.q, res.within_limits
+        else:
+            cand, ok = equivalent_in_limits(res.q, lo, hi, prev)
+            usable = res.exists & ok.all(axis=-1)
+        cost = deviation_cost(cand, prev, criterion, robot.weights)
+        slot = pick(cost, usable, deviation_cost(cand, prev, "all"))
+        prev = cand[slot]
+        out.append(prev)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("criterion", ["all", "first3", "weighted", "linf"])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_fast_follow_equals_the_step_by_step_reference(criterion: str, seed: int) -> None:
+    """The table-driven `follow` picks exactly what the per-step rule picks, wrist turns included.
+
+    The joint paths sweep A4 and A6 over most of their +-350 deg and up to the limit, where the
+    nearest equivalent leaves the range and the per-step fallback has to take over.
+    """
+    robot = KR5(0.115)
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0.0, 1.0, 150)[:, None]
+    q0 = robot.home + rng.uniform(-0.4, 0.4, 6)
+    sweep = rng.uniform(-0.3, 0.3, 6)
+    sweep[[3, 5]] = rng.choice([-1, 1], 2) * rng.uniform(4.0, 6.3, 2)  # up to 360 deg on A4/A6
+    q = q0 + sweep * t + 0.2 * np.sin(6 * t + rng.uniform(0, 6, 6))
+    q[:, [3, 5]] = np.clip(q[:, [3, 5]], -np.radians(349), np.radians(349))
+    poses = robot.fk(q)
+    fast = robot.follow(poses, q_start=q[0], criterion=criterion)
+    np.testing.assert_allclose(fast.q, reference_follow(robot, poses, q[0], criterion), atol=1e-9)
+
+
+@pytest.mark.parametrize("criterion", ["all", "first3", "linf"])
+def test_fast_follow_equals_the_reference_where_a6_runs_out_of_range(criterion: str) -> None:
+    """A6 asked to turn from 300 to 420 deg: past 350 deg the nearest equivalent leaves the range, the
+    table does not apply, and the per-step rule decides (another turn or another branch)."""
+    robot = KR5(0.115)
+    t = np.linspace(0.0, 1.0, 120)[:, None]
+    q = robot.home + [0.2, -0.1, 0.1, 0.3, 0.5, 0.0] + t * [0.1, 0.05, 0.0, 0.2, 0.0, 0.0]
+    q[:, 5] = np.radians(300 + 120 * t[:, 0])
+    poses = robot.fk(q)
+    q_start = q[0]
+    fast = robot.follow(poses, q_start=q_start, criterion=criterion)
+    np.testing.assert_allclose(fast.q, reference_follow(robot, poses, q_start, criterion), atol=1e-9)
+    assert robot.within_limits(fast.q).all()
+
+
+def brute_force_cost(robot: KR5, q: np.ndarray, q_start: np.ndarray, criterion: str) -> tuple[float, float]:
+    """(criterion cost, all-joint cost) of a branch from q_start, trying every turn of every joint."""
+    lo, hi = robot.joint_limits.T
+    best = np.empty(6)
+    for j in range(6):
+        options = [q[j] + 2 * np.pi * k for k in range(-2, 3) if lo[j] <= q[j] + 2 * np.pi * k <= hi[j]]
+        best[j] = min(abs(o - q_start[j]) for o in options)
+    w = np.ones(3) if criterion == "first3" else robot.weights
+    cost = {
+        "all": float((best**2).sum()),
+        "first3": float((best[:3] ** 2).sum()),
+        "weighted": float(((w * best[:3]) ** 2).sum()),
+        "linf": float(best.max()),
+    }[criterion]
+    return cost, float((best**2).sum())
+
+
+def test_criteria_tell_apart_on_a_path_built_for_it() -> None:
+    """all/first3/weighted/linf each take their own branch on a path built to split them: the branch a
+    brute-force evaluation of their rule gives, kept along the path.
+
+    The path is a 1 cm line where all eight branches stay inside the limits (found from random
+    configurations), and the start configuration one on which the four rules disagree.
+    """
+    robot = KR5()
+    rng = np.random.default_rng(1)
+    criteria = ["all", "first3", "weighted", "linf"]
+    q = rng.uniform(*robot.joint_limits.T, size=(5000, 6))
+    ends = robot.fk(q)
+    for k in np.flatnonzero(robot.ik(ends).within_limits.sum(axis=-1) == 8):
+        u = np.linspace(0.0, 1.0, 21)[:, None]
+        poses = make_pose(ends[k, :3, 3] + u * [0.0, 0.01, 0.0], np.broadcast_to(ends[k, :3, :3], (21, 3, 3)))
+        if not robot.ik(poses).within_limits.all():
+            continue
+        for _ in range(300):
+            q_start = rng.uniform(*robot.joint_limits.T)
+            chosen = {c: robot.follow(poses[:1], q_start, c).slot[0] for c in criteria}
+            if len(set(chosen.values())) == len(criteria):
+                break
+        else:
+            continue
+        break
+    else:
+        pytest.fail("no path and start configuration separate the four criteria")
+    branches = robot.solutions(poses[0])
+    for criterion in criteria:
+        costs = {label: brute_force_cost(robot, qb, q_start, criterion) for label, qb in branches.items()}
+        expected = min(costs, key=lambda label: (round(costs[label][0], 12), costs[label][1]))
+        path = robot.follow(poses, q_start, criterion)
+        assert BRANCH_LABELS[path.slot[0]] == expected, criterion
+        assert not path.branch_change.any(), criterion

@@ -153,10 +153,6 @@ def test_bad_task_names_the_key(edits: list[tuple[tuple[str | int, ...], Any]], 
         parse_task(changed(LINE_THEN_CIRCLE, *edits))
 
 
-UNHASHABLE_TYPE_BUG = "parse_task tests `type in _MOVE_KEYS` on an unhashable value: TypeError escapes"
-
-
-@pytest.mark.xfail(strict=True, raises=TypeError, reason=UNHASHABLE_TYPE_BUG)
 @pytest.mark.parametrize("kind", [["line"], {"kind": "line"}])
 def test_unhashable_move_type_is_an_input_error(kind: object) -> None:
     """type = ["line"] (an array, or an inline table) is refused with InputError, not a TypeError."""

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from collections.abc import Sequence
 from typing import Any, NoReturn
@@ -306,6 +307,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         print(COMMANDS[args.command](args))
+    except BrokenPipeError:  # `kr5sim ... | head`: the reader left; say nothing more
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except Kr5simError as exc:
         print(f"kr5sim {args.command}: error: {exc}", file=sys.stderr)
         return 2

@@ -13,7 +13,6 @@ import numpy as np
 from kr5sim.errors import InputError
 from kr5sim.files import atomic_path, write_text
 from kr5sim.planners import Plan
-from kr5sim.summary import format_table
 
 FORMATS = (".csv", ".json", ".npz")
 CSV_COLUMNS = (
@@ -48,7 +47,8 @@ def plan_text(plan: Plan, path_name: str) -> str:
         ],
         ["planning time [ms]", f"{s['time_s'] * 1e3:.3f}"],
     ]
-    lines = [format_table(["", ""], rows, left=2)]
+    width = max(len(key) for key, _ in rows)
+    lines = [f"{key.ljust(width)}  {value}" for key, value in rows]
     bad = np.flatnonzero(~plan.feasible)
     if bad.size:
         joint = np.argmax(plan.joint_speed[bad] / plan.max_speed, axis=-1) + 1

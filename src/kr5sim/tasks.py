@@ -187,7 +187,7 @@ def parse_task(data: dict[str, Any], where: str = "task") -> Path:
     for k, move in enumerate(moves):
         key = f"{where}.moves[{k}]"
         kind = move.get("type")
-        if kind not in _MOVE_KEYS:
+        if not isinstance(kind, str) or kind not in _MOVE_KEYS:
             raise InputError(f"{key}.type: must be 'line' or 'circle', got {kind!r}")
         m = _Reader(move, key, _MOVE_KEYS[kind])
         try:
