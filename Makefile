@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)  ## the main job
-	$(BIN)/kr5sim info
+	$(BIN)/kr5sim paper
 
 test: $(STAMP)  ## the whole test suite
 	$(BIN)/python -m pytest

@@ -8,7 +8,8 @@ of --repeat, time.perf_counter): kr5sim ik.solve with check=False and check=True
 every branch), and opw reach with and without joint limits. The scipy RigidTransform that reach
 needs is built outside the timed region; kr5sim takes the (N, 4, 4) array as it is. Before timing
 the script verifies that both solve the same problem (same FK, every branch reproduces the pose)
-and exits with status 1 if not. A second section times the paper's Table 4 job (IK only).
+and exits with status 1 if not. A second section times the IK part of the paper's Table 4 job;
+benchmarks/bench_planners.py times the whole job (IK and branch selection).
 """
 
 import os
@@ -35,8 +36,6 @@ from kr5sim import KR5, ik, pose_from_vector
 OPW_OFFSETS = (0.0, -np.pi / 2, -np.pi / 2, np.pi, 0.0, 0.0)
 OPW_FLIPS = (False, True, True, False, False, False)
 PAPER_SECONDS = 4.338  # the paper's Table 4 time for the 100-step line
-# the paper's Table 4, straight line, 100 steps [s]
-PAPER_TABLE4_LINE = {"all": 4.338, "first3": 4.319, "weighted": 4.338, "manipulability": 4.412}
 TOL_M = 1e-9
 
 
@@ -143,12 +142,6 @@ def main():
     for name, fn in jobs.items():
         t = best_of(fn, 1000)
         print(f"{name:<34} {t * 1e3:>9.3f} ms  {PAPER_SECONDS / t:>10,.0f}x faster than the paper's 4.338 s")
-
-    # the whole Table 4 job: IK and one branch chosen per step (KR5.follow), per criterion
-    print("\npaper Table 4 job, IK + selection (KR5.follow), best of 200:")
-    for criterion, paper_s in PAPER_TABLE4_LINE.items():
-        t = best_of(lambda c=criterion: robot.follow(line, criterion=c), 200)
-        print(f"{criterion:<16} {t * 1e3:>9.3f} ms   paper {paper_s:.3f} s   {paper_s / t:>8,.0f}x faster")
 
 
 if __name__ == "__main__":

@@ -217,6 +217,7 @@ def tables_text(report: dict[str, Any]) -> str:
                 "speed-up",
             ],
             rows,
+            left=1,
         )
     )
     err = report["analytic_error_mm"]

@@ -1,0 +1,146 @@
+"""Benchmark the planners on the paper's jobs, against the paper's seconds and a plain numpy baseline.
+
+Run:  .venv/bin/python benchmarks/bench_planners.py [--repeat 200]
+
+Jobs (the paper's Tables 3 and 4, b6 = 0, one thread, best of --repeat, time.perf_counter):
+- analytic: the 100-step line and circle, IK + one branch per step (`KR5.follow`), per criterion.
+  Baseline: the same rule written step by step (IK per pose, multi-turn equivalents, deviation cost,
+  pick), as tests/test_selection.py's reference does.
+- jacobian: eq. 14 open loop at 100 and 800 steps, the joint angles alone (as the paper times them)
+  and the whole call with its per-sample diagnostics. Baseline: the same loop with numpy's batched
+  `KR5.jacobian` and `np.linalg.solve` per step.
+Both baselines are checked to give the same joint angles before timing. Targets (issue 4): the
+100-step analytic line under 2 ms, the 800-step Jacobian run under 20 ms.
+"""
+
+import os
+
+os.environ.update(dict.fromkeys(("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"), "1"))
+
+import argparse
+import platform
+import sys
+import time
+
+import numpy as np
+
+from kr5sim import KR5
+from kr5sim.angles import equivalent_in_limits
+from kr5sim.paper import PAPER_TABLE3, PAPER_TABLE4
+from kr5sim.paths import sample
+from kr5sim.planners import _increments, plan_jacobian, start_configuration
+from kr5sim.selection import deviation_cost, pick
+from kr5sim.tasks import paper_circle, paper_line
+
+
+def best_of(fn, repeat):
+    times = []
+    for _ in range(repeat):
+        tic = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - tic)
+    return min(times)
+
+
+def follow_step_by_step(robot, poses, criterion):
+    """Baseline: the selection rule one pose at a time (no batching, no table)."""
+    lo, hi = robot.joint_limits.T
+    if criterion == "manipulability":
+        res = robot.ik(poses[0], check=False)
+        usable = res.within_limits
+        prev = res.q[pick(-robot.manipulability(np.where(usable[:, None], res.q, 0.0)), usable)]
+        rule = "all"
+    else:
+        prev, rule = robot.home, criterion
+    out = []
+    for pose in poses:
+        res = robot.ik(pose, check=False)
+        cand, ok = equivalent_in_limits(res.q, lo, hi, prev)
+        usable = res.exists & ok.all(axis=-1)
+        prev = cand[
+            pick(deviation_cost(cand, prev, rule, robot.weights), usable, deviation_cost(cand, prev, "all"))
+        ]
+        out.append(prev)
+    return np.array(out)
+
+
+def jacobian_numpy(robot, samples, q0):
+    """Baseline: eq. 14 with the batched Jacobian and numpy's 6x6 solve at every step."""
+    dx = _increments(samples)
+    q = [q0]
+    for k in range(len(dx)):
+        q.append(q[-1] + np.linalg.solve(robot.jacobian(q[-1]), dx[k]))
+    return np.array(q)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=200)
+    args = parser.parse_args()
+    robot = KR5()
+    paths = {"line": paper_line(), "circle": paper_circle()}
+    print(
+        f"{platform.machine()} {platform.processor()}, Python {platform.python_version()},"
+        f" numpy {np.__version__}"
+    )
+
+    print(f"\nanalytic IK + selection, 100 steps (paper Table 4), best of {args.repeat}:")
+    print(
+        f"{'job':<24} {'kr5sim [ms]':>11} {'baseline [ms]':>13} {'ratio':>6} {'paper [s]':>9} {'speed-up':>9}"
+    )
+    worst_line = 0.0
+    for criterion, paper_s in PAPER_TABLE4.items():
+        for col, (name, path) in enumerate(paths.items()):
+            poses = sample(path, steps=100).pose
+            fast = robot.follow(poses, criterion=criterion).q
+            if not np.allclose(fast, follow_step_by_step(robot, poses, criterion), atol=1e-9):
+                sys.exit(f"MISMATCH: baseline and follow disagree on {name}/{criterion}")
+            t = best_of(lambda p=poses, c=criterion: robot.follow(p, criterion=c), args.repeat)
+            t0 = best_of(
+                lambda p=poses, c=criterion: follow_step_by_step(robot, p, c), max(args.repeat // 10, 3)
+            )
+            if name == "line":
+                worst_line = max(worst_line, t)
+            print(
+                f"{name + ' ' + criterion:<24} {t * 1e3:>11.3f} {t0 * 1e3:>13.3f} {t0 / t:>5.1f}x"
+                f" {paper_s[col]:>9.3f} {paper_s[col] / t:>8,.0f}x"
+            )
+    print(
+        f"slowest 100-step line: {worst_line * 1e3:.3f} ms"
+        f" (target < 2 ms: {'met' if worst_line < 2e-3 else 'MISSED'})"
+    )
+
+    print(f"\nJacobian inverse, eq. 14 open loop (paper Table 3), best of {max(args.repeat // 10, 3)}:")
+    print(
+        f"{'job':<24} {'kr5sim [ms]':>11} {'baseline [ms]':>13} {'ratio':>6} {'paper [s]':>9} {'speed-up':>9}"
+        f" {'with diagnostics [ms]':>22}"
+    )
+    worst_800 = 0.0
+    for steps in (100, 800):
+        for col, (name, path) in enumerate(paths.items()):
+            samples = sample(path, steps=steps)
+            q0 = start_configuration(robot, samples)
+            fast = plan_jacobian(robot, samples, q0).q
+            if not np.allclose(fast, jacobian_numpy(robot, samples, q0), atol=1e-9):
+                sys.exit(f"MISMATCH: baseline and plan_jacobian disagree on {name}/{steps}")
+            repeat = max(args.repeat // 10, 3)
+            t = min(plan_jacobian(robot, samples, q0).elapsed_s for _ in range(repeat))  # joint angles only
+            t_all = best_of(lambda s=samples, q=q0: plan_jacobian(robot, s, q), repeat)
+            t0 = best_of(lambda s=samples, q=q0: jacobian_numpy(robot, s, q), max(repeat // 4, 2))
+            paper_s = PAPER_TABLE3[steps][1 + 2 * col]
+            if steps == 800:
+                worst_800 = max(worst_800, t)
+            print(
+                f"{name + ' ' + str(steps) + ' steps':<24} {t * 1e3:>11.3f} {t0 * 1e3:>13.3f} {t0 / t:>5.1f}x"
+                f" {paper_s:>9.3f} {paper_s / t:>8,.0f}x {t_all * 1e3:>22.3f}"
+            )
+    print(
+        f"slowest 800-step run: {worst_800 * 1e3:.3f} ms"
+        f" (target < 20 ms: {'met' if worst_800 < 20e-3 else 'MISSED'})"
+    )
+    print("kr5sim [ms]: the joint angles (Plan.elapsed_s); with diagnostics: the whole plan_jacobian call,")
+    print("which adds the branch classification, FK errors and joint speeds of every sample")
+
+
+if __name__ == "__main__":
+    main()
