@@ -141,6 +141,18 @@
     <position name="joint6" joint="joint6" class="axis_wrist"/>
   </actuator>
 
+  <!-- What the simulation logs at every physics step (kr5sim.sim reads them by name). -->
+  <sensor>
+    <framepos name="ee_pos" objtype="site" objname="ee"/>
+    <framequat name="ee_quat" objtype="site" objname="ee"/>
+    <actuatorfrc name="force1" actuator="joint1"/>
+    <actuatorfrc name="force2" actuator="joint2"/>
+    <actuatorfrc name="force3" actuator="joint3"/>
+    <actuatorfrc name="force4" actuator="joint4"/>
+    <actuatorfrc name="force5" actuator="joint5"/>
+    <actuatorfrc name="force6" actuator="joint6"/>
+  </sensor>
+
   <keyframe>
     <!-- KUKA's home: A2 = -90 deg, A3 = +90 deg, i.e. theta = (0, 90, 0, 0, 0, 0) deg. -->
     <key name="home" qpos="0 1.5707963267948966 0 0 0 0"

@@ -54,10 +54,12 @@ def test_angular_velocity_is_the_finite_difference_of_orientations(kind: str) ->
     else:
         path = circle([0.8, 0, 0.9], 0.3, [0, 0, 1], pose(1.1, 0, 0.9, r0), 0.25, end_rotation=r1)
     out = sample(path, rate=1000.0)
-    rot = out.pose[:, :3, :3]
-    finite = matrix_to_rotvec(rot[1:] @ np.swapaxes(rot[:-1], -1, -2)) / np.diff(out.t)[:, None]
-    assert np.linalg.norm(out.velocity[:, :3], axis=1).min() > 0.1
-    np.testing.assert_allclose(finite, out.velocity[:-1, :3], atol=1e-10)
+    moving = out.t <= path.duration  # the last tick may fall after the end, at rest
+    assert moving[:-1].all() and np.abs(out.velocity[~moving]).max(initial=0.0) == 0.0
+    rot = out.pose[moving, :3, :3]
+    finite = matrix_to_rotvec(rot[1:] @ np.swapaxes(rot[:-1], -1, -2)) / np.diff(out.t[moving])[:, None]
+    assert np.linalg.norm(out.velocity[moving, :3], axis=1).min() > 0.1
+    np.testing.assert_allclose(finite, out.velocity[moving][:-1, :3], atol=1e-10)
 
 
 def test_paper_circle_is_on_the_circle_counter_clockwise() -> None:
@@ -105,18 +107,20 @@ def test_circle_velocity_is_the_central_difference_of_positions(sweep: float) ->
 
 
 def test_rate_sampling_times_and_constant_speed() -> None:
-    """rate=25 samples at t = k / 25 then at the end; the constant profile keeps |v| = speed."""
+    """rate=25 samples at t = k / 25 up to the first tick at or after the end, which holds the end at
+    rest; the constant profile keeps |v| = speed before that."""
     path = paper_line(speed=0.2)
     out = sample(path, rate=25)
     duration = LINE_LENGTH / 0.2
     assert path.duration == pytest.approx(duration, rel=1e-14)
     count = int(np.ceil(duration * 25))
     assert len(out) == count + 1
-    np.testing.assert_allclose(out.t[:-1], np.arange(count) * 0.04, atol=1e-14)
-    assert out.t[-1] == pytest.approx(duration, rel=1e-14) and np.diff(out.t)[-1] <= 0.04
-    np.testing.assert_allclose(out.s, 0.2 * out.t, atol=1e-14)
+    np.testing.assert_allclose(out.t, np.arange(count + 1) * 0.04, atol=1e-14)
+    assert duration <= out.t[-1] < duration + 0.04
+    np.testing.assert_allclose(out.s[:-1], 0.2 * out.t[:-1], atol=1e-14)
+    assert out.s[-1] == pytest.approx(LINE_LENGTH, abs=1e-14) and not out.velocity[-1].any()
     for samples in (out, sample(paper_circle(speed=0.2), rate=25)):
-        np.testing.assert_allclose(np.linalg.norm(samples.velocity[:, 3:], axis=1), 0.2, rtol=1e-14)
+        np.testing.assert_allclose(np.linalg.norm(samples.velocity[:-1, 3:], axis=1), 0.2, rtol=1e-14)
 
 
 @pytest.mark.parametrize(

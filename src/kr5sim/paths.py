@@ -9,7 +9,8 @@ dw/ds [rad/m], in the base frame. Sampling turns s into time with a velocity pro
   (a triangle when the segment is too short to reach it), as industrial LIN/CIRC moves do.
 
 `sample(path, steps=N)` gives the paper's N equal steps (N + 1 samples, times from the profile);
-`sample(path, rate=HZ)` gives samples at t = k / HZ up to the end (the last sample is the end itself).
+`sample(path, rate=HZ)` gives samples at t = k / HZ, k = 0 .. ceil(duration HZ): a periodic control
+clock; the last sample is the first tick at or after the end and holds the end pose, at rest.
 """
 
 from __future__ import annotations
@@ -235,8 +236,13 @@ class Path:
         return float(self.durations.sum())
 
     def timing(self, t: Array) -> tuple[Array, Array]:
-        """Distance s [m] and speed ds/dt [m/s] at times t (n,) [s], clamped to [0, duration]."""
-        t = np.clip(t, 0.0, self.duration)
+        """Distance s [m] and speed ds/dt [m/s] at times t (n,) [s]; before 0 and after the end the
+        path is at rest at its start and end."""
+        moving = (t >= 0.0) & (t <= self.duration)
+        s, speed = self._timing(np.clip(t, 0.0, self.duration))
+        return s, np.where(moving, speed, 0.0)
+
+    def _timing(self, t: Array) -> tuple[Array, Array]:
         starts = np.concatenate([[0.0], np.cumsum(self.durations)[:-1]])
         seg = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(self.segments) - 1)
         tau = t - starts[seg]
@@ -325,7 +331,7 @@ def sample(path: Path, steps: int | None = None, rate: float | None = None) -> S
     """Sample `path` in `steps` equal steps of distance, or in time at `rate` [Hz]; give exactly one.
 
     Steps: N + 1 samples at s = k L / N, timed by the path's profile. Rate: samples at t = k / rate
-    while t < duration, then the end (so the last interval may be shorter).
+    for k = 0 .. ceil(duration rate); the last one, at or after the end, holds the end pose at rest.
     """
     if (steps is None) == (rate is None):
         raise InputError("give either steps (equal steps along the path) or rate (samples per second)")
@@ -340,7 +346,7 @@ def sample(path: Path, steps: int | None = None, rate: float | None = None) -> S
         if not np.isfinite(rate) or rate <= 0:
             raise InputError(f"rate must be > 0 Hz, got {rate}")
         count = int(np.ceil(path.duration * rate - 1e-9))
-        t = np.append(np.arange(count) / rate, path.duration)
+        t = np.arange(count + 1) / rate
         s, speed = path.timing(t)
     poses, tangent, angular, seg = path.evaluate(s)
     velocity = np.concatenate([angular, tangent], axis=-1) * speed[:, None]
