@@ -12,7 +12,7 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-from kr5sim import paper
+from kr5sim import paper, sim
 from kr5sim.errors import InputError, Kr5simError, UnreachableError
 from kr5sim.export import plan_json, plan_text, write_plan
 from kr5sim.ik import BRANCH_LABELS, IKResult
@@ -21,6 +21,7 @@ from kr5sim.planners import PLANNERS, plan
 from kr5sim.robot import KR5
 from kr5sim.rotations import matrix_to_zyz, pose_from_vector
 from kr5sim.selection import CRITERIA
+from kr5sim.sim import DEFAULT_SERVO, INTERPOLATIONS, SERVOS, SETTLE_S
 from kr5sim.summary import format_table, model_summary, pose_text
 from kr5sim.tasks import load_path
 
@@ -144,6 +145,49 @@ def build_parser() -> argparse.ArgumentParser:
     _add_tool(pl)
     pl.add_argument("--json", action="store_true", help='print {"summary": {...}, "samples": {...}} as JSON')
     pl.add_argument("--out", metavar="FILE", help="write the plan per sample to FILE (.csv, .json or .npz)")
+
+    ru = sub.add_parser(
+        "run",
+        help="simulate a path in MuJoCo: planner targets at a control rate drive the servos",
+        description="Plan a path at a control rate and simulate the KR5 in MuJoCo: position servos "
+        "follow the planner's joint targets (held or interpolated between ticks); print the "
+        "end-effector's tracking error against the path, peak joint speeds and torques against the "
+        "KR5's limits, and the realtime factor. With no options: the paper's line, analytic first3, "
+        "25 Hz, 0.25 m/s with a 1 m/s^2 trapezoidal profile, linear interpolation, servo pd-id. Exit "
+        "code 2 when the run diverges or becomes infeasible (the log so far is kept).",
+    )
+    ru.add_argument("--path", default="line", metavar="line|circle|FILE", help="the path (default line)")
+    ru.add_argument("--planner", default="analytic", choices=PLANNERS, help="default analytic")
+    ru.add_argument("--criterion", default="first3", choices=CRITERIA, help="for analytic (default first3)")
+    ru.add_argument("--rate", type=finite_float, default=25.0, metavar="HZ", help="control rate (default 25)")
+    timing = ru.add_mutually_exclusive_group()
+    timing.add_argument(
+        "--speed", type=finite_float, metavar="M_S", help="Cartesian speed (default: the task's)"
+    )
+    timing.add_argument("--duration", type=finite_float, metavar="S", help="travel time instead of --speed")
+    ru.add_argument(
+        "--accel",
+        type=finite_float,
+        metavar="M_S2",
+        help="trapezoidal profile [m/s^2]; 0: the paper's constant speed (default: 1 for line and circle, "
+        "else the task's)",
+    )
+    ru.add_argument(
+        "--interp", default="linear", choices=INTERPOLATIONS, help="between ticks (default linear)"
+    )
+    ru.add_argument("--servo", default=DEFAULT_SERVO, choices=SERVOS, help=f"default {DEFAULT_SERVO}")
+    _add_tool(ru)
+    ru.add_argument("--log", metavar="PATH", help="write PATH.csv, PATH.npz and PATH.json (summary)")
+    ru.add_argument("--decimation", type=positive_int, default=1, metavar="N", help="log every N-th step")
+    ru.add_argument(
+        "--settle", type=finite_float, default=SETTLE_S, metavar="S", help="simulated after the end (0.5)"
+    )
+    ru.add_argument(
+        "--no-speed-check",
+        action="store_true",
+        help="do not stop when a joint exceeds 1.1x its maximum speed",
+    )
+    ru.add_argument("--json", action="store_true", help='print {"summary": {...}} as JSON')
 
     pa = sub.add_parser(
         "paper",
@@ -282,6 +326,34 @@ def _cmd_plan(args: argparse.Namespace) -> str:
     return plan_json(result, path.name) if args.json else plan_text(result, path.name)
 
 
+def _cmd_run(args: argparse.Namespace) -> str:
+    try:
+        log = sim.run(
+            args.path,
+            args.planner,
+            args.criterion,
+            args.rate,
+            speed=args.speed,
+            duration=args.duration,
+            accel=args.accel,
+            interp=args.interp,
+            servo=args.servo,
+            tool_offset=args.tool,
+            decimation=args.decimation,
+            settle=args.settle,
+            speed_tolerance=None if args.no_speed_check else sim.SPEED_TOLERANCE,
+            log_path=args.log,
+            progress=True,
+        )
+    except sim.SimulationError as exc:
+        if args.log:
+            raise sim.SimulationError(f"{exc} (log so far: {args.log}.csv/.npz/.json)", exc.log) from None
+        raise
+    if args.json:
+        return json.dumps({"summary": log.summary}, allow_nan=False)
+    return sim.summary_text(log.summary) + (f"\nwrote {args.log}.csv, .npz, .json" if args.log else "")
+
+
 def _cmd_paper(args: argparse.Namespace) -> str:
     result = paper.run(repeats=args.repeats)
     written = paper.write_report(result, args.out)
@@ -292,7 +364,14 @@ def _cmd_paper(args: argparse.Namespace) -> str:
     return paper.tables_text(result.report) + f"\n\nwrote {files}"
 
 
-COMMANDS = {"info": _cmd_info, "fk": _cmd_fk, "ik": _cmd_ik, "plan": _cmd_plan, "paper": _cmd_paper}
+COMMANDS = {
+    "info": _cmd_info,
+    "fk": _cmd_fk,
+    "ik": _cmd_ik,
+    "plan": _cmd_plan,
+    "run": _cmd_run,
+    "paper": _cmd_paper,
+}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

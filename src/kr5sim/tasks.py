@@ -78,7 +78,7 @@ def load_path(spec: str, speed: float | None = None, accel: float | None = None)
     """`line`, `circle` (the paper's) or a TOML task file; `speed`/`accel` override the task's."""
     if spec in BUILTIN:
         build = paper_line if spec == "line" else paper_circle
-        return build(DEFAULT_SPEED if speed is None else speed, accel)
+        return build(DEFAULT_SPEED if speed is None else speed, accel or None)
     file = FilePath(spec)
     if not file.is_file():
         raise InputError(f"--path {spec!r}: not 'line', 'circle' or an existing TOML task file")
@@ -93,10 +93,10 @@ def load_path(spec: str, speed: float | None = None, accel: float | None = None)
 
 
 def retime(path: Path, speed: float | None = None, accel: float | None = None) -> Path:
-    """The same path with every segment's speed and/or acceleration replaced."""
+    """The same path with every segment's speed and/or acceleration replaced (accel 0: constant speed)."""
     n = len(path.segments)
     speeds = path.speeds if speed is None else np.full(n, speed)
-    accels = path.accels if accel is None else np.full(n, accel)
+    accels = path.accels if accel is None else (None if accel == 0 else np.full(n, accel))
     return Path(path.segments, speeds, accels, path.name)
 
 
