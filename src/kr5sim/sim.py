@@ -460,6 +460,7 @@ def summarize(
         "wall_time_s": wall,
         "realtime_factor": float(sim_time / wall) if wall > 0 else float("inf"),
         "stopped": problem,
+        "mujoco_warnings": sim.warnings(),
     }
 
 
