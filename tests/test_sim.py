@@ -8,6 +8,7 @@ the paper's line at 0.25 m/s (1 m/s^2 ramps), analytic first3, pd-id, linear int
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import mujoco
@@ -102,7 +103,7 @@ def test_log_is_consistent_with_mujoco_kinematics() -> None:
 
 
 def test_infeasible_run_stops_and_keeps_its_log(tmp_path: Path) -> None:
-    """The circle at 4 m/s (5 m/s^2 ramps) needs more than 154 deg/s on A2: the run stops naming the
+    """The circle at 4 m/s (5 m/s^2 ramps) needs more than 154 deg/s on A1-A3: the run stops naming the
     joint, and the log up to there is written."""
     with pytest.raises(SimulationError, match=r"infeasible: joint A[1-3] moves at \d+ deg/s") as err:
         run("circle", speed=4.0, accel=5.0, rate=50, log_path=tmp_path / "fast")
@@ -153,7 +154,7 @@ def test_run_cli_default_json_and_errors(tmp_path: Path, capsys: pytest.CaptureF
     log = tmp_path / "fast"
     code = main(["run", "--path", "circle", "--speed", "4", "--accel", "5", "--log", str(log)])
     err = capsys.readouterr().err
-    assert code == 2 and "infeasible: joint A2" in err and "log so far" in err
+    assert code == 2 and re.search(r"infeasible: joint A[1-3] moves at", err) and "log so far" in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fast.csv", "fast.json", "fast.npz"]
     assert main(["run", "--servo", "stiff"]) == 2
     assert "invalid choice: 'stiff'" in capsys.readouterr().err

@@ -8,13 +8,14 @@ import math
 import os
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any, NoReturn
 
 import numpy as np
 
 from kr5sim import paper, sim
 from kr5sim.errors import InputError, Kr5simError, UnreachableError
-from kr5sim.export import plan_json, plan_text, write_plan
+from kr5sim.export import check_plan_target, plan_json, plan_text, write_plan
 from kr5sim.ik import BRANCH_LABELS, IKResult
 from kr5sim.paths import sample
 from kr5sim.planners import PLANNERS, plan
@@ -128,7 +129,10 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--path", default="line", metavar="line|circle|FILE", help="the path (default line)")
     pl.add_argument("--planner", default="analytic", choices=PLANNERS, help="default analytic")
     pl.add_argument(
-        "--criterion", default="all", choices=CRITERIA, help="branch selection for analytic (default all)"
+        "--criterion",
+        default="all",
+        choices=CRITERIA,
+        help="branch selection for analytic; the Jacobian planners' start branch (default all)",
     )
     when = pl.add_mutually_exclusive_group()
     when.add_argument("--steps", type=positive_int, metavar="N", help="N equal steps (default 100)")
@@ -315,6 +319,8 @@ def _cmd_ik(args: argparse.Namespace) -> str:
 
 
 def _cmd_plan(args: argparse.Namespace) -> str:
+    if args.out:
+        check_plan_target(args.out)
     path = load_path(args.path, args.speed, args.accel)
     steps = args.steps if args.steps is not None or args.rate is not None else 100
     samples = sample(path, steps=steps, rate=args.rate)
@@ -355,6 +361,8 @@ def _cmd_run(args: argparse.Namespace) -> str:
 
 
 def _cmd_paper(args: argparse.Namespace) -> str:
+    if Path(args.out).exists() and not Path(args.out).is_dir():
+        raise InputError(f"--out {args.out}: exists and is not a folder")
     result = paper.run(repeats=args.repeats)
     written = paper.write_report(result, args.out)
     files = ", ".join(str(p) for p in written)
@@ -391,6 +399,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     except Kr5simError as exc:
         print(f"kr5sim {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a file or folder that cannot be written
+        where = f" {exc.filename}" if exc.filename else ""
+        print(f"kr5sim {args.command}: error: cannot write{where}: {exc.strerror or exc}", file=sys.stderr)
         return 2
     return 0
 

@@ -91,14 +91,23 @@ def plan_json(plan: Plan, path_name: str) -> str:
     )
 
 
-def write_plan(plan: Plan, target: str | Path, path_name: str) -> Path:
-    """Write the plan to `target`; the format follows the suffix (.csv, .json or .npz)."""
+def check_plan_target(target: str | Path) -> Path:
+    """The output file, if its suffix names a format and it is not a folder (checked before planning)."""
     target = Path(target)
     suffix = target.suffix.lower()
     if suffix not in FORMATS:
         raise InputError(
             f"--out {target}: unknown format {suffix or '(none)'!r}; use one of {', '.join(FORMATS)}"
         )
+    if target.is_dir():
+        raise InputError(f"--out {target}: is a folder; give a file name ending in {', '.join(FORMATS)}")
+    return target
+
+
+def write_plan(plan: Plan, target: str | Path, path_name: str) -> Path:
+    """Write the plan to `target`; the format follows the suffix (.csv, .json or .npz)."""
+    target = check_plan_target(target)
+    suffix = target.suffix.lower()
     if suffix == ".json":
         return write_text(target, plan_json(plan, path_name) + "\n")
     if suffix == ".csv":

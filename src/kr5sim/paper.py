@@ -230,7 +230,7 @@ def tables_text(report: dict[str, Any]) -> str:
 
 
 def _differences(report: dict[str, Any]) -> list[str]:
-    """Where our numbers differ from the paper's, and why: built from the measured values."""
+    """Where our numbers differ from the paper's, and why: every claim is decided by the measured values."""
     t3 = {row["steps"]: row for row in report["table3"]}
     line = [t3[n]["line"]["error_final_mm"] for n in PAPER_TABLE3]
     circle = [t3[n]["circle"]["error_final_mm"] for n in PAPER_TABLE3]
@@ -242,27 +242,40 @@ def _differences(report: dict[str, Any]) -> list[str]:
     start = report["setup"]["jacobian_start_branch"]["line"]
     by_start = report["setup"]["line_100_error_mm_by_start_branch"]
     t4_all = [e[key] for e in report["table4"] for key in ("line_s", "circle_s")]
-    return [
-        f"- **Circle errors agree** with the paper's to within "
-        f"{max(abs(c / v[2] - 1) for c, v in zip(circle, PAPER_TABLE3.values(), strict=True)) * 100:.0f}%"
-        f" ({circle[0]:.2f} mm against 19.42 mm at 100 steps), which suggests the same arm and circle.",
-        f"- **Line errors are smaller** ({line[0]:.2f} mm against {paper_line_err[0]} mm at 100 steps) and"
-        " fall exactly as 1/N, as the first-order error of an open-loop Euler step must: error x steps"
-        f" is {min(ours_scaled):.0f}-{max(ours_scaled):.0f} mm here, {min(paper_scaled):.0f}-"
+    circle_dev = max(abs(c / v[2] - 1) for c, v in zip(circle, PAPER_TABLE3.values(), strict=True))
+    one_over_n = max(ours_scaled) / min(ours_scaled) < 1.02
+    at_end = all(
+        row[name]["error_final_mm"] >= 0.999 * row[name]["error_max_mm"]
+        for row in report["table3"]
+        for name in ("line", "circle")
+    )
+    analytic = max(report["analytic_error_mm"].values())
+    out = [
+        f"- **Circle errors {'agree with' if circle_dev <= 0.1 else 'differ from'}** the paper's: by at most"
+        f" {circle_dev * 100:.0f}% ({circle[0]:.2f} mm against {PAPER_TABLE3[100][2]} mm at 100 steps).",
+        f"- **Line errors are {'smaller' if line[0] < paper_line_err[0] else 'larger'}** ({line[0]:.2f} mm"
+        f" against {paper_line_err[0]} mm at 100 steps) and"
+        + (" fall as 1/N" if one_over_n else " do not fall exactly as 1/N")
+        + " (the first-order error of an open-loop Euler step falls as 1/N): error x steps is"
+        f" {min(ours_scaled):.0f}-{max(ours_scaled):.0f} mm here, {min(paper_scaled):.0f}-"
         f"{max(paper_scaled):.0f} mm in the paper's line column. The open-loop error depends on the start"
-        f" configuration: we start on `{start}`, the branch nearest the home pose; the line's other"
+        f" configuration: we start on `{start}`, the branch nearest the home pose; the line's usable"
         f" branches give {min(by_start.values()):.2f}-{max(by_start.values()):.2f} mm at 100 steps. The"
         " paper does not state its start configuration, so we cannot tell whether that is the cause.",
-        "- **The error is largest at the end of the path** for both paths: the open loop never"
-        " corrects it, so the final and the maximum error coincide.",
+        "- **The open-loop error is "
+        + ("largest at the end of the path** in every run: the final and the maximum error coincide."
+           if at_end else "not always largest at the end**: see the final and maximum columns.")
+        + " The paper reports one error per run; we take it to be the final one.",
         f"- **Times are {min(speedups):.0f}-{max(speedups):.0f}x (Table 3) and {min(t4):.0f}-{max(t4):.0f}x"
         " (Table 4) shorter**: the paper ran MATLAB on an i7-3770 (2012); we time numpy code on one"
         " core here, IK batched over all samples. Speed-ups depend on the machine. The four criteria"
-        f" cost about the same here ({min(t4_all) * 1e3:.2f}-{max(t4_all) * 1e3:.2f} ms), as in the paper"
-        " (4.32-4.47 s).",
-        "- **The analytic error agrees**: it is rounding only (the closed form is exact), of the same"
-        " order as the paper's 1e-13 mm.",
-    ]
+        f" take {min(t4_all) * 1e3:.2f}-{max(t4_all) * 1e3:.2f} ms here (the paper: 4.32-4.47 s).",
+        f"- **The analytic error is {analytic:.1e} mm**, "
+        + (f"of the same order as the paper's {PAPER_ANALYTIC_ERROR_MM:.0e} mm: rounding only."
+           if analytic < 10 * PAPER_ANALYTIC_ERROR_MM
+           else f"above the paper's {PAPER_ANALYTIC_ERROR_MM:.0e} mm.")
+    ]  # fmt: skip
+    return out
 
 
 def report_markdown(result: PaperResult, figure: str | None = FIGURE) -> str:
@@ -325,8 +338,8 @@ def plot_figure5(result: PaperResult, target: str | Path) -> Path:
         ana = result.plans[(name, "analytic-all", ANALYTIC_STEPS)]
         ax = axes[0, col]
         ax.semilogy(np.maximum(ana.pos_error * 1e3, floor), color="tab:green")
-        ax.set_title(f"({'ac'[col]}) {name}, analytic IK ({ANALYTIC_STEPS} steps)")
-        ax.set_ylim(floor / 10, 1e-9)
+        ax.set_title(f"({'ac'[col]}) {name}, analytic IK ({ANALYTIC_STEPS} steps; exact 0 drawn at 1e-16)")
+        ax.set_ylim(floor / 10, max(1e-9, 10 * float(ana.pos_error.max()) * 1e3))
         ax = axes[1, col]
         for steps in PAPER_TABLE3:
             jac = result.plans[(name, "jacobian", steps)]

@@ -27,6 +27,7 @@ from kr5sim.rotations import as_array, make_pose, matrix_to_rotvec, rotation_ang
 Array = NDArray[np.float64]
 
 LENGTH_TOL = 1e-9  # [m] shorter than this is a zero-length line
+MAX_SAMPLES = 1_000_000  # more samples than this is a mistake (a 1 kHz clock for 16 minutes)
 ON_CIRCLE_TOL = 1e-6  # [m] how far the start point may be off the circle (or its plane)
 
 
@@ -109,6 +110,10 @@ class Circle:
         radius, sweep = float(self.radius), float(self.sweep)
         if not np.isfinite(radius) or radius <= 0:
             raise InputError(f"circle radius must be > 0 m, got {radius}")
+        if radius < 10 * ON_CIRCLE_TOL:
+            raise InputError(
+                f"circle radius {radius} m is below {10 * ON_CIRCLE_TOL:g} m, too small to trace"
+            )
         if not np.isfinite(sweep) or sweep == 0:
             raise InputError(f"circle sweep must be a non-zero finite angle, got {sweep} rad")
         if np.linalg.norm(normal) < 1e-12:
@@ -338,6 +343,7 @@ def sample(path: Path, steps: int | None = None, rate: float | None = None) -> S
     if steps is not None:
         if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 1:
             raise InputError(f"steps must be a whole number >= 1, got {steps!r}")
+        _check_count(steps + 1, "steps")
         s = path.length * np.arange(steps + 1) / steps
         t = path.time_at(s)
         _, speed = path.timing(t)
@@ -346,11 +352,19 @@ def sample(path: Path, steps: int | None = None, rate: float | None = None) -> S
         if not np.isfinite(rate) or rate <= 0:
             raise InputError(f"rate must be > 0 Hz, got {rate}")
         count = int(np.ceil(path.duration * rate - 1e-9))
+        _check_count(count + 1, f"{rate:g} Hz over {path.duration:.4g} s")
         t = np.arange(count + 1) / rate
         s, speed = path.timing(t)
     poses, tangent, angular, seg = path.evaluate(s)
     velocity = np.concatenate([angular, tangent], axis=-1) * speed[:, None]
     return Samples(t=t, s=s, pose=poses, velocity=velocity, segment=seg)
+
+
+def _check_count(count: int, what: str) -> None:
+    if count > MAX_SAMPLES:
+        raise InputError(
+            f"{what} makes {count:,} samples, more than {MAX_SAMPLES:,}: lower the rate or the steps"
+        )
 
 
 def line(

@@ -109,25 +109,31 @@ class BranchPath:
     singular: NDArray[np.bool_]
 
 
+TABLE_BLOCK = 4096  # samples per block of the successor table (about 10 kB of work arrays per sample)
+
+
 def _best_successors(
     base: Array, usable: NDArray[np.bool_], turns: NDArray[np.intp], factors: Array | None
-) -> tuple[NDArray[np.int_], Array]:
-    """For every sample k >= 1 and branch i at k - 1, the branch j the criterion picks at k.
+) -> NDArray[np.int_]:
+    """For every sample k >= 1 and branch i at k - 1, the branch j the criterion picks at k: (N - 1, 8).
 
     Multi-turn joints move by their wrapped change (the nearest equivalent), limits ignored: the
-    caller checks the limits of the branch it takes. Returns j (N - 1, 8), -1 where no branch is
-    usable, and the multi-turn joints' changes (N - 1, 8, 8, len(turns)) [rad] for every i -> j.
+    caller checks the limits of the branch it takes. -1 where no branch is usable. Computed in
+    blocks of samples, so long paths need little memory.
     """
-    d = base[1:, None, :, :] - base[:-1, :, None, :]  # (N - 1, from i, to j, 6)
-    d[..., turns] = wrap_angle(d[..., turns])
-    sq = d * d
-    cost = np.abs(d).max(axis=-1) if factors is None else sq @ factors
-    cost = np.where(usable[1:, None, :], cost, np.inf)  # also masks NaN (absent branches)
-    best = cost.min(axis=-1, keepdims=True)
-    tied = cost <= best + 1e-12
-    out: NDArray[np.int_] = np.argmin(np.where(tied, sq.sum(axis=-1), np.inf), axis=-1)
-    out[np.isinf(best[..., 0])] = -1
-    return out, d[..., turns]
+    out = np.empty((len(base) - 1, 8), dtype=np.int_)
+    for lo in range(0, len(base) - 1, TABLE_BLOCK):
+        hi = min(lo + TABLE_BLOCK, len(base) - 1)
+        d = base[lo + 1 : hi + 1, None, :, :] - base[lo:hi, :, None, :]  # (block, from i, to j, 6)
+        d[..., turns] = wrap_angle(d[..., turns])
+        sq = d * d
+        cost = np.abs(d).max(axis=-1) if factors is None else sq @ factors
+        cost = np.where(usable[lo + 1 : hi + 1, None, :], cost, np.inf)  # also masks NaN (absent branches)
+        best = cost.min(axis=-1, keepdims=True)
+        tied = cost <= best + 1e-12
+        out[lo:hi] = np.argmin(np.where(tied, sq.sum(axis=-1), np.inf), axis=-1)
+        out[lo:hi][np.isinf(best[..., 0])] = -1
+    return out
 
 
 def follow_branches(
@@ -165,8 +171,7 @@ def follow_branches(
     undefined = np.asarray((res.wrist_singular | res.shoulder_singular).any(axis=-1))
     n = len(base)
     if n > 1:
-        successor, turn_step = _best_successors(base, single_ok, turns, factors)
-        next_slot = successor.tolist()
+        next_slot = _best_successors(base, single_ok, turns, factors).tolist()
 
     def exact_step(k: int, prev: Array) -> tuple[int, Array]:
         if undefined[k]:  # angles may be undefined here: solve again holding prev
@@ -205,9 +210,10 @@ def follow_branches(
                 end += 1
             # ... then put the multi-turn joints on the equivalents nearest step to step
             steps, taken = np.arange(k, end), np.array(run)
-            turned = q_out[k - 1, turns] + np.cumsum(turn_step[steps - 1, taken[:-1], taken[1:]], axis=0)
             rows = base[steps, taken[1:]]
             on_base = rows[:, turns]
+            moves = wrap_angle(np.diff(base[np.arange(k - 1, end), taken][:, turns], axis=0))
+            turned = q_out[k - 1, turns] + np.cumsum(moves, axis=0)
             turned = on_base + TWO_PI * np.round((turned - on_base) / TWO_PI)
             outside = ~((turned >= lo_t) & (turned <= hi_t)).all(axis=-1)
             m = int(np.argmax(outside)) if outside.any() else len(steps)

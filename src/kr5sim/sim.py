@@ -36,6 +36,7 @@ import math
 import sys
 import time
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -64,7 +65,7 @@ RATE_RANGE = (10.0, 50.0)  # [Hz] the paper's controller update rates; others ru
 SETTLE_S = 0.5  # [s] simulated after the last tick, holding the final target
 MAX_ERROR_MM = 100.0  # a run whose end-effector strays this far from the path has diverged
 SPEED_TOLERANCE = 1.1  # a joint faster than this times the KR5's maximum speed is infeasible
-CHUNK_S = 0.5  # [s] simulated per rollout call (checks and progress between chunks)
+CHUNK_S = 1.0  # [s] simulated per rollout call (checks and progress between chunks)
 LOG_FIELDS = (
     "t", "tick", "q_cmd", "ctrl", "q", "qdot", "force", "ee_pos", "ee_quat",
     "desired_pos", "desired_quat", "pos_err_mm", "ori_err_deg", "planner_err_mm",
@@ -148,6 +149,18 @@ class SimLog:
         return "\n".join(lines) + "\n"
 
 
+@lru_cache(maxsize=16)
+def _compiled_scene(tool_offset: float, gravcomp: bool) -> mujoco.MjModel:
+    """The compiled scene for a tool offset, with or without MuJoCo's gravity compensation.
+
+    Compiling takes ~20 ms, so runs share it; nothing changes the model after this.
+    """
+    model = load_mjmodel(tool_offset=tool_offset)
+    if not gravcomp:
+        model.body_gravcomp[:] = 0.0
+    return model
+
+
 class Servo:
     """The MuJoCo scene with its servos set up for one mode."""
 
@@ -155,9 +168,8 @@ class Servo:
         if servo not in SERVOS:
             raise InputError(f"unknown servo mode {servo!r}; choose one of {', '.join(SERVOS)}")
         self.servo = servo
-        self.model = load_mjmodel(tool_offset=tool_offset)
-        if servo != "pd-ff-g":  # gravity is then either not compensated or in the inverse dynamics
-            self.model.body_gravcomp[:] = 0.0
+        # without pd-ff-g gravity is either not compensated or in the inverse dynamics
+        self.model = _compiled_scene(float(tool_offset), servo == "pd-ff-g")
         self.data = mujoco.MjData(self.model)
         self.kp = self.model.actuator_gainprm[:, 0].copy()
         self.kv = -self.model.actuator_biasprm[:, 2].copy()
@@ -263,6 +275,7 @@ def simulate(
     if servo == "pd-id":
         ctrl = ctrl + feedforward_torque(sim, planned.q, rate, t, interp) / sim.kp
     state = sim.reset(planned.q[0])
+    desired = _desired(path, t)
     qpos, qvel = np.empty((nstep, 6)), np.empty((nstep, 6))
     sensors = np.empty((nstep, sim.model.nsensordata))
     chunk = max(1, round(CHUNK_S / dt))
@@ -280,7 +293,7 @@ def simulate(
         state = states[-1]
         done = stop
         problem = _check_chunk(
-            sim, planned, path, t, qpos, qvel, sensors, start, stop, max_error_mm, speed_tolerance
+            sim, planned, desired, t, qpos, qvel, sensors, start, stop, max_error_mm, speed_tolerance
         )
         if problem:
             break
@@ -290,7 +303,7 @@ def simulate(
     if progress and wall > 1.0:
         print(file=sys.stderr)
     keep = np.arange(0, done, decimation)
-    log = _make_log(sim, planned, path, t, tick, q_cmd, ctrl, qpos, qvel, sensors, keep, rate)
+    log = _make_log(sim, planned, desired, t, tick, q_cmd, ctrl, qpos, qvel, sensors, keep)
     summary = summarize(log, sim, planned, path, rate, servo, interp, wall, t[done - 1] + dt, problem)
     log = SimLog(**{**log.__dict__, "summary": summary})
     if log_path is not None:
@@ -338,7 +351,7 @@ def _desired(path: CartesianPath, t: Array) -> Array:
 def _check_chunk(
     sim: Servo,
     planned: Plan,
-    path: CartesianPath,
+    desired: Array,
     t: Array,
     qpos: Array,
     qvel: Array,
@@ -357,10 +370,7 @@ def _check_chunk(
     warnings = sim.warnings()
     if warnings:
         return f"diverged: MuJoCo warnings by t = {t[stop - 1]:.3f} s: {', '.join(warnings)}"
-    err = (
-        np.linalg.norm(sensors[start:stop, sim.sensor_pos] - _desired(path, t[start:stop])[:, :3, 3], axis=1)
-        * 1e3
-    )
+    err = np.linalg.norm(sensors[start:stop, sim.sensor_pos] - desired[start:stop, :3, 3], axis=1) * 1e3
     if err.max() > max_error_mm:
         k = start + int(np.argmax(err > max_error_mm))
         return (
@@ -369,12 +379,13 @@ def _check_chunk(
         )
     if speed_tolerance is not None:
         ratio = np.abs(qvel[start:stop]) / planned.max_speed
-        if ratio.max() > speed_tolerance:
-            row, joint = np.unravel_index(np.argmax(ratio), ratio.shape)
+        if ratio.max() > speed_tolerance:  # report the first step over the limit, and its fastest joint
+            row = int(np.argmax((ratio > speed_tolerance).any(axis=1)))
+            joint = int(np.argmax(ratio[row]))
             fastest = np.degrees(abs(qvel[start + row, joint]))
             return (
                 f"infeasible: joint A{joint + 1} moves at {fastest:.0f} deg/s at "
-                f"t = {t[start + row]:.3f} s, {ratio.max():.2f}x the KR5's maximum "
+                f"t = {t[start + row]:.3f} s, {ratio[row, joint]:.2f}x the KR5's maximum "
                 f"{np.degrees(planned.max_speed[joint]):.0f} deg/s; slow the path down (--speed)"
             )
     return None
@@ -383,7 +394,7 @@ def _check_chunk(
 def _make_log(
     sim: Servo,
     planned: Plan,
-    path: CartesianPath,
+    desired_all: Array,
     t: Array,
     tick: NDArray[np.int_],
     q_cmd: Array,
@@ -392,9 +403,8 @@ def _make_log(
     qvel: Array,
     sensors: Array,
     keep: NDArray[np.int_],
-    rate: float,
 ) -> SimLog:
-    desired = _desired(path, t[keep])
+    desired = desired_all[keep]
     ee_pos = sensors[keep][:, sim.sensor_pos]
     ee_quat = sensors[keep][:, sim.sensor_quat]
     first_of_tick = np.ones(len(t), dtype=bool)
