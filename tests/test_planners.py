@@ -101,7 +101,9 @@ def test_singular_start_stops_eq14_but_not_clik() -> None:
     end = start.copy()
     end[:3, 3] += [0.0, 0.1, -0.05]
     samples = sample(Path((Line(start, end),), np.array([0.1])), steps=50)
-    with pytest.raises(PlanningError, match=r"path sample 1: the Jacobian is singular") as err:
+    with pytest.raises(
+        PlanningError, match=r"path sample 1: the Jacobian at sample 0's angles .* is singular"
+    ) as err:
         plan(robot, samples, "jacobian", q_start=q0)
     assert err.value.index == 1
     p = plan(robot, samples, "clik", q_start=q0)
@@ -115,7 +117,9 @@ def test_unreachable_sample_stops_planning_with_index_and_pose() -> None:
     start, end = (pose_from_vector([x, 0.0, 1.0, 0.0, 0.0, np.pi]) for x in (1.0, 1.8))
     samples = sample(Path((Line(start, end),), np.array([0.25])), steps=40)
     with pytest.raises(
-        UnreachableError, match=r"path sample \d+ \(position \(1\.[0-9]+, 0\.0000, 1\.0000\) m\)"
+        UnreachableError,
+        match=r"path sample \d+ \(position \(1\.[0-9]+, 0\.0000, 1\.0000\) m, "
+        r"ZYZ \(0\.00, 0\.00, 180\.00\) deg\)",
     ):
         plan(KR5(), samples, "analytic")
 

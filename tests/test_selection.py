@@ -91,7 +91,8 @@ def test_unreachable_sample_names_its_index() -> None:
     poses = np.stack([pose_from_vector([x, 0, 1.0, 0, 0, np.pi]) for x in xs])
     with pytest.raises(
         UnreachableError,
-        match=r"path sample 1[0-9] \(position \(1\.[0-9]+, 0\.0+, 1\.0+\) m\) is unreachable: "
+        match=r"path sample 1[0-9] \(position \(1\.[0-9]+, 0\.0+, 1\.0+\) m, ZYZ \([-0-9., ]+\) deg\) "
+        "is unreachable: "
         "outside the reachable shell",
     ) as err:
         robot.follow(poses)

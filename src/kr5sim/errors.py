@@ -27,7 +27,7 @@ class UnreachableError(Kr5simError):
         self.reason, self.index, self.pose = reason, index, pose
         where = "pose" if index is None else f"path sample {index}"
         if index is not None and pose is not None:
-            where += f" (position {_position_text(pose)} m)"
+            where += f" ({_pose_text(pose)})"
         super().__init__(f"{where} is unreachable: {reason}")
 
 
@@ -43,8 +43,14 @@ class PlanningError(Kr5simError):
         super().__init__(f"path sample {index}: {message}")
 
 
-def _position_text(pose: object) -> str:
+def _pose_text(pose: object) -> str:
+    """'position (x, y, z) m, ZYZ (phi, theta, psi) deg' of a (4, 4) pose, or '?'."""
+    from kr5sim.rotations import pose_to_vector  # rotations imports this module
+
     try:
-        return "(" + ", ".join(f"{float(pose[i][3]):.4f}" for i in range(3)) + ")"  # type: ignore[index]
-    except (TypeError, IndexError, ValueError):
+        vec = pose_to_vector(pose)  # type: ignore[arg-type]
+    except (Kr5simError, TypeError, ValueError):
         return "?"
+    xyz = ", ".join(f"{v:.4f}" for v in vec[:3])
+    zyz = ", ".join(f"{v:.2f}" for v in vec[3:] * 180.0 / 3.141592653589793)
+    return f"position ({xyz}) m, ZYZ ({zyz}) deg"

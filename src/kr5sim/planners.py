@@ -21,6 +21,7 @@ the FK of its joint targets against the desired pose.
 
 from __future__ import annotations
 
+import inspect
 import math
 import time
 from collections.abc import Sequence
@@ -127,15 +128,24 @@ def plan(
 ) -> Plan:
     """Run one of `PLANNERS` on the samples; `options` go to it (see the plan_* functions)."""
     if planner == "analytic":
+        _check_options(planner, plan_analytic, options)
         return plan_analytic(robot, samples, criterion, q_start, **options)
     if planner not in PLANNERS:
         raise InputError(f"unknown planner {planner!r}; choose one of {', '.join(PLANNERS)}")
     start = start_configuration(robot, samples, criterion, q_start)
-    if planner == "jacobian":
-        return plan_jacobian(robot, samples, start, **options)
-    if planner == "pinv":
-        return plan_pinv(robot, samples, start, **options)
-    return plan_clik(robot, samples, start, **options)
+    run = {"jacobian": plan_jacobian, "pinv": plan_pinv, "clik": plan_clik}[planner]
+    _check_options(planner, run, options)
+    return run(robot, samples, start, **options)
+
+
+def _check_options(planner: str, fn: Any, options: dict[str, Any]) -> None:
+    """InputError naming an option the planner does not take."""
+    fixed = ("robot", "samples", "q_start", "criterion")
+    taken = [p for p in inspect.signature(fn).parameters if p not in fixed]
+    unknown = sorted(set(options) - set(taken))
+    if unknown:
+        offer = ", ".join(taken) or "none"
+        raise InputError(f"planner {planner!r} takes no option {unknown[0]!r} (its options: {offer})")
 
 
 def start_configuration(
@@ -171,14 +181,15 @@ def _increments(samples: Samples) -> Array:
 
 def _singular_jacobian(q: Sequence[float], k: int) -> PlanningError:
     return PlanningError(
-        f"the Jacobian is singular at q = {np.round(np.degrees(q), 2).tolist()} deg, so eq. 14 cannot "
-        "be solved there; plan with --planner clik (damped least squares) or analytic",
+        f"the Jacobian at sample {k - 1}'s angles q = {np.round(np.degrees(q), 2).tolist()} deg is singular"
+        f" or so near it that eq. 14 asks for more than {MAX_STEP:.2f} rad on a joint in one step; plan"
+        " with --planner clik (damped least squares) or analytic",
         k,
     )
 
 
 def plan_jacobian(robot: KR5, samples: Samples, q_start: ArrayLike) -> Plan:
-    """The paper's eq. 14, open loop from `q_start` (N, 6) [rad].
+    """The paper's eq. 14, open loop from `q_start` (6,) [rad].
 
     J^-1 dx is solved by block elimination on the wrist partition (`solve_jacobian_one`): the same
     dq as the 6x6 solve, in plain floats.
@@ -190,7 +201,7 @@ def plan_jacobian(robot: KR5, samples: Samples, q_start: ArrayLike) -> Plan:
     for k in range(1, len(samples)):
         prev = q[-1]
         dq = solve_jacobian_one(prev, dx[k - 1], dh)
-        if dq is None or max(map(abs, dq)) >= MAX_STEP:
+        if dq is None or not all(abs(v) < MAX_STEP for v in dq):  # also catches NaN
             raise _singular_jacobian(prev, k)
         q.append([a + b for a, b in zip(prev, dq, strict=True)])
     elapsed = time.perf_counter() - tic

@@ -125,11 +125,12 @@ class _Reader:
                 raise InputError(f"{self.where}: missing key {key!r}")
             return default
         value = self.table[key]
-        if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value):
-            raise InputError(f"{self.where}.{key}: must be a number, got {value!r}")
-        if positive and value <= 0:
+        number = _float(value)
+        if number is None:
+            raise InputError(f"{self.where}.{key}: must be a number, got {_short(value)} (finite, in range)")
+        if positive and number <= 0:
             raise InputError(f"{self.where}.{key}: must be > 0, got {value!r}")
-        return float(value)
+        return number
 
     def vector(self, key: str, size: int) -> np.ndarray:
         if key not in self.table:
@@ -137,17 +138,27 @@ class _Reader:
         return _numbers(self.table[key], size, f"{self.where}.{key}")
 
 
+def _float(value: Any) -> float | None:
+    """A TOML number as a finite float, or None (bools, strings, NaN, inf, integers beyond float)."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return None
+    try:
+        number = float(value)
+    except OverflowError:
+        return None
+    return number if np.isfinite(number) else None
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
 def _numbers(value: Any, size: int, where: str) -> np.ndarray:
-    if (
-        not isinstance(value, list)
-        or len(value) != size
-        or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
-    ):
-        raise InputError(f"{where}: must be a list of {size} numbers, got {value!r}")
-    arr = np.array(value, dtype=np.float64)
-    if not np.isfinite(arr).all():
-        raise InputError(f"{where}: contains NaN or inf: {value!r}")
-    return arr
+    numbers = [_float(v) for v in value] if isinstance(value, list) else []
+    if len(numbers) != size or any(v is None for v in numbers):
+        raise InputError(f"{where}: must be a list of {size} numbers, got {_short(value)} (finite, in range)")
+    return np.array(numbers, dtype=np.float64)
 
 
 def parse_task(data: dict[str, Any], where: str = "task") -> Path:
@@ -188,6 +199,7 @@ def parse_task(data: dict[str, Any], where: str = "task") -> Path:
         key = f"{where}.moves[{k}]"
         kind = move.get("type")
         if not isinstance(kind, str) or kind not in _MOVE_KEYS:
+            _Reader(move, key, set().union(*_MOVE_KEYS.values()))  # a misspelt key first ('tpye')
             raise InputError(f"{key}.type: must be 'line' or 'circle', got {kind!r}")
         m = _Reader(move, key, _MOVE_KEYS[kind])
         try:
