@@ -1,8 +1,9 @@
 """Benchmark the planners on the paper's jobs, against the paper's seconds and a plain numpy baseline.
 
-Run:  .venv/bin/python benchmarks/bench_planners.py [--repeat 200]
+Run:  .venv/bin/python benchmarks/bench_planners.py [--repeat 30]
 
-Jobs (the paper's Tables 3 and 4, b6 = 0, one thread, best of --repeat, time.perf_counter):
+Jobs (the paper's Tables 3 and 4, b6 = 0, one thread, time.perf_counter; kr5sim and its baseline
+get the same --repeat runs, the best kept):
 - analytic: the 100-step line and circle, IK + one branch per step (`KR5.follow`), per criterion.
   Baseline: the same rule written step by step (IK per pose, multi-turn equivalents, deviation cost,
   pick), as tests/test_selection.py's reference does.
@@ -75,7 +76,7 @@ def jacobian_numpy(robot, samples, q0):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=200)
+    parser.add_argument("--repeat", type=int, default=30)
     args = parser.parse_args()
     robot = KR5()
     paths = {"line": paper_line(), "circle": paper_circle()}
@@ -96,9 +97,7 @@ def main():
             if not np.allclose(fast, follow_step_by_step(robot, poses, criterion), atol=1e-9):
                 sys.exit(f"MISMATCH: baseline and follow disagree on {name}/{criterion}")
             t = best_of(lambda p=poses, c=criterion: robot.follow(p, criterion=c), args.repeat)
-            t0 = best_of(
-                lambda p=poses, c=criterion: follow_step_by_step(robot, p, c), max(args.repeat // 10, 3)
-            )
+            t0 = best_of(lambda p=poses, c=criterion: follow_step_by_step(robot, p, c), args.repeat)
             if name == "line":
                 worst_line = max(worst_line, t)
             print(
@@ -110,7 +109,7 @@ def main():
         f" (target < 2 ms: {'met' if worst_line < 2e-3 else 'MISSED'})"
     )
 
-    print(f"\nJacobian inverse, eq. 14 open loop (paper Table 3), best of {max(args.repeat // 10, 3)}:")
+    print(f"\nJacobian inverse, eq. 14 open loop (paper Table 3), best of {args.repeat}:")
     print(
         f"{'job':<24} {'kr5sim [ms]':>11} {'baseline [ms]':>13} {'ratio':>6} {'paper [s]':>9} {'speed-up':>9}"
         f" {'with diagnostics [ms]':>22}"
@@ -123,10 +122,10 @@ def main():
             fast = plan_jacobian(robot, samples, q0).q
             if not np.allclose(fast, jacobian_numpy(robot, samples, q0), atol=1e-9):
                 sys.exit(f"MISMATCH: baseline and plan_jacobian disagree on {name}/{steps}")
-            repeat = max(args.repeat // 10, 3)
+            repeat = args.repeat
             t = min(plan_jacobian(robot, samples, q0).elapsed_s for _ in range(repeat))  # joint angles only
             t_all = best_of(lambda s=samples, q=q0: plan_jacobian(robot, s, q), repeat)
-            t0 = best_of(lambda s=samples, q=q0: jacobian_numpy(robot, s, q), max(repeat // 4, 2))
+            t0 = best_of(lambda s=samples, q=q0: jacobian_numpy(robot, s, q), repeat)
             paper_s = PAPER_TABLE3[steps][1 + 2 * col]
             if steps == 800:
                 worst_800 = max(worst_800, t)

@@ -164,3 +164,22 @@ def test_analytic_plan_unwraps_multi_turn_joints_across_the_limit() -> None:
 def _rz(a: float) -> np.ndarray:
     c, s = np.cos(a), np.sin(a)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def test_joint_speeds_match_the_jacobian_of_the_path_velocity() -> None:
+    """The recorded joint speed of each step agrees with |J^-1 v| of the path's twist averaged over the
+    step's two ends (an independent estimate, second-order in the step)."""
+    robot = KR5()
+    p = plan(robot, sample(paper_circle(speed=0.5), rate=50), "analytic")
+    rates = np.linalg.solve(robot.jacobian(p.q[:-1]), p.samples.velocity[:-1, :, None])[..., 0]
+    expected = np.abs(rates[1:] + rates[:-1]) / 2
+    np.testing.assert_allclose(p.joint_speed[1:-1], expected, rtol=0.01, atol=1e-4)
+
+
+def test_path_speeds_must_match_the_segments() -> None:
+    """A speeds array of the wrong length names the segment count."""
+    from kr5sim.errors import InputError
+
+    start, end = (pose_from_vector([x, 0.0, 1.0, 0.0, 0.0, np.pi]) for x in (0.8, 0.9))
+    with pytest.raises(InputError, match=r"speeds must give 1 or 1 numbers \(one per segment\), got 2"):
+        Path((Line(start, end),), np.array([0.1, 0.2]))

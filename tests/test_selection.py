@@ -223,3 +223,18 @@ def test_criteria_tell_apart_on_a_path_built_for_it() -> None:
         path = robot.follow(poses, q_start, criterion)
         assert BRANCH_LABELS[path.slot[0]] == expected, criterion
         assert not path.branch_change.any(), criterion
+
+
+@pytest.mark.parametrize("criterion", ["all", "first3", "linf"])
+@pytest.mark.parametrize("case", ["crossing", "dwelling"])
+def test_fast_follow_equals_the_reference_through_a_wrist_singularity(criterion: str, case: str) -> None:
+    """theta5 crossing 0 (one sample exactly singular), or held at 0 while A4 and A6 turn: the
+    table-driven follow still equals the per-step rule, holding the undefined angles."""
+    robot = KR5(0.115)
+    t = np.linspace(0.0, 1.0, 41)[:, None]
+    q = robot.home + [0.1, -0.2, 0.3, 0.4, 0.0, 0.2] + t * [0.2, 0.1, -0.1, 0.3, 0.0, 0.5]
+    q[:, 4] = np.linspace(0.4, -0.4, 41) if case == "crossing" else 0.0
+    poses = robot.fk(q)
+    fast = robot.follow(poses, q_start=q[0], criterion=criterion)
+    np.testing.assert_allclose(fast.q, reference_follow(robot, poses, q[0], criterion), atol=1e-9)
+    np.testing.assert_allclose(robot.fk(fast.q), poses, atol=1e-9)

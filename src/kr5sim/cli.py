@@ -56,6 +56,21 @@ def _add_tool(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_q_start(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--q-start",
+        nargs=6,
+        type=finite_float,
+        metavar="DEG",
+        help="the configuration the arm starts from, six joint angles [deg]: the first sample's branch is "
+        "the one nearest it (default: nearest the home pose; eq. 9 for --criterion manipulability)",
+    )
+
+
+def _q_start(args: argparse.Namespace) -> np.ndarray | None:
+    return None if args.q_start is None else np.radians(args.q_start)
+
+
 def _add_six_numbers(
     p: argparse.ArgumentParser, dest: str, metavar: str, what: str, deg_help: str, json_help: str
 ) -> None:
@@ -147,6 +162,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="trapezoidal profile with this acceleration [m/s^2] (default: the task's, else constant speed)",
     )
     _add_tool(pl)
+    _add_q_start(pl)
     pl.add_argument("--json", action="store_true", help='print {"summary": {...}, "samples": {...}} as JSON')
     pl.add_argument("--out", metavar="FILE", help="write the plan per sample to FILE (.csv, .json or .npz)")
 
@@ -181,6 +197,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ru.add_argument("--servo", default=DEFAULT_SERVO, choices=SERVOS, help=f"default {DEFAULT_SERVO}")
     _add_tool(ru)
+    _add_q_start(ru)
     ru.add_argument("--log", metavar="PATH", help="write PATH.csv, PATH.npz and PATH.json (summary)")
     ru.add_argument("--decimation", type=positive_int, default=1, metavar="N", help="log every N-th step")
     ru.add_argument(
@@ -324,7 +341,7 @@ def _cmd_plan(args: argparse.Namespace) -> str:
     path = load_path(args.path, args.speed, args.accel)
     steps = args.steps if args.steps is not None or args.rate is not None else 100
     samples = sample(path, steps=steps, rate=args.rate)
-    result = plan(KR5(args.tool), samples, args.planner, args.criterion)
+    result = plan(KR5(args.tool), samples, args.planner, args.criterion, _q_start(args))
     if args.out:
         written = write_plan(result, args.out, path.name)
         if not args.json:
@@ -345,6 +362,7 @@ def _cmd_run(args: argparse.Namespace) -> str:
             interp=args.interp,
             servo=args.servo,
             tool_offset=args.tool,
+            q_start=_q_start(args),
             decimation=args.decimation,
             settle=args.settle,
             speed_tolerance=None if args.no_speed_check else sim.SPEED_TOLERANCE,

@@ -176,6 +176,18 @@ class Circle:
 Segment = Line | Circle
 
 
+def _per_segment(values: ArrayLike, n: int, name: str) -> Array:
+    """One number per segment (a single number is used for all)."""
+    try:
+        arr = np.asarray(values, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be numbers, one per segment, got {values!r}") from None
+    if arr.ndim > 1 or arr.size not in (1, n):
+        raise InputError(f"{name} must give 1 or {n} numbers (one per segment), got {arr.size}")
+    out: Array = np.broadcast_to(arr.reshape(-1), (n,)).copy()
+    return out
+
+
 @dataclass(frozen=True)
 class Path:
     """Segments travelled one after the other; each must start where the previous one ends.
@@ -196,12 +208,12 @@ class Path:
         if not self.segments:
             raise InputError("a path needs at least one line or circle")
         n = len(self.segments)
-        speeds = np.broadcast_to(np.asarray(self.speeds, dtype=np.float64), (n,)).copy()
+        speeds = _per_segment(self.speeds, n, "speeds")
         if not (np.isfinite(speeds).all() and (speeds > 0).all()):
             raise InputError(f"Cartesian speed must be > 0 m/s, got {speeds.tolist()}")
         object.__setattr__(self, "speeds", speeds)
         if self.accels is not None:
-            accels = np.broadcast_to(np.asarray(self.accels, dtype=np.float64), (n,)).copy()
+            accels = _per_segment(self.accels, n, "accels")
             if not (np.isfinite(accels).all() and (accels > 0).all()):
                 raise InputError(f"Cartesian acceleration must be > 0 m/s^2, got {accels.tolist()}")
             object.__setattr__(self, "accels", accels)

@@ -151,12 +151,10 @@ def _check_options(planner: str, fn: Any, options: dict[str, Any]) -> None:
 def start_configuration(
     robot: KR5, samples: Samples, criterion: str = "all", q_start: ArrayLike | None = None
 ) -> Array:
-    """The Jacobian planners' start: `q_start` if given (it should reach the first pose), else the
-    analytic branch at the first sample that `criterion` picks from `home` (eq. 9 for manipulability)."""
-    if q_start is not None:
-        given: Array = as_array(q_start, (6,), "q_start").copy()
-        return given
-    first: Array = robot.follow(samples.pose[:1], None, criterion).q[0].copy()
+    """The Jacobian planners' start: the analytic branch at the first sample that `criterion` picks
+    from `q_start` (default `home`; eq. 9 for manipulability), so that the start is on the path."""
+    start = None if q_start is None else as_array(q_start, (6,), "q_start")
+    first: Array = robot.follow(samples.pose[:1], start, criterion).q[0].copy()
     return first
 
 
@@ -194,10 +192,10 @@ def plan_jacobian(robot: KR5, samples: Samples, q_start: ArrayLike) -> Plan:
     J^-1 dx is solved by block elimination on the wrist partition (`solve_jacobian_one`): the same
     dq as the 6x6 solve, in plain floats.
     """
+    tic = time.perf_counter()
     q = [as_array(q_start, (6,), "q_start").tolist()]
     dx = _increments(samples).tolist()
     dh = robot.dh_floats
-    tic = time.perf_counter()
     for k in range(1, len(samples)):
         prev = q[-1]
         dq = solve_jacobian_one(prev, dx[k - 1], dh)
@@ -225,11 +223,11 @@ def plan_pinv(
     rows = slice(3, 6) if task == "position" else slice(0, 6)
     lo, hi = robot.joint_limits[:, 0], robot.joint_limits[:, 1]
     mid, half = (lo + hi) / 2, (hi - lo) / 2
+    tic = time.perf_counter()
     dx = _increments(samples)
     q = np.empty((len(samples), 6))
     q[0] = as_array(q_start, (6,), "q_start")
     dh = robot.dh_floats
-    tic = time.perf_counter()
     for k in range(1, len(samples)):
         _, full = _pose_and_jacobian(q[k - 1], dh)
         jac = full[rows]

@@ -498,6 +498,7 @@ def run(
     interp: str = "linear",
     servo: str = DEFAULT_SERVO,
     tool_offset: float = 0.0,
+    q_start: Array | None = None,
     **options: Any,
 ) -> SimLog:
     """Plan `path` at `rate` and simulate it: the defaults are `kr5sim run` with no options (the paper's
@@ -509,6 +510,7 @@ def run(
             long (for a constant profile exactly; a trapezoid adds speed / accel).
         accel: [m/s^2] trapezoidal profile; 0 is the constant speed; None keeps a task file's or
             `Path`'s profile and gives the built-in paths `DEFAULT_ACCEL`.
+        q_start: the configuration the arm starts from [rad] (see `planners.plan`).
         options: go to `simulate` (decimation, settle, max_error_mm, speed_tolerance, log_path, progress).
     """
     base = load_path(path) if isinstance(path, str) else path
@@ -521,7 +523,7 @@ def run(
     cartesian = retime(base, speed, accel)
     samples: Samples = sample(cartesian, rate=rate)
     robot = KR5(tool_offset)
-    planned = plan(robot, samples, planner, criterion)
+    planned = plan(robot, samples, planner, criterion, q_start)
     return simulate(planned, cartesian, rate, servo, interp, tool_offset, **options)
 
 

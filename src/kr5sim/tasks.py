@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from kr5sim import paths
 from kr5sim.errors import InputError
 from kr5sim.paths import Circle, Line, Path, Segment
 from kr5sim.rotations import make_pose, pose_from_vector, zyz_to_matrix
@@ -55,23 +56,16 @@ BUILTIN = ("line", "circle")
 def paper_line(speed: float = DEFAULT_SPEED, accel: float | None = None) -> Path:
     """The paper's straight line, [0.8, -0.4, 1, 0, 0, pi] to [0.6, 0.4, 1, 0, 0, pi]."""
     start, end = (pose_from_vector(v) for v in PAPER_LINE)
-    return Path((Line(start, end),), np.array([speed]), _accel(accel), "line")
+    return paths.line(start, end, speed, accel, name="line")
 
 
 def paper_circle(speed: float = DEFAULT_SPEED, accel: float | None = None) -> Path:
     """The paper's circle: centre (0.8, 0, 0.9) m, radius 0.3 m, vertical axis, one turn, constant
     orientation (0, 0, pi), starting at (1.1, 0, 0.9) and running counter-clockwise seen from above."""
-    arc = Circle(
-        np.array(PAPER_CIRCLE_CENTER),
-        PAPER_CIRCLE_RADIUS,
-        np.array(PAPER_CIRCLE_NORMAL),
-        pose_from_vector(PAPER_CIRCLE_START),
+    start = pose_from_vector(PAPER_CIRCLE_START)
+    return paths.circle(
+        PAPER_CIRCLE_CENTER, PAPER_CIRCLE_RADIUS, PAPER_CIRCLE_NORMAL, start, speed, accel=accel
     )
-    return Path((arc,), np.array([speed]), _accel(accel), "circle")
-
-
-def _accel(accel: float | None) -> np.ndarray | None:
-    return None if accel is None else np.array([accel])
 
 
 def load_path(spec: str, speed: float | None = None, accel: float | None = None) -> Path:
