@@ -1,10 +1,12 @@
 """Benchmark the simulation runner against a bare Python mj_step loop on the same model and duration.
 
-Run:  .venv/bin/python benchmarks/bench_sim.py [--repeat 5] [--rate 25]
+Run:  .venv/bin/python benchmarks/bench_sim.py [--repeat 10] [--rate 25]
 
 The runner (`kr5sim.sim.simulate`, every physics step logged, servo pd-id, linear interpolation) on
-the paper's line at 0.25 m/s against `for _ in range(n): mujoco.mj_step(m, d)` on the same scene,
-the same number of steps, in the same process, one thread. Planning is timed apart. Prints the
+the paper's line at 0.25 m/s against a bare loop `d.ctrl[:] = ctrl[j]; mujoco.mj_step(m, d)` on the
+same scene with the same commands (computed beforehand, untimed), the same number of steps, in the
+same process, one thread. Planning is timed apart; the runner's time includes computing its commands
+(inverse dynamics), the desired poses and the log. Prints the
 ratio (target <= 1.5x) and the runner's realtime factor (target >= 100).
 """
 
@@ -28,7 +30,7 @@ from kr5sim.tasks import paper_line
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--repeat", type=int, default=10)
     parser.add_argument("--rate", type=float, default=25.0)
     args = parser.parse_args()
     print(f"{platform.machine()}, Python {platform.python_version()}, MuJoCo {mujoco.__version__}")
@@ -45,9 +47,11 @@ def main():
         steps = log.summary["physics_steps"]
         sim = Servo(0.0, DEFAULT_SERVO)
         sim.reset(planned.q[0])
+        _, ctrl, _ = sim.controls(planned.q, args.rate, np.arange(steps) * sim.model.opt.timestep, "linear")
         m, d = sim.model, sim.data
         tic = time.perf_counter()
-        for _ in range(steps):
+        for j in range(steps):  # the same commands, no logging
+            d.ctrl[:] = ctrl[j]
             mujoco.mj_step(m, d)
         bare.append(time.perf_counter() - tic)
     sim_time = log.summary["sim_time_s"]
@@ -57,7 +61,8 @@ def main():
     )
     print(f"planning (analytic, {len(planned.q)} ticks at {args.rate:g} Hz): {plan_s * 1e3:.2f} ms")
     print(
-        f"bare mj_step loop: {t_bare * 1e3:8.2f} ms  ({steps / t_bare / 1e3:.0f}k steps/s, {sim_time / t_bare:.0f}x realtime)"
+        f"bare mj_step loop: {t_bare * 1e3:8.2f} ms  ({steps / t_bare / 1e3:.0f}k steps/s,"
+        f" {sim_time / t_bare:.0f}x realtime)"
     )
     print(
         f"kr5sim simulate:   {t_run * 1e3:8.2f} ms  ({sim_time / t_run:.0f}x realtime)  best of {args.repeat}"
@@ -65,7 +70,8 @@ def main():
     ratio = t_run / t_bare
     print(
         f"runner / bare loop = {ratio:.2f}x (target <= 1.5x: {'met' if ratio <= 1.5 else 'MISSED'});"
-        f" realtime factor {sim_time / t_run:.0f} (target >= 100: {'met' if sim_time / t_run >= 100 else 'MISSED'})"
+        f" realtime factor {sim_time / t_run:.0f}"
+        f" (target >= 100: {'met' if sim_time / t_run >= 100 else 'MISSED'})"
     )
     print(f"max tracking error of the timed run: {np.max(log.pos_err_mm):.3f} mm")
 

@@ -133,6 +133,15 @@ def rotation_angle(rot_a: ArrayLike, rot_b: ArrayLike) -> Array:
     return angle
 
 
+def quat_angle(quat_a: ArrayLike, quat_b: ArrayLike) -> Array:
+    """Angle [rad] of the rotation between unit quaternions (..., 4) (w, x, y, z); exact near 0."""
+    a, b = np.asarray(quat_a, dtype=np.float64), np.asarray(quat_b, dtype=np.float64)
+    w = np.sum(a * b, axis=-1)  # real part of conj(a) b
+    vec = a[..., :1] * b[..., 1:] - b[..., :1] * a[..., 1:] - np.cross(a[..., 1:], b[..., 1:])
+    angle: Array = 2.0 * np.arctan2(np.linalg.norm(vec, axis=-1), np.abs(w))
+    return angle
+
+
 def make_pose(position: ArrayLike, rotation: ArrayLike) -> Array:
     """Position (..., 3) [m] and rotation matrix (..., 3, 3) -> homogeneous pose (..., 4, 4)."""
     p = as_array(position, (3,), "position")
@@ -198,6 +207,10 @@ def slerp(rot_a: ArrayLike, rot_b: ArrayLike, u: ArrayLike) -> Array:
     """
     ra = as_array(rot_a, (3, 3), "start rotation")
     rb = as_array(rot_b, (3, 3), "end rotation")
+    u = np.asarray(u, dtype=np.float64)
+    if ra.ndim == 2 and np.array_equal(ra, rb):  # constant orientation: nothing to interpolate
+        same: Array = np.broadcast_to(ra, (*u.shape, 3, 3)).copy()
+        return same
     local = matrix_to_rotvec(np.swapaxes(ra, -1, -2) @ rb)
     out: Array = ra @ rotvec_to_matrix(np.asarray(u, dtype=np.float64)[..., None] * local)
     return out

@@ -52,7 +52,7 @@ from kr5sim.paths import Path as CartesianPath
 from kr5sim.paths import Samples, sample
 from kr5sim.planners import Plan, plan
 from kr5sim.robot import KR5
-from kr5sim.rotations import matrix_to_quat, quat_to_matrix, rotation_angle
+from kr5sim.rotations import matrix_to_quat, quat_angle
 from kr5sim.tasks import BUILTIN, load_path, retime
 
 Array = NDArray[np.float64]
@@ -191,10 +191,23 @@ class Servo:
         mujoco.mj_getState(self.model, self.data, state, self.spec)
         return state
 
+    def controls(
+        self, plan_q: Array, rate: float, t: Array, interp: str
+    ) -> tuple[Array, Array, NDArray[np.int_]]:
+        """Position command, servo input and tick at physics times t for joint targets at `rate`."""
+        q_cmd, qd_cmd, tick = commands(plan_q, rate, t, interp)
+        if self.servo == "pd":
+            return q_cmd, q_cmd, tick
+        ctrl = q_cmd + (self.kv / self.kp) * qd_cmd  # velocity feed-forward through the servo input
+        if self.servo == "pd-id":
+            ctrl = ctrl + feedforward_torque(self, plan_q, rate, t, interp) / self.kp
+        return q_cmd, ctrl, tick
+
     def inverse_dynamics(self, q: Array, qdot: Array, qacc: Array) -> Array:
         """Joint torques (n, 6) [N m] that give accelerations qacc at (q, qdot), all (n, 6): inertia,
-        Coriolis, gravity and joint damping (MuJoCo's mj_inverse), on a scratch MjData."""
-        scratch = mujoco.MjData(self.model)
+        Coriolis, gravity and joint damping (MuJoCo's mj_inverse). Uses this servo's MjData: call
+        `reset` afterwards."""
+        scratch = self.data
         out = np.empty_like(q)
         for k in range(len(q)):
             scratch.qpos[:], scratch.qvel[:], scratch.qacc[:] = q[k], qdot[k], qacc[k]
@@ -270,10 +283,7 @@ def simulate(
     dt = sim.model.opt.timestep
     nstep = math.ceil((ticks[-1] + settle) / dt - 1e-9)
     t = np.arange(nstep) * dt
-    q_cmd, qd_cmd, tick = commands(planned.q, rate, t, interp)
-    ctrl = q_cmd + (sim.kv / sim.kp) * qd_cmd if servo != "pd" else q_cmd
-    if servo == "pd-id":
-        ctrl = ctrl + feedforward_torque(sim, planned.q, rate, t, interp) / sim.kp
+    q_cmd, ctrl, tick = sim.controls(planned.q, rate, t, interp)
     state = sim.reset(planned.q[0])
     desired = _desired(path, t)
     qpos, qvel = np.empty((nstep, 6)), np.empty((nstep, 6))
@@ -405,6 +415,7 @@ def _make_log(
     keep: NDArray[np.int_],
 ) -> SimLog:
     desired = desired_all[keep]
+    desired_quat = matrix_to_quat(desired[:, :3, :3])
     ee_pos = sensors[keep][:, sim.sensor_pos]
     ee_quat = sensors[keep][:, sim.sensor_quat]
     first_of_tick = np.ones(len(t), dtype=bool)
@@ -421,9 +432,9 @@ def _make_log(
         ee_pos=ee_pos,
         ee_quat=ee_quat,
         desired_pos=desired[:, :3, 3],
-        desired_quat=matrix_to_quat(desired[:, :3, :3]),
+        desired_quat=desired_quat,
         pos_err_mm=np.linalg.norm(ee_pos - desired[:, :3, 3], axis=1) * 1e3,
-        ori_err_deg=np.degrees(rotation_angle(quat_to_matrix(ee_quat), desired[:, :3, :3])),
+        ori_err_deg=np.degrees(quat_angle(desired_quat, ee_quat)),
         planner_err_mm=planner_err,
     )
 
