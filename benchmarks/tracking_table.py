@@ -4,7 +4,8 @@ Run:  .venv/bin/python benchmarks/tracking_table.py [--speed 0.25] [--accel 1.0]
 
 Every cell is one `kr5sim.sim.run` (planner jacobian = eq. 14 open loop, analytic = first3), printed
 as max / rms end-effector position error [mm] over the whole run, as a Markdown table. A second table
-compares the servo modes on the paper's line at 25 Hz with linear interpolation.
+compares the servo modes on both paper paths at 25 Hz with linear interpolation; a third the paper's
+constant speed.
 """
 
 import argparse
@@ -32,7 +33,7 @@ def main():
                             servo=args.servo).summary  # fmt: skip
                     cells.append(f"{s['pos_err_max_mm']:.2f} / {s['pos_err_rms_mm']:.2f}")
             print(f"| {path} | {planner} | " + " | ".join(cells) + " |")
-    print("\nservo modes, paper line, analytic first3, 25 Hz, linear; max / rms / final [mm]\n")
+    print("\nservo modes, the paper paths, analytic first3, 25 Hz, linear; max / rms / final [mm]\n")
     print("| servo | line | circle |\n|---|---|---|")
     for servo in SERVOS:
         cells = []
