@@ -21,8 +21,9 @@
   <worldbody>
     <light pos="0.5 -1 3" dir="0 0.3 -1" directional="true"/>
     <geom name="floor" size="0 0 0.05" type="plane" material="groundplane"/>
-    <!-- Looks at (0.55, 0, 0.75) m from the front right: the arm, the line and the circle in view. -->
-    <camera name="overview" pos="2.6 -2.0 1.9" xyaxes="0.6983 0.7158 0 -0.2667 0.2602 0.928"
+    <!-- Looks at (0.62, 0, 0.8) m from the front right, 2.17 m away: the arm, the line and the
+         circle fill the frame. -->
+    <camera name="overview" pos="2.0 -1.5 1.55" xyaxes="0.7359 0.6771 0 -0.2338 0.2541 0.9385"
       fovy="45"/>
   </worldbody>
 </mujoco>

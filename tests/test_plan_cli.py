@@ -120,7 +120,9 @@ def test_paper_examples_equal_the_builtins() -> None:
 
 def test_paper_report_keys_files_and_numbers(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """kr5sim paper --json prints the report.json object with the issue's keys and writes all files."""
-    code, out, err = run_cli(capsys, "paper", "--out", str(tmp_path), "--repeats", "1", "--json")
+    code, out, err = run_cli(
+        capsys, "paper", "--out", str(tmp_path), "--repeats", "1", "--json", "--no-videos"
+    )
     assert code == 0 and "wrote" in err
     report = json.loads(out)
     assert json.loads((tmp_path / "report.json").read_text()) == report
@@ -153,3 +155,16 @@ def test_paper_tables_text_shows_paper_and_ours_with_ratio() -> None:
     first = next(line for line in text.splitlines() if line.strip().startswith("100"))
     ours = result.report["table3"][0]["line"]["error_final_mm"]
     assert "6.49" in first and f"{ours:.2f}" in first and f"{ours / 6.49:.2f}" in first
+
+
+def test_paper_report_links_its_videos(tmp_path: Path) -> None:
+    """With videos (made by paper.render_videos) report.md links each and report.json lists them."""
+    result = paper.run(repeats=1)
+    videos = {
+        f"{name}_{planner}": {"file": f"{name}_{planner}.mp4", "pos_err_max_mm": 0.1, "pos_err_rms_mm": 0.05}
+        for name, planner in paper.VIDEO_RUNS
+    }
+    paper.write_report(result, tmp_path, videos)
+    md = (tmp_path / "report.md").read_text()
+    assert all(f"]({key}.mp4)" in md for key in videos)
+    assert json.loads((tmp_path / "report.json").read_text())["videos"] == videos

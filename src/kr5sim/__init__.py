@@ -1,5 +1,9 @@
 """kr5sim: a MuJoCo testbed for robot manipulation through inverse kinematics on the KUKA KR5 Arc."""
 
+from kr5sim import _gl
+
+_gl.configure()  # before anything imports mujoco: it reads MUJOCO_GL on import
+
 from kr5sim.angles import equivalent_in_limits, wrap_angle
 from kr5sim.errors import InputError, Kr5simError, ModelError, UnreachableError
 from kr5sim.ik import BRANCH_LABELS, IKResult

@@ -13,7 +13,7 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-from kr5sim import paper, sim
+from kr5sim import paper, render, sim
 from kr5sim.errors import InputError, Kr5simError, UnreachableError
 from kr5sim.export import check_plan_target, plan_json, plan_text, write_plan
 from kr5sim.ik import BRANCH_LABELS, IKResult
@@ -209,14 +209,28 @@ def build_parser() -> argparse.ArgumentParser:
         help="do not stop when a joint exceeds 1.1x its maximum speed",
     )
     ru.add_argument("--json", action="store_true", help='print {"summary": {...}} as JSON')
+    ru.add_argument("--video", metavar="PATH", help="render the run to an MP4 (H.264) at PATH")
+    ru.add_argument("--still", metavar="PATH", help="render the run's last frame (the whole trail) to a PNG")
+    ru.add_argument(
+        "--fps", type=finite_float, default=30.0, metavar="N", help="video frame rate (default 30)"
+    )
+    ru.add_argument("--size", default="640x360", metavar="WxH", help="frame size, even (default 640x360)")
+    ru.add_argument(
+        "--camera",
+        default="overview",
+        metavar="NAME|AZ,EL,DIST,X,Y,Z",
+        help="the scene's camera (default overview), or a free camera: azimuth, elevation [deg], "
+        "distance [m] and the point it looks at [m]",
+    )
 
     pa = sub.add_parser(
         "paper",
-        help="reproduce the paper's Tables 3 and 4 and Figure 5",
+        help="reproduce the paper's Tables 3 and 4 and Figure 5, with simulation videos",
         description="Rerun the paper's experiments: the Jacobian inverse at 100-800 steps (Table 3), the "
         "analytic IK with each selection criterion (Table 4) and its error, on the paper's line and "
-        "circle. Prints the tables beside the paper's and writes report.md, report.json and "
-        "figure5.png into --out.",
+        "circle. Prints the tables beside the paper's and writes report.md, report.json, "
+        "figure5.png and four MP4s (line and circle, analytic and Jacobian, simulated in MuJoCo) "
+        "into --out.",
     )
     pa.add_argument(
         "--out", default="renders/paper", metavar="DIR", help="output folder (default renders/paper)"
@@ -225,6 +239,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--repeats", type=positive_int, default=5, metavar="N", help="timing runs per job; the median is kept"
     )
     pa.add_argument("--json", action="store_true", help="print the report.json object instead of the tables")
+    pa.add_argument(
+        "--no-videos", action="store_true", help="skip the four simulation videos (tables and figure only)"
+    )
     return parser
 
 
@@ -350,6 +367,9 @@ def _cmd_plan(args: argparse.Namespace) -> str:
 
 
 def _cmd_run(args: argparse.Namespace) -> str:
+    size, camera = render.parse_size(args.size), render.Camera.parse(args.camera)
+    if args.video or args.still:
+        render.check_request(size, args.video, args.still)
     try:
         log = sim.run(
             args.path,
@@ -373,16 +393,22 @@ def _cmd_run(args: argparse.Namespace) -> str:
         if args.log:
             raise sim.SimulationError(f"{exc} (log so far: {args.log}.csv/.npz/.json)", exc.log) from None
         raise
+    wrote = [f"{args.log}.csv, .npz, .json"] if args.log else []
+    if args.video:
+        wrote.append(str(render.write_video(log, args.video, args.fps, size, camera, progress=True)))
+    if args.still:
+        wrote.append(str(render.write_still(log, args.still, size, camera, args.fps)))
     if args.json:
         return json.dumps({"summary": log.summary}, allow_nan=False)
-    return sim.summary_text(log.summary) + (f"\nwrote {args.log}.csv, .npz, .json" if args.log else "")
+    return sim.summary_text(log.summary) + "".join(f"\nwrote {w}" for w in wrote)
 
 
 def _cmd_paper(args: argparse.Namespace) -> str:
     if Path(args.out).exists() and not Path(args.out).is_dir():
         raise InputError(f"--out {args.out}: exists and is not a folder")
     result = paper.run(repeats=args.repeats)
-    written = paper.write_report(result, args.out)
+    videos = None if args.no_videos else paper.render_videos(args.out, progress=True)
+    written = paper.write_report(result, args.out, videos)
     files = ", ".join(str(p) for p in written)
     if args.json:
         print(f"kr5sim paper: wrote {files}", file=sys.stderr)

@@ -322,6 +322,22 @@ def report_markdown(result: PaperResult, figure: str | None = FIGURE) -> str:
     ]
     if figure:
         parts += ["", "## Figure 5: position error versus step", "", f"![Figure 5]({figure})"]
+    if rep.get("videos"):
+        parts += [
+            "",
+            "## Videos: the MuJoCo simulation",
+            "",
+            "`kr5sim run` defaults (25 Hz, 0.25 m/s with 1 m/s^2 ramps, linear interpolation, servo pd-id):"
+            " the desired path in blue, the end-effector's trail coloured by tracking error (green 0,"
+            " red 2 mm and above), the target as a white sphere.",
+            "",
+        ]
+        for key, v in rep["videos"].items():
+            name, planner = key.split("_")
+            parts.append(
+                f"- [{name}, {planner}]({v['file']}): max {v['pos_err_max_mm']:.2f} mm,"
+                f" rms {v['pos_err_rms_mm']:.2f} mm"
+            )
     return "\n".join(parts) + "\n"
 
 
@@ -356,10 +372,39 @@ def plot_figure5(result: PaperResult, target: str | Path) -> Path:
     return Path(target)
 
 
-def write_report(result: PaperResult, out_dir: str | Path) -> list[Path]:
-    """Write report.md, report.json and figure5.png into `out_dir`; returns the paths written."""
+VIDEO_RUNS = [(name, planner) for name in ("line", "circle") for planner in ("analytic", "jacobian")]
+
+
+def render_videos(out_dir: str | Path, progress: bool = False) -> dict[str, dict[str, Any]]:
+    """Simulate the paper's line and circle with the analytic and the Jacobian planner (the `kr5sim
+    run` defaults: 25 Hz, 0.25 m/s, 1 m/s^2 ramps, linear, pd-id) and render each to an MP4.
+
+    Returns {"<path>_<planner>": {"file", "pos_err_max_mm", "pos_err_rms_mm"}}.
+    """
+    from kr5sim import render, sim
+
+    out = {}
+    for name, planner in VIDEO_RUNS:
+        log = sim.run(name, planner)
+        key = f"{name}_{planner}"
+        target = render.write_video(log, Path(out_dir) / f"{key}.mp4", progress=progress)
+        out[key] = {
+            "file": target.name,
+            "pos_err_max_mm": log.summary["pos_err_max_mm"],
+            "pos_err_rms_mm": log.summary["pos_err_rms_mm"],
+        }
+    return out
+
+
+def write_report(
+    result: PaperResult, out_dir: str | Path, videos: dict[str, dict[str, Any]] | None = None
+) -> list[Path]:
+    """Write report.md, report.json and figure5.png into `out_dir` (with links to `videos`, made by
+    `render_videos`, if given); returns the paths written."""
     out = Path(out_dir)
+    if videos:
+        result.report["videos"] = videos
     figure = plot_figure5(result, out / FIGURE)
     md = write_text(out / "report.md", report_markdown(result))
     js = write_text(out / "report.json", json.dumps(result.report, indent=2, allow_nan=False) + "\n")
-    return [md, js, figure]
+    return [md, js, figure] + [out / v["file"] for v in (videos or {}).values()]

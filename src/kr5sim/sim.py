@@ -51,6 +51,7 @@ from kr5sim.model import load_mjmodel
 from kr5sim.paths import Path as CartesianPath
 from kr5sim.paths import Samples, sample
 from kr5sim.planners import Plan, plan
+from kr5sim.progress import Progress
 from kr5sim.robot import KR5
 from kr5sim.rotations import matrix_to_quat, quat_angle
 from kr5sim.tasks import BUILTIN, load_path, retime
@@ -94,6 +95,7 @@ class SimLog:
         pos_err_mm, ori_err_deg: (M,) end-effector tracking error.
         planner_err_mm: (M,) the planner's own kinematic error at its tick's first step, else NaN.
         summary: JSON-ready headline numbers (see `summarize`).
+        path: the Cartesian path the run followed.
     """
 
     t: Array
@@ -111,6 +113,7 @@ class SimLog:
     ori_err_deg: Array
     planner_err_mm: Array
     summary: dict[str, Any] = field(default_factory=dict)
+    path: CartesianPath | None = None  # the path simulated (for rendering); not written to files
 
     def __len__(self) -> int:
         return len(self.t)
@@ -289,6 +292,7 @@ def simulate(
     qpos, qvel = np.empty((nstep, 6)), np.empty((nstep, 6))
     sensors = np.empty((nstep, sim.model.nsensordata))
     chunk = max(1, round(CHUNK_S / dt))
+    bar = Progress("simulating", nstep) if progress else None
     tic = time.perf_counter()
     problem = None
     done = 0
@@ -307,15 +311,16 @@ def simulate(
         )
         if problem:
             break
-        if progress:
-            _progress(stop / nstep, time.perf_counter() - tic)
+        if bar:
+            bar.update(stop)
     wall = time.perf_counter() - tic
-    if progress and wall > 1.0:
-        print(file=sys.stderr)
+    if bar:
+        bar.done()
     keep = np.arange(0, done, decimation)
     log = _make_log(sim, planned, desired, t, tick, q_cmd, ctrl, qpos, qvel, sensors, keep)
     summary = summarize(log, sim, planned, path, rate, servo, interp, wall, t[done - 1] + dt, problem)
-    log = SimLog(**{**log.__dict__, "summary": summary})
+    summary["tool_offset_m"] = tool_offset
+    log = SimLog(**{**log.__dict__, "summary": summary, "path": path})
     if log_path is not None:
         log.write(log_path)
     if problem:
@@ -483,19 +488,6 @@ def summarize(
         "stopped": problem,
         "mujoco_warnings": sim.warnings(),
     }
-
-
-def _progress(fraction: float, elapsed: float) -> None:
-    """A one-line progress bar on stderr, once the run has taken more than a second."""
-    if elapsed < 1.0 or not sys.stderr.isatty():
-        return
-    width = 30
-    filled = int(width * fraction)
-    print(
-        f"\rsimulating [{'#' * filled}{'.' * (width - filled)}] {fraction * 100:5.1f}%",
-        end="",
-        file=sys.stderr,
-    )
 
 
 def run(

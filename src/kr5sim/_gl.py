@@ -1,0 +1,58 @@
+"""MuJoCo's OpenGL backend, chosen before mujoco is imported (mujoco reads MUJOCO_GL on import).
+
+`kr5sim/__init__.py` calls `configure()` first. MUJOCO_GL set by the user is kept; unset, it becomes
+`egl` when libEGL is installed, else `osmesa` when libOSMesa is. An unusable value (or no library)
+sets it to `disable`, so that everything but rendering still works, and `problem` says what to do;
+the renderer raises it.
+"""
+
+from __future__ import annotations
+
+import ctypes.util
+import os
+import sys
+
+OFFSCREEN = ("egl", "osmesa")  # the backends that work without a display
+_MUJOCO_ACCEPTS = ("", "enable", "enabled", "on", "true", "1", "glfw", "glx", "egl", "osmesa")
+_DISABLED = ("disable", "disabled", "off", "false", "0")
+INSTALL_HINT = (
+    "install Debian's libegl1 and libgl1-mesa-dri for MUJOCO_GL=egl, or libosmesa6 for MUJOCO_GL=osmesa"
+)
+
+problem: str | None = None  # why rendering cannot work in this process, if known at import
+
+
+def configure() -> None:
+    """Set MUJOCO_GL for this process if the user did not (see the module docstring)."""
+    global problem
+    value = os.environ.get("MUJOCO_GL", "").strip().lower()
+    if "mujoco" in sys.modules:  # too late to choose: mujoco read MUJOCO_GL when it was imported
+        if not value:
+            problem = (
+                "mujoco was imported before kr5sim without MUJOCO_GL, so it uses GLFW, which needs a "
+                "display: set MUJOCO_GL=egl (or osmesa) before importing mujoco, or import kr5sim first"
+            )
+        return
+    if value in _DISABLED:
+        problem = f"rendering is disabled (MUJOCO_GL={value!r}): set MUJOCO_GL=egl or osmesa"
+        return
+    if value:
+        if value not in _MUJOCO_ACCEPTS:
+            problem = (
+                f"MUJOCO_GL={value!r} is not an OpenGL backend: set MUJOCO_GL=egl or osmesa, or unset it"
+            )
+            os.environ["MUJOCO_GL"] = "disable"  # mujoco refuses to import with an unknown value
+        elif value in OFFSCREEN:
+            os.environ["PYOPENGL_PLATFORM"] = value  # PyOpenGL must agree, or mujoco refuses
+        return
+    for backend, library in (("egl", "EGL"), ("osmesa", "OSMesa")):
+        if ctypes.util.find_library(library):
+            os.environ["MUJOCO_GL"] = os.environ["PYOPENGL_PLATFORM"] = backend
+            return
+    problem = f"no off-screen OpenGL library found: {INSTALL_HINT}"
+    os.environ["MUJOCO_GL"] = "disable"
+
+
+def backend() -> str:
+    """The backend mujoco was (or will be) imported with."""
+    return os.environ.get("MUJOCO_GL", "").strip().lower() or "glfw"

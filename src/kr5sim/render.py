@@ -1,0 +1,362 @@
+"""Off-screen MP4 videos and PNG stills of a simulated run, on MuJoCo's `Renderer` (EGL or OSMesa).
+
+What a frame shows: the arm at the simulation time k / fps (frames are taken at those times, not per
+physics step), the desired path as thin blue segments, the end-effector's actual trail so far coloured
+by its tracking error (green at 0 through yellow to red at `err_scale` mm and above), and the current
+target on the path as a white sphere. The path, the trail and the target are geoms compiled into a
+render copy of the scene, so a frame costs no Python per segment: the trail appears by raising the
+alpha of its segments.
+
+Shadows, reflections and multisampling are off: with Mesa's software renderer (no GPU) that is about
+8x faster than the scene's full quality. Frames go to ffmpeg (the binary imageio-ffmpeg ships)
+from a writer thread, H.264 in yuv420p, into a temporary file renamed into place at the end.
+"""
+
+from __future__ import annotations
+
+import itertools
+import queue
+import threading
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from kr5sim import _gl
+from kr5sim.errors import InputError, Kr5simError
+from kr5sim.files import atomic_path
+from kr5sim.model import EE_SITE, check_tool_offset, scene_xml
+from kr5sim.paths import Line
+from kr5sim.paths import Path as CartesianPath
+from kr5sim.progress import Progress
+from kr5sim.sim import SimLog
+
+Array = NDArray[np.float64]
+
+DEFAULT_FPS = 30
+DEFAULT_SIZE = (640, 360)
+DEFAULT_CAMERA = "overview"
+ERR_SCALE_MM = 2.0  # trail colour: green at 0, red at this error and above
+ARC_SEGMENTS = 96  # segments per full turn of a circle (a line is one segment)
+PATH_RADIUS = 0.002  # [m] the desired path's thickness
+TRAIL_RADIUS = 0.004  # [m] the trail's
+PATH_RGBA = (0.15, 0.45, 1.0, 1.0)
+TARGET_RGBA = (1.0, 1.0, 1.0, 1.0)
+
+
+class RenderError(Kr5simError):
+    """Rendering cannot start or failed: the message says what to install or set."""
+
+
+@dataclass(frozen=True)
+class Camera:
+    """A named camera of the scene, or a free camera looking at `lookat` [m] from azimuth and
+    elevation [deg] at `distance` [m]."""
+
+    name: str | None = DEFAULT_CAMERA
+    azimuth: float = -140.0
+    elevation: float = -20.0
+    distance: float = 3.0
+    lookat: tuple[float, float, float] = (0.55, 0.0, 0.75)
+
+    @staticmethod
+    def parse(text: str) -> Camera:
+        """`NAME` or `AZ,EL,DIST,X,Y,Z` (a free camera)."""
+        parts = text.split(",")
+        if len(parts) == 1:
+            return Camera(name=text)
+        try:
+            az, el, dist, x, y, z = (float(p) for p in parts)
+        except ValueError:
+            raise InputError(
+                f"--camera {text!r}: give a camera name or AZ,EL,DIST,X,Y,Z (six numbers)"
+            ) from None
+        if not np.isfinite([az, el, dist, x, y, z]).all() or dist <= 0:
+            raise InputError(f"--camera {text!r}: numbers must be finite and the distance > 0")
+        return Camera(None, az, el, dist, (x, y, z))
+
+
+DEFAULT = Camera()
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """`WxH` -> (width, height)."""
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise InputError(f"--size {text!r}: give WIDTHxHEIGHT in pixels, for example 640x360") from None
+    return w, h
+
+
+def check_size(model: mujoco.MjModel, width: int, height: int) -> None:
+    """Even, at least 16 pixels and inside the model's off-screen buffer (H.264 in yuv420p needs even)."""
+    buf_w, buf_h = model.vis.global_.offwidth, model.vis.global_.offheight
+    if width < 16 or height < 16:
+        raise InputError(f"video size {width}x{height} is too small: at least 16x16")
+    if width % 2 or height % 2:
+        raise InputError(f"video size {width}x{height}: width and height must be even (H.264, yuv420p)")
+    if width > buf_w or height > buf_h:
+        raise InputError(
+            f"video size {width}x{height} exceeds the scene's off-screen buffer {buf_w}x{buf_h} "
+            "(models/scene.xml, <global offwidth offheight>)"
+        )
+
+
+def check_request(
+    size: tuple[int, int], video: str | Path | None = None, still: str | Path | None = None
+) -> None:
+    """Refuse a bad size or file name before any simulating (the scene's buffer decides the size)."""
+    if video is not None and Path(video).suffix.lower() != ".mp4":
+        raise InputError(f"--video {video}: the file name must end in .mp4")
+    if still is not None and Path(still).suffix.lower() != ".png":
+        raise InputError(f"--still {still}: the file name must end in .png")
+    for target in (video, still):
+        if target is not None and Path(target).is_dir():
+            raise InputError(f"{target}: is a folder; give a file name")
+    check_size(mujoco.MjModel.from_xml_path(str(scene_xml())), *size)
+    if _gl.problem:
+        raise RenderError(_gl.problem)
+
+
+def error_colours(err_mm: Array, scale: float = ERR_SCALE_MM) -> Array:
+    """RGBA (n, 4): green at 0 mm, yellow at scale / 2, red at `scale` and above."""
+    x = np.clip(np.asarray(err_mm, dtype=np.float64) / scale, 0.0, 1.0)
+    red = np.clip(2.0 * x, 0.0, 1.0)
+    green = np.clip(2.0 * (1.0 - x), 0.0, 1.0)
+    return np.stack([red, green, np.zeros_like(x), np.ones_like(x)], axis=-1)
+
+
+def frame_times(log: SimLog, fps: float) -> Array:
+    """Simulation times k / fps [s] covered by the log."""
+    if not np.isfinite(fps) or fps <= 0:
+        raise InputError(f"fps must be > 0, got {fps}")
+    count = int(np.floor(log.t[-1] * fps + 1e-9)) + 1
+    return np.arange(count) / fps
+
+
+class Scene:
+    """A render copy of the scene with the desired path, the trail of a run and a target marker."""
+
+    def __init__(self, log: SimLog, fps: float = DEFAULT_FPS, err_scale: float = ERR_SCALE_MM) -> None:
+        if log.path is None:
+            raise InputError("this log has no path to draw: render logs that kr5sim.sim.simulate returned")
+        path = log.path
+        tool_offset = float(log.summary.get("tool_offset_m", 0.0))
+        self.times = frame_times(log, fps)
+        # the logged step at (or just before) each frame time
+        self.steps = np.clip(np.searchsorted(log.t, self.times + 1e-9, side="right") - 1, 0, len(log.t) - 1)
+        self.log = log
+        spec = mujoco.MjSpec.from_file(str(scene_xml()))
+        spec.site(EE_SITE).pos = [0.0, 0.0, check_tool_offset(tool_offset)]
+        spec.visual.quality.offsamples = 0  # 2.5x faster than 2x multisampling in software
+        world = spec.worldbody
+        for i, (a, b) in enumerate(itertools.pairwise(_path_points(path))):
+            _capsule(world, a, b, PATH_RADIUS, PATH_RGBA, f"path{i}")
+        trail = log.ee_pos[self.steps]
+        colours = error_colours(log.pos_err_mm[self.steps], err_scale)
+        for k in range(1, len(trail)):
+            geom = _capsule(world, trail[k - 1], trail[k], TRAIL_RADIUS, colours[k], f"trail{k}")
+            geom.rgba[3] = 0.0  # shown from frame k on
+        target = world.add_body(name="target", mocap=True, pos=log.desired_pos[0])
+        target.add_geom(
+            type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.008, 0, 0], rgba=TARGET_RGBA, contype=0, conaffinity=0
+        )
+        self.model = spec.compile()
+        self.data = mujoco.MjData(self.model)
+        self.trail_ids = np.array(
+            [self.model.geom(f"trail{k}").id for k in range(1, len(trail))], dtype=np.int_
+        )
+        self.trail_alpha = 1.0
+
+    def set_frame(self, k: int) -> None:
+        """Put the arm, the target and the trail at frame k."""
+        step = self.steps[k]
+        self.data.qpos[:] = self.log.q[step]
+        self.data.mocap_pos[0] = self.log.desired_pos[step]
+        if len(self.trail_ids):
+            self.model.geom_rgba[self.trail_ids[:k], 3] = self.trail_alpha
+            self.model.geom_rgba[self.trail_ids[k:], 3] = 0.0
+        mujoco.mj_forward(self.model, self.data)
+
+    def __len__(self) -> int:
+        return len(self.times)
+
+
+def _path_points(path: CartesianPath) -> Array:
+    """Points along the path: the ends of each line, every 2 pi / ARC_SEGMENTS along each circle."""
+    offsets = np.concatenate([[0.0], np.cumsum(path.lengths)])
+    s = [np.array([0.0])]
+    for k, segment in enumerate(path.segments):
+        count = (
+            1
+            if isinstance(segment, Line)
+            else max(4, int(np.ceil(abs(segment.sweep) / (2 * np.pi) * ARC_SEGMENTS)))
+        )
+        s.append(offsets[k] + np.linspace(0.0, segment.length, count + 1)[1:])
+    points: Array = path.evaluate(np.concatenate(s))[0][:, :3, 3]
+    return points
+
+
+def _capsule(body: Any, a: Array, b: Array, radius: float, rgba: Any, name: str) -> Any:
+    """A thin capsule from a to b [m] (a sphere at a where they meet: the arm at rest)."""
+    if np.linalg.norm(np.asarray(b) - np.asarray(a)) < 1e-6:
+        shape: dict[str, Any] = {"type": mujoco.mjtGeom.mjGEOM_SPHERE, "pos": list(a)}
+    else:
+        shape = {"type": mujoco.mjtGeom.mjGEOM_CAPSULE, "fromto": [*a, *b]}
+    return body.add_geom(
+        name=name,
+        **shape,
+        size=[radius, 0, 0],
+        rgba=list(rgba),
+        contype=0,
+        conaffinity=0,
+        group=0,
+        mass=0,
+    )
+
+
+class FrameRenderer:
+    """MuJoCo's off-screen Renderer on a `Scene`, with a clear error when no GL context can be made."""
+
+    def __init__(self, scene: Scene, width: int, height: int, camera: Camera = DEFAULT) -> None:
+        check_size(scene.model, width, height)
+        if _gl.problem:
+            raise RenderError(_gl.problem)
+        self.scene = scene
+        try:
+            self.renderer = mujoco.Renderer(scene.model, height, width)
+        except Exception as exc:  # EGL/OSMesa initialisation: the library raises many kinds
+            other = "osmesa" if _gl.backend() == "egl" else "egl"
+            raise RenderError(
+                f"could not open an off-screen OpenGL context with MUJOCO_GL={_gl.backend()} ({exc}); "
+                f"try MUJOCO_GL={other}, or {_gl.INSTALL_HINT}"
+            ) from None
+        flags = self.renderer.scene.flags
+        flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
+        flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+        self.camera: int | mujoco.MjvCamera
+        if camera.name is not None:
+            cam_id = mujoco.mj_name2id(scene.model, mujoco.mjtObj.mjOBJ_CAMERA, camera.name)
+            if cam_id < 0:
+                names = [scene.model.camera(i).name for i in range(scene.model.ncam)]
+                raise InputError(
+                    f"no camera named {camera.name!r} in the scene (cameras: {', '.join(names)})"
+                )
+            self.camera = cam_id
+        else:
+            free = mujoco.MjvCamera()
+            free.type = mujoco.mjtCamera.mjCAMERA_FREE
+            free.azimuth, free.elevation, free.distance = camera.azimuth, camera.elevation, camera.distance
+            free.lookat[:] = camera.lookat
+            self.camera = free
+
+    def render(self, k: int) -> NDArray[np.uint8]:
+        """Frame k as (height, width, 3) uint8."""
+        self.scene.set_frame(k)
+        self.renderer.update_scene(self.scene.data, camera=self.camera)
+        frame: NDArray[np.uint8] = self.renderer.render()
+        return frame
+
+    def frames(self) -> Iterator[NDArray[np.uint8]]:
+        for k in range(len(self.scene)):
+            yield self.render(k)
+
+    def close(self) -> None:
+        self.renderer.close()
+
+
+def write_video(
+    log: SimLog,
+    target: str | Path,
+    fps: float = DEFAULT_FPS,
+    size: tuple[int, int] = DEFAULT_SIZE,
+    camera: Camera = DEFAULT,
+    progress: bool = False,
+) -> Path:
+    """Render the run to an H.264 MP4 at `target`, atomically; returns the path."""
+    import imageio_ffmpeg
+
+    target = Path(target)
+    if target.suffix.lower() != ".mp4":
+        raise InputError(f"--video {target}: the file name must end in .mp4")
+    scene = Scene(log, fps)
+    renderer = FrameRenderer(scene, *size, camera)
+    bar = Progress("rendering", len(scene)) if progress else None
+    try:
+        with atomic_path(target) as tmp:
+            writer = imageio_ffmpeg.write_frames(
+                str(tmp),
+                size,
+                fps=fps,
+                codec="libx264",
+                pix_fmt_out="yuv420p",
+                quality=7,
+                macro_block_size=2,
+                ffmpeg_log_level="error",
+            )
+            _encode_in_background(writer, renderer.frames(), bar)
+    finally:
+        renderer.close()
+        if bar:
+            bar.done()
+    return target
+
+
+def _encode_in_background(writer: Any, frames: Iterator[NDArray[np.uint8]], bar: Progress | None) -> None:
+    """Feed frames to the ffmpeg writer from a thread, so encoding runs beside rendering."""
+    pending: queue.Queue[NDArray[np.uint8] | None] = queue.Queue(maxsize=16)
+    failure: list[BaseException] = []
+
+    def encode() -> None:
+        try:
+            writer.send(None)  # start ffmpeg
+            while (frame := pending.get()) is not None:
+                writer.send(frame)
+            writer.close()
+        except BaseException as exc:  # reported on the main thread
+            failure.append(exc)
+            while pending.get() is not None:  # drain so the renderer never blocks
+                pass
+
+    thread = threading.Thread(target=encode, name="kr5sim-encoder", daemon=True)
+    thread.start()
+    try:
+        for k, frame in enumerate(frames):
+            if failure:
+                break
+            pending.put(frame)
+            if bar:
+                bar.update(k + 1)
+    finally:
+        pending.put(None)
+        thread.join()
+    if failure:
+        raise RenderError(f"encoding the video failed: {failure[0]}")
+
+
+def write_still(
+    log: SimLog,
+    target: str | Path,
+    size: tuple[int, int] = DEFAULT_SIZE,
+    camera: Camera = DEFAULT,
+    fps: float = DEFAULT_FPS,
+) -> Path:
+    """One PNG frame at the end of the run (the whole trail drawn), atomically; returns the path."""
+    import imageio.v3 as iio
+
+    target = Path(target)
+    if target.suffix.lower() != ".png":
+        raise InputError(f"--still {target}: the file name must end in .png")
+    scene = Scene(log, fps)
+    renderer = FrameRenderer(scene, *size, camera)
+    try:
+        frame = renderer.render(len(scene) - 1)
+    finally:
+        renderer.close()
+    with atomic_path(target) as tmp:
+        iio.imwrite(tmp, frame, extension=".png")
+    return target
