@@ -46,8 +46,9 @@ def main():
         runner.append(time.perf_counter() - tic)
         steps = log.summary["physics_steps"]
         sim = Servo(0.0, DEFAULT_SERVO)
-        sim.reset(planned.q[0])
-        _, ctrl, _ = sim.controls(planned.q, args.rate, np.arange(steps) * sim.model.opt.timestep, "linear")
+        times = np.arange(steps) * sim.model.opt.timestep
+        _, ctrl, _ = sim.controls(planned.q, planned.samples.t, times, "linear")
+        sim.reset(planned.q[0])  # after controls(): its inverse dynamics use the same MjData
         m, d = sim.model, sim.data
         tic = time.perf_counter()
         for j in range(steps):  # the same commands, no logging

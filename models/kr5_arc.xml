@@ -23,14 +23,17 @@
       <geom type="capsule" contype="0" conaffinity="0" group="2"/>
       <site group="4" rgba="1 0 0 1" size="0.01"/>
       <!-- Position servo: torque = kp (ctrl - q) - kv qdot, kv from dampratio (critical damping). -->
-      <position inheritrange="1" dampratio="1"/>
+      <!-- ctrl is not clamped to the joint range: kr5sim feeds velocity and torque feed-forward
+           through it (ctrl = q_cmd + (kv/kp) qdot_cmd + tau/kp), which may lead the joint past a
+           limit near one; the joint's own range still holds the arm. -->
+      <position ctrllimited="false" dampratio="1"/>
       <default class="axis_big">
         <!-- A1..A3: armature is the reflected motor inertia through the gearbox [kg m^2]. -->
-        <joint armature="1.0"/>
+        <joint armature="1.0" actuatorfrcrange="-1500 1500"/>
         <position kp="30000" forcerange="-1500 1500"/>
       </default>
       <default class="axis_wrist">
-        <joint armature="0.1"/>
+        <joint armature="0.1" actuatorfrcrange="-200 200"/>
         <position kp="3000" forcerange="-200 200"/>
       </default>
       <default class="visual">
@@ -141,16 +144,18 @@
     <position name="joint6" joint="joint6" class="axis_wrist"/>
   </actuator>
 
-  <!-- What the simulation logs at every physics step (kr5sim.sim reads them by name). -->
+  <!-- What the simulation logs at every physics step (kr5sim.sim reads them by name). The forces
+       are each joint's total actuator torque: the servo plus the gravity compensation routed
+       through it (actuatorgravcomp), limited together by the joint's actuatorfrcrange. -->
   <sensor>
     <framepos name="ee_pos" objtype="site" objname="ee"/>
     <framequat name="ee_quat" objtype="site" objname="ee"/>
-    <actuatorfrc name="force1" actuator="joint1"/>
-    <actuatorfrc name="force2" actuator="joint2"/>
-    <actuatorfrc name="force3" actuator="joint3"/>
-    <actuatorfrc name="force4" actuator="joint4"/>
-    <actuatorfrc name="force5" actuator="joint5"/>
-    <actuatorfrc name="force6" actuator="joint6"/>
+    <jointactuatorfrc name="force1" joint="joint1"/>
+    <jointactuatorfrc name="force2" joint="joint2"/>
+    <jointactuatorfrc name="force3" joint="joint3"/>
+    <jointactuatorfrc name="force4" joint="joint4"/>
+    <jointactuatorfrc name="force5" joint="joint5"/>
+    <jointactuatorfrc name="force6" joint="joint6"/>
   </sensor>
 
   <keyframe>

@@ -107,20 +107,18 @@ def test_circle_velocity_is_the_central_difference_of_positions(sweep: float) ->
 
 
 def test_rate_sampling_times_and_constant_speed() -> None:
-    """rate=25 samples at t = k / 25 up to the first tick at or after the end, which holds the end at
-    rest; the constant profile keeps |v| = speed before that."""
+    """rate=25 samples at t = k / 25 then at the end; the constant profile keeps |v| = speed."""
     path = paper_line(speed=0.2)
     out = sample(path, rate=25)
     duration = LINE_LENGTH / 0.2
     assert path.duration == pytest.approx(duration, rel=1e-14)
     count = int(np.ceil(duration * 25))
     assert len(out) == count + 1
-    np.testing.assert_allclose(out.t, np.arange(count + 1) * 0.04, atol=1e-14)
-    assert duration <= out.t[-1] < duration + 0.04
-    np.testing.assert_allclose(out.s[:-1], 0.2 * out.t[:-1], atol=1e-14)
-    assert out.s[-1] == pytest.approx(LINE_LENGTH, abs=1e-14) and not out.velocity[-1].any()
+    np.testing.assert_allclose(out.t[:-1], np.arange(count) * 0.04, atol=1e-14)
+    assert out.t[-1] == pytest.approx(duration, rel=1e-14) and np.diff(out.t)[-1] <= 0.04
+    np.testing.assert_allclose(out.s, 0.2 * out.t, atol=1e-14)
     for samples in (out, sample(paper_circle(speed=0.2), rate=25)):
-        np.testing.assert_allclose(np.linalg.norm(samples.velocity[:-1, 3:], axis=1), 0.2, rtol=1e-14)
+        np.testing.assert_allclose(np.linalg.norm(samples.velocity[:, 3:], axis=1), 0.2, rtol=1e-14)
 
 
 @pytest.mark.parametrize(

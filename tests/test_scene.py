@@ -9,12 +9,12 @@ from kr5sim import load_mjmodel
 
 
 def test_random_targets_step_two_seconds_without_warnings() -> None:
-    """2 s under random targets within ctrlrange (new target every 0.2 s) gives no MuJoCo warning."""
+    """2 s under random targets within the joint ranges (new target every 0.2 s) gives no MuJoCo warning."""
     model = load_mjmodel()
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
     rng = np.random.default_rng(0)
-    lo, hi = model.actuator_ctrlrange.T
+    lo, hi = model.jnt_range.T
     steps = round(2.0 / model.opt.timestep)
     for k in range(steps):
         if k % round(0.2 / model.opt.timestep) == 0:

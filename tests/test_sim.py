@@ -158,3 +158,47 @@ def test_run_cli_default_json_and_errors(tmp_path: Path, capsys: pytest.CaptureF
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fast.csv", "fast.json", "fast.npz"]
     assert main(["run", "--servo", "stiff"]) == 2
     assert "invalid choice: 'stiff'" in capsys.readouterr().err
+
+
+def test_summary_does_not_depend_on_decimation() -> None:
+    """Errors, peaks and counts are computed on every physics step, whatever is kept in the log; each
+    kept tick still carries the planner's error."""
+    full, thin = run(rate=25).summary, run(rate=25, decimation=50)
+    for key in ("pos_err_max_mm", "pos_err_rms_mm", "torque_peak_ratio", "joint_speed_peak_ratio"):
+        assert thin.summary[key] == full[key], key
+    assert thin.summary["physics_steps"] == full["physics_steps"]
+    assert len(thin) == thin.summary["logged_steps"] == -(-full["physics_steps"] // 50)
+    first_rows = np.isfinite(thin.planner_err_mm)
+    assert first_rows.sum() == len(np.unique(thin.tick))
+
+
+def test_logged_forces_are_the_servo_law() -> None:
+    """With `pd` (no gravity compensation) the logged torque is kp (ctrl - q) - kv qdot, to 1e-6 N m."""
+    log = run(servo="pd", rate=25)
+    sim = Servo(0.0, "pd")
+    expected = sim.kp * (log.ctrl - log.q) - sim.kv * log.qdot
+    expected = np.clip(expected, -sim.force_limit, sim.force_limit)
+    np.testing.assert_allclose(log.force, expected, atol=1e-6)
+
+
+def test_duration_is_met_with_ramps_and_refused_when_too_short() -> None:
+    """--duration sets the speed that makes the run last that long, trapezoids included."""
+    from kr5sim.errors import InputError
+
+    assert run(duration=4.0).summary["path_duration_s"] == pytest.approx(4.0, abs=1e-6)
+    assert run(duration=4.0, accel=0).summary["speed_m_s"] == pytest.approx(0.8246211251 / 4.0)
+    with pytest.raises(InputError, match=r"duration 1 s is too short for the path's acceleration: at least"):
+        run(duration=1.0)
+
+
+@pytest.mark.parametrize(("target", "files"), [("run", "run"), ("run.csv", "run")])
+def test_log_files_are_named_from_the_stem(tmp_path: Path, target: str, files: str) -> None:
+    """--log PATH (with or without a log suffix) writes PATH.csv, PATH.npz and PATH.json, nothing else."""
+    log = run(rate=25, log_path=tmp_path / target)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [f"{files}.csv", f"{files}.json", f"{files}.npz"]
+    rows = (tmp_path / f"{files}.csv").read_text().splitlines()
+    assert len(rows) == len(log) + 1 and rows[0].startswith("t,tick,q_cmd0")
+    assert (
+        json.loads((tmp_path / f"{files}.json").read_text())["pos_err_max_mm"]
+        == log.summary["pos_err_max_mm"]
+    )

@@ -370,6 +370,7 @@ def _cmd_run(args: argparse.Namespace) -> str:
     size, camera = render.parse_size(args.size), render.Camera.parse(args.camera)
     if args.video or args.still:
         render.check_request(size, args.video, args.still)
+    base = None if args.log is None else sim.check_log_target(args.log)
     try:
         log = sim.run(
             args.path,
@@ -390,10 +391,17 @@ def _cmd_run(args: argparse.Namespace) -> str:
             progress=True,
         )
     except sim.SimulationError as exc:
-        if args.log:
-            raise sim.SimulationError(f"{exc} (log so far: {args.log}.csv/.npz/.json)", exc.log) from None
+        if base is not None:
+            raise sim.SimulationError(f"{exc} (log so far: {base}.csv, .npz, .json)", exc.log) from None
         raise
-    wrote = [f"{args.log}.csv, .npz, .json"] if args.log else []
+    wrote = [f"{base}.csv, {base}.npz, {base}.json"] if base is not None else []
+    if log.summary["infeasible_steps"] and not args.json:
+        print(
+            f"kr5sim run: warning: {log.summary['infeasible_steps']} planned steps need more than the KR5's"
+            " joint speeds (see kr5sim plan); the simulated joints stayed within "
+            f"{sim.SPEED_TOLERANCE:g}x of them",
+            file=sys.stderr,
+        )
     if args.video:
         wrote.append(str(render.write_video(log, args.video, args.fps, size, camera, progress=True)))
     if args.still:

@@ -9,8 +9,8 @@ dw/ds [rad/m], in the base frame. Sampling turns s into time with a velocity pro
   (a triangle when the segment is too short to reach it), as industrial LIN/CIRC moves do.
 
 `sample(path, steps=N)` gives the paper's N equal steps (N + 1 samples, times from the profile);
-`sample(path, rate=HZ)` gives samples at t = k / HZ, k = 0 .. ceil(duration HZ): a periodic control
-clock; the last sample is the first tick at or after the end and holds the end pose, at rest.
+`sample(path, rate=HZ)` gives samples at t = k / HZ while t < duration, then one at the end itself
+(so the last interval may be shorter: the path ends between two ticks of the control clock).
 """
 
 from __future__ import annotations
@@ -348,7 +348,7 @@ def sample(path: Path, steps: int | None = None, rate: float | None = None) -> S
     """Sample `path` in `steps` equal steps of distance, or in time at `rate` [Hz]; give exactly one.
 
     Steps: N + 1 samples at s = k L / N, timed by the path's profile. Rate: samples at t = k / rate
-    for k = 0 .. ceil(duration rate); the last one, at or after the end, holds the end pose at rest.
+    while t < duration, then the end (so the last interval may be shorter).
     """
     if (steps is None) == (rate is None):
         raise InputError("give either steps (equal steps along the path) or rate (samples per second)")
@@ -365,7 +365,7 @@ def sample(path: Path, steps: int | None = None, rate: float | None = None) -> S
             raise InputError(f"rate must be > 0 Hz, got {rate}")
         count = int(np.ceil(path.duration * rate - 1e-9))
         _check_count(count + 1, f"{rate:g} Hz over {path.duration:.4g} s")
-        t = np.arange(count + 1) / rate
+        t = np.append(np.arange(count) / rate, path.duration)
         s, speed = path.timing(t)
     poses, tangent, angular, seg = path.evaluate(s)
     velocity = np.concatenate([angular, tangent], axis=-1) * speed[:, None]

@@ -31,10 +31,12 @@ simulates in chunks with MuJoCo's C rollout, and logs every physics step (or eve
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import sys
 import time
+from contextlib import ExitStack
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -46,7 +48,7 @@ from mujoco import rollout
 from numpy.typing import NDArray
 
 from kr5sim.errors import InputError, Kr5simError
-from kr5sim.files import atomic_path, write_text
+from kr5sim.files import atomic_path
 from kr5sim.model import load_mjmodel
 from kr5sim.paths import Path as CartesianPath
 from kr5sim.paths import Samples, sample
@@ -122,34 +124,49 @@ class SimLog:
         """The logged columns by name."""
         return {name: getattr(self, name) for name in LOG_FIELDS}
 
+    def decimated(self, every: int) -> SimLog:
+        """Every `every`-th step; the planner's error moves to the first kept step of each tick."""
+        if every == 1:
+            return self
+        rows = slice(0, len(self.t), every)
+        columns: dict[str, Any] = {name: value[rows] for name, value in self.arrays().items()}
+        per_tick = np.full(int(self.tick.max()) + 1, np.nan)
+        first = np.isfinite(self.planner_err_mm)
+        per_tick[self.tick[first]] = self.planner_err_mm[first]
+        kept = self.tick[rows]
+        columns["planner_err_mm"] = np.where(_first_of_tick(kept), per_tick[kept], np.nan)
+        return SimLog(**columns, summary=self.summary, path=self.path)
+
     def write(self, target: str | Path) -> list[Path]:
         """Write `<target>.csv`, `<target>.npz` and `<target>.json` (the summary), each atomically.
 
         A suffix .csv, .npz or .json on `target` is dropped first.
         """
-        target = Path(target)
-        if target.suffix.lower() in (".csv", ".npz", ".json"):
-            target = target.with_suffix("")
-        base = target.parent / target.name
-        npz = base.with_name(base.name + ".npz")
-        with atomic_path(npz) as tmp, tmp.open("wb") as fh:
-            columns: dict[str, Any] = {**self.arrays(), "summary": np.array(json.dumps(self.summary))}
-            np.savez(fh, allow_pickle=False, **columns)
-        csv = write_text(base.with_name(base.name + ".csv"), self._csv())
-        summary = write_text(base.with_name(base.name + ".json"), json.dumps(self.summary, indent=2) + "\n")
-        return [csv, npz, summary]
+        base = check_log_target(target)
+        files = [base.with_name(base.name + suffix) for suffix in (".csv", ".npz", ".json")]
+        # all three are written first, then renamed in place (the summary last): never a mixed set
+        with ExitStack() as stack:
+            summary_tmp = stack.enter_context(atomic_path(files[2]))
+            npz_tmp = stack.enter_context(atomic_path(files[1]))
+            csv_tmp = stack.enter_context(atomic_path(files[0]))
+            csv_tmp.write_text(self._csv(), encoding="utf-8")
+            with npz_tmp.open("wb") as fh:
+                columns: dict[str, Any] = {**self.arrays(), "summary": np.array(json.dumps(self.summary))}
+                np.savez(fh, allow_pickle=False, **columns)
+            summary_tmp.write_text(json.dumps(self.summary, indent=2) + "\n", encoding="utf-8")
+        return files
 
     def _csv(self) -> str:
+        """One row per logged step; vectors as name0, name1, ...; NaN (no planner error) as nan."""
         header, cols = [], []
         for name, arr in self.arrays().items():
             arr2 = arr.reshape(len(self.t), -1)
             width = arr2.shape[1]
             header += [name] if width == 1 else [f"{name}{i}" for i in range(width)]
             cols.append(arr2.astype(np.float64))
-        table = np.hstack(cols)
-        lines = [",".join(header)]
-        lines += [",".join(repr(float(v)) if np.isfinite(v) else "" for v in row) for row in table]
-        return "\n".join(lines) + "\n"
+        buf = io.StringIO()
+        np.savetxt(buf, np.hstack(cols), fmt="%.17g", delimiter=",", header=",".join(header), comments="")
+        return buf.getvalue()
 
 
 @lru_cache(maxsize=16)
@@ -162,6 +179,12 @@ def _compiled_scene(tool_offset: float, gravcomp: bool) -> mujoco.MjModel:
     if not gravcomp:
         model.body_gravcomp[:] = 0.0
     return model
+
+
+def _first_of_tick(tick: NDArray[np.int_]) -> NDArray[np.bool_]:
+    first = np.ones(len(tick), dtype=bool)
+    first[1:] = tick[1:] != tick[:-1]
+    return first
 
 
 class Servo:
@@ -195,15 +218,15 @@ class Servo:
         return state
 
     def controls(
-        self, plan_q: Array, rate: float, t: Array, interp: str
+        self, plan_q: Array, ticks: Array, t: Array, interp: str
     ) -> tuple[Array, Array, NDArray[np.int_]]:
-        """Position command, servo input and tick at physics times t for joint targets at `rate`."""
-        q_cmd, qd_cmd, tick = commands(plan_q, rate, t, interp)
+        """Position command, servo input and tick at physics times t for targets at tick times."""
+        q_cmd, qd_cmd, tick = commands(plan_q, ticks, t, interp)
         if self.servo == "pd":
             return q_cmd, q_cmd, tick
         ctrl = q_cmd + (self.kv / self.kp) * qd_cmd  # velocity feed-forward through the servo input
         if self.servo == "pd-id":
-            ctrl = ctrl + feedforward_torque(self, plan_q, rate, t, interp) / self.kp
+            ctrl = ctrl + feedforward_torque(self, plan_q, ticks, t, interp) / self.kp
         return q_cmd, ctrl, tick
 
     def inverse_dynamics(self, q: Array, qdot: Array, qacc: Array) -> Array:
@@ -227,32 +250,40 @@ class Servo:
         return out
 
 
-def commands(plan_q: Array, rate: float, t: Array, interp: str) -> tuple[Array, Array, NDArray[np.int_]]:
-    """Position command, velocity command [rad/s] and tick index at physics times t (n,) [s]."""
+def commands(plan_q: Array, ticks: Array, t: Array, interp: str) -> tuple[Array, Array, NDArray[np.int_]]:
+    """Position command, velocity command [rad/s] and tick index at physics times t (n,) [s], for
+    targets plan_q (K, 6) at tick times `ticks` (K,) [s]."""
     last = len(plan_q) - 1
-    tick = np.minimum(np.floor(t * rate + 1e-9).astype(np.int_), last)
+    tick = np.clip(np.searchsorted(ticks, t + 1e-9, side="right") - 1, 0, last)
     nxt = np.minimum(tick + 1, last)
+    span = np.where(nxt > tick, ticks[nxt] - ticks[tick], np.inf)[:, None]
     step = plan_q[nxt] - plan_q[tick]
     if interp == "linear":
-        frac = np.clip(t * rate - tick, 0.0, 1.0)[:, None]
+        frac = np.clip((t - ticks[tick])[:, None] / span, 0.0, 1.0)
         q_cmd = plan_q[tick] + frac * step
     else:
         q_cmd = plan_q[tick].copy()
-    return q_cmd, step * rate, tick
+    return q_cmd, step / span, tick
 
 
-def feedforward_torque(sim: Servo, plan_q: Array, rate: float, t: Array, interp: str) -> Array:
+def feedforward_torque(sim: Servo, plan_q: Array, ticks: Array, t: Array, interp: str) -> Array:
     """`pd-id`'s torque [N m] at physics times t: the inverse dynamics of the planned motion.
 
-    At each tick k: q_k, the central-difference velocity and acceleration of the targets; between
-    ticks the torque is interpolated like the position command.
+    At each tick k: q_k and the targets' central-difference velocity and acceleration (for uneven
+    spacing), at rest before the start and after the end; between ticks the torque is interpolated
+    like the position command, so `linear` uses the torque of the next tick, which needs the target
+    two ticks ahead (the plan is known in advance).
     """
-    padded = np.vstack([plan_q[:1], plan_q, plan_q[-1:]])  # at rest before the start and after the end
-    qdot = (padded[2:] - padded[:-2]) * rate / 2
-    qacc = (padded[2:] - 2 * padded[1:-1] + padded[:-2]) * rate**2
-    qdot[-1] = qacc[-1] = 0.0  # the last tick holds the end pose at rest (see paths.sample)
+    h = np.diff(ticks)
+    h_prev, h_next = np.concatenate([h[:1], h]), np.concatenate([h, h[-1:]])
+    padded = np.vstack([plan_q[:1], plan_q, plan_q[-1:]])
+    back = (padded[1:-1] - padded[:-2]) / h_prev[:, None]
+    ahead = (padded[2:] - padded[1:-1]) / h_next[:, None]
+    qdot = (back * h_next[:, None] + ahead * h_prev[:, None]) / (h_prev + h_next)[:, None]
+    qacc = 2.0 * (ahead - back) / (h_prev + h_next)[:, None]
+    qdot[-1] = qacc[-1] = 0.0  # the end pose, held
     torque = sim.inverse_dynamics(plan_q, qdot, qacc)
-    tau, _, _ = commands(torque, rate, t, interp)
+    tau, _, _ = commands(torque, ticks, t, interp)
     return tau
 
 
@@ -278,22 +309,29 @@ def simulate(
             maximum speed (None: no check), or MuJoCo raised a warning. The log until then is on the
             exception and, with `log_path`, written.
     """
+    tic = time.perf_counter()
     _check_args(rate, interp, decimation, settle, max_error_mm, speed_tolerance)
+    log_base = None if log_path is None else check_log_target(log_path)
     ticks = planned.samples.t
-    if not np.allclose(ticks, np.arange(len(ticks)) / rate, rtol=0, atol=1e-9):
+    on_clock = len(ticks) == 1 or (
+        np.allclose(ticks[:-1], np.arange(len(ticks) - 1) / rate, rtol=0, atol=1e-9)
+        and 0 < ticks[-1] - ticks[-2] <= 1 / rate + 1e-9
+    )
+    if not on_clock:
         raise InputError(f"the plan was not sampled at {rate:g} Hz: plan with sample(path, rate={rate:g})")
     sim = Servo(tool_offset, servo)
     dt = sim.model.opt.timestep
+    if rate > 1.0 / dt:
+        raise InputError(f"control rate {rate:g} Hz is above the {1 / dt:g} Hz physics rate")
     nstep = math.ceil((ticks[-1] + settle) / dt - 1e-9)
     t = np.arange(nstep) * dt
-    q_cmd, ctrl, tick = sim.controls(planned.q, rate, t, interp)
+    q_cmd, ctrl, tick = sim.controls(planned.q, ticks, t, interp)
     state = sim.reset(planned.q[0])
     desired = _desired(path, t)
     qpos, qvel = np.empty((nstep, 6)), np.empty((nstep, 6))
     sensors = np.empty((nstep, sim.model.nsensordata))
     chunk = max(1, round(CHUNK_S / dt))
     bar = Progress("simulating", nstep) if progress else None
-    tic = time.perf_counter()
     problem = None
     done = 0
     for start in range(0, nstep, chunk):
@@ -306,26 +344,40 @@ def simulate(
         qvel[start + 1 : stop] = states[:-1, 7:13]
         state = states[-1]
         done = stop
-        problem = _check_chunk(
+        problem, bad = _check_chunk(
             sim, planned, desired, t, qpos, qvel, sensors, start, stop, max_error_mm, speed_tolerance
         )
         if problem:
+            done = bad + 1  # the log ends at the first bad step
             break
         if bar:
             bar.update(stop)
-    wall = time.perf_counter() - tic
     if bar:
         bar.done()
-    keep = np.arange(0, done, decimation)
-    log = _make_log(sim, planned, desired, t, tick, q_cmd, ctrl, qpos, qvel, sensors, keep)
-    summary = summarize(log, sim, planned, path, rate, servo, interp, wall, t[done - 1] + dt, problem)
+    full = _make_log(sim, planned, desired, t, tick, q_cmd, ctrl, qpos, qvel, sensors, done)
+    wall = time.perf_counter() - tic
+    summary = summarize(full, sim, planned, path, rate, servo, interp, wall, t[done - 1] + dt, problem)
     summary["tool_offset_m"] = tool_offset
-    log = SimLog(**{**log.__dict__, "summary": summary, "path": path})
-    if log_path is not None:
-        log.write(log_path)
+    summary["decimation"] = decimation
+    kept = full.decimated(decimation)
+    summary["logged_steps"] = len(kept)
+    log = SimLog(**{**kept.__dict__, "summary": summary, "path": path})
+    if log_base is not None:
+        log.write(log_base)
     if problem:
         raise SimulationError(problem, log)
     return log
+
+
+def check_log_target(target: str | Path) -> Path:
+    """The base name of a run's log files (PATH.csv, PATH.npz, PATH.json), checked before simulating."""
+    text = str(target)
+    base = Path(text)
+    if base.suffix.lower() in (".csv", ".npz", ".json"):
+        base = base.with_suffix("")
+    if not text.strip() or not base.name or text.endswith(("/", "\\")) or base.is_dir():
+        raise InputError(f"--log {text!r}: give a file name without suffix, e.g. renders/run (not a folder)")
+    return base
 
 
 def _check_args(
@@ -375,35 +427,50 @@ def _check_chunk(
     stop: int,
     max_error_mm: float,
     speed_tolerance: float | None,
-) -> str | None:
-    """Why the run must stop after steps start..stop, or None."""
-    if not (np.isfinite(qpos[start:stop]).all() and np.isfinite(qvel[start:stop]).all()):
-        bad = start + int(
-            np.argmax(~np.isfinite(qpos[start:stop]).all(axis=1) | ~np.isfinite(qvel[start:stop]).all(axis=1))
-        )
-        return f"diverged: the simulation state is not finite at t = {t[bad]:.3f} s"
+) -> tuple[str | None, int]:
+    """Why the run must stop within steps start..stop, and the first bad step; (None, stop) if fine.
+
+    The earliest problem wins; its numbers are those at that step.
+    """
+    found: list[tuple[int, str]] = []
+    finite = np.isfinite(qpos[start:stop]).all(axis=1) & np.isfinite(qvel[start:stop]).all(axis=1)
+    if not finite.all():
+        k = start + int(np.argmin(finite))
+        found.append((k, f"diverged: the simulation state is not finite at t = {t[k]:.3f} s"))
     warnings = sim.warnings()
-    if warnings:
-        return f"diverged: MuJoCo warnings by t = {t[stop - 1]:.3f} s: {', '.join(warnings)}"
+    if warnings:  # MuJoCo resets an unstable state; the chunk's end is as exact as we know
+        found.append(
+            (stop - 1, f"diverged: MuJoCo warnings by t = {t[stop - 1]:.3f} s: {', '.join(warnings)}")
+        )
     err = np.linalg.norm(sensors[start:stop, sim.sensor_pos] - desired[start:stop, :3, 3], axis=1) * 1e3
     if err.max() > max_error_mm:
-        k = start + int(np.argmax(err > max_error_mm))
-        return (
-            f"diverged: the end-effector is {err.max():.1f} mm off the path at t = {t[k]:.3f} s "
-            f"(limit {max_error_mm:g} mm)"
+        row = int(np.argmax(err > max_error_mm))
+        found.append(
+            (
+                start + row,
+                f"diverged: the end-effector is {err[row]:.1f} mm off the path at t = {t[start + row]:.3f} s"
+                f" (limit {max_error_mm:g} mm)",
+            )
         )
     if speed_tolerance is not None:
         ratio = np.abs(qvel[start:stop]) / planned.max_speed
-        if ratio.max() > speed_tolerance:  # report the first step over the limit, and its fastest joint
+        if ratio.max() > speed_tolerance:  # the first step over the limit, and its fastest joint
             row = int(np.argmax((ratio > speed_tolerance).any(axis=1)))
             joint = int(np.argmax(ratio[row]))
             fastest = np.degrees(abs(qvel[start + row, joint]))
-            return (
-                f"infeasible: joint A{joint + 1} moves at {fastest:.0f} deg/s at "
-                f"t = {t[start + row]:.3f} s, {ratio[row, joint]:.2f}x the KR5's maximum "
-                f"{np.degrees(planned.max_speed[joint]):.0f} deg/s; slow the path down (--speed)"
+            found.append(
+                (
+                    start + row,
+                    f"infeasible: joint A{joint + 1} moves at {fastest:.0f} deg/s"
+                    f" at t = {t[start + row]:.3f} s,"
+                    f" {ratio[row, joint]:.2f}x the KR5's maximum {np.degrees(planned.max_speed[joint]):.0f}"
+                    " deg/s; slow the path down (--speed)",
+                )
             )
-    return None
+    if not found:
+        return None, stop
+    k, message = min(found)
+    return message, k
 
 
 def _make_log(
@@ -417,15 +484,15 @@ def _make_log(
     qpos: Array,
     qvel: Array,
     sensors: Array,
-    keep: NDArray[np.int_],
+    done: int,
 ) -> SimLog:
+    """The log of physics steps 0 .. done - 1."""
+    keep = slice(0, done)
     desired = desired_all[keep]
     desired_quat = matrix_to_quat(desired[:, :3, :3])
     ee_pos = sensors[keep][:, sim.sensor_pos]
     ee_quat = sensors[keep][:, sim.sensor_quat]
-    first_of_tick = np.ones(len(t), dtype=bool)
-    first_of_tick[1:] = tick[1:] != tick[:-1]
-    planner_err = np.where(first_of_tick, planned.pos_error[tick] * 1e3, np.nan)[keep]
+    planner_err = np.where(_first_of_tick(tick[keep]), planned.pos_error[tick[keep]] * 1e3, np.nan)
     return SimLog(
         t=t[keep],
         tick=tick[keep],
@@ -490,6 +557,32 @@ def summarize(
     }
 
 
+def lasting(path: CartesianPath, duration: float) -> CartesianPath:
+    """`path` at the one speed that makes it take `duration` [s] under its profile.
+
+    Constant speed: v = L / T. Trapezoids (each segment from rest to rest): T = L / v + v sum(1 / a_i),
+    the smaller root; a duration shorter than 2 sqrt(L sum(1 / a_i)) cannot be reached.
+    """
+    if not (math.isfinite(duration) and duration > 0):
+        raise InputError(f"duration must be > 0 s, got {duration}")
+    if path.accels is None:
+        return retime(path, path.length / duration)
+    inv_a = float(np.sum(1.0 / path.accels))
+    disc = duration**2 - 4.0 * path.length * inv_a
+    if disc < 0:
+        shortest = 2.0 * math.sqrt(path.length * inv_a)
+        raise InputError(
+            f"duration {duration:g} s is too short for the path's acceleration: at least {shortest:.3f} s"
+        )
+    fitted = retime(path, (duration - math.sqrt(disc)) / (2.0 * inv_a))
+    if abs(fitted.duration - duration) > 1e-6:  # a segment too short to reach that speed
+        raise InputError(
+            f"duration {duration:g} s cannot be met with trapezoids on every segment (the shortest "
+            f"segments never reach the speed); it would take {fitted.duration:.3f} s"
+        )
+    return fitted
+
+
 def run(
     path: str | CartesianPath = "line",
     planner: str = "analytic",
@@ -520,10 +613,9 @@ def run(
     if accel is None and isinstance(path, str) and path in BUILTIN:
         accel = DEFAULT_ACCEL
     if duration is not None:
-        if not (math.isfinite(duration) and duration > 0):
-            raise InputError(f"duration must be > 0 s, got {duration}")
-        speed = base.length / duration
-    cartesian = retime(base, speed, accel)
+        cartesian = lasting(retime(base, None, accel), duration)
+    else:
+        cartesian = retime(base, speed, accel)
     samples: Samples = sample(cartesian, rate=rate)
     robot = KR5(tool_offset)
     planned = plan(robot, samples, planner, criterion, q_start)
