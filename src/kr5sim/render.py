@@ -297,6 +297,7 @@ def write_video(
                 quality=7,
                 macro_block_size=2,
                 ffmpeg_log_level="error",
+                output_params=["-preset", "veryfast"],
             )
             _encode_in_background(writer, renderer.frames(), bar)
     finally:
