@@ -2,11 +2,12 @@
 
 Run:  .venv/bin/python benchmarks/bench_render.py [--size 640x360] [--fps 30]
 
-Both render the same render scene (the paper's circle or line, its trail and target, `kr5sim run` defaults)
-with the same camera, in the same process: the bare loop calls update_scene + render for every frame
-of the run and keeps nothing; the pipeline is `render.write_video` (frames placed at k / fps, H.264
-encoding by ffmpeg fed from a writer thread, atomic file). Prints frames/s of both and their ratio
-(target >= 0.85). MUJOCO_GL picks the backend (egl by default).
+Both render the same render scene (the paper's circle or line, its trail and target, `kr5sim run`
+defaults) with the same camera, in the same process: the bare loop calls update_scene + render as
+many times as the run has frames, on one mid-run state (half the trail drawn), and keeps nothing;
+the pipeline is `render.write_video` (frames placed at k / fps, H.264 encoding by ffmpeg fed from a
+writer thread, atomic file). Prints frames/s of both and their ratio (target >= 0.85). MUJOCO_GL
+picks the backend (egl by default).
 """
 
 import argparse
@@ -33,9 +34,9 @@ def main():
     for _ in range(args.repeat):
         renderer = render.FrameRenderer(scene, *size)
         renderer.render(0)  # warm up the context
+        scene.set_frame(frames // 2)  # a mid-run state, half the trail drawn
         tic = time.perf_counter()
-        for k in range(frames):
-            scene.set_frame(k)
+        for _ in range(frames):
             renderer.renderer.update_scene(scene.data, camera=renderer.camera)
             renderer.renderer.render()
         bare_fps.append(frames / (time.perf_counter() - tic))

@@ -92,11 +92,20 @@ BACKENDS = [
 ]
 
 
-def kr5sim_cli(args: list[str], gl: str | None, cwd: Path) -> subprocess.CompletedProcess[str]:
+def kr5sim_cli(
+    args: list[str], gl: str | None, cwd: Path, report_backend: bool = False, **extra_env: str
+) -> subprocess.CompletedProcess[str]:
     env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
+    env.update(extra_env)
     if gl is not None:
         env["MUJOCO_GL"] = gl
-    code = "import sys; from kr5sim.cli import main; sys.exit(main(sys.argv[1:]))"
+    code = "import sys; from kr5sim.cli import main; code = main(sys.argv[1:]); "
+    if report_backend:  # which GL context class mujoco's Renderer used
+        code += (
+            "from mujoco.rendering.classic import gl_context as g; "
+            "print('backend', g.GLContext.__module__.split('.')[1]); "
+        )
+    code += "sys.exit(code)"
     return subprocess.run(
         [sys.executable, "-c", code, *args], env=env, cwd=cwd, capture_output=True, text=True, timeout=120
     )
@@ -104,10 +113,12 @@ def kr5sim_cli(args: list[str], gl: str | None, cwd: Path) -> subprocess.Complet
 
 @pytest.mark.parametrize("gl", BACKENDS)
 def test_both_backends_render(tmp_path: Path, gl: str) -> None:
-    """`kr5sim run --still` works with MUJOCO_GL=egl and with MUJOCO_GL=osmesa, each in its own process."""
+    """`kr5sim run --still` works with MUJOCO_GL=egl and with MUJOCO_GL=osmesa, each in its own process,
+    and that backend is the one mujoco used."""
     args = ["run", "--speed", "1", "--accel", "4", "--settle", "0", "--still", "s.png", "--size", "160x90"]
-    done = kr5sim_cli(args, gl, tmp_path)
+    done = kr5sim_cli(args, gl, tmp_path, report_backend=True)
     assert done.returncode == 0, done.stderr
+    assert done.stdout.strip().splitlines()[-1] == f"backend {gl}"
     image = iio.imread(tmp_path / "s.png")
     assert image.shape == (90, 160, 3) and image.std() > 10
 
@@ -135,3 +146,42 @@ def test_bad_render_requests_fail_clearly_and_write_nothing(
     assert done.returncode == 2
     assert message in done.stderr and len(done.stderr.strip().splitlines()) == 1
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_failing_encoder_leaves_no_file(tmp_path: Path) -> None:
+    """ffmpeg failing (here: /bin/false instead of it) exits 2 with one line and leaves no file."""
+    done = kr5sim_cli(
+        ["run", "--speed", "1", "--accel", "4", "--video", "v.mp4", "--size", "160x90"],
+        None,
+        tmp_path,
+        IMAGEIO_FFMPEG_EXE="/bin/false",
+    )
+    assert done.returncode == 2 and "kr5sim run: error:" in done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_frames_show_the_path_the_growing_trail_and_a_moving_target(short_run: sim.SimLog) -> None:
+    """The blue path is drawn before it is traced, the trail grows frame by frame, and the white target
+    crosshair moves with the desired pose."""
+    scene = render.Scene(short_run, fps=10)
+    renderer = render.FrameRenderer(scene, 640, 360)
+    try:
+        first, middle, last = (renderer.render(k).astype(int) for k in (0, len(scene) // 2, len(scene) - 1))
+    finally:
+        renderer.close()
+
+    def count(img: np.ndarray, colour: str) -> int:
+        r, g, b = img[..., 0], img[..., 1], img[..., 2]
+        mask = {
+            "green": (g > r + 60) & (g > b + 60),
+            "blue": (b > r + 90) & (b > g + 30) & (b > 150),
+            "white": (r > 200) & (g > 200) & (b > 200),
+        }[colour]
+        return int(mask.sum())
+
+    assert count(first, "green") < count(middle, "green") < count(last, "green")
+    assert count(first, "blue") > 20 and count(first, "blue") > count(last, "blue")
+    white = [np.argwhere((img > 200).all(axis=-1)).mean(axis=0) for img in (first, last)]
+    assert count(first, "white") > 20 and count(last, "white") > 20
+    assert np.linalg.norm(white[0] - white[1]) > 20  # pixels: the target moved along the line

@@ -26,8 +26,9 @@ def configure() -> None:
     """Set MUJOCO_GL for this process if the user did not (see the module docstring)."""
     global problem
     value = os.environ.get("MUJOCO_GL", "").strip().lower()
+    display = bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
     if "mujoco" in sys.modules:  # too late to choose: mujoco read MUJOCO_GL when it was imported
-        if not value:
+        if not value and not display:
             problem = (
                 "mujoco was imported before kr5sim without MUJOCO_GL, so it uses GLFW, which needs a "
                 "display: set MUJOCO_GL=egl (or osmesa) before importing mujoco, or import kr5sim first"
@@ -44,6 +45,12 @@ def configure() -> None:
             os.environ["MUJOCO_GL"] = "disable"  # mujoco refuses to import with an unknown value
         elif value in OFFSCREEN:
             os.environ["PYOPENGL_PLATFORM"] = value  # PyOpenGL must agree, or mujoco refuses
+        elif not display:
+            problem = f"MUJOCO_GL={value!r} needs a display and there is none: set MUJOCO_GL=egl or osmesa"
+        return
+    platform = os.environ.get("PYOPENGL_PLATFORM", "").strip().lower()
+    if platform in OFFSCREEN:  # the user chose through PyOpenGL's variable
+        os.environ["MUJOCO_GL"] = platform
         return
     for backend, library in (("egl", "EGL"), ("osmesa", "OSMesa")):
         if ctypes.util.find_library(library):

@@ -6,6 +6,7 @@ import argparse
 import json
 import math
 import os
+import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -220,7 +221,7 @@ def build_parser() -> argparse.ArgumentParser:
         default="overview",
         metavar="NAME|AZ,EL,DIST,X,Y,Z",
         help="the scene's camera (default overview), or a free camera: azimuth, elevation [deg], "
-        "distance [m] and the point it looks at [m]",
+        "distance [m] and the point it looks at [m]; write --camera=-135,-40,... when it starts with -",
     )
 
     pa = sub.add_parser(
@@ -369,7 +370,9 @@ def _cmd_plan(args: argparse.Namespace) -> str:
 def _cmd_run(args: argparse.Namespace) -> str:
     size, camera = render.parse_size(args.size), render.Camera.parse(args.camera)
     if args.video or args.still:
-        render.check_request(size, args.video, args.still)
+        if args.decimation > 1:
+            raise InputError("--video and --still draw every physics step: drop --decimation")
+        render.check_request(size, args.video, args.still, camera, args.fps)
     base = None if args.log is None else sim.check_log_target(args.log)
     try:
         log = sim.run(
@@ -415,8 +418,16 @@ def _cmd_paper(args: argparse.Namespace) -> str:
     if Path(args.out).exists() and not Path(args.out).is_dir():
         raise InputError(f"--out {args.out}: exists and is not a folder")
     result = paper.run(repeats=args.repeats)
-    videos = None if args.no_videos else paper.render_videos(args.out, progress=True)
-    written = paper.write_report(result, args.out, videos)
+    written = paper.write_report(result, args.out)  # the tables and figure first: they stand alone
+    if not args.no_videos:
+        try:
+            videos = paper.render_videos(args.out, progress=True)
+        except render.RenderError as exc:
+            raise render.RenderError(
+                f"{exc}; the report and figure are written (without videos) in {args.out}, "
+                "or run kr5sim paper --no-videos"
+            ) from None
+        written = paper.write_report(result, args.out, videos)
     files = ", ".join(str(p) for p in written)
     if args.json:
         print(f"kr5sim paper: wrote {files}", file=sys.stderr)
@@ -434,6 +445,10 @@ COMMANDS = {
 }
 
 
+def _terminate(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the `kr5sim` console script; returns the exit code."""
     parser = build_parser()
@@ -444,8 +459,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 2
+    previous = signal.signal(signal.SIGTERM, _terminate)  # leave through finally blocks: no temp files
     try:
         print(COMMANDS[args.command](args))
+    except KeyboardInterrupt:
+        print(f"kr5sim {args.command}: interrupted", file=sys.stderr)
+        return 130
     except BrokenPipeError:  # `kr5sim ... | head`: the reader left; say nothing more
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
@@ -456,6 +475,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         where = f" {exc.filename}" if exc.filename else ""
         print(f"kr5sim {args.command}: error: cannot write{where}: {exc.strerror or exc}", file=sys.stderr)
         return 2
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     return 0
 
 

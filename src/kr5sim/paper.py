@@ -329,7 +329,7 @@ def report_markdown(result: PaperResult, figure: str | None = FIGURE) -> str:
             "",
             "`kr5sim run` defaults (25 Hz, 0.25 m/s with 1 m/s^2 ramps, linear interpolation, servo pd-id):"
             " the desired path in blue, the end-effector's trail coloured by tracking error (green 0,"
-            " red 2 mm and above), the target as a white sphere.",
+            " red 2 mm and above), the target as a white crosshair.",
             "",
         ]
         for key, v in rep["videos"].items():

@@ -3,9 +3,9 @@
 What a frame shows: the arm at the simulation time k / fps (frames are taken at those times, not per
 physics step), the desired path as thin blue segments, the end-effector's actual trail so far coloured
 by its tracking error (green at 0 through yellow to red at `err_scale` mm and above), and the current
-target on the path as a white sphere. The path, the trail and the target are geoms compiled into a
-render copy of the scene, so a frame costs no Python per segment: the trail appears by raising the
-alpha of its segments.
+target on the path as a white crosshair (large enough to show around the wrist). The path, the trail
+and the target are geoms compiled into a render copy of the scene, so a frame costs no Python per
+segment: the trail appears by raising the alpha of its segments.
 
 Shadows, reflections and multisampling are off: with Mesa's software renderer (no GPU) that is about
 8x faster than the scene's full quality. Frames go to ffmpeg (the binary imageio-ffmpeg ships)
@@ -46,6 +46,8 @@ PATH_RADIUS = 0.002  # [m] the desired path's thickness
 TRAIL_RADIUS = 0.004  # [m] the trail's
 PATH_RGBA = (0.15, 0.45, 1.0, 1.0)
 TARGET_RGBA = (1.0, 1.0, 1.0, 1.0)
+TARGET_HALF = 0.12  # [m] half-length of the target crosshair's arms
+MAX_FPS = 240.0
 
 
 class RenderError(Kr5simError):
@@ -107,9 +109,14 @@ def check_size(model: mujoco.MjModel, width: int, height: int) -> None:
 
 
 def check_request(
-    size: tuple[int, int], video: str | Path | None = None, still: str | Path | None = None
+    size: tuple[int, int],
+    video: str | Path | None = None,
+    still: str | Path | None = None,
+    camera: Camera | None = None,
+    fps: float = DEFAULT_FPS,
 ) -> None:
-    """Refuse a bad size or file name before any simulating (the scene's buffer decides the size)."""
+    """Refuse a bad size, fps, camera or file name before any simulating."""
+    check_fps(fps)
     if video is not None and Path(video).suffix.lower() != ".mp4":
         raise InputError(f"--video {video}: the file name must end in .mp4")
     if still is not None and Path(still).suffix.lower() != ".png":
@@ -117,9 +124,20 @@ def check_request(
     for target in (video, still):
         if target is not None and Path(target).is_dir():
             raise InputError(f"{target}: is a folder; give a file name")
-    check_size(mujoco.MjModel.from_xml_path(str(scene_xml())), *size)
+    model = mujoco.MjModel.from_xml_path(str(scene_xml()))
+    check_size(model, *size)
+    if camera is not None and camera.name is not None:
+        _camera_id(model, camera.name)
     if _gl.problem:
         raise RenderError(_gl.problem)
+
+
+def _camera_id(model: mujoco.MjModel, name: str) -> int:
+    cam_id = int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, name))
+    if cam_id < 0:
+        names = [model.camera(i).name for i in range(model.ncam)]
+        raise InputError(f"no camera named {name!r} in the scene (cameras: {', '.join(names)})")
+    return cam_id
 
 
 def error_colours(err_mm: Array, scale: float = ERR_SCALE_MM) -> Array:
@@ -130,10 +148,16 @@ def error_colours(err_mm: Array, scale: float = ERR_SCALE_MM) -> Array:
     return np.stack([red, green, np.zeros_like(x), np.ones_like(x)], axis=-1)
 
 
+def check_fps(fps: float) -> float:
+    """fps if 0 < fps <= MAX_FPS."""
+    if not np.isfinite(fps) or not 0 < fps <= MAX_FPS:
+        raise InputError(f"fps must be > 0 and at most {MAX_FPS:g}, got {fps:g}")
+    return fps
+
+
 def frame_times(log: SimLog, fps: float) -> Array:
     """Simulation times k / fps [s] covered by the log."""
-    if not np.isfinite(fps) or fps <= 0:
-        raise InputError(f"fps must be > 0, got {fps}")
+    check_fps(fps)
     count = int(np.floor(log.t[-1] * fps + 1e-9)) + 1
     return np.arange(count) / fps
 
@@ -141,12 +165,16 @@ def frame_times(log: SimLog, fps: float) -> Array:
 class Scene:
     """A render copy of the scene with the desired path, the trail of a run and a target marker."""
 
-    def __init__(self, log: SimLog, fps: float = DEFAULT_FPS, err_scale: float = ERR_SCALE_MM) -> None:
+    def __init__(
+        self, log: SimLog, fps: float = DEFAULT_FPS, err_scale: float = ERR_SCALE_MM, to_end: bool = False
+    ) -> None:
         if log.path is None:
             raise InputError("this log has no path to draw: render logs that kr5sim.sim.simulate returned")
         path = log.path
         tool_offset = float(log.summary.get("tool_offset_m", 0.0))
         self.times = frame_times(log, fps)
+        if to_end and self.times[-1] < log.t[-1]:  # a last frame at the last logged step
+            self.times = np.append(self.times, log.t[-1])
         # the logged step at (or just before) each frame time
         self.steps = np.clip(np.searchsorted(log.t, self.times + 1e-9, side="right") - 1, 0, len(log.t) - 1)
         self.log = log
@@ -161,10 +189,17 @@ class Scene:
         for k in range(1, len(trail)):
             geom = _capsule(world, trail[k - 1], trail[k], TRAIL_RADIUS, colours[k], f"trail{k}")
             geom.rgba[3] = 0.0  # shown from frame k on
+        # the target: a white crosshair, large enough to show around the wrist it sits in
         target = world.add_body(name="target", mocap=True, pos=log.desired_pos[0])
-        target.add_geom(
-            type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.008, 0, 0], rgba=TARGET_RGBA, contype=0, conaffinity=0
-        )
+        for axis in np.eye(3) * TARGET_HALF:
+            target.add_geom(
+                type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                fromto=[*-axis, *axis],
+                size=[0.005, 0, 0],
+                rgba=TARGET_RGBA,
+                contype=0,
+                conaffinity=0,
+            )
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         self.trail_ids = np.array(
@@ -228,7 +263,7 @@ class FrameRenderer:
             raise RenderError(_gl.problem)
         self.scene = scene
         try:
-            self.renderer = mujoco.Renderer(scene.model, height, width)
+            self.renderer = mujoco.Renderer(scene.model, height, width, max_geom=scene.model.ngeom + 500)
         except Exception as exc:  # EGL/OSMesa initialisation: the library raises many kinds
             other = "osmesa" if _gl.backend() == "egl" else "egl"
             raise RenderError(
@@ -240,13 +275,7 @@ class FrameRenderer:
         flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
         self.camera: int | mujoco.MjvCamera
         if camera.name is not None:
-            cam_id = mujoco.mj_name2id(scene.model, mujoco.mjtObj.mjOBJ_CAMERA, camera.name)
-            if cam_id < 0:
-                names = [scene.model.camera(i).name for i in range(scene.model.ncam)]
-                raise InputError(
-                    f"no camera named {camera.name!r} in the scene (cameras: {', '.join(names)})"
-                )
-            self.camera = cam_id
+            self.camera = _camera_id(scene.model, camera.name)
         else:
             free = mujoco.MjvCamera()
             free.type = mujoco.mjtCamera.mjCAMERA_FREE
@@ -300,6 +329,8 @@ def write_video(
                 output_params=["-preset", "veryfast"],
             )
             _encode_in_background(writer, renderer.frames(), bar)
+            if tmp.stat().st_size == 0:
+                raise RenderError(f"ffmpeg wrote nothing to {target} ({imageio_ffmpeg.get_ffmpeg_exe()})")
     finally:
         renderer.close()
         if bar:
@@ -336,7 +367,8 @@ def _encode_in_background(writer: Any, frames: Iterator[NDArray[np.uint8]], bar:
         pending.put(None)
         thread.join()
     if failure:
-        raise RenderError(f"encoding the video failed: {failure[0]}")
+        first = str(failure[0]).strip().splitlines() or [type(failure[0]).__name__]
+        raise RenderError(f"encoding the video failed: {first[0]}")
 
 
 def write_still(
@@ -346,13 +378,13 @@ def write_still(
     camera: Camera = DEFAULT,
     fps: float = DEFAULT_FPS,
 ) -> Path:
-    """One PNG frame at the end of the run (the whole trail drawn), atomically; returns the path."""
+    """One PNG frame at the last logged step (the whole trail drawn), atomically; returns the path."""
     import imageio.v3 as iio
 
     target = Path(target)
     if target.suffix.lower() != ".png":
         raise InputError(f"--still {target}: the file name must end in .png")
-    scene = Scene(log, fps)
+    scene = Scene(log, fps, to_end=True)
     renderer = FrameRenderer(scene, *size, camera)
     try:
         frame = renderer.render(len(scene) - 1)
