@@ -7,9 +7,10 @@ target on the path as a white crosshair (large enough to show around the wrist).
 and the target are geoms compiled into a render copy of the scene, so a frame costs no Python per
 segment: the trail appears by raising the alpha of its segments.
 
-Shadows, reflections and multisampling are off: with Mesa's software renderer (no GPU) that is about
-8x faster than the scene's full quality. Frames go to ffmpeg (the binary imageio-ffmpeg ships)
-from a writer thread, H.264 in yuv420p, into a temporary file renamed into place at the end.
+Shadows, reflections and multisampling are off and curved shapes have 12 slices instead of 28: with
+Mesa's software renderer (no GPU) that is about 20x faster than the scene's full quality. Frames go to ffmpeg (the binary imageio-ffmpeg ships)
+from a writer thread (x264 `veryfast` on one thread, so it takes little from the renderer), H.264 in
+yuv420p, into a temporary file renamed into place at the end.
 """
 
 from __future__ import annotations
@@ -181,6 +182,7 @@ class Scene:
         spec = mujoco.MjSpec.from_file(str(scene_xml()))
         spec.site(EE_SITE).pos = [0.0, 0.0, check_tool_offset(tool_offset)]
         spec.visual.quality.offsamples = 0  # 2.5x faster than 2x multisampling in software
+        spec.visual.quality.numslices, spec.visual.quality.numstacks = 12, 6  # capsules: fewer triangles
         world = spec.worldbody
         for i, (a, b) in enumerate(itertools.pairwise(_path_points(path))):
             _capsule(world, a, b, PATH_RADIUS, PATH_RGBA, f"path{i}")
@@ -326,7 +328,7 @@ def write_video(
                 quality=7,
                 macro_block_size=2,
                 ffmpeg_log_level="error",
-                output_params=["-preset", "veryfast"],
+                output_params=["-preset", "veryfast", "-threads", "1"],
             )
             _encode_in_background(writer, renderer.frames(), bar)
             if tmp.stat().st_size == 0:
