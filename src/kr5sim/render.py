@@ -9,8 +9,9 @@ segment: the trail appears by raising the alpha of its segments.
 
 Shadows, reflections and multisampling are off and curved shapes have 12 slices instead of 28: with
 Mesa's software renderer (no GPU) that is about 16x faster than the scene's full quality (61 against
-3.7 frames/s on the circle at 640x360). Frames go to ffmpeg (the binary imageio-ffmpeg ships) from a writer thread (x264 `veryfast` on one thread, so it
-takes little from the renderer), H.264 in yuv420p, into a temporary file renamed into place at the end.
+3.7 frames/s on the circle at 640x360). Frames go to ffmpeg (the binary imageio-ffmpeg ships) from a
+writer thread (x264 `veryfast` on one thread, so it takes little from the renderer), H.264 in yuv420p,
+into a temporary file renamed into place at the end.
 """
 
 from __future__ import annotations
