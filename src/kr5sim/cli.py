@@ -57,6 +57,18 @@ def _add_tool(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_path_planner(p: argparse.ArgumentParser, criterion: str) -> None:
+    """--path, --planner and --criterion, shared by `plan` and `run`."""
+    p.add_argument("--path", default="line", metavar="line|circle|FILE", help="the path (default line)")
+    p.add_argument("--planner", default="analytic", choices=PLANNERS, help="default analytic")
+    p.add_argument(
+        "--criterion",
+        default=criterion,
+        choices=CRITERIA,
+        help=f"branch selection for analytic; the Jacobian planners' start branch (default {criterion})",
+    )
+
+
 def _add_q_start(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--q-start",
@@ -142,14 +154,7 @@ def build_parser() -> argparse.ArgumentParser:
         "singular samples, joint-limit violations and the steps whose joint speeds exceed the KR5's "
         "maximum speeds. Exit code 2 if a sample is unreachable or the planner cannot continue.",
     )
-    pl.add_argument("--path", default="line", metavar="line|circle|FILE", help="the path (default line)")
-    pl.add_argument("--planner", default="analytic", choices=PLANNERS, help="default analytic")
-    pl.add_argument(
-        "--criterion",
-        default="all",
-        choices=CRITERIA,
-        help="branch selection for analytic; the Jacobian planners' start branch (default all)",
-    )
+    _add_path_planner(pl, criterion="all")
     when = pl.add_mutually_exclusive_group()
     when.add_argument("--steps", type=positive_int, metavar="N", help="N equal steps (default 100)")
     when.add_argument("--rate", type=finite_float, metavar="HZ", help="samples per second instead of steps")
@@ -177,9 +182,7 @@ def build_parser() -> argparse.ArgumentParser:
         "25 Hz, 0.25 m/s with a 1 m/s^2 trapezoidal profile, linear interpolation, servo pd-id. Exit "
         "code 2 when the run diverges or becomes infeasible (the log so far is kept).",
     )
-    ru.add_argument("--path", default="line", metavar="line|circle|FILE", help="the path (default line)")
-    ru.add_argument("--planner", default="analytic", choices=PLANNERS, help="default analytic")
-    ru.add_argument("--criterion", default="first3", choices=CRITERIA, help="for analytic (default first3)")
+    _add_path_planner(ru, criterion="first3")
     ru.add_argument("--rate", type=finite_float, default=25.0, metavar="HZ", help="control rate (default 25)")
     timing = ru.add_mutually_exclusive_group()
     timing.add_argument(

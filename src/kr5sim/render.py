@@ -119,19 +119,26 @@ def check_request(
 ) -> None:
     """Refuse a bad size, fps, camera or file name before any simulating."""
     check_fps(fps)
-    if video is not None and Path(video).suffix.lower() != ".mp4":
-        raise InputError(f"--video {video}: the file name must end in .mp4")
-    if still is not None and Path(still).suffix.lower() != ".png":
-        raise InputError(f"--still {still}: the file name must end in .png")
-    for target in (video, still):
-        if target is not None and Path(target).is_dir():
-            raise InputError(f"{target}: is a folder; give a file name")
+    if video is not None:
+        _output(video, ".mp4", "--video")
+    if still is not None:
+        _output(still, ".png", "--still")
     model = mujoco.MjModel.from_xml_path(str(scene_xml()))
     check_size(model, *size)
     if camera is not None and camera.name is not None:
         _camera_id(model, camera.name)
     if _gl.problem:
         raise RenderError(_gl.problem)
+
+
+def _output(target: str | Path, suffix: str, flag: str) -> Path:
+    """The output file, if its name ends in `suffix` and it is not a folder."""
+    path = Path(target)
+    if path.suffix.lower() != suffix:
+        raise InputError(f"{flag} {target}: the file name must end in {suffix}")
+    if path.is_dir():
+        raise InputError(f"{flag} {target}: is a folder; give a file name")
+    return path
 
 
 def _camera_id(model: mujoco.MjModel, name: str) -> int:
@@ -312,9 +319,7 @@ def write_video(
     """Render the run to an H.264 MP4 at `target`, atomically; returns the path."""
     import imageio_ffmpeg
 
-    target = Path(target)
-    if target.suffix.lower() != ".mp4":
-        raise InputError(f"--video {target}: the file name must end in .mp4")
+    target = _output(target, ".mp4", "--video")
     scene = Scene(log, fps)
     renderer = FrameRenderer(scene, *size, camera)
     bar = Progress("rendering", len(scene)) if progress else None
@@ -384,9 +389,7 @@ def write_still(
     """One PNG frame at the last logged step (the whole trail drawn), atomically; returns the path."""
     import imageio.v3 as iio
 
-    target = Path(target)
-    if target.suffix.lower() != ".png":
-        raise InputError(f"--still {target}: the file name must end in .png")
+    target = _output(target, ".png", "--still")
     scene = Scene(log, fps, to_end=True)
     renderer = FrameRenderer(scene, *size, camera)
     try:
