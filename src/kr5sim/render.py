@@ -50,6 +50,7 @@ PATH_RGBA = (0.15, 0.45, 1.0, 1.0)
 TARGET_RGBA = (1.0, 1.0, 1.0, 1.0)
 TARGET_HALF = 0.12  # [m] half-length of the target crosshair's arms
 MAX_FPS = 240.0
+TRAIL_SEGMENTS = 600  # a longer run draws its trail with fewer, longer segments (render cost)
 
 
 class RenderError(Kr5simError):
@@ -194,11 +195,17 @@ class Scene:
         world = spec.worldbody
         for i, (a, b) in enumerate(itertools.pairwise(_path_points(path))):
             _capsule(world, a, b, PATH_RADIUS, PATH_RGBA, f"path{i}")
-        trail = log.ee_pos[self.steps]
-        colours = error_colours(log.pos_err_mm[self.steps], err_scale)
+        # one trail segment per frame, or per few frames on long runs (at most TRAIL_SEGMENTS)
+        knots = np.unique(
+            np.linspace(0, len(self.times) - 1, min(len(self.times), TRAIL_SEGMENTS + 1)).round()
+        )
+        knots = knots.astype(np.int_)
+        trail = log.ee_pos[self.steps[knots]]
+        colours = error_colours(log.pos_err_mm[self.steps[knots]], err_scale)
         for k in range(1, len(trail)):
             geom = _capsule(world, trail[k - 1], trail[k], TRAIL_RADIUS, colours[k], f"trail{k}")
-            geom.rgba[3] = 0.0  # shown from frame k on
+            geom.rgba[3] = 0.0  # shown from frame knots[k] on
+        self.shown = np.searchsorted(knots[1:], np.arange(len(self.times)), side="right")
         # the target: a white crosshair, large enough to show around the wrist it sits in
         target = world.add_body(name="target", mocap=True, pos=log.desired_pos[0])
         for axis in np.eye(3) * TARGET_HALF:
@@ -223,8 +230,9 @@ class Scene:
         self.data.qpos[:] = self.log.q[step]
         self.data.mocap_pos[0] = self.log.desired_pos[step]
         if len(self.trail_ids):
-            self.model.geom_rgba[self.trail_ids[:k], 3] = self.trail_alpha
-            self.model.geom_rgba[self.trail_ids[k:], 3] = 0.0
+            shown = self.shown[k]
+            self.model.geom_rgba[self.trail_ids[:shown], 3] = self.trail_alpha
+            self.model.geom_rgba[self.trail_ids[shown:], 3] = 0.0
         mujoco.mj_forward(self.model, self.data)
 
     def __len__(self) -> int:
