@@ -35,7 +35,7 @@ from kr5sim.model import EE_SITE, check_tool_offset, scene_xml
 from kr5sim.paths import Line
 from kr5sim.paths import Path as CartesianPath
 from kr5sim.progress import Progress
-from kr5sim.sim import SimLog
+from kr5sim.sim import SimLog, compiled_scene
 
 Array = NDArray[np.float64]
 
@@ -124,7 +124,7 @@ def check_request(
         _output(video, ".mp4", "--video")
     if still is not None:
         _output(still, ".png", "--still")
-    model = mujoco.MjModel.from_xml_path(str(scene_xml()))
+    model = compiled_scene(0.0, True)  # the run compiles (and caches) the same scene
     check_size(model, *size)
     if camera is not None and camera.name is not None:
         _camera_id(model, camera.name)

@@ -1,11 +1,12 @@
 """Position-controlled MuJoCo simulation: a planner's joint targets, at a control rate, drive the servos.
 
 The scene (`models/scene.xml`, with the tool offset applied to the `ee` site) starts at rest at the
-plan's first configuration (qpos = ctrl, qvel = 0). The control clock ticks at t_k = k / rate; the
-plan gives the target q_k of every tick. Between ticks, at the physics rate (2 ms), the command is
+plan's first configuration (qpos = ctrl, qvel = 0). The control clock ticks at t_k = k / rate, with
+a last target at the path's end time; the plan gives the target q_k of every tick. Between ticks, at
+the physics rate (2 ms), the command is
 
 - `hold`: q_k from t_k until the next tick (a zero-order hold, as the paper's controller);
-- `linear`: q_k + (t - t_k) rate (q_(k+1) - q_k), the planner running one tick ahead.
+- `linear`: q_k + (t - t_k) / (t_(k+1) - t_k) (q_(k+1) - q_k), the planner running one tick ahead.
 
 Servo modes (gains from the MJCF: kp = 30000 / 3000 N m/rad on A1-3 / A4-6, kv from dampratio 1):
 
@@ -170,7 +171,7 @@ class SimLog:
 
 
 @lru_cache(maxsize=16)
-def _compiled_scene(tool_offset: float, gravcomp: bool) -> mujoco.MjModel:
+def compiled_scene(tool_offset: float, gravcomp: bool) -> mujoco.MjModel:
     """The compiled scene for a tool offset, with or without MuJoCo's gravity compensation.
 
     Compiling takes ~20 ms, so runs share it; nothing changes the model after this.
@@ -195,7 +196,7 @@ class Servo:
             raise InputError(f"unknown servo mode {servo!r}; choose one of {', '.join(SERVOS)}")
         self.servo = servo
         # without pd-ff-g gravity is either not compensated or in the inverse dynamics
-        self.model = _compiled_scene(float(tool_offset), servo == "pd-ff-g")
+        self.model = compiled_scene(float(tool_offset), servo == "pd-ff-g")
         self.data = mujoco.MjData(self.model)
         self.kp = self.model.actuator_gainprm[:, 0].copy()
         self.kv = -self.model.actuator_biasprm[:, 2].copy()
