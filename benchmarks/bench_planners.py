@@ -26,12 +26,11 @@ import time
 import numpy as np
 
 from kr5sim import KR5
-from kr5sim.angles import equivalent_in_limits
-from kr5sim.paper import PAPER_TABLE3, PAPER_TABLE4
-from kr5sim.paths import sample
-from kr5sim.planners import _increments, plan_jacobian, start_configuration
-from kr5sim.selection import deviation_cost, pick
-from kr5sim.tasks import paper_circle, paper_line
+from kr5sim.app.paper import PAPER_TABLE3, PAPER_TABLE4
+from kr5sim.geometry import equivalent_in_limits
+from kr5sim.kinematics.selection import deviation_cost, pick
+from kr5sim.planning import paper_circle, paper_line, sample, start_configuration
+from kr5sim.planning.jacobian import _increments, plan_jacobian
 
 
 def best_of(fn, repeat):

@@ -5,7 +5,7 @@ Run:  .venv/bin/python benchmarks/bench_render.py [--size 640x360] [--fps 30]
 Both render the same render scene (the paper's circle or line, its trail and target, `kr5sim run`
 defaults) with the same camera, in the same process: the bare loop calls update_scene + render as
 many times as the run has frames, on one mid-run state (half the trail drawn), and keeps nothing;
-the pipeline is `render.write_video` (frames placed at k / fps, H.264 encoding by ffmpeg fed from a
+the pipeline is `video.write_video` (frames placed at k / fps, H.264 encoding by ffmpeg fed from a
 writer thread, atomic file). Prints frames/s of both and their ratio (target >= 0.85). MUJOCO_GL
 picks the backend (egl by default).
 """
@@ -16,7 +16,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from kr5sim import render, sim
+from kr5sim import run
+from kr5sim.viz import video
+from kr5sim.viz.scene import Scene, parse_size
 
 
 def main():
@@ -26,13 +28,13 @@ def main():
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--path", default="circle", choices=("line", "circle"))
     args = parser.parse_args()
-    size = render.parse_size(args.size)
-    log = sim.run(args.path)
-    scene = render.Scene(log, args.fps)
+    size = parse_size(args.size)
+    log = run(args.path)
+    scene = Scene(log, args.fps)
     frames = len(scene)
     bare_fps, pipe_fps = [], []
     for _ in range(args.repeat):
-        renderer = render.FrameRenderer(scene, *size)
+        renderer = video.FrameRenderer(scene, *size)
         renderer.render(0)  # warm up the context
         scene.set_frame(frames // 2)  # a mid-run state, half the trail drawn
         tic = time.perf_counter()
@@ -43,7 +45,7 @@ def main():
         renderer.close()
         with tempfile.TemporaryDirectory() as tmp:
             tic = time.perf_counter()
-            render.write_video(log, Path(tmp) / "line.mp4", args.fps, size)
+            video.write_video(log, Path(tmp) / "line.mp4", args.fps, size)
             pipe_fps.append(frames / (time.perf_counter() - tic))
     bare, pipe = max(bare_fps), max(pipe_fps)
     gl = os.environ.get("MUJOCO_GL")

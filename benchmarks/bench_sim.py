@@ -2,7 +2,7 @@
 
 Run:  .venv/bin/python benchmarks/bench_sim.py [--repeat 10] [--rate 25]
 
-The runner (`kr5sim.sim.simulate`, every physics step logged, servo pd-id, linear interpolation) on
+The runner (`kr5sim.simulate`, every physics step logged, servo pd-id, linear interpolation) on
 the paper's line at 0.25 m/s against a bare loop `d.ctrl[:] = ctrl[j]; mujoco.mj_step(m, d)` on the
 same scene with the same commands (computed beforehand, untimed), the same number of steps, in the
 same process, one thread. Planning is timed apart; the runner's time includes computing its commands
@@ -22,10 +22,9 @@ import mujoco
 import numpy as np
 
 from kr5sim import KR5
-from kr5sim.paths import sample
-from kr5sim.planners import plan
-from kr5sim.sim import DEFAULT_SERVO, Servo, simulate
-from kr5sim.tasks import paper_line
+from kr5sim.planning import paper_line, plan, sample
+from kr5sim.sim import DEFAULT_SERVO, Plant, simulate
+from kr5sim.sim.control import servo_inputs
 
 
 def main():
@@ -42,13 +41,13 @@ def main():
     runner, bare = [], []
     for _ in range(args.repeat):
         tic = time.perf_counter()
-        log = simulate(planned, path, args.rate)
+        log = simulate(planned)
         runner.append(time.perf_counter() - tic)
         steps = log.summary["physics_steps"]
-        sim = Servo(0.0, DEFAULT_SERVO)
+        sim = Plant(0.0, DEFAULT_SERVO)
         times = np.arange(steps) * sim.model.opt.timestep
-        _, ctrl, _ = sim.controls(planned.q, planned.samples.t, times, "linear")
-        sim.reset(planned.q[0])  # after controls(): its inverse dynamics use the same MjData
+        _, ctrl, _ = servo_inputs(sim, planned.q, planned.samples.t, times, "linear")
+        sim.reset(planned.q[0])  # after servo_inputs(): its inverse dynamics use the same MjData
         m, d = sim.model, sim.data
         tic = time.perf_counter()
         for j in range(steps):  # the same commands, no logging

@@ -2,7 +2,7 @@
 
 Run:  .venv/bin/python benchmarks/tracking_table.py [--speed 0.25] [--accel 1.0] [--servo pd-id]
 
-Every cell is one `kr5sim.sim.run` (planner jacobian = eq. 14 open loop, analytic = first3), printed
+Every cell is one `kr5sim.run` (planner jacobian = eq. 14 open loop, analytic = first3), printed
 as max / rms end-effector position error [mm] over the whole run, as a Markdown table. A second table
 compares the servo modes on both paper paths at 25 Hz with linear interpolation; a third the paper's
 constant speed.
@@ -10,7 +10,8 @@ constant speed.
 
 import argparse
 
-from kr5sim.sim import DEFAULT_SERVO, SERVOS, run
+from kr5sim import run
+from kr5sim.sim import DEFAULT_SERVO, SERVOS
 
 
 def main():

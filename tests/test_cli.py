@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from kr5sim import BRANCH_LABELS, KR5, matrix_to_zyz, pose_from_vector
-from kr5sim.cli import main
+from kr5sim.app.cli import main
 
 
 def run_cli(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
@@ -67,7 +67,7 @@ def test_bad_input_exits_nonzero_with_one_line(
 def test_info_prints_model_summary_and_console_script_works() -> None:
     """The installed console script prints the DH table, the masses and the home pose."""
     proc = subprocess.run(
-        [sys.executable, "-m", "kr5sim.cli", "info"], capture_output=True, text=True, check=True
+        [sys.executable, "-m", "kr5sim", "info"], capture_output=True, text=True, check=True
     )
     assert "total 127.0 kg" in proc.stdout
     assert "-155 .. 155" in proc.stdout
@@ -76,9 +76,9 @@ def test_info_prints_model_summary_and_console_script_works() -> None:
 
 def test_help_is_complete() -> None:
     """kr5sim --help lists the commands; each command's --help names its flags."""
-    top = subprocess.run([sys.executable, "-m", "kr5sim.cli", "--help"], capture_output=True, text=True)
+    top = subprocess.run([sys.executable, "-m", "kr5sim", "--help"], capture_output=True, text=True)
     assert "info" in top.stdout and "fk" in top.stdout
-    fk = subprocess.run([sys.executable, "-m", "kr5sim.cli", "fk", "--help"], capture_output=True, text=True)
+    fk = subprocess.run([sys.executable, "-m", "kr5sim", "fk", "--help"], capture_output=True, text=True)
     for flag in ("--deg", "--tool", "--json"):
         assert flag in fk.stdout
 

@@ -15,7 +15,7 @@ from kr5sim import (
     pose_from_vector,
     rotation_angle,
 )
-from kr5sim.ik import ELBOW_TOL, SHOULDER_TOL, WRIST_TOL
+from kr5sim.kinematics.ik import ELBOW_TOL, SHOULDER_TOL, WRIST_TOL
 
 POS_TOL, ROT_TOL = 1e-9, 1e-9  # [m], [rad]
 
@@ -82,7 +82,7 @@ def test_branch_labels_name_the_configurations() -> None:
     assert (q[:, 0::2, 4][ok[:, 0::2]] >= 0).all() and (q[:, 1::2, 4][ok[:, 1::2]] <= 0).all()
     d1 = np.mod(q[:, 4, 0] - q[:, 0, 0], 2 * np.pi)[ok[:, 4] & ok[:, 0]]
     np.testing.assert_allclose(d1, np.pi, atol=1e-12)
-    # elbow up: th3 - phi3 <= 0 in front, >= 0 at the back (phi3 = atan2(b4, a3)); see kr5sim.ik
+    # elbow up: th3 - phi3 <= 0 in front, >= 0 at the back (phi3 = atan2(b4, a3)); see kr5sim.kinematics.ik
     phi3 = np.arctan2(robot.b[3], robot.a[2])
     bend = np.mod(q[:, :, 2] - phi3 + np.pi, 2 * np.pi) - np.pi  # th3 - phi3, signed
     assert (bend[:, 0][ok[:, 0]] <= 0).all() and (bend[:, 2][ok[:, 2]] >= 0).all()

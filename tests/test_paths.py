@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from kr5sim import InputError, pose_from_vector, rotation_angle, zyz_to_matrix
-from kr5sim.paths import Line, Path, circle, line, sample
-from kr5sim.rotations import make_pose, matrix_to_rotvec
-from kr5sim.tasks import PAPER_LINE, paper_circle, paper_line
+from kr5sim.geometry import make_pose, matrix_to_rotvec
+from kr5sim.planning import Line, Path, circle, line, paper_circle, paper_line, sample
+from kr5sim.planning.tasks import PAPER_LINE
 
 RZ_PI = np.diag([-1.0, -1.0, 1.0])
 P0, P1 = np.array(PAPER_LINE[0][:3]), np.array(PAPER_LINE[1][:3])

@@ -10,11 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from kr5sim import KR5, paper
-from kr5sim.cli import main
-from kr5sim.paths import sample
-from kr5sim.planners import plan
-from kr5sim.tasks import load_path
+from kr5sim import KR5
+from kr5sim.app import paper, report
+from kr5sim.app.cli import main
+from kr5sim.planning import load_path, plan, sample
 
 EXAMPLES = sorted((Path(__file__).parents[1] / "examples").glob("*.toml"))
 
@@ -151,7 +150,7 @@ def test_paper_report_keys_files_and_numbers(tmp_path: Path, capsys: pytest.Capt
 def test_paper_tables_text_shows_paper_and_ours_with_ratio() -> None:
     """The printed tables carry the paper's value, ours and their ratio on each row."""
     result = paper.run(repeats=1)
-    text = paper.tables_text(result.report)
+    text = report.tables_text(result.report)
     first = next(line for line in text.splitlines() if line.strip().startswith("100"))
     ours = result.report["table3"][0]["line"]["error_final_mm"]
     assert "6.49" in first and f"{ours:.2f}" in first and f"{ours / 6.49:.2f}" in first
@@ -164,7 +163,7 @@ def test_paper_report_links_its_videos(tmp_path: Path) -> None:
         f"{name}_{planner}": {"file": f"{name}_{planner}.mp4", "pos_err_max_mm": 0.1, "pos_err_rms_mm": 0.05}
         for name, planner in paper.VIDEO_RUNS
     }
-    paper.write_report(result, tmp_path, videos)
+    report.write_report(result, tmp_path, videos)
     md = (tmp_path / "report.md").read_text()
     assert all(f"]({key}.mp4)" in md for key in videos)
     assert json.loads((tmp_path / "report.json").read_text())["videos"] == videos

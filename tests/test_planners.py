@@ -7,10 +7,8 @@ import pytest
 
 from kr5sim import KR5, make_pose, pose_from_vector
 from kr5sim.errors import PlanningError, UnreachableError
-from kr5sim.kinematics import pose_and_jacobian_one, solve_jacobian_one
-from kr5sim.paths import Line, Path, sample
-from kr5sim.planners import plan
-from kr5sim.tasks import paper_circle, paper_line
+from kr5sim.kinematics.chain import pose_and_jacobian_one, solve_jacobian_one
+from kr5sim.planning import Line, Path, paper_circle, paper_line, plan, sample
 
 PATHS = {"line": paper_line, "circle": paper_circle}
 

@@ -15,13 +15,15 @@ import mujoco
 import numpy as np
 import pytest
 
-from kr5sim import render, sim
+from kr5sim import SimLog, run
+from kr5sim.viz import video
+from kr5sim.viz.scene import Scene
 
 
 @pytest.fixture(scope="module")
-def short_run() -> sim.SimLog:
+def short_run() -> SimLog:
     """The paper's line at 1 m/s with 4 m/s^2 ramps: about 1.3 s simulated."""
-    return sim.run("line", speed=1.0, accel=4.0, rate=50, settle=0.1)
+    return run("line", speed=1.0, accel=4.0, rate=50, settle=0.1)
 
 
 def decode(path: Path) -> list[np.ndarray]:
@@ -29,12 +31,10 @@ def decode(path: Path) -> list[np.ndarray]:
         return [frame for frame in reader]
 
 
-def test_video_has_one_frame_per_1_over_fps_at_the_requested_size(
-    tmp_path: Path, short_run: sim.SimLog
-) -> None:
+def test_video_has_one_frame_per_1_over_fps_at_the_requested_size(tmp_path: Path, short_run: SimLog) -> None:
     """The MP4 decodes to duration x fps frames (+-1) of the requested size; frames are not blank and
     change while the arm moves; nothing but the MP4 is left in the folder."""
-    target = render.write_video(short_run, tmp_path / "run.mp4", fps=20, size=(320, 180))
+    target = video.write_video(short_run, tmp_path / "run.mp4", fps=20, size=(320, 180))
     frames = decode(target)
     duration = short_run.t[-1]
     assert abs(len(frames) - duration * 20) <= 1
@@ -59,14 +59,14 @@ def project(model: mujoco.MjModel, points: np.ndarray, width: int, height: int) 
     return np.stack([u, v], axis=1)
 
 
-def test_trail_is_drawn_where_the_end_effector_went(tmp_path: Path, short_run: sim.SimLog) -> None:
+def test_trail_is_drawn_where_the_end_effector_went(tmp_path: Path, short_run: SimLog) -> None:
     """In the last frame, trail-green pixels lie near the camera projection of the logged ee positions."""
     width, height = 640, 360
-    still = iio.imread(render.write_still(short_run, tmp_path / "end.png", size=(width, height)))
+    still = iio.imread(video.write_still(short_run, tmp_path / "end.png", size=(width, height)))
     r, g, b = (still[..., i].astype(int) for i in range(3))
     green = (g > r + 60) & (g > b + 60)
     assert green.sum() > 50
-    scene = render.Scene(short_run)
+    scene = Scene(short_run)
     pixels = project(scene.model, short_run.ee_pos[:: max(1, len(short_run) // 60)], width, height)
     near = 0
     for u, v in pixels:
@@ -99,7 +99,7 @@ def kr5sim_cli(
     env.update(extra_env)
     if gl is not None:
         env["MUJOCO_GL"] = gl
-    code = "import sys; from kr5sim.cli import main; code = main(sys.argv[1:]); "
+    code = "import sys; from kr5sim.app.cli import main; code = main(sys.argv[1:]); "
     if report_backend:  # which GL context class mujoco's Renderer used
         code += (
             "from mujoco.rendering.classic import gl_context as g; "
@@ -161,11 +161,11 @@ def test_a_failing_encoder_leaves_no_file(tmp_path: Path) -> None:
     assert list(tmp_path.iterdir()) == []
 
 
-def test_frames_show_the_path_the_growing_trail_and_a_moving_target(short_run: sim.SimLog) -> None:
+def test_frames_show_the_path_the_growing_trail_and_a_moving_target(short_run: SimLog) -> None:
     """The blue path is drawn before it is traced, the trail grows frame by frame, and the white target
     crosshair moves with the desired pose."""
-    scene = render.Scene(short_run, fps=10)
-    renderer = render.FrameRenderer(scene, 640, 360)
+    scene = Scene(short_run, fps=10)
+    renderer = video.FrameRenderer(scene, 640, 360)
     try:
         first, middle, last = (renderer.render(k).astype(int) for k in (0, len(scene) // 2, len(scene) - 1))
     finally:

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from kr5sim import BRANCH_LABELS, CRITERIA, KR5, InputError, UnreachableError, make_pose, pose_from_vector
-from kr5sim.angles import equivalent_in_limits
-from kr5sim.selection import deviation_cost, mass_weights, pick
+from kr5sim.geometry import equivalent_in_limits
+from kr5sim.kinematics.selection import deviation_cost, mass_weights, pick
 
 # Deviations from q_prev = 0, built so that each criterion has its own winner (see each comment).
 CANDIDATES = np.array(

@@ -7,6 +7,7 @@ the paper's line at 0.25 m/s (1 m/s^2 ramps), analytic first3, pd-id, linear int
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
 from pathlib import Path
@@ -15,11 +16,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from kr5sim import KR5
-from kr5sim.paths import sample
-from kr5sim.planners import plan
-from kr5sim.sim import Servo, SimulationError, run, simulate
-from kr5sim.tasks import paper_line
+from kr5sim import KR5, Kr5simWarning, SimulationError, run, simulate
+from kr5sim.planning import paper_line, plan, sample
+from kr5sim.sim import Plant
 
 
 def test_default_run_meets_the_targets() -> None:
@@ -65,7 +64,7 @@ def test_gravity_compensation_holds_a_static_pose(servo: str) -> None:
     """With gravity compensated the servos hold the home pose within 0.1 mm for 2 s; pd sags."""
     robot = KR5()
     for mode, bound in ((servo, 0.1), ("pd", None)):
-        sim = Servo(0.0, mode)
+        sim = Plant(0.0, mode)
         state = sim.reset(robot.home)
         ctrl = np.tile(robot.home, (1000, 1))
         if mode == "pd-id":  # the static inverse-dynamics torque through the servo input
@@ -104,8 +103,11 @@ def test_log_is_consistent_with_mujoco_kinematics() -> None:
 
 def test_infeasible_run_stops_and_keeps_its_log(tmp_path: Path) -> None:
     """The circle at 4 m/s (5 m/s^2 ramps) needs more than 154 deg/s on A1-A3: the run stops naming the
-    joint, and the log up to there is written."""
-    with pytest.raises(SimulationError, match=r"infeasible: joint A[1-3] moves at \d+ deg/s") as err:
+    joint, and the log up to there is written; the plan's too-fast steps were warned of first."""
+    with (
+        pytest.warns(Kr5simWarning, match=r"^\d+ planned steps need more than the KR5's joint speeds"),
+        pytest.raises(SimulationError, match=r"infeasible: joint A[1-3] moves at \d+ deg/s") as err,
+    ):
         run("circle", speed=4.0, accel=5.0, rate=50, log_path=tmp_path / "fast")
     log = err.value.log
     assert log is not None and 0 < log.t[-1] < 2.0
@@ -133,16 +135,20 @@ def test_bad_simulation_input_is_refused() -> None:
     with pytest.raises(InputError, match="unknown interpolation 'cubic'"):
         run(interp="cubic")
     planned = plan(KR5(), sample(paper_line(), rate=25), "analytic")
-    with pytest.raises(InputError, match="not sampled at 50 Hz"):
-        simulate(planned, paper_line(), 50)
-    with pytest.raises(InputError, match="duration must be > 0"):
+    ticks = dataclasses.replace(planned.samples, rate=50.0)
+    with pytest.raises(InputError, match="not the ticks of a 50 Hz clock"):
+        simulate(dataclasses.replace(planned, samples=ticks))
+    in_steps = plan(KR5(), sample(paper_line(), steps=10), "analytic")
+    with pytest.raises(InputError, match="not sampled at a control rate"):
+        simulate(in_steps)
+    with pytest.raises(InputError, match="duration: must be > 0"):
         run(duration=0)
 
 
 def test_run_cli_default_json_and_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """`kr5sim run` with no options simulates the paper's line; --json has the summary keys; a run that
     becomes infeasible exits 2 naming the joint, with its log written."""
-    from kr5sim.cli import main
+    from kr5sim.app.cli import main
 
     assert main(["run"]) == 0
     out = capsys.readouterr().out
@@ -175,7 +181,7 @@ def test_summary_does_not_depend_on_decimation() -> None:
 def test_logged_forces_are_the_servo_law() -> None:
     """With `pd` (no gravity compensation) the logged torque is kp (ctrl - q) - kv qdot, to 1e-6 N m."""
     log = run(servo="pd", rate=25)
-    sim = Servo(0.0, "pd")
+    sim = Plant(0.0, "pd")
     expected = sim.kp * (log.ctrl - log.q) - sim.kv * log.qdot
     expected = np.clip(expected, -sim.force_limit, sim.force_limit)
     np.testing.assert_allclose(log.force, expected, atol=1e-6)

@@ -10,8 +10,7 @@ import numpy as np
 import pytest
 
 from kr5sim import InputError, pose_from_vector, rotation_angle, zyz_to_matrix
-from kr5sim.paths import Circle, Line, sample
-from kr5sim.tasks import load_path, paper_circle, paper_line, parse_task
+from kr5sim.planning import Circle, Line, load_path, paper_circle, paper_line, parse_task, sample
 
 LINE_LENGTH = float(np.sqrt(0.2**2 + 0.8**2))
 

@@ -1,17 +1,26 @@
-"""kr5sim: a MuJoCo testbed for robot manipulation through inverse kinematics on the KUKA KR5 Arc."""
+"""kr5sim: a MuJoCo testbed for robot manipulation through inverse kinematics on the KUKA KR5 Arc.
 
-from kr5sim import _gl
+Layers, each importing only those below it (`make lint` checks the contract): geometry ->
+kinematics -> planning -> sim -> viz -> app. `errors` and `files` sit under all of them.
+"""
 
-_gl.configure()  # before anything imports mujoco: it reads MUJOCO_GL on import
+from kr5sim.viz import gl as _gl
 
-from kr5sim.angles import equivalent_in_limits, wrap_angle
-from kr5sim.errors import InputError, Kr5simError, ModelError, UnreachableError
-from kr5sim.ik import BRANCH_LABELS, IKResult
-from kr5sim.model import load_mjmodel, read_model_facts, robot_xml, scene_xml
-from kr5sim.paths import Circle, Line, Path, Samples, sample
-from kr5sim.planners import PLANNERS, Plan, plan
-from kr5sim.robot import KR5
-from kr5sim.rotations import (
+_gl.configure()  # before anything imports mujoco: it reads MUJOCO_GL on import (kr5sim.viz does it too)
+
+from kr5sim.app import run, write_plan
+from kr5sim.errors import (
+    InputError,
+    Kr5simError,
+    Kr5simWarning,
+    ModelError,
+    PlanningError,
+    RenderError,
+    SimulationError,
+    UnreachableError,
+)
+from kr5sim.geometry import (
+    equivalent_in_limits,
     make_pose,
     matrix_to_quat,
     matrix_to_zyz,
@@ -19,12 +28,37 @@ from kr5sim.rotations import (
     pose_to_vector,
     quat_to_matrix,
     rotation_angle,
+    wrap_angle,
     zyz_to_matrix,
 )
-from kr5sim.selection import CRITERIA, BranchPath
-from kr5sim.tasks import load_path
+from kr5sim.kinematics import (
+    BRANCH_LABELS,
+    CRITERIA,
+    KR5,
+    BranchPath,
+    IKResult,
+    load_mjmodel,
+    read_model_facts,
+    robot_xml,
+    scene_xml,
+)
+from kr5sim.planning import (
+    PLANNERS,
+    CartesianPath,
+    Circle,
+    Line,
+    Path,
+    Plan,
+    PlanSummary,
+    Samples,
+    load_path,
+    plan,
+    sample,
+)
+from kr5sim.sim import Plant, RunSummary, SimLog, simulate
+from kr5sim.viz import Camera, write_still, write_video
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 __all__ = [
     "BRANCH_LABELS",
@@ -32,15 +66,25 @@ __all__ = [
     "KR5",
     "PLANNERS",
     "BranchPath",
+    "Camera",
+    "CartesianPath",
     "Circle",
     "IKResult",
     "InputError",
     "Kr5simError",
+    "Kr5simWarning",
     "Line",
     "ModelError",
     "Path",
     "Plan",
+    "PlanSummary",
+    "PlanningError",
+    "Plant",
+    "RenderError",
+    "RunSummary",
     "Samples",
+    "SimLog",
+    "SimulationError",
     "UnreachableError",
     "equivalent_in_limits",
     "load_mjmodel",
@@ -55,8 +99,13 @@ __all__ = [
     "read_model_facts",
     "robot_xml",
     "rotation_angle",
+    "run",
     "sample",
     "scene_xml",
+    "simulate",
     "wrap_angle",
+    "write_plan",
+    "write_still",
+    "write_video",
     "zyz_to_matrix",
 ]

@@ -1,6 +1,12 @@
-"""Exceptions raised by kr5sim. Every error raised on purpose derives from `Kr5simError`."""
+"""Every exception and warning kr5sim raises on purpose; this module imports nothing from the package.
+
+`Kr5simError` is the root: catch it to handle any of them. Messages speak of the library's
+arguments and values (`log_path`, `camera`); the command line maps those names to its flags.
+"""
 
 from __future__ import annotations
+
+from typing import Any
 
 
 class Kr5simError(Exception):
@@ -8,7 +14,18 @@ class Kr5simError(Exception):
 
 
 class InputError(Kr5simError, ValueError):
-    """An argument has the wrong shape, is not finite, or is out of its allowed range."""
+    """An argument has the wrong shape, is not finite, or is out of its allowed range.
+
+    Attributes:
+        message: what is wrong and what to do, without the argument's name.
+        arg: the argument's name in the Python API (`log_path`, `camera`, ...), if one is to blame.
+        value: the value given for it, if worth repeating.
+    """
+
+    def __init__(self, message: str, arg: str | None = None, value: object = None) -> None:
+        self.message, self.arg, self.value = message, arg, value
+        where = "" if arg is None else (f"{arg}: " if value is None else f"{arg}={value!r}: ")
+        super().__init__(where + message)
 
 
 class ModelError(Kr5simError):
@@ -21,13 +38,14 @@ class UnreachableError(Kr5simError):
     Attributes:
         reason: why, in words (outside the reachable shell, or which joints leave their limits).
         index: the path sample's index, or None for a single pose.
+        pose: the (4, 4) pose, if known.
     """
 
-    def __init__(self, reason: str, index: int | None = None, pose: object = None) -> None:
+    def __init__(self, reason: str, index: int | None = None, pose: Any = None, pose_text: str = "") -> None:
         self.reason, self.index, self.pose = reason, index, pose
         where = "pose" if index is None else f"path sample {index}"
-        if index is not None and pose is not None:
-            where += f" ({_pose_text(pose)})"
+        if pose_text:
+            where += f" ({pose_text})"
         super().__init__(f"{where} is unreachable: {reason}")
 
 
@@ -43,14 +61,23 @@ class PlanningError(Kr5simError):
         super().__init__(f"path sample {index}: {message}")
 
 
-def _pose_text(pose: object) -> str:
-    """'position (x, y, z) m, ZYZ (phi, theta, psi) deg' of a (4, 4) pose, or '?'."""
-    from kr5sim.rotations import pose_to_vector  # rotations imports this module
+class SimulationError(Kr5simError):
+    """The simulation diverged or became infeasible.
 
-    try:
-        vec = pose_to_vector(pose)  # type: ignore[arg-type]
-    except (Kr5simError, TypeError, ValueError):
-        return "?"
-    xyz = ", ".join(f"{v:.4f}" for v in vec[:3])
-    zyz = ", ".join(f"{v:.2f}" for v in vec[3:] * 180.0 / 3.141592653589793)
-    return f"position ({xyz}) m, ZYZ ({zyz}) deg"
+    Attributes:
+        log: the `SimLog` of what was simulated until then (None if nothing was).
+        written: the log files written for it, if any.
+    """
+
+    def __init__(self, message: str, log: Any = None, written: tuple[Any, ...] = ()) -> None:
+        self.log, self.written = log, written
+        super().__init__(message)
+
+
+class RenderError(Kr5simError):
+    """Rendering cannot start or failed: the message says what to install or set."""
+
+
+class Kr5simWarning(UserWarning):
+    """Something worth knowing that does not stop the work (a rate outside the paper's range, a plan
+    step faster than the KR5's joints); the command line prints each as one line."""

@@ -1,4 +1,4 @@
-"""A plan as text, JSON-ready records, and files (.csv, .json or .npz, written atomically)."""
+"""A plan as JSON-ready records and as a file (.csv, .json or .npz, written atomically)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import numpy as np
 
 from kr5sim.errors import InputError
 from kr5sim.files import atomic_path, write_text
-from kr5sim.planners import Plan
+from kr5sim.planning import Plan
 
 FORMATS = (".csv", ".json", ".npz")
 CSV_COLUMNS = (
@@ -21,48 +21,6 @@ CSV_COLUMNS = (
     + ["branch", "singular", "branch_change", "within_limits", "speed_ratio", "feasible"]
     + ["pos_err_mm", "ori_err_deg"]
 )
-
-
-def plan_summary(plan: Plan, path_name: str) -> dict[str, Any]:
-    """`Plan.summary()` plus the path's name and the start branch."""
-    return {"path": path_name, **plan.summary(), "start_branch": plan.labels[0]}
-
-
-def plan_text(plan: Plan, path_name: str) -> str:
-    """A short terminal summary of a plan; infeasible steps and limit violations are listed."""
-    s = plan_summary(plan, path_name)
-    how = f"{s['planner']}" + (f" ({s['criterion']})" if s["criterion"] else "") + f", task {s['task']}"
-    rows = [
-        ["path", f"{path_name}: {s['samples']} samples over {s['duration_s']:.3f} s"],
-        ["planner", how],
-        ["start branch", s["start_branch"]],
-        ["position error [mm]", f"max {s['pos_err_max_mm']:.3e}, final {s['pos_err_final_mm']:.3e}"],
-        ["orientation error [deg]", f"max {s['ori_err_max_deg']:.3e}, final {s['ori_err_final_deg']:.3e}"],
-        ["branch changes", str(s["branch_changes"])],
-        ["singular samples", str(s["singular_samples"])],
-        ["samples outside joint limits", str(s["limit_violations"])],
-        [
-            "infeasible steps",
-            f"{s['infeasible_steps']} (peak joint speed {s['speed_ratio_max']:.2f} x the KR5's maximum)",
-        ],
-        ["planning time [ms]", f"{s['time_s'] * 1e3:.3f}"],
-    ]
-    width = max(len(key) for key, _ in rows)
-    lines = [f"{key.ljust(width)}  {value}" for key, value in rows]
-    bad = np.flatnonzero(~plan.feasible)
-    if bad.size:
-        joint = np.argmax(plan.joint_speed[bad] / plan.max_speed, axis=-1) + 1
-        listed = ", ".join(f"{k} (A{j})" for k, j in zip(bad[:10], joint[:10], strict=True))
-        lines.append(
-            f"infeasible steps (sample, fastest joint): {listed}" + (" ..." if bad.size > 10 else "")
-        )
-    outside = np.flatnonzero(~plan.within_limits)
-    if outside.size:
-        lines.append(
-            f"samples outside the joint limits: {outside[:10].tolist()}"
-            + (" ..." if outside.size > 10 else "")
-        )
-    return "\n".join(lines)
 
 
 def plan_records(plan: Plan) -> dict[str, list[Any]]:
@@ -84,11 +42,9 @@ def plan_records(plan: Plan) -> dict[str, list[Any]]:
     }
 
 
-def plan_json(plan: Plan, path_name: str) -> str:
+def plan_json(plan: Plan) -> str:
     """{"summary": {...}, "samples": {column: [...]}} as JSON text."""
-    return json.dumps(
-        {"summary": plan_summary(plan, path_name), "samples": plan_records(plan)}, allow_nan=False
-    )
+    return json.dumps({"summary": plan.summary(), "samples": plan_records(plan)}, allow_nan=False)
 
 
 def check_plan_target(target: str | Path) -> Path:
@@ -97,19 +53,23 @@ def check_plan_target(target: str | Path) -> Path:
     suffix = target.suffix.lower()
     if suffix not in FORMATS:
         raise InputError(
-            f"--out {target}: unknown format {suffix or '(none)'!r}; use one of {', '.join(FORMATS)}"
+            f"unknown format {suffix or '(none)'!r}; use one of {', '.join(FORMATS)}",
+            arg="out",
+            value=str(target),
         )
     if target.is_dir():
-        raise InputError(f"--out {target}: is a folder; give a file name ending in {', '.join(FORMATS)}")
+        raise InputError(
+            f"is a folder; give a file name ending in {', '.join(FORMATS)}", arg="out", value=str(target)
+        )
     return target
 
 
-def write_plan(plan: Plan, target: str | Path, path_name: str) -> Path:
+def write_plan(plan: Plan, target: str | Path) -> Path:
     """Write the plan to `target`; the format follows the suffix (.csv, .json or .npz)."""
     target = check_plan_target(target)
     suffix = target.suffix.lower()
     if suffix == ".json":
-        return write_text(target, plan_json(plan, path_name) + "\n")
+        return write_text(target, plan_json(plan) + "\n")
     if suffix == ".csv":
         buf = io.StringIO()
         writer = csv.writer(buf, lineterminator="\n")
@@ -151,6 +111,6 @@ def write_plan(plan: Plan, target: str | Path, path_name: str) -> Path:
             feasible=plan.feasible,
             pos_error_m=plan.pos_error,
             ori_error_rad=plan.ori_error,
-            summary=json.dumps(plan_summary(plan, path_name)),
+            summary=json.dumps(plan.summary()),
         )
     return target

@@ -1,6 +1,7 @@
 """MuJoCo's OpenGL backend, chosen before mujoco is imported (mujoco reads MUJOCO_GL on import).
 
-`kr5sim/__init__.py` calls `configure()` first. MUJOCO_GL set by the user is kept; unset, it becomes
+`kr5sim/__init__.py` (through `kr5sim.viz`) calls `configure()` before anything else; later calls
+do nothing. MUJOCO_GL set by the user is kept; unset, it becomes
 `egl` when libEGL is installed, else `osmesa` when libOSMesa is. An unusable value (or no library)
 sets it to `disable`, so that everything but rendering still works, and `problem` says what to do;
 the renderer raises it.
@@ -20,11 +21,15 @@ INSTALL_HINT = (
 )
 
 problem: str | None = None  # why rendering cannot work in this process, if known at import
+_configured = False
 
 
 def configure() -> None:
     """Set MUJOCO_GL for this process if the user did not (see the module docstring)."""
-    global problem
+    global problem, _configured
+    if _configured:
+        return
+    _configured = True
     value = os.environ.get("MUJOCO_GL", "").strip().lower()
     display = bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
     if "mujoco" in sys.modules:  # too late to choose: mujoco read MUJOCO_GL when it was imported

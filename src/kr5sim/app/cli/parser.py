@@ -1,31 +1,14 @@
-"""The `kr5sim` command line: a thin layer over the Python API."""
+"""The `kr5sim` argument parser: one function per command."""
 
 from __future__ import annotations
 
 import argparse
-import json
 import math
-import os
-import signal
-import sys
-from collections.abc import Sequence
-from pathlib import Path
 from typing import Any, NoReturn
 
-import numpy as np
-
-from kr5sim import paper, render, sim
-from kr5sim.errors import InputError, Kr5simError, UnreachableError
-from kr5sim.export import check_plan_target, plan_json, plan_text, write_plan
-from kr5sim.ik import BRANCH_LABELS, IKResult
-from kr5sim.paths import sample
-from kr5sim.planners import PLANNERS, plan
-from kr5sim.robot import KR5
-from kr5sim.rotations import matrix_to_zyz, pose_from_vector
-from kr5sim.selection import CRITERIA
+from kr5sim.kinematics import CRITERIA
+from kr5sim.planning import PLANNERS
 from kr5sim.sim import DEFAULT_SERVO, INTERPOLATIONS, SERVOS, SETTLE_S
-from kr5sim.summary import format_table, model_summary, pose_text
-from kr5sim.tasks import load_path
 
 
 class _Parser(argparse.ArgumentParser):
@@ -80,10 +63,6 @@ def _add_q_start(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _q_start(args: argparse.Namespace) -> np.ndarray | None:
-    return None if args.q_start is None else np.radians(args.q_start)
-
-
 def _add_six_numbers(
     p: argparse.ArgumentParser, dest: str, metavar: str, what: str, deg_help: str, json_help: str
 ) -> None:
@@ -94,6 +73,17 @@ def _add_six_numbers(
     p.add_argument("--json", action="store_true", help=json_help)
 
 
+def positive_int(text: str) -> int:
+    """argparse type: a whole number >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="kr5sim",
@@ -101,7 +91,12 @@ def build_parser() -> argparse.ArgumentParser:
         "KUKA KR5 Arc. Units are SI (metres, radians) unless a flag says otherwise.",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for add in (_add_info, _add_fk, _add_ik, _add_plan, _add_run, _add_paper):
+        add(sub)
+    return parser
 
+
+def _add_info(sub: Any) -> None:
     info = sub.add_parser(
         "info",
         help="print the model: DH table, limits, speeds, masses, home pose",
@@ -111,6 +106,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_tool(info)
     info.add_argument("--json", action="store_true", help="print the facts as JSON (SI units)")
 
+
+def _add_fk(sub: Any) -> None:
     fk = sub.add_parser(
         "fk",
         help="forward kinematics: joint angles -> end-effector pose",
@@ -126,6 +123,8 @@ def build_parser() -> argparse.ArgumentParser:
         'print {"position": [m], "zyz": [rad], "matrix": 4x4} as JSON',
     )
 
+
+def _add_ik(sub: Any) -> None:
     ik = sub.add_parser(
         "ik",
         help="inverse kinematics: a pose -> all eight closed-form branches",
@@ -145,6 +144,8 @@ def build_parser() -> argparse.ArgumentParser:
         '"residual_m", "manipulability"}], "singularity": str|null}',
     )
 
+
+def _add_plan(sub: Any) -> None:
     pl = sub.add_parser(
         "plan",
         help="plan joint targets along a path with one of the planners",
@@ -172,6 +173,8 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--json", action="store_true", help='print {"summary": {...}, "samples": {...}} as JSON')
     pl.add_argument("--out", metavar="FILE", help="write the plan per sample to FILE (.csv, .json or .npz)")
 
+
+def _add_run(sub: Any) -> None:
     ru = sub.add_parser(
         "run",
         help="simulate a path in MuJoCo: planner targets at a control rate drive the servos",
@@ -213,6 +216,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="do not stop when a joint exceeds 1.1x its maximum speed",
     )
     ru.add_argument("--json", action="store_true", help='print {"summary": {...}} as JSON')
+    _add_render(ru)
+
+
+def _add_render(ru: argparse.ArgumentParser) -> None:
+    """`run`'s video and still flags."""
     ru.add_argument("--video", metavar="PATH", help="render the run to an MP4 (H.264) at PATH")
     ru.add_argument("--still", metavar="PATH", help="render the run's last frame (the whole trail) to a PNG")
     ru.add_argument(
@@ -227,6 +235,8 @@ def build_parser() -> argparse.ArgumentParser:
         "distance [m] and the point it looks at [m]; write --camera=-135,-40,... when it starts with -",
     )
 
+
+def _add_paper(sub: Any) -> None:
     pa = sub.add_parser(
         "paper",
         help="reproduce the paper's Tables 3 and 4 and Figure 5, with simulation videos",
@@ -246,242 +256,3 @@ def build_parser() -> argparse.ArgumentParser:
     pa.add_argument(
         "--no-videos", action="store_true", help="skip the four simulation videos (tables and figure only)"
     )
-    return parser
-
-
-def positive_int(text: str) -> int:
-    """argparse type: a whole number >= 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
-
-
-def _cmd_info(args: argparse.Namespace) -> str:
-    robot = KR5(tool_offset=args.tool)
-    if not args.json:
-        return model_summary(robot)
-    facts = {
-        "dh": {"a": robot.a.tolist(), "b": robot.b.tolist(), "alpha": robot.alpha.tolist()},
-        "joint_limits": robot.joint_limits.tolist(),
-        "max_speed": robot.max_speed.tolist(),
-        "link_masses": robot.link_masses.tolist(),
-        "base_mass": robot.base_mass,
-        "home": robot.home.tolist(),
-        "home_pose": robot.fk(robot.home).tolist(),
-    }
-    return json.dumps(facts)
-
-
-def _cmd_fk(args: argparse.Namespace) -> str:
-    if len(args.q) != 6:
-        raise InputError(f"expected 6 joint angles Q1..Q6, got {len(args.q)}")
-    q = np.deg2rad(args.q) if args.deg else np.asarray(args.q, dtype=np.float64)
-    robot = KR5(tool_offset=args.tool)
-    pose = robot.fk(q)
-    if args.json:
-        return json.dumps(
-            {
-                "position": pose[:3, 3].tolist(),
-                "zyz": matrix_to_zyz(pose[:3, :3]).tolist(),
-                "matrix": pose.tolist(),
-            }
-        )
-    warn = "" if robot.within_limits(q) else "\nnote: q is outside the joint limits"
-    return pose_text(pose) + warn
-
-
-def _singularity(res: IKResult) -> str | None:
-    kinds = [
-        name
-        for name, flags in (
-            ("wrist", res.wrist_singular),
-            ("shoulder", res.shoulder_singular),
-            ("elbow", res.elbow_singular),
-        )
-        if flags.any()
-    ]
-    return "+".join(kinds) or None
-
-
-def _number(x: float) -> float | None:
-    """A float for JSON, None (null) for NaN: a branch that does not exist has no numbers."""
-    return None if np.isnan(x) else float(x)
-
-
-def _cmd_ik(args: argparse.Namespace) -> str:
-    if len(args.pose) != 6:
-        raise InputError(f"expected a pose X Y Z PHI THETA PSI (6 numbers), got {len(args.pose)}")
-    vec = np.asarray(args.pose, dtype=np.float64)
-    if args.deg:
-        vec[3:] = np.deg2rad(vec[3:])
-    robot = KR5(tool_offset=args.tool)
-    res = robot.ik(pose_from_vector(vec))
-    manip = robot.manipulability(np.where(res.exists[:, None], res.q, 0.0))
-    branches: list[dict[str, Any]] = [
-        {
-            "label": BRANCH_LABELS[k],
-            "q": [_number(v) for v in res.q[k]],
-            "exists": bool(res.exists[k]),
-            "within_limits": bool(res.within_limits[k]),
-            "violations": [int(j) + 1 for j in np.flatnonzero(res.violations[k])],
-            "residual_m": _number(res.residual_m[k]),
-            "manipulability": _number(manip[k]) if res.exists[k] else None,
-        }
-        for k in range(8)
-    ]
-    singularity = _singularity(res)
-    if args.json:
-        text = json.dumps({"branches": branches, "singularity": singularity}, allow_nan=False)
-    else:
-        rows = [
-            [
-                b["label"],
-                "yes" if b["within_limits"] else ("no" if b["exists"] else "-"),
-                " ".join(f"{v:8.3f}" for v in np.rad2deg(b["q"])) if b["exists"] else "does not exist",
-                ",".join(map(str, b["violations"])) or "-",
-                f"{b['residual_m']:.1e}" if b["exists"] else "-",
-                f"{b['manipulability']:.4f}" if b["exists"] else "-",
-            ]
-            for b in branches
-        ]
-        header = ["branch", "valid", "theta1..6 [deg]", "violates", "residual [m]", "manipulability"]
-        text = format_table(header, rows) + f"\nsingularity: {singularity or 'none'}"
-    if not res.within_limits.any():
-        print(text)
-        raise UnreachableError(str(res.reason.item()))
-    return text
-
-
-def _cmd_plan(args: argparse.Namespace) -> str:
-    if args.out:
-        check_plan_target(args.out)
-    path = load_path(args.path, args.speed, args.accel)
-    steps = args.steps if args.steps is not None or args.rate is not None else 100
-    samples = sample(path, steps=steps, rate=args.rate)
-    result = plan(KR5(args.tool), samples, args.planner, args.criterion, _q_start(args))
-    if args.out:
-        written = write_plan(result, args.out, path.name)
-        if not args.json:
-            return plan_text(result, path.name) + f"\nwrote {written}"
-    return plan_json(result, path.name) if args.json else plan_text(result, path.name)
-
-
-def _cmd_run(args: argparse.Namespace) -> str:
-    size, camera = render.parse_size(args.size), render.Camera.parse(args.camera)
-    if args.video or args.still:
-        if args.decimation > 1:
-            raise InputError("--video and --still draw every physics step: drop --decimation")
-        render.check_request(size, args.video, args.still, camera, args.fps)
-    base = None if args.log is None else sim.check_log_target(args.log)
-    try:
-        log = sim.run(
-            args.path,
-            args.planner,
-            args.criterion,
-            args.rate,
-            speed=args.speed,
-            duration=args.duration,
-            accel=args.accel,
-            interp=args.interp,
-            servo=args.servo,
-            tool_offset=args.tool,
-            q_start=_q_start(args),
-            decimation=args.decimation,
-            settle=args.settle,
-            speed_tolerance=None if args.no_speed_check else sim.SPEED_TOLERANCE,
-            log_path=args.log,
-            progress=True,
-        )
-    except sim.SimulationError as exc:
-        if base is not None:
-            raise sim.SimulationError(f"{exc} (log so far: {base}.csv, .npz, .json)", exc.log) from None
-        raise
-    wrote = [f"{base}.csv, {base}.npz, {base}.json"] if base is not None else []
-    if log.summary["infeasible_steps"] and not args.json:
-        print(
-            f"kr5sim run: warning: {log.summary['infeasible_steps']} planned steps need more than the KR5's"
-            " joint speeds (see kr5sim plan); the simulated joints stayed within "
-            f"{sim.SPEED_TOLERANCE:g}x of them",
-            file=sys.stderr,
-        )
-    if args.video:
-        wrote.append(str(render.write_video(log, args.video, args.fps, size, camera, progress=True)))
-    if args.still:
-        wrote.append(str(render.write_still(log, args.still, size, camera, args.fps)))
-    if args.json:
-        return json.dumps({"summary": log.summary}, allow_nan=False)
-    return sim.summary_text(log.summary) + "".join(f"\nwrote {w}" for w in wrote)
-
-
-def _cmd_paper(args: argparse.Namespace) -> str:
-    if Path(args.out).exists() and not Path(args.out).is_dir():
-        raise InputError(f"--out {args.out}: exists and is not a folder")
-    result = paper.run(repeats=args.repeats)
-    written = paper.write_report(result, args.out)  # the tables and figure first: they stand alone
-    if not args.no_videos:
-        try:
-            videos = paper.render_videos(args.out, progress=True)
-        except render.RenderError as exc:
-            raise render.RenderError(
-                f"{exc}; the report and figure are written (without videos) in {args.out}, "
-                "or run kr5sim paper --no-videos"
-            ) from None
-        written = paper.write_report(result, args.out, videos)
-    files = ", ".join(str(p) for p in written)
-    if args.json:
-        print(f"kr5sim paper: wrote {files}", file=sys.stderr)
-        return json.dumps(result.report, indent=2, allow_nan=False)
-    return paper.tables_text(result.report) + f"\n\nwrote {files}"
-
-
-COMMANDS = {
-    "info": _cmd_info,
-    "fk": _cmd_fk,
-    "ik": _cmd_ik,
-    "plan": _cmd_plan,
-    "run": _cmd_run,
-    "paper": _cmd_paper,
-}
-
-
-def _terminate(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the `kr5sim` console script; returns the exit code."""
-    parser = build_parser()
-    try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:  # --help (0) or a usage error (2), already printed
-        return int(exc.code or 0)
-    if args.command is None:
-        parser.print_help()
-        return 2
-    previous = signal.signal(signal.SIGTERM, _terminate)  # leave through finally blocks: no temp files
-    try:
-        print(COMMANDS[args.command](args))
-    except KeyboardInterrupt:
-        print(f"kr5sim {args.command}: interrupted", file=sys.stderr)
-        return 130
-    except BrokenPipeError:  # `kr5sim ... | head`: the reader left; say nothing more
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 0
-    except Kr5simError as exc:
-        print(f"kr5sim {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except OSError as exc:  # a file or folder that cannot be written
-        where = f" {exc.filename}" if exc.filename else ""
-        print(f"kr5sim {args.command}: error: cannot write{where}: {exc.strerror or exc}", file=sys.stderr)
-        return 2
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -225,3 +225,15 @@ def pose_error(desired: ArrayLike, actual: ArrayLike) -> Array:
     a = as_array(actual, (4, 4), "actual pose")
     ang = matrix_to_rotvec(d[..., :3, :3] @ np.swapaxes(a[..., :3, :3], -1, -2))
     return np.concatenate([ang, d[..., :3, 3] - a[..., :3, 3]], axis=-1)
+
+
+def describe_pose(pose: ArrayLike) -> str:
+    """'position (x, y, z) m, ZYZ (phi, theta, psi) deg' of a (4, 4) pose, for messages; '?' if it is
+    not a pose."""
+    try:
+        vec = pose_to_vector(pose)
+    except (InputError, TypeError, ValueError):
+        return "?"
+    xyz = ", ".join(f"{v:.4f}" for v in vec[:3])
+    zyz = ", ".join(f"{v:.2f}" for v in np.degrees(vec[3:]))
+    return f"position ({xyz}) m, ZYZ ({zyz}) deg"

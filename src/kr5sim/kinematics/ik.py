@@ -30,10 +30,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from kr5sim.angles import equivalent_in_limits
 from kr5sim.errors import ModelError
-from kr5sim.kinematics import end_frame
-from kr5sim.rotations import rotation_angle
+from kr5sim.geometry.angles import equivalent_in_limits
+from kr5sim.geometry.rotations import rotation_angle
+from kr5sim.kinematics.chain import end_frame
 
 Array = NDArray[np.float64]
 Mask = NDArray[np.bool_]

@@ -20,9 +20,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from kr5sim.angles import TWO_PI, wrap_angle
 from kr5sim.errors import InputError, UnreachableError
-from kr5sim.ik import IKResult
+from kr5sim.geometry.angles import TWO_PI, wrap_angle
+from kr5sim.geometry.rotations import describe_pose
+from kr5sim.kinematics.ik import IKResult
 
 Array = NDArray[np.float64]
 
@@ -98,7 +99,7 @@ class BranchPath:
 
     Attributes:
         q: (N, 6) joint angles [rad], multi-turn adjusted step to step.
-        slot: (N,) branch slot 0..7 chosen at each sample (labels in `kr5sim.ik.BRANCH_LABELS`).
+        slot: (N,) branch slot 0..7 chosen at each sample (labels in `kr5sim.kinematics.ik.BRANCH_LABELS`).
         branch_change: (N,) the slot differs from the previous sample's (False at sample 0).
         singular: (N,) the chosen branch is flagged singular at that sample.
     """
@@ -134,6 +135,11 @@ def _best_successors(
         out[lo:hi] = np.argmin(np.where(tied, sq.sum(axis=-1), np.inf), axis=-1)
         out[lo:hi][np.isinf(best[..., 0])] = -1
     return out
+
+
+def _unreachable(res: IKResult, k: int, poses: Array) -> UnreachableError:
+    reason = res.reason[k] or "no branch inside the joint limits"
+    return UnreachableError(reason, k, poses[k], describe_pose(poses[k]))
 
 
 def follow_branches(
@@ -187,7 +193,7 @@ def follow_branches(
             usable = single_ok[k] & ((turned >= lo_t) & (turned <= hi_t)).all(axis=-1)
         slot = pick_deviation(cand - prev, usable, factors)
         if slot < 0:
-            raise UnreachableError(res.reason[k] or "no branch inside the joint limits", k, poses[k])
+            raise _unreachable(res, k, poses)
         return slot, cand[slot]
 
     q_out, slots = np.empty((n, 6)), np.empty(n, dtype=np.int_)
@@ -195,7 +201,7 @@ def follow_branches(
         usable = res.within_limits[0]
         slot = pick(-manipulability(np.where(usable[:, None], base[0], 0.0)), usable)
         if slot < 0:
-            raise UnreachableError(res.reason[0] or "no branch inside the joint limits", 0, poses[0])
+            raise _unreachable(res, 0, poses)
         q_out[0], slots[0] = base[0, slot], slot
     else:
         slots[0], q_out[0] = exact_step(0, q_start)

@@ -2,19 +2,20 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from kr5sim import ik as closed_form
-from kr5sim import kinematics
-from kr5sim.angles import wrap_angle
 from kr5sim.errors import InputError, UnreachableError
-from kr5sim.ik import BRANCH_LABELS, IKResult
-from kr5sim.model import check_tool_offset, read_model_facts
-from kr5sim.rotations import as_array
-from kr5sim.selection import (
+from kr5sim.geometry.angles import wrap_angle
+from kr5sim.geometry.rotations import as_array, describe_pose
+from kr5sim.kinematics import chain
+from kr5sim.kinematics import ik as closed_form
+from kr5sim.kinematics.ik import BRANCH_LABELS, IKResult
+from kr5sim.kinematics.model import check_tool_offset, read_model_facts
+from kr5sim.kinematics.selection import (
     BranchPath,
     check_criterion,
     follow_branches,
@@ -62,12 +63,23 @@ class KR5:
         self.weights = _read_only(mass_weights(facts.link_masses))  # eq. 8, joints 1-3
         closed_form.check_kr5_structure(self.a, self.b, self.alpha)
         # the DH table as plain floats, for the one-configuration kinematics of the step planners
-        self.dh_floats: kinematics.DH = (
+        self.dh_floats: chain.DH = (
             self.a.tolist(),
             self.b.tolist(),
             np.cos(self.alpha).tolist(),
             np.sin(self.alpha).tolist(),
         )
+
+    def pose_and_jacobian_one(self, q: Sequence[float]) -> tuple[Array, Array]:
+        """End pose (4, 4) and Jacobian (6, 6), rows [angular; linear], of ONE configuration q (6,)
+        [rad], in plain floats: for step-by-step planners, where numpy's per-call overhead dominates."""
+        return chain.pose_and_jacobian_one(q, self.dh_floats)
+
+    def solve_jacobian_one(self, q: Sequence[float], dx: Sequence[float]) -> list[float] | None:
+        """dq = J(q)^-1 dx [rad] for ONE configuration q (6,) [rad] and twist or increment dx (6,)
+        [angular; linear]: two 3x3 solves on the wrist partition, the same dq as the 6x6 solve. None
+        where J is singular."""
+        return chain.solve_jacobian_one(q, dx, self.dh_floats)
 
     def __repr__(self) -> str:
         return f"KR5(tool_offset={self.tool_offset!r})"
@@ -75,12 +87,12 @@ class KR5:
     def frames(self, q: ArrayLike) -> Array:
         """All DH frames 0..6 in the base frame: q (..., 6) [rad] -> (..., 7, 4, 4) [m]."""
         q = as_array(q, (6,), "joint angles q")
-        return kinematics.all_frames(q, self.a, self.b, self.alpha)
+        return chain.all_frames(q, self.a, self.b, self.alpha)
 
     def fk(self, q: ArrayLike) -> Array:
         """End-effector pose T = T1...T6 (paper eq. 1-4): q (..., 6) [rad] -> (..., 4, 4) [m]."""
         q = as_array(q, (6,), "joint angles q")
-        return kinematics.end_frame(q, self.a, self.b, self.alpha)
+        return chain.end_frame(q, self.a, self.b, self.alpha)
 
     def wrist_center(self, q: ArrayLike) -> Array:
         """Wrist centre C, where axes 4, 5, 6 meet: q (..., 6) [rad] -> (..., 3) [m]."""
@@ -89,7 +101,7 @@ class KR5:
     def jacobian(self, q: ArrayLike) -> Array:
         """Geometric Jacobian (paper eq. 12), rows [angular; linear]: (..., 6) -> (..., 6, 6)."""
         q = as_array(q, (6,), "joint angles q")
-        return kinematics.jacobian(q, self.a, self.b, self.alpha)
+        return chain.jacobian(q, self.a, self.b, self.alpha)
 
     def manipulability(self, q: ArrayLike) -> Array:
         """Yoshikawa's measure sqrt(det(J J^T)) (paper eq. 9), computed as |det J| (J is square)."""
@@ -112,7 +124,7 @@ class KR5:
                 nearest them, and angles undefined at an exact singularity keep their value.
             check: compute each branch's FK residual.
         Returns:
-            `IKResult` with branches in the fixed slots of `kr5sim.ik.BRANCH_LABELS`.
+            `IKResult` with branches in the fixed slots of `kr5sim.kinematics.ik.BRANCH_LABELS`.
         """
         t = as_array(pose, (4, 4), "pose")
         ref = None if q_ref is None else as_array(q_ref, (6,), "reference joint angles q_ref")
@@ -146,7 +158,7 @@ class KR5:
             raise InputError(f"solutions() takes one (4, 4) pose, got shape {t.shape}; use ik() for batches")
         res = self.ik(t, q_ref)
         if not res.within_limits.any():
-            raise UnreachableError(str(res.reason.item()), pose=t)
+            raise UnreachableError(str(res.reason.item()), pose=t, pose_text=describe_pose(t))
         return {BRANCH_LABELS[k]: res.q[k] for k in np.flatnonzero(res.within_limits)}
 
     def follow(
@@ -160,7 +172,7 @@ class KR5:
                 one nearest it by the criterion. Default: `home`, except that `manipulability` then
                 picks the first branch by eq. 9. Later samples use the criterion against the previous
                 sample (`manipulability` uses `all` there).
-            criterion: one of `kr5sim.selection.CRITERIA`.
+            criterion: one of `kr5sim.kinematics.selection.CRITERIA`.
         Raises:
             UnreachableError: naming the first sample with no usable branch, its pose and the reason.
         """

@@ -28,24 +28,25 @@ A task file (see examples/ and the README's "Task files" section)::
 from __future__ import annotations
 
 import sys
-from pathlib import Path as FilePath
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from kr5sim import paths
 from kr5sim.errors import InputError
-from kr5sim.paths import Circle, Line, Path, Segment
-from kr5sim.rotations import make_pose, pose_from_vector, zyz_to_matrix
+from kr5sim.geometry import make_pose, pose_from_vector, zyz_to_matrix
+from kr5sim.planning import path as paths
+from kr5sim.planning.path import CartesianPath, retime
+from kr5sim.planning.segments import Circle, Line, Segment
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib  # type: ignore[import-not-found,no-redef,unused-ignore]
 
-DEFAULT_SPEED = 0.25  # [m/s], the speed issue 5's simulations use for the paper's paths
+DEFAULT_SPEED = 0.25  # [m/s] the paper's paths in kr5sim's simulations (the paper gives no speed)
 
-# The paper's experiments (section 3), in metres and radians; see ../shared/design/kr5-arc.md.
+# The paper's experiments (section 3), in metres and radians.
 PAPER_LINE = ([0.8, -0.4, 1.0, 0.0, 0.0, np.pi], [0.6, 0.4, 1.0, 0.0, 0.0, np.pi])
 PAPER_CIRCLE_CENTER, PAPER_CIRCLE_RADIUS = (0.8, 0.0, 0.9), 0.3
 PAPER_CIRCLE_NORMAL = (0.0, 0.0, 1.0)  # parallel to joint axis 1
@@ -53,13 +54,13 @@ PAPER_CIRCLE_START = [1.1, 0.0, 0.9, 0.0, 0.0, np.pi]  # not given by the paper:
 BUILTIN = ("line", "circle")
 
 
-def paper_line(speed: float = DEFAULT_SPEED, accel: float | None = None) -> Path:
+def paper_line(speed: float = DEFAULT_SPEED, accel: float | None = None) -> CartesianPath:
     """The paper's straight line, [0.8, -0.4, 1, 0, 0, pi] to [0.6, 0.4, 1, 0, 0, pi]."""
     start, end = (pose_from_vector(v) for v in PAPER_LINE)
     return paths.line(start, end, speed, accel, name="line")
 
 
-def paper_circle(speed: float = DEFAULT_SPEED, accel: float | None = None) -> Path:
+def paper_circle(speed: float = DEFAULT_SPEED, accel: float | None = None) -> CartesianPath:
     """The paper's circle: centre (0.8, 0, 0.9) m, radius 0.3 m, vertical axis, one turn, constant
     orientation (0, 0, pi), starting at (1.1, 0, 0.9) and running counter-clockwise seen from above."""
     start = pose_from_vector(PAPER_CIRCLE_START)
@@ -68,14 +69,14 @@ def paper_circle(speed: float = DEFAULT_SPEED, accel: float | None = None) -> Pa
     )
 
 
-def load_path(spec: str, speed: float | None = None, accel: float | None = None) -> Path:
+def load_path(spec: str, speed: float | None = None, accel: float | None = None) -> CartesianPath:
     """`line`, `circle` (the paper's) or a TOML task file; `speed`/`accel` override the task's."""
     if spec in BUILTIN:
         build = paper_line if spec == "line" else paper_circle
         return build(DEFAULT_SPEED if speed is None else speed, accel or None)
-    file = FilePath(spec)
+    file = Path(spec)
     if not file.is_file():
-        raise InputError(f"--path {spec!r}: not 'line', 'circle' or an existing TOML task file")
+        raise InputError("not 'line', 'circle' or an existing TOML task file", arg="path", value=spec)
     try:
         data = tomllib.loads(file.read_text(encoding="utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
@@ -84,14 +85,6 @@ def load_path(spec: str, speed: float | None = None, accel: float | None = None)
     if speed is not None or accel is not None:
         path = retime(path, speed, accel)
     return path
-
-
-def retime(path: Path, speed: float | None = None, accel: float | None = None) -> Path:
-    """The same path with every segment's speed and/or acceleration replaced (accel 0: constant speed)."""
-    n = len(path.segments)
-    speeds = path.speeds if speed is None else np.full(n, speed)
-    accels = path.accels if accel is None else (None if accel == 0 else np.full(n, accel))
-    return Path(path.segments, speeds, accels, path.name)
 
 
 _TOP_KEYS = {"name", "speed", "accel", "angles", "start", "poses", "moves"}
@@ -155,8 +148,8 @@ def _numbers(value: Any, size: int, where: str) -> np.ndarray:
     return np.array(numbers, dtype=np.float64)
 
 
-def parse_task(data: dict[str, Any], where: str = "task") -> Path:
-    """Build the `Path` a parsed TOML task describes; errors name the offending key."""
+def parse_task(data: dict[str, Any], where: str = "task") -> CartesianPath:
+    """Build the `CartesianPath` a parsed TOML task describes; errors name the offending key."""
     top = _Reader(data, where, _TOP_KEYS)
     angles = data.get("angles", "deg")
     if angles not in ("deg", "rad"):
@@ -223,8 +216,8 @@ def parse_task(data: dict[str, Any], where: str = "task") -> Path:
         current = make_pose(segment.end[:3, 3], segment.end[:3, :3])
     if any(a is None for a in accels) and any(a is not None for a in accels):
         raise InputError(f"{where}: give accel for every move or for none (one profile per path)")
-    name = data.get("name", FilePath(where).stem)
+    name = data.get("name", Path(where).stem)
     if not isinstance(name, str):
         raise InputError(f"{where}.name: must be a string, got {name!r}")
     accel_arr = None if accels[0] is None else np.array(accels, dtype=np.float64)
-    return Path(tuple(segments), np.array(speeds), accel_arr, name)
+    return CartesianPath(tuple(segments), np.array(speeds), accel_arr, name)

@@ -29,11 +29,11 @@ _EXACT = 1e-12  # tolerance for "this MJCF number is exactly 0" [m or rad]
 
 def models_dir() -> Path:
     """Folder holding kr5_arc.xml and scene.xml: inside an installed wheel, else the repo's models/."""
-    here = Path(__file__).resolve().parent
-    for candidate in (here / "models", here.parents[1] / "models"):
+    package = Path(__file__).resolve().parents[1]  # src/kr5sim, or kr5sim in site-packages
+    for candidate in (package / "models", package.parents[1] / "models"):
         if (candidate / "kr5_arc.xml").is_file():
             return candidate
-    raise ModelError(f"cannot find models/kr5_arc.xml next to {here} or in the source checkout")
+    raise ModelError(f"cannot find models/kr5_arc.xml in {package} or in the source checkout")
 
 
 def robot_xml() -> Path:
@@ -75,7 +75,9 @@ def check_tool_offset(tool_offset: float) -> float:
     """Return the tool offset b6 [m] as a float if it is finite and >= 0, else raise InputError."""
     value = float(tool_offset)
     if not np.isfinite(value) or value < 0:
-        raise InputError(f"tool offset b6 must be a finite length >= 0 m, got {tool_offset!r}")
+        raise InputError(
+            f"tool offset b6 must be a finite length >= 0 m, got {tool_offset!r}", arg="tool_offset"
+        )
     return value
 
 

@@ -1,0 +1,7 @@
+"""`python -m kr5sim`: the `kr5sim` command."""
+
+import sys
+
+from kr5sim.app.cli import main
+
+sys.exit(main())

@@ -1,0 +1,95 @@
+"""The `kr5sim` command line: a thin layer over the Python API.
+
+Errors become one line on stderr and exit code 2, with the library's argument names mapped to the
+flags that set them; warnings (`Kr5simWarning`) become one line each.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import warnings
+from collections.abc import Sequence
+from typing import Any
+
+from kr5sim.app.cli.commands import COMMANDS
+from kr5sim.app.cli.parser import build_parser
+from kr5sim.errors import InputError, Kr5simError, Kr5simWarning, SimulationError
+
+# the Python API's argument names and the flags that set them
+FLAGS = {
+    "camera": "--camera",
+    "decimation": "--decimation",
+    "duration": "--duration",
+    "fps": "--fps",
+    "interp": "--interp",
+    "log_path": "--log",
+    "out": "--out",
+    "path": "--path",
+    "q_start": "--q-start",
+    "rate": "--rate",
+    "servo": "--servo",
+    "settle": "--settle",
+    "size": "--size",
+    "speed": "--speed",
+    "still": "--still",
+    "video": "--video",
+}
+
+
+def error_text(exc: Kr5simError) -> str:
+    """The message of a library error in the command line's words."""
+    if isinstance(exc, InputError) and exc.arg in FLAGS:
+        value = "" if exc.value is None else f" {exc.value}"
+        return f"{FLAGS[exc.arg]}{value}: {exc.message}"
+    if isinstance(exc, SimulationError) and exc.written:
+        return f"{exc} (log so far: {', '.join(str(p) for p in exc.written)})"
+    return str(exc)
+
+
+def _terminate(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the `kr5sim` console script; returns the exit code."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help (0) or a usage error (2), already printed
+        return int(exc.code or 0)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    name = f"kr5sim {args.command}"
+
+    def show(message: Any, category: type[Warning], *_: Any, **__: Any) -> None:
+        print(f"{name}: warning: {message}", file=sys.stderr)
+
+    previous = signal.signal(signal.SIGTERM, _terminate)  # leave through finally blocks: no temp files
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("always", Kr5simWarning)
+            warnings.showwarning = show
+            print(COMMANDS[args.command](args))
+    except KeyboardInterrupt:
+        print(f"{name}: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # `kr5sim ... | head`: the reader left; say nothing more
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
+    except Kr5simError as exc:
+        print(f"{name}: error: {error_text(exc)}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a file or folder that cannot be written
+        where = f" {exc.filename}" if exc.filename else ""
+        print(f"{name}: error: cannot write{where}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,206 @@
+"""The `kr5sim` commands: each takes the parsed arguments and returns the text to print."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from kr5sim.app import paper, report
+from kr5sim.app.export import check_plan_target, plan_json, write_plan
+from kr5sim.app.progress import ProgressBar
+from kr5sim.app.run import run
+from kr5sim.app.text import format_table, model_summary, plan_text, pose_text, run_text
+from kr5sim.errors import InputError, RenderError, UnreachableError
+from kr5sim.geometry import matrix_to_zyz, pose_from_vector
+from kr5sim.kinematics import BRANCH_LABELS, KR5, IKResult
+from kr5sim.planning import load_path, plan, sample
+from kr5sim.sim import SPEED_TOLERANCE, check_log_target
+from kr5sim.viz import Camera, check_request, parse_size, write_still, write_video
+
+
+def _q_start(args: argparse.Namespace) -> np.ndarray | None:
+    return None if args.q_start is None else np.radians(args.q_start)
+
+
+def cmd_info(args: argparse.Namespace) -> str:
+    robot = KR5(tool_offset=args.tool)
+    if not args.json:
+        return model_summary(robot)
+    facts = {
+        "dh": {"a": robot.a.tolist(), "b": robot.b.tolist(), "alpha": robot.alpha.tolist()},
+        "joint_limits": robot.joint_limits.tolist(),
+        "max_speed": robot.max_speed.tolist(),
+        "link_masses": robot.link_masses.tolist(),
+        "base_mass": robot.base_mass,
+        "home": robot.home.tolist(),
+        "home_pose": robot.fk(robot.home).tolist(),
+    }
+    return json.dumps(facts)
+
+
+def cmd_fk(args: argparse.Namespace) -> str:
+    if len(args.q) != 6:
+        raise InputError(f"expected 6 joint angles Q1..Q6, got {len(args.q)}")
+    q = np.deg2rad(args.q) if args.deg else np.asarray(args.q, dtype=np.float64)
+    robot = KR5(tool_offset=args.tool)
+    pose = robot.fk(q)
+    if args.json:
+        return json.dumps(
+            {
+                "position": pose[:3, 3].tolist(),
+                "zyz": matrix_to_zyz(pose[:3, :3]).tolist(),
+                "matrix": pose.tolist(),
+            }
+        )
+    warn = "" if robot.within_limits(q) else "\nnote: q is outside the joint limits"
+    return pose_text(pose) + warn
+
+
+def _singularity(res: IKResult) -> str | None:
+    kinds = [
+        name
+        for name, flags in (
+            ("wrist", res.wrist_singular),
+            ("shoulder", res.shoulder_singular),
+            ("elbow", res.elbow_singular),
+        )
+        if flags.any()
+    ]
+    return "+".join(kinds) or None
+
+
+def _number(x: float) -> float | None:
+    """A float for JSON, None (null) for NaN: a branch that does not exist has no numbers."""
+    return None if np.isnan(x) else float(x)
+
+
+def cmd_ik(args: argparse.Namespace) -> str:
+    if len(args.pose) != 6:
+        raise InputError(f"expected a pose X Y Z PHI THETA PSI (6 numbers), got {len(args.pose)}")
+    vec = np.asarray(args.pose, dtype=np.float64)
+    if args.deg:
+        vec[3:] = np.deg2rad(vec[3:])
+    robot = KR5(tool_offset=args.tool)
+    res = robot.ik(pose_from_vector(vec))
+    manip = robot.manipulability(np.where(res.exists[:, None], res.q, 0.0))
+    branches: list[dict[str, Any]] = [
+        {
+            "label": BRANCH_LABELS[k],
+            "q": [_number(v) for v in res.q[k]],
+            "exists": bool(res.exists[k]),
+            "within_limits": bool(res.within_limits[k]),
+            "violations": [int(j) + 1 for j in np.flatnonzero(res.violations[k])],
+            "residual_m": _number(res.residual_m[k]),
+            "manipulability": _number(manip[k]) if res.exists[k] else None,
+        }
+        for k in range(8)
+    ]
+    singularity = _singularity(res)
+    if args.json:
+        text = json.dumps({"branches": branches, "singularity": singularity}, allow_nan=False)
+    else:
+        rows = [
+            [
+                b["label"],
+                "yes" if b["within_limits"] else ("no" if b["exists"] else "-"),
+                " ".join(f"{v:8.3f}" for v in np.rad2deg(b["q"])) if b["exists"] else "does not exist",
+                ",".join(map(str, b["violations"])) or "-",
+                f"{b['residual_m']:.1e}" if b["exists"] else "-",
+                f"{b['manipulability']:.4f}" if b["exists"] else "-",
+            ]
+            for b in branches
+        ]
+        header = ["branch", "valid", "theta1..6 [deg]", "violates", "residual [m]", "manipulability"]
+        text = format_table(header, rows) + f"\nsingularity: {singularity or 'none'}"
+    if not res.within_limits.any():
+        print(text)
+        raise UnreachableError(str(res.reason.item()))
+    return text
+
+
+def cmd_plan(args: argparse.Namespace) -> str:
+    if args.out:
+        check_plan_target(args.out)
+    path = load_path(args.path, args.speed, args.accel)
+    steps = args.steps if args.steps is not None or args.rate is not None else 100
+    samples = sample(path, steps=steps, rate=args.rate)
+    result = plan(KR5(args.tool), samples, args.planner, args.criterion, _q_start(args))
+    if args.out:
+        written = write_plan(result, args.out)
+        if not args.json:
+            return plan_text(result) + f"\nwrote {written}"
+    return plan_json(result) if args.json else plan_text(result)
+
+
+def cmd_run(args: argparse.Namespace) -> str:
+    size, camera = parse_size(args.size), Camera.parse(args.camera)
+    if args.video or args.still:
+        if args.decimation > 1:
+            raise InputError("--video and --still draw every physics step: drop --decimation")
+        check_request(size, args.video, args.still, camera, args.fps)
+    base = None if args.log is None else check_log_target(args.log)
+    with ProgressBar("simulating") as bar:
+        log = run(
+            args.path,
+            args.planner,
+            args.criterion,
+            args.rate,
+            speed=args.speed,
+            duration=args.duration,
+            accel=args.accel,
+            interp=args.interp,
+            servo=args.servo,
+            tool_offset=args.tool,
+            q_start=_q_start(args),
+            decimation=args.decimation,
+            settle=args.settle,
+            speed_tolerance=None if args.no_speed_check else SPEED_TOLERANCE,
+            log_path=args.log,
+            progress=bar,
+        )
+    wrote = [f"{base}.csv, {base}.npz, {base}.json"] if base is not None else []
+    if args.video:
+        with ProgressBar("rendering") as bar:
+            wrote.append(str(write_video(log, args.video, args.fps, size, camera, progress=bar)))
+    if args.still:
+        wrote.append(str(write_still(log, args.still, size, camera, args.fps)))
+    if args.json:
+        return json.dumps({"summary": log.summary}, allow_nan=False)
+    return run_text(log.summary) + "".join(f"\nwrote {w}" for w in wrote)
+
+
+def cmd_paper(args: argparse.Namespace) -> str:
+    if Path(args.out).exists() and not Path(args.out).is_dir():
+        raise InputError(f"--out {args.out}: exists and is not a folder")
+    result = paper.run(repeats=args.repeats)
+    written = report.write_report(result, args.out)  # the tables and figure first: they stand alone
+    if not args.no_videos:
+        try:
+            with ProgressBar("rendering") as bar:
+                videos = paper.render_videos(args.out, progress=bar)
+        except RenderError as exc:
+            raise RenderError(
+                f"{exc}; the report and figure are written (without videos) in {args.out}, "
+                "or run kr5sim paper --no-videos"
+            ) from None
+        written = report.write_report(result, args.out, videos)
+    files = ", ".join(str(p) for p in written)
+    if args.json:
+        print(f"kr5sim paper: wrote {files}", file=sys.stderr)
+        return json.dumps(result.report, indent=2, allow_nan=False)
+    return report.tables_text(result.report) + f"\n\nwrote {files}"
+
+
+COMMANDS = {
+    "info": cmd_info,
+    "fk": cmd_fk,
+    "ik": cmd_ik,
+    "plan": cmd_plan,
+    "run": cmd_run,
+    "paper": cmd_paper,
+}

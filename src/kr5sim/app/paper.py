@@ -1,0 +1,170 @@
+"""`kr5sim paper`: the paper's experiments (section 3) rerun, side by side with its Tables 3 and 4.
+
+- Table 3: the open-loop Jacobian inverse (eq. 14) on the line and the circle at 100-800 steps:
+  the position error at the end of the path and its maximum along the path, and the planning time.
+- Table 4: the analytic IK with each of the four selection criteria, 100 steps: planning time.
+- The analytic method's position error (the paper: "of the order of 1e-13 mm").
+- Figure 5: position error versus step for both methods and both paths.
+
+Times are the median over `repeats` runs of the planner's own computation of the joint angles (the
+paper's "time taken to generate the joint angles"), after one warm-up run; sampling the path and
+the error diagnostics are not timed.
+"""
+
+from __future__ import annotations
+
+import platform
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from kr5sim.app.run import run as run_sim
+from kr5sim.kinematics import KR5
+from kr5sim.planning import CartesianPath, Plan, paper_circle, paper_line, plan, sample
+
+Progress = Callable[[float], None]  # told the fraction done, 0..1
+
+# The paper's Table 3: steps -> (line error [mm], line time [s], circle error [mm], circle time [s]).
+PAPER_TABLE3 = {
+    100: (6.49, 0.508, 19.42, 0.534),
+    200: (3.25, 0.941, 9.87, 0.957),
+    400: (1.86, 1.770, 4.73, 1.821),
+    600: (1.01, 2.606, 3.47, 2.663),
+    800: (0.89, 3.465, 2.43, 3.502),
+}
+# The paper's Table 4 (100 steps): criterion -> (line [s], circle [s]).
+PAPER_TABLE4 = {
+    "all": (4.338, 4.468),
+    "first3": (4.319, 4.341),
+    "weighted": (4.338, 4.423),
+    "manipulability": (4.412, 4.452),
+}
+PAPER_ANALYTIC_ERROR_MM = 1e-13
+CRITERION_TITLES = {
+    "all": "minimum deviation, all joints (eq. 6)",
+    "first3": "minimum deviation, first three (eq. 7)",
+    "weighted": "weighted deviation (eq. 8)",
+    "manipulability": "manipulability, start pose only (eq. 9)",
+}
+ANALYTIC_STEPS = 100
+FIGURE = "figure5.png"
+
+
+@dataclass(frozen=True)
+class PaperResult:
+    """The reproduced experiments: `report` is the JSON object; `plans` the plans behind Figure 5,
+    keyed by (path name, planner, steps)."""
+
+    report: dict[str, Any]
+    plans: dict[tuple[str, str, int], Plan]
+
+
+def _timed(robot: KR5, path: CartesianPath, steps: int, planner: str, criterion: str, repeats: int) -> Plan:
+    """Plan once to warm up, then `repeats` times; the returned plan carries the median time."""
+    samples = sample(path, steps=steps)
+    plan(robot, samples, planner, criterion)
+    runs = [plan(robot, samples, planner, criterion) for _ in range(repeats)]
+    median = float(np.median([p.elapsed_s for p in runs]))
+    return replace(runs[0], elapsed_s=median)
+
+
+def run(repeats: int = 5, robot: KR5 | None = None) -> PaperResult:
+    """Run every experiment of the paper's section 3 (b6 = 0, the paper's end-effector point)."""
+    robot = robot or KR5()
+    paths = {"line": paper_line(), "circle": paper_circle()}
+    plans: dict[tuple[str, str, int], Plan] = {}
+    table3 = []
+    for steps in PAPER_TABLE3:
+        row: dict[str, Any] = {"steps": steps}
+        for name, path in paths.items():
+            p = _timed(robot, path, steps, "jacobian", "all", repeats)
+            plans[(name, "jacobian", steps)] = p
+            row[name] = {
+                "error_final_mm": float(p.pos_error[-1] * 1e3),
+                "error_max_mm": float(p.pos_error.max() * 1e3),
+                "time_s": p.elapsed_s,
+            }
+        table3.append(row)
+    table4 = []
+    for criterion in PAPER_TABLE4:
+        entry: dict[str, Any] = {"criterion": criterion}
+        for name, path in paths.items():
+            p = _timed(robot, path, ANALYTIC_STEPS, "analytic", criterion, repeats)
+            plans[(name, f"analytic-{criterion}", ANALYTIC_STEPS)] = p
+            entry[f"{name}_s"] = p.elapsed_s
+        table4.append(entry)
+    analytic = {name: plans[(name, "analytic-all", ANALYTIC_STEPS)] for name in paths}
+    beyond = {}
+    for planner in ("clik", "pinv"):
+        for name, path in paths.items():
+            p = _timed(robot, path, ANALYTIC_STEPS, planner, "all", repeats)
+            beyond[f"{planner}_{name}"] = {
+                "error_final_mm": float(p.pos_error[-1] * 1e3),
+                "error_max_mm": float(p.pos_error.max() * 1e3),
+                "ori_err_max_deg": float(np.degrees(p.ori_error.max())),
+                "time_s": p.elapsed_s,
+            }
+    # the open-loop error depends on where it starts: eq. 14 from every usable branch of the line's start
+    line_100 = sample(paths["line"], steps=100)
+    start_branches = {
+        label: float(plan(robot, line_100, "jacobian", q_start=q).pos_error[-1] * 1e3)
+        for label, q in robot.solutions(line_100.pose[0]).items()
+    }
+    report = {
+        "table3": table3,
+        "table4": table4,
+        "analytic_error_mm": {name: float(p.pos_error.max() * 1e3) for name, p in analytic.items()},
+        "beyond_paper": beyond,
+        "paper": {
+            "table3": [
+                {
+                    "steps": steps,
+                    "line": {"error_mm": v[0], "time_s": v[1]},
+                    "circle": {"error_mm": v[2], "time_s": v[3]},
+                }
+                for steps, v in PAPER_TABLE3.items()
+            ],
+            "table4": [{"criterion": c, "line_s": v[0], "circle_s": v[1]} for c, v in PAPER_TABLE4.items()],
+            "analytic_error_mm": PAPER_ANALYTIC_ERROR_MM,
+        },
+        "setup": {
+            "tool_offset_m": robot.tool_offset,
+            "jacobian_start_branch": {name: plans[(name, "jacobian", 100)].labels[0] for name in paths},
+            "line_100_error_mm_by_start_branch": start_branches,
+            "line_length_m": paths["line"].length,
+            "circle_length_m": paths["circle"].length,
+            "repeats": repeats,
+            "timing": "median planner time for the joint angles, one thread, after one warm-up run",
+            "machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
+            "python": platform.python_version(),
+            "numpy": np.__version__,
+        },
+    }
+    return PaperResult(report=report, plans=plans)
+
+
+VIDEO_RUNS = [(name, planner) for name in ("line", "circle") for planner in ("analytic", "jacobian")]
+
+
+def render_videos(out_dir: str | Path, progress: Progress | None = None) -> dict[str, dict[str, Any]]:
+    """Simulate the paper's line and circle with the analytic and the Jacobian planner (the `kr5sim
+    run` defaults: 25 Hz, 0.25 m/s, 1 m/s^2 ramps, linear, pd-id) and render each to an MP4.
+
+    Returns {"<path>_<planner>": {"file", "pos_err_max_mm", "pos_err_rms_mm"}}.
+    """
+    from kr5sim.viz import write_video
+
+    out = {}
+    for name, planner in VIDEO_RUNS:
+        log = run_sim(name, planner)
+        key = f"{name}_{planner}"
+        target = write_video(log, Path(out_dir) / f"{key}.mp4", progress=progress)
+        out[key] = {
+            "file": target.name,
+            "pos_err_max_mm": log.summary["pos_err_max_mm"],
+            "pos_err_rms_mm": log.summary["pos_err_rms_mm"],
+        }
+    return out

@@ -1,0 +1,165 @@
+"""Plain text for the terminal: one table formatter, and the model, a plan and a run summarised."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from kr5sim.geometry import matrix_to_zyz
+from kr5sim.kinematics import KR5, read_model_facts
+from kr5sim.planning import Plan
+from kr5sim.sim import RunSummary
+
+
+def format_table(header: list[str] | None, rows: list[list[str]], left: int = 0) -> str:
+    """A plain-text table: the first `left` columns left-aligned (text), the others right-aligned
+    (numbers); with no header, no rule either (a list of keys and values)."""
+    lines = rows if header is None else [header, *rows]
+    widths = [max(len(r[i]) for r in lines) for i in range(len(lines[0]))]
+
+    def line(cells: list[str]) -> str:
+        out = [
+            c.ljust(w) if i < left else c.rjust(w) for i, (c, w) in enumerate(zip(cells, widths, strict=True))
+        ]
+        return "  ".join(out).rstrip()
+
+    out = [] if header is None else [line(header), "  ".join("-" * w for w in widths)]
+    return "\n".join(out + [line(r) for r in rows])
+
+
+def key_values(rows: list[tuple[str, str]]) -> str:
+    """Keys left-aligned in one column, values after them."""
+    return format_table(None, [list(r) for r in rows], left=2)
+
+
+def _alpha_text(alpha: float) -> str:
+    """+pi/2, -pi/2 or 0 when alpha is one of those, else its value [rad]."""
+    for text, value in (("+pi/2", np.pi / 2), ("-pi/2", -np.pi / 2), ("0", 0.0)):
+        if abs(alpha - value) < 1e-12:
+            return text
+    return f"{alpha:.6f}"
+
+
+def pose_text(pose: np.ndarray) -> str:
+    """Position [m] and ZYZ angles [rad and deg] of a (4, 4) pose, two lines."""
+    p = np.round(pose[:3, 3], 9) + 0.0  # no "-0.000000"
+    zyz = np.round(matrix_to_zyz(pose[:3, :3]), 9) + 0.0
+    deg = np.rad2deg(zyz)
+    return (
+        f"position [m]      X={p[0]:+.6f}  Y={p[1]:+.6f}  Z={p[2]:+.6f}\n"
+        f"ZYZ [rad]       phi={zyz[0]:+.6f} theta={zyz[1]:+.6f} psi={zyz[2]:+.6f}"
+        f"   [deg] {deg[0]:+.3f} {deg[1]:+.3f} {deg[2]:+.3f}"
+    )
+
+
+def model_summary(robot: KR5) -> str:
+    """DH table with limits, speeds and masses, then the home pose."""
+    facts = read_model_facts()
+    rows = []
+    for i in range(6):
+        lo, hi = np.rad2deg(robot.joint_limits[i])
+        rows.append(
+            [
+                str(i + 1),
+                f"{robot.b[i]:.3f}",
+                f"{robot.a[i]:.3f}",
+                _alpha_text(float(robot.alpha[i])),
+                f"{lo:.0f} .. {hi:.0f}",
+                f"{np.rad2deg(robot.max_speed[i]):.0f}",
+                f"{robot.link_masses[i]:.1f}",
+            ]
+        )
+    table = format_table(
+        [
+            "i",
+            "b_i [m]",
+            "a_i [m]",
+            "alpha_i",
+            "theta_i range [deg]",
+            "max speed [deg/s]",
+            "mass [kg]",
+        ],
+        rows,
+    )
+    home = robot.home
+    total = robot.base_mass + float(robot.link_masses.sum())
+    return "\n".join(
+        [
+            "KUKA KR5 Arc (standard DH: T_i = Rz(theta_i) Tz(b_i) Tx(a_i) Rx(alpha_i))",
+            table,
+            f"base mass {robot.base_mass:.1f} kg, total {total:.1f} kg (estimates), "
+            f"tool offset b6 = {robot.tool_offset:.3f} m, physics timestep {facts.timestep * 1e3:g} ms",
+            "",
+            "home pose, theta [deg] = " + " ".join(f"{v:g}" for v in np.rad2deg(home).round(6)),
+            pose_text(robot.fk(home)),
+            "wrist centre [m]  " + "  ".join(f"{v:+.6f}" for v in robot.wrist_center(home)),
+            f"manipulability sqrt(det(J J^T)) = {float(robot.manipulability(home)):.6g}",
+        ]
+    )
+
+
+def plan_text(plan: Plan) -> str:
+    """A short terminal summary of a plan; infeasible steps and limit violations are listed."""
+    s = plan.summary()
+    path_name = s["path"] or "path"
+    how = f"{s['planner']}" + (f" ({s['criterion']})" if s["criterion"] else "") + f", task {s['task']}"
+    rows = [
+        ("path", f"{path_name}: {s['samples']} samples over {s['duration_s']:.3f} s"),
+        ("planner", how),
+        ("start branch", s["start_branch"]),
+        ("position error [mm]", f"max {s['pos_err_max_mm']:.3e}, final {s['pos_err_final_mm']:.3e}"),
+        ("orientation error [deg]", f"max {s['ori_err_max_deg']:.3e}, final {s['ori_err_final_deg']:.3e}"),
+        ("branch changes", str(s["branch_changes"])),
+        ("singular samples", str(s["singular_samples"])),
+        ("samples outside joint limits", str(s["limit_violations"])),
+        (
+            "infeasible steps",
+            f"{s['infeasible_steps']} (peak joint speed {s['speed_ratio_max']:.2f} x the KR5's maximum)",
+        ),
+        ("planning time [ms]", f"{s['time_s'] * 1e3:.3f}"),
+    ]
+    lines = [key_values(rows)]
+    bad = np.flatnonzero(~plan.feasible)
+    if bad.size:
+        joint = np.argmax(plan.joint_speed[bad] / plan.max_speed, axis=-1) + 1
+        listed = ", ".join(f"{k} (A{j})" for k, j in zip(bad[:10], joint[:10], strict=True))
+        lines.append(
+            f"infeasible steps (sample, fastest joint): {listed}" + (" ..." if bad.size > 10 else "")
+        )
+    outside = np.flatnonzero(~plan.within_limits)
+    if outside.size:
+        lines.append(
+            f"samples outside the joint limits: {outside[:10].tolist()}"
+            + (" ..." if outside.size > 10 else "")
+        )
+    return "\n".join(lines)
+
+
+def run_text(s: RunSummary) -> str:
+    """A short terminal summary of a run."""
+    how = f"{s['planner']}" + (f" ({s['criterion']})" if s["criterion"] else "")
+    speeds = ", ".join(f"{v:.0f}" for v in s["joint_speed_peak_deg_s"])
+    torques = ", ".join(f"{v:.0f}" for v in s["torque_peak_nm"])
+    rows = [
+        ("run", f"{s['path']} at {s['speed_m_s']:g} m/s ({s['path_duration_s']:.2f} s), {how}"),
+        ("control", f"{s['rate_hz']:g} Hz, {s['interp']} interpolation, servo {s['servo']}"),
+        (
+            "position error [mm]",
+            f"max {s['pos_err_max_mm']:.3f}, rms {s['pos_err_rms_mm']:.3f},"
+            f" final {s['pos_err_final_mm']:.4f}",
+        ),
+        (
+            "orientation error [deg]",
+            f"max {s['ori_err_max_deg']:.3f}, rms {s['ori_err_rms_deg']:.3f},"
+            f" final {s['ori_err_final_deg']:.4f}",
+        ),
+        ("planner's own error [mm]", f"max {s['planner_err_max_mm']:.3g}"),
+        ("peak joint speeds [deg/s]", f"{speeds} ({s['joint_speed_peak_ratio']:.2f} x the KR5's maximum)"),
+        ("peak torques [N m]", f"{torques} ({s['torque_peak_ratio']:.2f} x the force limits)"),
+        ("infeasible plan steps", str(s["infeasible_steps"])),
+        (
+            "simulated",
+            f"{s['sim_time_s']:.2f} s in {s['wall_time_s'] * 1e3:.0f} ms wall, "
+            f"{s['realtime_factor']:.0f}x realtime, {s['physics_steps']} steps",
+        ),
+    ]
+    return key_values(rows)

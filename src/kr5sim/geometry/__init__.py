@@ -1,0 +1,41 @@
+"""Angles, rotations and poses, batched over leading axes; numpy only (the import contract checks it)."""
+
+from kr5sim.geometry.angles import TWO_PI, equivalent_in_limits, wrap_angle
+from kr5sim.geometry.rotations import (
+    as_array,
+    describe_pose,
+    make_pose,
+    matrix_to_quat,
+    matrix_to_rotvec,
+    matrix_to_zyz,
+    pose_error,
+    pose_from_vector,
+    pose_to_vector,
+    quat_angle,
+    quat_to_matrix,
+    rotation_angle,
+    rotvec_to_matrix,
+    slerp,
+    zyz_to_matrix,
+)
+
+__all__ = [
+    "TWO_PI",
+    "as_array",
+    "describe_pose",
+    "equivalent_in_limits",
+    "make_pose",
+    "matrix_to_quat",
+    "matrix_to_rotvec",
+    "matrix_to_zyz",
+    "pose_error",
+    "pose_from_vector",
+    "pose_to_vector",
+    "quat_angle",
+    "quat_to_matrix",
+    "rotation_angle",
+    "rotvec_to_matrix",
+    "slerp",
+    "wrap_angle",
+    "zyz_to_matrix",
+]

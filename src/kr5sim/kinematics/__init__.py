@@ -1,0 +1,34 @@
+"""The KR5 Arc's kinematics: model facts from the MJCF, DH forward kinematics and Jacobian, the eight
+closed-form IK branches and the rules that pick one per step, behind the `KR5` facade.
+
+Layers above use this package's names only, never its modules (the import contract checks it).
+"""
+
+from kr5sim.kinematics.ik import BRANCH_LABELS, IKResult
+from kr5sim.kinematics.model import (
+    EE_SITE,
+    ModelFacts,
+    check_tool_offset,
+    load_mjmodel,
+    read_model_facts,
+    robot_xml,
+    scene_xml,
+)
+from kr5sim.kinematics.robot import KR5
+from kr5sim.kinematics.selection import CRITERIA, BranchPath, check_criterion
+
+__all__ = [
+    "BRANCH_LABELS",
+    "CRITERIA",
+    "EE_SITE",
+    "KR5",
+    "BranchPath",
+    "IKResult",
+    "ModelFacts",
+    "check_criterion",
+    "check_tool_offset",
+    "load_mjmodel",
+    "read_model_facts",
+    "robot_xml",
+    "scene_xml",
+]

@@ -1,0 +1,37 @@
+"""Cartesian paths and the planners that turn them into joint targets.
+
+segments (lines, circles) -> profiles (timing maths) -> path (`CartesianPath`, retiming) ->
+sampling (`Samples`) -> planners (`plan`: analytic, jacobian, pinv, clik) -> `Plan`; `tasks` reads
+paths from TOML files and builds the paper's two.
+"""
+
+from kr5sim.planning.path import CartesianPath, Path, circle, lasting, line, retime
+from kr5sim.planning.plan import Plan, PlanSummary
+from kr5sim.planning.planners import PLANNERS, plan, start_configuration
+from kr5sim.planning.sampling import Samples, sample
+from kr5sim.planning.segments import Circle, Line, Segment
+from kr5sim.planning.tasks import BUILTIN, load_path, paper_circle, paper_line, parse_task
+
+__all__ = [
+    "BUILTIN",
+    "PLANNERS",
+    "CartesianPath",
+    "Circle",
+    "Line",
+    "Path",
+    "Plan",
+    "PlanSummary",
+    "Samples",
+    "Segment",
+    "circle",
+    "lasting",
+    "line",
+    "load_path",
+    "paper_circle",
+    "paper_line",
+    "parse_task",
+    "plan",
+    "retime",
+    "sample",
+    "start_configuration",
+]

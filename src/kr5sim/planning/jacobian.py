@@ -1,0 +1,153 @@
+"""The Jacobian planners, step by step in joint space (paper eq. 14 and 15, and a closed-loop IK).
+
+- `jacobian` (eq. 14, open loop): theta_k = theta_{k-1} + J(theta_{k-1})^-1 dx_k, dx_k the desired pose
+  increment [rotation vector of R_k R_{k-1}^T; p_k - p_{k-1}]. The error accumulates, as in Table 3.
+- `pinv` (eq. 15) on the position-only task (J's three linear rows), where a 3-dimensional null space
+  exists: theta_k = theta_{k-1} + J^+ dp_k + (I - J^+ J) dphi_k, J^+ = J^T (J J^T)^-1, dphi_k a step
+  down the gradient of the joints' squared distance from mid-range (joint-limit avoidance). The
+  orientation is then free: it is reported, not controlled. Open loop like eq. 14.
+- `clik` (not in the paper): closed-loop IK. At each sample it corrects the full pose error between
+  the desired pose and the FK of its own angles with damped least squares, dq = J^T (J J^T +
+  lambda^2 I)^-1 e, up to `iterations` times; lambda grows from 0 as the smallest singular value
+  of J falls below `DLS_SIGMA` (Maciejewski's schedule), so it stays bounded at singularities.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from kr5sim.errors import InputError, PlanningError
+from kr5sim.geometry import as_array, matrix_to_rotvec, pose_error
+from kr5sim.kinematics import KR5
+from kr5sim.planning.plan import Plan, finish
+from kr5sim.planning.sampling import Samples
+
+Array = NDArray[np.float64]
+
+MAX_STEP = math.pi  # [rad] an open-loop step larger than this on any joint means J is (near) singular
+NULL_GAIN = 1.0  # [rad/m] pinv's null-space step: joint travel toward mid-range per metre of path
+DLS_SIGMA = 0.04  # clik: damping starts below this smallest singular value of J
+DLS_LAMBDA = 0.04  # clik: the damping factor at sigma_min = 0
+CLIK_ITERATIONS = 3  # clik: corrections per sample (fewer when the error is already below CLIK_TOL)
+CLIK_TOL = 1e-12  # [m and rad]
+
+
+def _increments(samples: Samples) -> Array:
+    """Desired pose increments dx_k (N - 1, 6): [rotation vector of R_k R_(k-1)^T; p_k - p_(k-1)]."""
+    rot = samples.pose[:, :3, :3]
+    angular = matrix_to_rotvec(rot[1:] @ np.swapaxes(rot[:-1], -1, -2))
+    linear = np.diff(samples.pose[:, :3, 3], axis=0)
+    return np.concatenate([angular, linear], axis=-1)
+
+
+def _singular_jacobian(q: Sequence[float], k: int) -> PlanningError:
+    return PlanningError(
+        f"the Jacobian at sample {k - 1}'s angles q = {np.round(np.degrees(q), 2).tolist()} deg is singular"
+        f" or so near it that eq. 14 asks for more than {MAX_STEP:.2f} rad on a joint in one step; plan"
+        " with the clik planner (damped least squares) or the analytic one",
+        k,
+    )
+
+
+def plan_jacobian(robot: KR5, samples: Samples, q_start: ArrayLike) -> Plan:
+    """The paper's eq. 14, open loop from `q_start` (6,) [rad].
+
+    J^-1 dx is solved by block elimination on the wrist partition (`solve_jacobian_one`): the same
+    dq as the 6x6 solve, in plain floats.
+    """
+    tic = time.perf_counter()
+    q = [as_array(q_start, (6,), "q_start").tolist()]
+    dx = _increments(samples).tolist()
+    for k in range(1, len(samples)):
+        prev = q[-1]
+        dq = robot.solve_jacobian_one(prev, dx[k - 1])
+        if dq is None or not all(abs(v) < MAX_STEP for v in dq):  # also catches NaN
+            raise _singular_jacobian(prev, k)
+        q.append([a + b for a, b in zip(prev, dq, strict=True)])
+    elapsed = time.perf_counter() - tic
+    return finish(robot, "jacobian", None, samples, np.array(q), elapsed)
+
+
+def plan_pinv(
+    robot: KR5, samples: Samples, q_start: ArrayLike, null_gain: float = NULL_GAIN, task: str = "position"
+) -> Plan:
+    """Eq. 15 on the position-only task (or the full pose, where the null space is empty).
+
+    Args:
+        null_gain: [rad/m] the null-space step dphi_k = -null_gain |dp_k| (q - q_mid) / half_range,
+            a move toward mid-range of at most null_gain rad per metre travelled; 0 turns it off.
+        task: "position" (3 rows, 3-dimensional null space) or "pose" (eq. 15 reduces to eq. 14).
+    """
+    if task not in ("position", "pose"):
+        raise InputError(f"pinv task must be 'position' or 'pose', got {task!r}")
+    if not np.isfinite(null_gain) or null_gain < 0:
+        raise InputError(f"null_gain must be >= 0 rad/m, got {null_gain}")
+    rows = slice(3, 6) if task == "position" else slice(0, 6)
+    lo, hi = robot.joint_limits[:, 0], robot.joint_limits[:, 1]
+    mid, half = (lo + hi) / 2, (hi - lo) / 2
+    tic = time.perf_counter()
+    dx = _increments(samples)
+    q = np.empty((len(samples), 6))
+    q[0] = as_array(q_start, (6,), "q_start")
+    for k in range(1, len(samples)):
+        _, full = robot.pose_and_jacobian_one(q[k - 1].tolist())
+        jac = full[rows]
+        try:
+            pinv = jac.T @ np.linalg.inv(jac @ jac.T)
+        except np.linalg.LinAlgError:
+            pinv = np.full(jac.T.shape, np.inf)
+        dphi = -null_gain * np.linalg.norm(dx[k - 1, 3:]) * (q[k - 1] - mid) / half
+        dq = pinv @ dx[k - 1, rows] + dphi - pinv @ (jac @ dphi)
+        if not np.all(np.abs(dq) < MAX_STEP):
+            raise PlanningError("J J^T is singular here, so eq. 15's pseudo-inverse does not exist", k)
+        q[k] = q[k - 1] + dq
+    elapsed = time.perf_counter() - tic
+    return finish(robot, "pinv", None, samples, q, elapsed, task=task)
+
+
+def plan_clik(robot: KR5, samples: Samples, q_start: ArrayLike, iterations: int = CLIK_ITERATIONS) -> Plan:
+    """Closed-loop IK with damped least squares; `iterations` corrections per sample (>= 1)."""
+    if isinstance(iterations, bool) or not isinstance(iterations, int) or iterations < 1:
+        raise InputError(f"clik iterations must be a whole number >= 1, got {iterations!r}")
+    q = np.empty((len(samples), 6))
+    q[0] = as_array(q_start, (6,), "q_start")
+    tic = time.perf_counter()
+    for k in range(1, len(samples)):
+        qk = q[k - 1].copy()
+        target = samples.pose[k]
+        for _ in range(iterations):
+            pose, jac = robot.pose_and_jacobian_one(qk.tolist())
+            err = _pose_error_one(target, pose)
+            if max(abs(err).max(), 0.0) < CLIK_TOL:
+                break
+            qk += dls_step(jac, err)
+        q[k] = qk
+    elapsed = time.perf_counter() - tic
+    return finish(robot, "clik", None, samples, q, elapsed)
+
+
+def dls_step(jac: Array, err: Array) -> Array:
+    """Damped least-squares step J^T (J J^T + lambda^2 I)^-1 err, lambda from sigma_min (see module)."""
+    u, sigma, vt = np.linalg.svd(jac)
+    smallest = sigma[-1]
+    lam2 = 0.0 if smallest >= DLS_SIGMA else (1.0 - (smallest / DLS_SIGMA) ** 2) * DLS_LAMBDA**2
+    step: Array = vt.T @ ((sigma / (sigma**2 + lam2)) * (u.T @ err))
+    return step
+
+
+def _pose_error_one(desired: Array, actual: Array) -> Array:
+    """`pose_error` of one pose pair, without the batch machinery (small errors are the fast case)."""
+    rel = desired[:3, :3] @ actual[:3, :3].T
+    vee = np.array([rel[2, 1] - rel[1, 2], rel[0, 2] - rel[2, 0], rel[1, 0] - rel[0, 1]])
+    sin2 = math.sqrt(vee @ vee)  # 2 sin(angle)
+    cos = (rel[0, 0] + rel[1, 1] + rel[2, 2] - 1.0) / 2.0
+    if cos < 0.0:  # beyond 90 deg: the general (robust) formula
+        return pose_error(desired, actual)
+    angle = math.atan2(sin2 / 2.0, cos)
+    scale = 0.5 if sin2 < 1e-300 else angle / sin2
+    return np.concatenate([scale * vee, desired[:3, 3] - actual[:3, 3]])

@@ -1,0 +1,192 @@
+"""`CartesianPath`: segments travelled one after the other under a velocity profile (`profiles`).
+
+A path is parameterised by the distance s its tool point travels [m]; `timing(t)` turns time into s
+with the profile, `evaluate(s)` gives poses and their derivatives per metre. `retime` and `lasting`
+give the same geometry at another speed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from kr5sim.errors import InputError
+from kr5sim.geometry import as_array, rotation_angle
+from kr5sim.planning import profiles
+from kr5sim.planning.segments import ON_CIRCLE_TOL, Circle, Line, Segment
+
+Array = NDArray[np.float64]
+
+
+def _per_segment(values: ArrayLike, n: int, name: str) -> Array:
+    """One number per segment (a single number is used for all)."""
+    try:
+        arr = np.asarray(values, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be numbers, one per segment, got {values!r}") from None
+    if arr.ndim > 1 or arr.size not in (1, n):
+        raise InputError(f"{name} must give 1 or {n} numbers (one per segment), got {arr.size}")
+    out: Array = np.broadcast_to(arr.reshape(-1), (n,)).copy()
+    return out
+
+
+@dataclass(frozen=True)
+class CartesianPath:
+    """Segments travelled one after the other; each must start where the previous one ends.
+
+    Attributes:
+        segments: the lines and circles, in order.
+        speeds: (n_segments,) Cartesian speed on each segment [m/s].
+        accels: (n_segments,) acceleration limit [m/s^2] (a trapezoid per segment, from rest to
+            rest), or None for the constant-speed profile.
+        name: shown in reports.
+    """
+
+    segments: tuple[Segment, ...]
+    speeds: Array
+    accels: Array | None = None
+    name: str = "path"
+
+    def __post_init__(self) -> None:
+        if not self.segments:
+            raise InputError("a path needs at least one line or circle")
+        n = len(self.segments)
+        speeds = _per_segment(self.speeds, n, "speeds")
+        if not (np.isfinite(speeds).all() and (speeds > 0).all()):
+            raise InputError(f"Cartesian speed must be > 0 m/s, got {speeds.tolist()}")
+        object.__setattr__(self, "speeds", speeds)
+        if self.accels is not None:
+            accels = _per_segment(self.accels, n, "accels")
+            if not (np.isfinite(accels).all() and (accels > 0).all()):
+                raise InputError(f"Cartesian acceleration must be > 0 m/s^2, got {accels.tolist()}")
+            object.__setattr__(self, "accels", accels)
+        for k in range(1, n):
+            prev_end, start = self.segments[k - 1].end, self.segments[k].start
+            gap = float(np.linalg.norm(prev_end[:3, 3] - start[:3, 3]))
+            turn = float(rotation_angle(prev_end[:3, :3], start[:3, :3]))
+            if gap > ON_CIRCLE_TOL or turn > 1e-6:
+                raise InputError(
+                    f"segment {k} does not start where segment {k - 1} ends "
+                    f"(gap {gap:.3g} m, {np.degrees(turn):.3g} deg)"
+                )
+
+    @property
+    def lengths(self) -> Array:
+        """(n_segments,) segment lengths [m]."""
+        return np.array([seg.length for seg in self.segments])
+
+    @property
+    def length(self) -> float:
+        """Total distance travelled [m]."""
+        return float(self.lengths.sum())
+
+    @property
+    def durations(self) -> Array:
+        """(n_segments,) time to travel each segment under the profile [s]."""
+        return profiles.durations(self.lengths, self.speeds, self.accels)
+
+    @property
+    def duration(self) -> float:
+        """Total travel time [s]."""
+        return float(self.durations.sum())
+
+    def timing(self, t: Array) -> tuple[Array, Array]:
+        """Distance s [m] and speed ds/dt [m/s] at times t (n,) [s]; before 0 and after the end the
+        path is at rest at its start and end."""
+        t = np.asarray(t, dtype=np.float64)
+        moving = (t >= 0.0) & (t <= self.duration)
+        clipped = np.clip(t, 0.0, self.duration)
+        starts = np.concatenate([[0.0], np.cumsum(self.durations)[:-1]])
+        seg = np.clip(np.searchsorted(starts, clipped, side="right") - 1, 0, len(self.segments) - 1)
+        offset = np.concatenate([[0.0], np.cumsum(self.lengths)[:-1]])[seg]
+        s, speed = profiles.distance_at(clipped - starts[seg], *self._per_sample(seg))
+        return offset + s, np.where(moving, speed, 0.0)
+
+    def time_at(self, s: Array) -> Array:
+        """Inverse of `timing`: the time [s] the profile reaches distance s (n,) [m]."""
+        s = np.clip(s, 0.0, self.length)
+        offsets = np.concatenate([[0.0], np.cumsum(self.lengths)])
+        seg = np.clip(np.searchsorted(offsets, s, side="right") - 1, 0, len(self.segments) - 1)
+        start = np.concatenate([[0.0], np.cumsum(self.durations)[:-1]])[seg]
+        out: Array = start + profiles.time_at(s - offsets[seg], *self._per_sample(seg))
+        return out
+
+    def _per_sample(self, seg: NDArray[np.int_]) -> tuple[Array, Array, Array | None]:
+        """Length, speed and acceleration of each sample's segment."""
+        accel = None if self.accels is None else self.accels[seg]
+        return self.lengths[seg], self.speeds[seg], accel
+
+    def evaluate(self, s: Array) -> tuple[Array, Array, Array, NDArray[np.int_]]:
+        """Poses, tangents, angular rates per metre and segment index at distances s (n,) [m]."""
+        s = np.clip(np.asarray(s, dtype=np.float64), 0.0, self.length)
+        offsets = np.concatenate([[0.0], np.cumsum(self.lengths)])
+        seg = np.clip(np.searchsorted(offsets, s, side="right") - 1, 0, len(self.segments) - 1)
+        poses, tangent, rate = np.empty((len(s), 4, 4)), np.empty((len(s), 3)), np.empty((len(s), 3))
+        for k, segment in enumerate(self.segments):
+            mask = seg == k
+            if mask.any():
+                poses[mask], tangent[mask], rate[mask] = segment.evaluate(s[mask] - offsets[k])
+        return poses, tangent, rate, seg
+
+    def poses_at(self, t: Array) -> Array:
+        """The desired poses (n, 4, 4) at times t (n,) [s]."""
+        s, _ = self.timing(t)
+        poses, _, _, _ = self.evaluate(s)
+        return poses
+
+
+Path = CartesianPath  # the name before 0.2, kept for scripts that use it
+
+
+def retime(path: CartesianPath, speed: float | None = None, accel: float | None = None) -> CartesianPath:
+    """The same path with every segment's speed [m/s] and/or acceleration [m/s^2] replaced
+    (None keeps it; accel 0 means the constant-speed profile)."""
+    n = len(path.segments)
+    speeds = path.speeds if speed is None else np.full(n, speed)
+    accels = path.accels if accel is None else (None if accel == 0 else np.full(n, accel))
+    return dataclasses.replace(path, speeds=speeds, accels=accels)
+
+
+def lasting(path: CartesianPath, duration: float) -> CartesianPath:
+    """`path` at the one speed that makes it take `duration` [s] under its profile (see
+    `profiles.speed_for_duration`)."""
+    fitted = retime(path, profiles.speed_for_duration(path.length, path.accels, duration))
+    if abs(fitted.duration - duration) > 1e-6:  # a segment too short to reach that speed
+        raise InputError(
+            f"duration {duration:g} s cannot be met with trapezoids on every segment (the shortest "
+            f"segments never reach the speed); it would take {fitted.duration:.3f} s",
+            arg="duration",
+        )
+    return fitted
+
+
+def line(
+    start: ArrayLike, end: ArrayLike, speed: float, accel: float | None = None, name: str = "line"
+) -> CartesianPath:
+    """A one-segment straight-line path between two poses (4, 4)."""
+    return CartesianPath((Line(np.asarray(start), np.asarray(end)),), np.array([speed]), _accels(accel), name)
+
+
+def circle(
+    center: ArrayLike,
+    radius: float,
+    normal: ArrayLike,
+    start: ArrayLike,
+    speed: float,
+    sweep: float = 2.0 * np.pi,
+    accel: float | None = None,
+    end_rotation: ArrayLike | None = None,
+    name: str = "circle",
+) -> CartesianPath:
+    """A one-segment circular path (see `Circle`)."""
+    end = None if end_rotation is None else as_array(end_rotation, (3, 3), "circle end orientation")
+    arc = Circle(np.asarray(center), radius, np.asarray(normal), np.asarray(start), sweep, end)
+    return CartesianPath((arc,), np.array([speed]), _accels(accel), name)
+
+
+def _accels(accel: float | Sequence[float] | None) -> Array | None:
+    return None if accel is None else np.atleast_1d(np.asarray(accel, dtype=np.float64))

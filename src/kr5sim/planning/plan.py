@@ -1,0 +1,160 @@
+"""`Plan`: a planner's joint targets for path samples, with the per-sample diagnostics every planner
+gets the same way (`finish`): the branch the configuration is on, singularity and branch-change
+flags, joint limits, the joint speeds each step needs against the KR5's maximum speeds (infeasible
+steps flagged, never hidden) and the planner's own kinematic error, FK of its targets against the path.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TypedDict
+
+import numpy as np
+from numpy.typing import NDArray
+
+from kr5sim.geometry import rotation_angle
+from kr5sim.kinematics import BRANCH_LABELS, KR5
+from kr5sim.planning.sampling import Samples
+
+Array = NDArray[np.float64]
+Mask = NDArray[np.bool_]
+
+
+class PlanSummary(TypedDict):
+    """A plan's headline numbers (`Plan.summary`, the `summary` of `kr5sim plan --json`)."""
+
+    path: str | None
+    planner: str
+    criterion: str | None
+    task: str
+    samples: int
+    duration_s: float
+    pos_err_max_mm: float
+    pos_err_rms_mm: float
+    pos_err_final_mm: float
+    ori_err_max_deg: float
+    ori_err_final_deg: float
+    branch_changes: int
+    singular_samples: int
+    limit_violations: int
+    infeasible_steps: int
+    speed_ratio_max: float
+    time_s: float
+    tool_offset_m: float
+    start_branch: str
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Joint targets for path samples, with per-sample diagnostics.
+
+    Attributes:
+        planner, criterion: how it was made (`criterion` is None for the Jacobian planners).
+        samples: the path samples planned for.
+        q: (N, 6) joint targets [rad].
+        slot: (N,) IK branch slot of each configuration (`kr5sim.kinematics.ik.BRANCH_LABELS`), -1 if none.
+        singular: (N,) the configuration is at a wrist, shoulder or elbow singularity (IK flags).
+        branch_change: (N,) the branch differs from the previous sample's.
+        within_limits: (N,) every joint is inside its range.
+        joint_speed: (N, 6) |q_k - q_(k-1)| / (t_k - t_(k-1)) [rad/s]; 0 at sample 0.
+        max_speed: (6,) the KR5's maximum joint speeds [rad/s] the steps are checked against.
+        speed_ratio: (N,) the largest joint_speed / max_speed over the six joints.
+        feasible: (N,) speed_ratio <= 1: the KR5 can make the step in its time.
+        pos_error: (N,) |p(FK(q)) - p_desired| [m]: the planner's own kinematic error.
+        ori_error: (N,) angle between FK(q)'s and the desired orientation [rad].
+        elapsed_s: wall time the planner took to compute q [s] (diagnostics excluded).
+        task: "pose", or "position" for pinv's reduced task.
+        tool_offset: b6 of the robot it was planned for [m]: the simulation uses the same tool.
+    """
+
+    planner: str
+    criterion: str | None
+    samples: Samples
+    q: Array
+    slot: NDArray[np.int_]
+    singular: Mask
+    branch_change: Mask
+    within_limits: Mask
+    joint_speed: Array
+    max_speed: Array
+    speed_ratio: Array
+    feasible: Mask
+    pos_error: Array
+    ori_error: Array
+    elapsed_s: float
+    task: str = "pose"
+    tool_offset: float = 0.0
+
+    @property
+    def labels(self) -> list[str]:
+        """Branch label per sample ("none" where the configuration matches no branch)."""
+        return [BRANCH_LABELS[s] if s >= 0 else "none" for s in self.slot]
+
+    def summary(self) -> PlanSummary:
+        """The plan's headline numbers as JSON-ready values (errors in mm and deg)."""
+        pos_mm = self.pos_error * 1e3
+        return {
+            "path": None if self.samples.path is None else self.samples.path.name,
+            "planner": self.planner,
+            "criterion": self.criterion,
+            "task": self.task,
+            "samples": len(self.q),
+            "duration_s": float(self.samples.t[-1]),
+            "pos_err_max_mm": float(pos_mm.max()),
+            "pos_err_rms_mm": float(np.sqrt(np.mean(pos_mm**2))),
+            "pos_err_final_mm": float(pos_mm[-1]),
+            "ori_err_max_deg": float(np.degrees(self.ori_error.max())),
+            "ori_err_final_deg": float(np.degrees(self.ori_error[-1])),
+            "branch_changes": int(self.branch_change.sum()),
+            "singular_samples": int(self.singular.sum()),
+            "limit_violations": int((~self.within_limits).sum()),
+            "infeasible_steps": int((~self.feasible).sum()),
+            "speed_ratio_max": float(self.speed_ratio.max()),
+            "time_s": self.elapsed_s,
+            "tool_offset_m": self.tool_offset,
+            "start_branch": self.labels[0],
+        }
+
+
+def finish(
+    robot: KR5,
+    planner: str,
+    criterion: str | None,
+    samples: Samples,
+    q: Array,
+    elapsed: float,
+    slot: NDArray[np.int_] | None = None,
+    singular: Mask | None = None,
+    task: str = "pose",
+) -> Plan:
+    """Attach the per-sample diagnostics to joint targets q (N, 6)."""
+    if slot is None or singular is None:
+        slot, singular = robot.classify(q)
+    change = np.zeros(len(q), dtype=bool)
+    change[1:] = slot[1:] != slot[:-1]
+    dt = np.diff(samples.t)
+    joint_speed = np.zeros_like(q)
+    joint_speed[1:] = np.abs(np.diff(q, axis=0)) / np.where(dt > 0, dt, np.inf)[:, None]
+    ratio = (joint_speed / robot.max_speed).max(axis=-1)
+    reached = robot.fk(q)
+    pos_error = np.linalg.norm(reached[:, :3, 3] - samples.pose[:, :3, 3], axis=-1)
+    ori_error = rotation_angle(reached[:, :3, :3], samples.pose[:, :3, :3])
+    return Plan(
+        planner=planner,
+        criterion=criterion,
+        samples=samples,
+        q=q,
+        slot=slot,
+        singular=singular,
+        branch_change=change,
+        within_limits=robot.within_limits(q),
+        joint_speed=joint_speed,
+        max_speed=np.array(robot.max_speed),
+        speed_ratio=ratio,
+        feasible=ratio <= 1.0,
+        pos_error=pos_error,
+        ori_error=ori_error,
+        elapsed_s=elapsed,
+        task=task,
+        tool_offset=robot.tool_offset,
+    )

@@ -1,0 +1,80 @@
+"""Planners: joint targets for path samples, from the closed-form IK or from the Jacobian.
+
+- `analytic` (paper section 2.1): the closed-form IK at every sample, one branch chosen per step by a
+  selection criterion (`kr5sim.kinematics.CRITERIA`), A4/A6 kept on the 2 pi-equivalent nearest the
+  last step.
+- `jacobian`, `pinv`, `clik`: step by step on the Jacobian (`kr5sim.planning.jacobian`).
+
+Every planner returns a `Plan` (`kr5sim.planning.plan`).
+"""
+
+from __future__ import annotations
+
+import inspect
+import time
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from kr5sim.errors import InputError
+from kr5sim.geometry import as_array
+from kr5sim.kinematics import KR5, check_criterion
+from kr5sim.planning.jacobian import plan_clik, plan_jacobian, plan_pinv
+from kr5sim.planning.plan import Plan, finish
+from kr5sim.planning.sampling import Samples
+
+Array = NDArray[np.float64]
+
+PLANNERS = ("analytic", "jacobian", "pinv", "clik")
+
+
+def plan(
+    robot: KR5,
+    samples: Samples,
+    planner: str = "analytic",
+    criterion: str = "all",
+    q_start: ArrayLike | None = None,
+    **options: Any,
+) -> Plan:
+    """Run one of `PLANNERS` on the samples; `options` go to it (see the plan_* functions)."""
+    if planner == "analytic":
+        _check_options(planner, plan_analytic, options)
+        return plan_analytic(robot, samples, criterion, q_start, **options)
+    if planner not in PLANNERS:
+        raise InputError(f"unknown planner {planner!r}; choose one of {', '.join(PLANNERS)}")
+    start = start_configuration(robot, samples, criterion, q_start)
+    run = {"jacobian": plan_jacobian, "pinv": plan_pinv, "clik": plan_clik}[planner]
+    _check_options(planner, run, options)
+    return run(robot, samples, start, **options)
+
+
+def _check_options(planner: str, fn: Any, options: dict[str, Any]) -> None:
+    """InputError naming an option the planner does not take."""
+    fixed = ("robot", "samples", "q_start", "criterion")
+    taken = [p for p in inspect.signature(fn).parameters if p not in fixed]
+    unknown = sorted(set(options) - set(taken))
+    if unknown:
+        offer = ", ".join(taken) or "none"
+        raise InputError(f"planner {planner!r} takes no option {unknown[0]!r} (its options: {offer})")
+
+
+def start_configuration(
+    robot: KR5, samples: Samples, criterion: str = "all", q_start: ArrayLike | None = None
+) -> Array:
+    """The Jacobian planners' start: the analytic branch at the first sample that `criterion` picks
+    from `q_start` (default `home`; eq. 9 for manipulability), so that the start is on the path."""
+    start = None if q_start is None else as_array(q_start, (6,), "q_start")
+    first: Array = robot.follow(samples.pose[:1], start, criterion).q[0].copy()
+    return first
+
+
+def plan_analytic(
+    robot: KR5, samples: Samples, criterion: str = "all", q_start: ArrayLike | None = None
+) -> Plan:
+    """Closed-form IK per sample with one branch chosen per step (see `KR5.follow`)."""
+    check_criterion(criterion)
+    tic = time.perf_counter()
+    path = robot.follow(samples.pose, q_start, criterion)
+    elapsed = time.perf_counter() - tic
+    return finish(robot, "analytic", criterion, samples, path.q, elapsed, path.slot, path.singular)

@@ -1,0 +1,94 @@
+"""Sampling a path: the paper's N equal steps, or the ticks of a control clock.
+
+`sample(path, steps=N)` gives N + 1 samples at equal distances, timed by the path's profile;
+`sample(path, rate=HZ)` gives samples at t = k / HZ while t < duration, then one at the end itself
+(so the last interval may be shorter: the path ends between two ticks of the control clock).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from kr5sim.errors import InputError
+from kr5sim.planning.path import CartesianPath
+
+Array = NDArray[np.float64]
+
+MAX_SAMPLES = 1_000_000  # more samples than this is a mistake (a 1 kHz clock for 16 minutes)
+
+
+@dataclass(frozen=True)
+class Samples:
+    """Path samples: what the planners follow.
+
+    Attributes:
+        t: (N,) time [s].
+        s: (N,) distance along the path [m].
+        pose: (N, 4, 4) desired poses [m].
+        velocity: (N, 6) desired twist [angular rad/s; linear m/s] in the base frame (Jacobian rows).
+        segment: (N,) index of the path segment each sample lies on.
+        path: the path sampled (the simulation follows it between samples).
+        rate: [Hz] the control rate of `sample(path, rate=...)`; None for equal steps.
+    """
+
+    t: Array
+    s: Array
+    pose: Array
+    velocity: Array
+    segment: NDArray[np.int_]
+    path: CartesianPath | None = None
+    rate: float | None = None
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    @property
+    def steps(self) -> int:
+        """Number of steps between samples (N - 1)."""
+        return len(self.t) - 1
+
+
+def sample(path: CartesianPath, steps: int | None = None, rate: float | None = None) -> Samples:
+    """Sample `path` in `steps` equal steps of distance, or in time at `rate` [Hz]; give exactly one.
+
+    Steps: N + 1 samples at s = k L / N, timed by the path's profile. Rate: samples at t = k / rate
+    while t < duration, then the end (so the last interval may be shorter).
+    """
+    if (steps is None) == (rate is None):
+        raise InputError("give either steps (equal steps along the path) or rate (samples per second)")
+    if steps is not None:
+        if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 1:
+            raise InputError(f"steps must be a whole number >= 1, got {steps!r}")
+        _check_count(steps + 1, "steps")
+        s = path.length * np.arange(steps + 1) / steps
+        t = path.time_at(s)
+        _, speed = path.timing(t)
+    else:
+        assert rate is not None
+        if not np.isfinite(rate) or rate <= 0:
+            raise InputError(f"rate must be > 0 Hz, got {rate}")
+        count = int(np.ceil(path.duration * rate - 1e-9))
+        _check_count(count + 1, f"{rate:g} Hz over {path.duration:.4g} s")
+        t = np.append(np.arange(count) / rate, path.duration)
+        s, speed = path.timing(t)
+    poses, tangent, angular, seg = path.evaluate(s)
+    velocity = np.concatenate([angular, tangent], axis=-1) * speed[:, None]
+    return Samples(
+        t=t,
+        s=s,
+        pose=poses,
+        velocity=velocity,
+        segment=seg,
+        path=path,
+        rate=None if rate is None else float(rate),
+    )
+
+
+def _check_count(count: int, what: str) -> None:
+    if count > MAX_SAMPLES:
+        raise InputError(
+            f"{what} makes {count:,} samples, more than {MAX_SAMPLES:,}: lower the rate or the steps"
+        )

@@ -1,0 +1,26 @@
+"""The MuJoCo simulation: plant (scene and servos) -> control (targets to servo inputs) -> runner
+(rollout in chunks, checked by the monitor) -> log (per-step arrays, summary, files)."""
+
+from kr5sim.sim.control import INTERPOLATIONS
+from kr5sim.sim.log import LOG_FIELDS, RunSummary, SimLog, check_log_target
+from kr5sim.sim.monitor import MAX_ERROR_MM, SPEED_TOLERANCE
+from kr5sim.sim.plant import DEFAULT_SERVO, SERVOS, Plant, Servo, compiled_scene
+from kr5sim.sim.runner import RATE_RANGE, SETTLE_S, simulate
+
+__all__ = [
+    "DEFAULT_SERVO",
+    "INTERPOLATIONS",
+    "LOG_FIELDS",
+    "MAX_ERROR_MM",
+    "RATE_RANGE",
+    "SERVOS",
+    "SETTLE_S",
+    "SPEED_TOLERANCE",
+    "Plant",
+    "RunSummary",
+    "Servo",
+    "SimLog",
+    "check_log_target",
+    "compiled_scene",
+    "simulate",
+]

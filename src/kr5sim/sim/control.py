@@ -1,0 +1,98 @@
+"""The control law: from a plan's joint targets at the control ticks to the servo input at every
+physics step.
+
+The control clock ticks at t_k = k / rate, with a last target at the path's end time. Between ticks,
+at the physics rate (2 ms), the position command is
+
+- `hold`: q_k from t_k until the next tick (a zero-order hold, as the paper's controller);
+- `linear`: q_k + (t - t_k) / (t_(k+1) - t_k) (q_(k+1) - q_k), the planner running one tick ahead.
+
+Servo modes (tau is the actuator torque, kp and kv the servo gains):
+
+- `pd`: the plain position servo, tau = kp (q_cmd - q) - kv qdot;
+- `pd-ff`: plus velocity feed-forward, tau = kp (q_cmd - q) + kv (qdot_cmd - qdot), qdot_cmd the
+  planned joint velocity (q_(k+1) - q_k) rate of the current tick. It is fed through the servo's own
+  input, ctrl = q_cmd + (kv / kp) qdot_cmd, so the force limits still apply;
+- `pd-ff-g`: plus MuJoCo's gravity compensation through the actuators (the plant's model keeps it);
+- `pd-id` (default, the best tracking on profiles that accelerate smoothly): the position servo plus
+  velocity feed-forward plus the inverse-dynamics torque of the planned motion (MuJoCo's mj_inverse:
+  inertia, Coriolis, gravity, joint damping) from the targets' central differences at each tick,
+  interpolated between ticks like the position, fed as ctrl += tau_id / kp.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from kr5sim.errors import InputError
+from kr5sim.sim.plant import Plant
+
+Array = NDArray[np.float64]
+
+INTERPOLATIONS = ("hold", "linear")
+
+
+def check_interp(interp: str) -> str:
+    """The interpolation if known, else InputError listing the known ones."""
+    if interp not in INTERPOLATIONS:
+        raise InputError(
+            f"unknown interpolation {interp!r}; choose one of {', '.join(INTERPOLATIONS)}", arg="interp"
+        )
+    return interp
+
+
+def commands(plan_q: Array, ticks: Array, t: Array, interp: str) -> tuple[Array, Array, NDArray[np.int_]]:
+    """Position command [rad], velocity command [rad/s] and tick index at physics times t (n,) [s], for
+    targets plan_q (K, 6) at tick times `ticks` (K,) [s]."""
+    last = len(plan_q) - 1
+    tick = np.clip(np.searchsorted(ticks, t + 1e-9, side="right") - 1, 0, last)
+    nxt = np.minimum(tick + 1, last)
+    span = np.where(nxt > tick, ticks[nxt] - ticks[tick], np.inf)[:, None]
+    step = plan_q[nxt] - plan_q[tick]
+    if interp == "linear":
+        frac = np.clip((t - ticks[tick])[:, None] / span, 0.0, 1.0)
+        q_cmd = plan_q[tick] + frac * step
+    else:
+        q_cmd = plan_q[tick].copy()
+    return q_cmd, step / span, tick
+
+
+def tick_derivatives(plan_q: Array, ticks: Array) -> tuple[Array, Array]:
+    """The targets' velocity [rad/s] and acceleration [rad/s^2] at each tick, (K, 6) each: central
+    differences for uneven spacing, at rest before the start, and zero at the end (the end pose held)."""
+    h = np.diff(ticks)
+    h_prev, h_next = np.concatenate([h[:1], h]), np.concatenate([h, h[-1:]])
+    padded = np.vstack([plan_q[:1], plan_q, plan_q[-1:]])
+    back = (padded[1:-1] - padded[:-2]) / h_prev[:, None]
+    ahead = (padded[2:] - padded[1:-1]) / h_next[:, None]
+    qdot = (back * h_next[:, None] + ahead * h_prev[:, None]) / (h_prev + h_next)[:, None]
+    qacc = 2.0 * (ahead - back) / (h_prev + h_next)[:, None]
+    qdot[-1] = qacc[-1] = 0.0
+    return qdot, qacc
+
+
+def feedforward_torque(plant: Plant, plan_q: Array, ticks: Array, t: Array, interp: str) -> Array:
+    """`pd-id`'s torque [N m] at physics times t: the inverse dynamics of the planned motion at each
+    tick, interpolated like the position command (so `linear` uses the next tick's torque, which
+    needs the target two ticks ahead: the plan is known in advance)."""
+    if len(plan_q) == 1:  # nothing moves: hold the pose against gravity
+        qdot = qacc = np.zeros_like(plan_q)
+    else:
+        qdot, qacc = tick_derivatives(plan_q, ticks)
+    torque = plant.inverse_dynamics(plan_q, qdot, qacc)
+    tau, _, _ = commands(torque, ticks, t, interp)
+    return tau
+
+
+def servo_inputs(
+    plant: Plant, plan_q: Array, ticks: Array, t: Array, interp: str
+) -> tuple[Array, Array, NDArray[np.int_]]:
+    """Position command, servo input (ctrl) and tick at physics times t, under the plant's servo mode."""
+    q_cmd, qd_cmd, tick = commands(plan_q, ticks, t, interp)
+    if plant.servo == "pd":
+        return q_cmd, q_cmd, tick
+    ctrl = q_cmd + (plant.kv / plant.kp) * qd_cmd  # velocity feed-forward through the servo input
+    if plant.servo == "pd-id":
+        ctrl = ctrl + feedforward_torque(plant, plan_q, ticks, t, interp) / plant.kp
+    return q_cmd, ctrl, tick

@@ -1,0 +1,76 @@
+"""The run's monitor: when a simulation must stop, and why, in words with that step's numbers.
+
+A run stops at the first physics step where the state is not finite, the end-effector is more than
+`MAX_ERROR_MM` off the path (diverged), a joint runs faster than `SPEED_TOLERANCE` times the KR5's
+maximum speed (infeasible), or MuJoCo raised a warning (it resets an unstable state).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+
+MAX_ERROR_MM = 100.0  # a run whose end-effector strays this far from the path has diverged
+SPEED_TOLERANCE = 1.1  # a joint faster than this times the KR5's maximum speed is infeasible
+
+
+def check(
+    t: Array,
+    qpos: Array,
+    qvel: Array,
+    err_mm: Array,
+    mujoco_warnings: list[str],
+    max_speed: Array,
+    max_error_mm: float = MAX_ERROR_MM,
+    speed_tolerance: float | None = SPEED_TOLERANCE,
+) -> tuple[int, str] | None:
+    """The first bad step of a chunk (row into its arrays) and the reason; None if all is well.
+
+    Args:
+        t: (n,) times [s]; qpos, qvel: (n, 6) [rad, rad/s]; err_mm: (n,) end-effector position error.
+        mujoco_warnings: MuJoCo's warnings so far (as `Plant.warnings`); blamed on the chunk's last step,
+            as exact as is known.
+        max_speed: (6,) the KR5's joint speeds [rad/s].
+    """
+    found: list[tuple[int, str]] = []
+    finite = np.isfinite(qpos).all(axis=1) & np.isfinite(qvel).all(axis=1)
+    if not finite.all():
+        k = int(np.argmin(finite))
+        found.append((k, f"diverged: the simulation state is not finite at t = {t[k]:.3f} s"))
+    if mujoco_warnings:
+        k = len(t) - 1
+        found.append((k, f"diverged: MuJoCo warnings by t = {t[k]:.3f} s: {', '.join(mujoco_warnings)}"))
+    off = err_mm > max_error_mm
+    if off.any():
+        k = int(np.argmax(off))
+        found.append(
+            (
+                k,
+                f"diverged: the end-effector is {err_mm[k]:.1f} mm off the path at t = {t[k]:.3f} s"
+                f" (limit {max_error_mm:g} mm)",
+            )
+        )
+    if speed_tolerance is not None:
+        found += _too_fast(t, qvel, max_speed, speed_tolerance)
+    return min(found) if found else None
+
+
+def _too_fast(t: Array, qvel: Array, max_speed: Array, tolerance: float) -> list[tuple[int, str]]:
+    """The first step where a joint exceeds `tolerance` times its maximum speed, naming the fastest."""
+    ratio = np.abs(qvel) / max_speed
+    over = (ratio > tolerance).any(axis=1)
+    if not over.any():
+        return []
+    k = int(np.argmax(over))
+    joint = int(np.argmax(ratio[k]))
+    return [
+        (
+            k,
+            f"infeasible: joint A{joint + 1} moves at {np.degrees(abs(qvel[k, joint])):.0f} deg/s"
+            f" at t = {t[k]:.3f} s, {ratio[k, joint]:.2f}x the KR5's maximum"
+            f" {np.degrees(max_speed[joint]):.0f} deg/s; slow the path down (a lower speed or a longer"
+            " duration)",
+        )
+    ]

@@ -1,0 +1,211 @@
+"""Off-screen MP4 videos and PNG stills of a simulated run, on MuJoCo's `Renderer` (EGL or OSMesa).
+
+Shadows, reflections and multisampling are off and curved shapes have 12 slices: with Mesa's software
+renderer (no GPU) that is about 16x faster than the scene's full quality (61 against 3.7 frames/s on
+the circle at 640x360). Frames go to ffmpeg (the binary imageio-ffmpeg ships, driven by mediapy's
+`VideoWriter`, which reports ffmpeg's exit status) from a writer thread: x264 `veryfast` on one
+thread, so it takes little from the renderer, H.264 in yuv420p, into a temporary file renamed into
+place at the end.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from kr5sim.errors import InputError, RenderError
+from kr5sim.files import atomic_path
+from kr5sim.sim import SimLog
+from kr5sim.viz import gl as _gl
+from kr5sim.viz.scene import (
+    DEFAULT,
+    DEFAULT_FPS,
+    DEFAULT_SIZE,
+    Camera,
+    Scene,
+    camera_id,
+    check_fps,
+    check_size,
+    scene_model,
+)
+
+Progress = Callable[[float], None]  # told the fraction done, 0..1
+CRF = 15  # x264 constant rate factor (lower is better; 15 is near-transparent for these scenes)
+
+
+def check_output(target: str | Path, suffix: str, arg: str) -> Path:
+    """The output file, if its name ends in `suffix` and it is not a folder."""
+    path = Path(target)
+    if path.suffix.lower() != suffix:
+        raise InputError(f"the file name must end in {suffix}", arg=arg, value=str(target))
+    if path.is_dir():
+        raise InputError("is a folder; give a file name", arg=arg, value=str(target))
+    return path
+
+
+def check_request(
+    size: tuple[int, int],
+    video: str | Path | None = None,
+    still: str | Path | None = None,
+    camera: Camera | None = None,
+    fps: float = DEFAULT_FPS,
+) -> None:
+    """Refuse a bad size, fps, camera, file name or GL backend before anything is simulated."""
+    check_fps(fps)
+    if video is not None:
+        check_output(video, ".mp4", "video")
+    if still is not None:
+        check_output(still, ".png", "still")
+    model = scene_model()
+    check_size(model, *size)
+    if camera is not None and camera.name is not None:
+        camera_id(model, camera.name)
+    if _gl.problem:
+        raise RenderError(_gl.problem)
+
+
+class FrameRenderer:
+    """MuJoCo's off-screen Renderer on a `Scene`, with a clear error when no GL context can be made."""
+
+    def __init__(self, scene: Scene, width: int, height: int, camera: Camera = DEFAULT) -> None:
+        check_size(scene.model, width, height)
+        if _gl.problem:
+            raise RenderError(_gl.problem)
+        self.scene = scene
+        try:
+            self.renderer = mujoco.Renderer(scene.model, height, width, max_geom=scene.model.ngeom + 500)
+        except Exception as exc:  # EGL/OSMesa initialisation: the library raises many kinds
+            other = "osmesa" if _gl.backend() == "egl" else "egl"
+            raise RenderError(
+                f"could not open an off-screen OpenGL context with MUJOCO_GL={_gl.backend()} ({exc}); "
+                f"try MUJOCO_GL={other}, or {_gl.INSTALL_HINT}"
+            ) from None
+        flags = self.renderer.scene.flags
+        flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
+        flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+        self.camera: int | mujoco.MjvCamera
+        if camera.name is not None:
+            self.camera = camera_id(scene.model, camera.name)
+        else:
+            free = mujoco.MjvCamera()
+            free.type = mujoco.mjtCamera.mjCAMERA_FREE
+            free.azimuth, free.elevation, free.distance = camera.azimuth, camera.elevation, camera.distance
+            free.lookat[:] = camera.lookat
+            self.camera = free
+
+    def render(self, k: int) -> NDArray[np.uint8]:
+        """Frame k as (height, width, 3) uint8."""
+        self.scene.set_frame(k)
+        self.renderer.update_scene(self.scene.data, camera=self.camera)
+        frame: NDArray[np.uint8] = self.renderer.render()
+        return frame
+
+    def frames(self) -> Iterator[NDArray[np.uint8]]:
+        for k in range(len(self.scene)):
+            yield self.render(k)
+
+    def close(self) -> None:
+        self.renderer.close()
+
+
+def write_video(
+    log: SimLog,
+    target: str | Path,
+    fps: float = DEFAULT_FPS,
+    size: tuple[int, int] = DEFAULT_SIZE,
+    camera: Camera = DEFAULT,
+    progress: Progress | None = None,
+) -> Path:
+    """Render the run to an H.264 MP4 at `target`, atomically; returns the path.
+
+    Args:
+        fps: frames per second of simulation time; size: (width, height) [px], even.
+        progress: called with the fraction of frames rendered.
+    """
+    import imageio_ffmpeg
+    import mediapy
+
+    target = check_output(target, ".mp4", "video")
+    scene = Scene(log, fps)
+    renderer = FrameRenderer(scene, *size, camera)
+    mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
+    try:
+        with atomic_path(target) as tmp:
+            writer = mediapy.VideoWriter(
+                tmp,
+                (size[1], size[0]),
+                codec="h264",
+                fps=fps,
+                crf=CRF,
+                encoded_format="yuv420p",
+                ffmpeg_args=["-preset", "veryfast", "-threads", "1"],
+            )
+            _encode_in_background(writer, renderer.frames(), len(scene), progress)
+            if tmp.stat().st_size == 0:
+                raise RenderError(f"ffmpeg wrote nothing to {target} ({imageio_ffmpeg.get_ffmpeg_exe()})")
+    finally:
+        renderer.close()
+    return target
+
+
+def _encode_in_background(
+    writer: Any, frames: Iterator[NDArray[np.uint8]], count: int, progress: Progress | None
+) -> None:
+    """Feed frames to the video writer from a thread, so encoding runs beside rendering."""
+    pending: queue.Queue[NDArray[np.uint8] | None] = queue.Queue(maxsize=16)
+    failure: list[BaseException] = []
+
+    def encode() -> None:
+        try:
+            with writer:  # starts ffmpeg; on leaving, waits for it and raises on a non-zero exit
+                while (frame := pending.get()) is not None:
+                    writer.add_image(frame)
+        except BaseException as exc:  # reported on the main thread
+            failure.append(exc)
+            while pending.get() is not None:  # drain so the renderer never blocks
+                pass
+
+    thread = threading.Thread(target=encode, name="kr5sim-encoder", daemon=True)
+    thread.start()
+    try:
+        for k, frame in enumerate(frames):
+            if failure:
+                break
+            pending.put(frame)
+            if progress:
+                progress((k + 1) / count)
+    finally:
+        pending.put(None)
+        thread.join()
+    if failure:
+        first = str(failure[0]).strip().splitlines() or [type(failure[0]).__name__]
+        raise RenderError(f"encoding the video failed: {first[0]}")
+
+
+def write_still(
+    log: SimLog,
+    target: str | Path,
+    size: tuple[int, int] = DEFAULT_SIZE,
+    camera: Camera = DEFAULT,
+    fps: float = DEFAULT_FPS,
+) -> Path:
+    """One PNG frame at the last logged step (the whole trail drawn), atomically; returns the path."""
+    import imageio.v3 as iio
+
+    target = check_output(target, ".png", "still")
+    scene = Scene(log, fps, to_end=True)
+    renderer = FrameRenderer(scene, *size, camera)
+    try:
+        frame = renderer.render(len(scene) - 1)
+    finally:
+        renderer.close()
+    with atomic_path(target) as tmp:
+        iio.imwrite(tmp, frame, extension=".png")
+    return target
