@@ -2,6 +2,6 @@
 plan export, terminal text, and the `kr5sim` command line (`cli`)."""
 
 from kr5sim.app.export import write_plan
-from kr5sim.app.run import DEFAULT_ACCEL, run
+from kr5sim.app.pipeline import DEFAULT_ACCEL, run
 
 __all__ = ["DEFAULT_ACCEL", "run", "write_plan"]

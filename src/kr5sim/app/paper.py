@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from kr5sim.app.run import run as run_sim
+from kr5sim.app.pipeline import run as run_sim
 from kr5sim.kinematics import KR5
 from kr5sim.planning import CartesianPath, Plan, paper_circle, paper_line, plan, sample
 
@@ -76,74 +76,105 @@ def run(repeats: int = 5, robot: KR5 | None = None) -> PaperResult:
     robot = robot or KR5()
     paths = {"line": paper_line(), "circle": paper_circle()}
     plans: dict[tuple[str, str, int], Plan] = {}
-    table3 = []
+    table3 = _table3(robot, paths, repeats, plans)
+    table4 = _table4(robot, paths, repeats, plans)
+    analytic = {name: plans[(name, "analytic-all", ANALYTIC_STEPS)] for name in paths}
+    report = {
+        "table3": table3,
+        "table4": table4,
+        "analytic_error_mm": {name: float(p.pos_error.max() * 1e3) for name, p in analytic.items()},
+        "beyond_paper": _beyond(robot, paths, repeats),
+        "paper": _paper_tables(),
+        "setup": _setup(robot, paths, repeats, plans),
+    }
+    return PaperResult(report=report, plans=plans)
+
+
+def _errors(p: Plan) -> dict[str, float]:
+    return {"error_final_mm": float(p.pos_error[-1] * 1e3), "error_max_mm": float(p.pos_error.max() * 1e3)}
+
+
+def _table3(
+    robot: KR5, paths: dict[str, CartesianPath], repeats: int, plans: dict[tuple[str, str, int], Plan]
+) -> list[dict[str, Any]]:
+    """Eq. 14 at each of the paper's step counts on both paths (the plans go into `plans`)."""
+    table = []
     for steps in PAPER_TABLE3:
         row: dict[str, Any] = {"steps": steps}
         for name, path in paths.items():
             p = _timed(robot, path, steps, "jacobian", "all", repeats)
             plans[(name, "jacobian", steps)] = p
-            row[name] = {
-                "error_final_mm": float(p.pos_error[-1] * 1e3),
-                "error_max_mm": float(p.pos_error.max() * 1e3),
-                "time_s": p.elapsed_s,
-            }
-        table3.append(row)
-    table4 = []
+            row[name] = {**_errors(p), "time_s": p.elapsed_s}
+        table.append(row)
+    return table
+
+
+def _table4(
+    robot: KR5, paths: dict[str, CartesianPath], repeats: int, plans: dict[tuple[str, str, int], Plan]
+) -> list[dict[str, Any]]:
+    """The analytic IK under each of the paper's criteria, 100 steps (the plans go into `plans`)."""
+    table = []
     for criterion in PAPER_TABLE4:
         entry: dict[str, Any] = {"criterion": criterion}
         for name, path in paths.items():
             p = _timed(robot, path, ANALYTIC_STEPS, "analytic", criterion, repeats)
             plans[(name, f"analytic-{criterion}", ANALYTIC_STEPS)] = p
             entry[f"{name}_s"] = p.elapsed_s
-        table4.append(entry)
-    analytic = {name: plans[(name, "analytic-all", ANALYTIC_STEPS)] for name in paths}
-    beyond = {}
+        table.append(entry)
+    return table
+
+
+def _beyond(robot: KR5, paths: dict[str, CartesianPath], repeats: int) -> dict[str, dict[str, float]]:
+    """clik and pinv on both paths, 100 steps."""
+    out = {}
     for planner in ("clik", "pinv"):
         for name, path in paths.items():
             p = _timed(robot, path, ANALYTIC_STEPS, planner, "all", repeats)
-            beyond[f"{planner}_{name}"] = {
-                "error_final_mm": float(p.pos_error[-1] * 1e3),
-                "error_max_mm": float(p.pos_error.max() * 1e3),
+            out[f"{planner}_{name}"] = {
+                **_errors(p),
                 "ori_err_max_deg": float(np.degrees(p.ori_error.max())),
                 "time_s": p.elapsed_s,
             }
-    # the open-loop error depends on where it starts: eq. 14 from every usable branch of the line's start
+    return out
+
+
+def _paper_tables() -> dict[str, Any]:
+    """The paper's own numbers, in the report's shape."""
+    return {
+        "table3": [
+            {
+                "steps": steps,
+                "line": {"error_mm": v[0], "time_s": v[1]},
+                "circle": {"error_mm": v[2], "time_s": v[3]},
+            }
+            for steps, v in PAPER_TABLE3.items()
+        ],
+        "table4": [{"criterion": c, "line_s": v[0], "circle_s": v[1]} for c, v in PAPER_TABLE4.items()],
+        "analytic_error_mm": PAPER_ANALYTIC_ERROR_MM,
+    }
+
+
+def _setup(
+    robot: KR5, paths: dict[str, CartesianPath], repeats: int, plans: dict[tuple[str, str, int], Plan]
+) -> dict[str, Any]:
+    """How the experiments were run; the open-loop error from every usable start branch of the line."""
     line_100 = sample(paths["line"], steps=100)
     start_branches = {
         label: float(plan(robot, line_100, "jacobian", q_start=q).pos_error[-1] * 1e3)
         for label, q in robot.solutions(line_100.pose[0]).items()
     }
-    report = {
-        "table3": table3,
-        "table4": table4,
-        "analytic_error_mm": {name: float(p.pos_error.max() * 1e3) for name, p in analytic.items()},
-        "beyond_paper": beyond,
-        "paper": {
-            "table3": [
-                {
-                    "steps": steps,
-                    "line": {"error_mm": v[0], "time_s": v[1]},
-                    "circle": {"error_mm": v[2], "time_s": v[3]},
-                }
-                for steps, v in PAPER_TABLE3.items()
-            ],
-            "table4": [{"criterion": c, "line_s": v[0], "circle_s": v[1]} for c, v in PAPER_TABLE4.items()],
-            "analytic_error_mm": PAPER_ANALYTIC_ERROR_MM,
-        },
-        "setup": {
-            "tool_offset_m": robot.tool_offset,
-            "jacobian_start_branch": {name: plans[(name, "jacobian", 100)].labels[0] for name in paths},
-            "line_100_error_mm_by_start_branch": start_branches,
-            "line_length_m": paths["line"].length,
-            "circle_length_m": paths["circle"].length,
-            "repeats": repeats,
-            "timing": "median planner time for the joint angles, one thread, after one warm-up run",
-            "machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
-            "python": platform.python_version(),
-            "numpy": np.__version__,
-        },
+    return {
+        "tool_offset_m": robot.tool_offset,
+        "jacobian_start_branch": {name: plans[(name, "jacobian", 100)].labels[0] for name in paths},
+        "line_100_error_mm_by_start_branch": start_branches,
+        "line_length_m": paths["line"].length,
+        "circle_length_m": paths["circle"].length,
+        "repeats": repeats,
+        "timing": "median planner time for the joint angles, one thread, after one warm-up run",
+        "machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
     }
-    return PaperResult(report=report, plans=plans)
 
 
 VIDEO_RUNS = [(name, planner) for name in ("line", "circle") for planner in ("analytic", "jacobian")]

@@ -26,43 +26,38 @@ def _ratio(ours: float, theirs: float) -> str:
     return f"{ours / theirs:.2f}" if theirs else "-"
 
 
-def tables_text(report: dict[str, Any]) -> str:
-    """Tables 3 and 4 and the analytic error, paper beside ours, as Markdown tables."""
-    out = []
-    for name in ("line", "circle"):
-        rows = []
-        for row, (steps, paper) in zip(report["table3"], PAPER_TABLE3.items(), strict=True):
-            ours = row[name]
-            err_p, time_p = (paper[0], paper[1]) if name == "line" else (paper[2], paper[3])
-            rows.append(
-                [
-                    str(steps),
-                    f"{err_p:.2f}",
-                    f"{ours['error_final_mm']:.2f}",
-                    f"{ours['error_max_mm']:.2f}",
-                    _ratio(ours["error_final_mm"], err_p),
-                    f"{time_p:.3f}",
-                    f"{ours['time_s'] * 1e3:.2f}",
-                    f"{time_p / ours['time_s']:.0f}x",
-                ]
-            )
-        out.append(f"Table 3, {name} (Jacobian inverse, eq. 14, open loop)\n")
-        out.append(
-            format_table(
-                [
-                    "steps",
-                    "paper err [mm]",
-                    "ours final [mm]",
-                    "ours max [mm]",
-                    "ratio",
-                    "paper time [s]",
-                    "ours [ms]",
-                    "speed-up",
-                ],
-                rows,
-            )
+TABLE3_HEADER = [
+    "steps", "paper err [mm]", "ours final [mm]", "ours max [mm]", "ratio", "paper time [s]", "ours [ms]",
+    "speed-up",
+]  # fmt: skip
+TABLE4_HEADER = [
+    "criterion", "paper line [s]", "ours [ms]", "speed-up", "paper circle [s]", "ours [ms]", "speed-up",
+]  # fmt: skip
+
+
+def _table3_rows(report: dict[str, Any], name: str) -> list[list[str]]:
+    """Table 3 for one path: the paper's error and time beside ours, per step count."""
+    rows = []
+    for row, (steps, paper) in zip(report["table3"], PAPER_TABLE3.items(), strict=True):
+        ours = row[name]
+        err_p, time_p = (paper[0], paper[1]) if name == "line" else (paper[2], paper[3])
+        rows.append(
+            [
+                str(steps),
+                f"{err_p:.2f}",
+                f"{ours['error_final_mm']:.2f}",
+                f"{ours['error_max_mm']:.2f}",
+                _ratio(ours["error_final_mm"], err_p),
+                f"{time_p:.3f}",
+                f"{ours['time_s'] * 1e3:.2f}",
+                f"{time_p / ours['time_s']:.0f}x",
+            ]
         )
-        out.append("")
+    return rows
+
+
+def _table4_rows(report: dict[str, Any]) -> list[list[str]]:
+    """Table 4: the paper's time per criterion beside ours, line and circle."""
     rows = []
     for entry in report["table4"]:
         line_p, circle_p = PAPER_TABLE4[entry["criterion"]]
@@ -77,22 +72,17 @@ def tables_text(report: dict[str, Any]) -> str:
                 f"{circle_p / entry['circle_s']:.0f}x",
             ]
         )
+    return rows
+
+
+def tables_text(report: dict[str, Any]) -> str:
+    """Tables 3 and 4 and the analytic error, paper beside ours, as plain-text tables."""
+    out = []
+    for name in ("line", "circle"):
+        out.append(f"Table 3, {name} (Jacobian inverse, eq. 14, open loop)\n")
+        out += [format_table(TABLE3_HEADER, _table3_rows(report, name)), ""]
     out.append(f"Table 4 (analytic IK, {ANALYTIC_STEPS} steps: IK plus selection)\n")
-    out.append(
-        format_table(
-            [
-                "criterion",
-                "paper line [s]",
-                "ours [ms]",
-                "speed-up",
-                "paper circle [s]",
-                "ours [ms]",
-                "speed-up",
-            ],
-            rows,
-            left=1,
-        )
-    )
+    out.append(format_table(TABLE4_HEADER, _table4_rows(report), left=1))
     err = report["analytic_error_mm"]
     out.append("")
     out.append(
@@ -196,22 +186,28 @@ def report_markdown(result: PaperResult, figure: str | None = FIGURE) -> str:
     if figure:
         parts += ["", "## Figure 5: position error versus step", "", f"![Figure 5]({figure})"]
     if rep.get("videos"):
-        parts += [
-            "",
-            "## Videos: the MuJoCo simulation",
-            "",
-            "`kr5sim run` defaults (25 Hz, 0.25 m/s with 1 m/s^2 ramps, linear interpolation, servo pd-id):"
-            " the desired path in blue, the end-effector's trail coloured by tracking error (green 0,"
-            " red 2 mm and above), the target as a white crosshair.",
-            "",
-        ]
-        for key, v in rep["videos"].items():
-            name, planner = key.split("_")
-            parts.append(
-                f"- [{name}, {planner}]({v['file']}): max {v['pos_err_max_mm']:.2f} mm,"
-                f" rms {v['pos_err_rms_mm']:.2f} mm"
-            )
+        parts += _videos_markdown(rep["videos"])
     return "\n".join(parts) + "\n"
+
+
+def _videos_markdown(videos: dict[str, dict[str, Any]]) -> list[str]:
+    """The report's video section: a line per video with its tracking error."""
+    parts = [
+        "",
+        "## Videos: the MuJoCo simulation",
+        "",
+        "`kr5sim run` defaults (25 Hz, 0.25 m/s with 1 m/s^2 ramps, linear interpolation, servo pd-id):"
+        " the desired path in blue, the end-effector's trail coloured by tracking error (green 0,"
+        " red 2 mm and above), the target as a white crosshair.",
+        "",
+    ]
+    for key, v in videos.items():
+        name, planner = key.split("_")
+        parts.append(
+            f"- [{name}, {planner}]({v['file']}): max {v['pos_err_max_mm']:.2f} mm,"
+            f" rms {v['pos_err_rms_mm']:.2f} mm"
+        )
+    return parts
 
 
 def plot_figure5(result: PaperResult, target: str | Path) -> Path:

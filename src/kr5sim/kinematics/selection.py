@@ -168,67 +168,97 @@ def follow_branches(
     singular samples (angles held from the previous step), and where a multi-turn joint's nearest
     equivalent leaves its range (the farther one is then the candidate, at a higher cost).
     """
-    lo, hi = limits[:, 0], limits[:, 1]
-    turns = np.flatnonzero(hi - lo >= TWO_PI)  # A4, A6: two equivalents of most angles in range
-    lo_t, hi_t = lo[turns], hi[turns]
-    base = res.q  # ik() has already put every single-turn joint on its only equivalent in range
-    single_ok = res.exists & ~np.delete(res.violations, turns, axis=-1).any(axis=-1)
-    factors = criterion_weights(criterion, weights)
-    undefined = np.asarray((res.wrist_singular | res.shoulder_singular).any(axis=-1))
-    n = len(base)
-    if n > 1:
-        next_slot = _best_successors(base, single_ok, turns, factors).tolist()
-
-    def exact_step(k: int, prev: Array) -> tuple[int, Array]:
-        if undefined[k]:  # angles may be undefined here: solve again holding prev
-            again = resolve(k, prev)
-            cand, usable = again.q, again.within_limits
-        else:
-            cand = base[k].copy()
-            turned = cand[:, turns]
-            turned += TWO_PI * np.round((prev[turns] - turned) / TWO_PI)
-            turned -= TWO_PI * (turned > hi_t)
-            turned += TWO_PI * (turned < lo_t)
-            cand[:, turns] = turned
-            usable = single_ok[k] & ((turned >= lo_t) & (turned <= hi_t)).all(axis=-1)
-        slot = pick_deviation(cand - prev, usable, factors)
-        if slot < 0:
-            raise _unreachable(res, k, poses)
-        return slot, cand[slot]
-
+    follower = _Follower(res, poses, criterion, weights, limits, resolve)
+    n = len(res.q)
     q_out, slots = np.empty((n, 6)), np.empty(n, dtype=np.int_)
     if q_start is None:  # eq. 9 at the start only
         usable = res.within_limits[0]
-        slot = pick(-manipulability(np.where(usable[:, None], base[0], 0.0)), usable)
+        slot = pick(-manipulability(np.where(usable[:, None], res.q[0], 0.0)), usable)
         if slot < 0:
             raise _unreachable(res, 0, poses)
-        q_out[0], slots[0] = base[0, slot], slot
+        q_out[0], slots[0] = res.q[0, slot], slot
     else:
-        slots[0], q_out[0] = exact_step(0, q_start)
+        slots[0], q_out[0] = follower.exact_step(0, q_start)
     k = 1
     while k < n:
-        if not (undefined[k - 1] or undefined[k]):
-            # follow the table from sample k - 1 until a singular sample or a dead end ...
-            run = [int(slots[k - 1])]
-            end = k
-            while end < n and not undefined[end] and next_slot[end - 1][run[-1]] >= 0:
-                run.append(next_slot[end - 1][run[-1]])
-                end += 1
-            # ... then put the multi-turn joints on the equivalents nearest step to step
-            steps, taken = np.arange(k, end), np.array(run)
-            rows = base[steps, taken[1:]]
-            on_base = rows[:, turns]
-            moves = wrap_angle(np.diff(base[np.arange(k - 1, end), taken][:, turns], axis=0))
-            turned = q_out[k - 1, turns] + np.cumsum(moves, axis=0)
-            turned = on_base + TWO_PI * np.round((turned - on_base) / TWO_PI)
-            outside = ~((turned >= lo_t) & (turned <= hi_t)).all(axis=-1)
-            m = int(np.argmax(outside)) if outside.any() else len(steps)
-            rows[:, turns] = turned
-            q_out[k : k + m], slots[k : k + m] = rows[:m], taken[1 : m + 1]
-            k += m
-            if k == n:
-                break
+        k += follower.follow_table(k, q_out, slots)
+        if k == n:
+            break
         # a step the table does not cover: singular, a dead end, or a joint leaving its range
-        slots[k], q_out[k] = exact_step(k, q_out[k - 1])
+        slots[k], q_out[k] = follower.exact_step(k, q_out[k - 1])
         k += 1
     return q_out, slots
+
+
+class _Follower:
+    """The state `follow_branches` works with: the solved samples, the multi-turn joints and the
+    table of each branch's best successor."""
+
+    def __init__(
+        self,
+        res: IKResult,
+        poses: Array,
+        criterion: str,
+        weights: Array,
+        limits: Array,
+        resolve: Callable[[int, Array], IKResult],
+    ) -> None:
+        lo, hi = limits[:, 0], limits[:, 1]
+        self.res, self.poses, self.resolve = res, poses, resolve
+        self.turns = np.flatnonzero(hi - lo >= TWO_PI)  # A4, A6: two equivalents of most angles in range
+        self.lo_t, self.hi_t = lo[self.turns], hi[self.turns]
+        self.base = res.q  # ik() has already put every single-turn joint on its only equivalent in range
+        self.single_ok = res.exists & ~np.delete(res.violations, self.turns, axis=-1).any(axis=-1)
+        self.factors = criterion_weights(criterion, weights)
+        self.undefined = np.asarray((res.wrist_singular | res.shoulder_singular).any(axis=-1))
+        n = len(self.base)
+        self.next_slot = (
+            _best_successors(self.base, self.single_ok, self.turns, self.factors).tolist() if n > 1 else []
+        )
+
+    def exact_step(self, k: int, prev: Array) -> tuple[int, Array]:
+        """The criterion's branch at sample k from the angles `prev`, worked out on its own."""
+        turns = self.turns
+        if self.undefined[k]:  # angles may be undefined here: solve again holding prev
+            again = self.resolve(k, prev)
+            cand, usable = again.q, again.within_limits
+        else:
+            cand = self.base[k].copy()
+            turned = cand[:, turns]
+            turned += TWO_PI * np.round((prev[turns] - turned) / TWO_PI)
+            turned -= TWO_PI * (turned > self.hi_t)
+            turned += TWO_PI * (turned < self.lo_t)
+            cand[:, turns] = turned
+            usable = self.single_ok[k] & ((turned >= self.lo_t) & (turned <= self.hi_t)).all(axis=-1)
+        slot = pick_deviation(cand - prev, usable, self.factors)
+        if slot < 0:
+            raise _unreachable(self.res, k, self.poses)
+        return slot, cand[slot]
+
+    def follow_table(self, k: int, q_out: Array, slots: NDArray[np.int_]) -> int:
+        """Fill samples k, k + 1, ... from the table while it applies; returns how many were filled.
+
+        The table applies from sample k - 1 on until a singular sample or a dead end; the multi-turn
+        joints are then put on the equivalents nearest step to step, up to the first one outside its
+        range.
+        """
+        undefined, next_slot, base, turns = self.undefined, self.next_slot, self.base, self.turns
+        n = len(base)
+        if undefined[k - 1] or undefined[k]:
+            return 0
+        run = [int(slots[k - 1])]
+        end = k
+        while end < n and not undefined[end] and next_slot[end - 1][run[-1]] >= 0:
+            run.append(next_slot[end - 1][run[-1]])
+            end += 1
+        steps, taken = np.arange(k, end), np.array(run)
+        rows = base[steps, taken[1:]]
+        on_base = rows[:, turns]
+        moves = wrap_angle(np.diff(base[np.arange(k - 1, end), taken][:, turns], axis=0))
+        turned = q_out[k - 1, turns] + np.cumsum(moves, axis=0)
+        turned = on_base + TWO_PI * np.round((turned - on_base) / TWO_PI)
+        outside = ~((turned >= self.lo_t) & (turned <= self.hi_t)).all(axis=-1)
+        m = int(np.argmax(outside)) if outside.any() else len(steps)
+        rows[:, turns] = turned
+        q_out[k : k + m], slots[k : k + m] = rows[:m], taken[1 : m + 1]
+        return m

@@ -5,8 +5,8 @@ sampling (`Samples`) -> planners (`plan`: analytic, jacobian, pinv, clik) -> `Pl
 paths from TOML files and builds the paper's two.
 """
 
+from kr5sim.planning.diagnostics import Plan, PlanSummary
 from kr5sim.planning.path import CartesianPath, Path, circle, lasting, line, retime
-from kr5sim.planning.plan import Plan, PlanSummary
 from kr5sim.planning.planners import PLANNERS, plan, start_configuration
 from kr5sim.planning.sampling import Samples, sample
 from kr5sim.planning.segments import Circle, Line, Segment

@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 from kr5sim.errors import InputError, PlanningError
 from kr5sim.geometry import as_array, matrix_to_rotvec, pose_error
 from kr5sim.kinematics import KR5
-from kr5sim.planning.plan import Plan, finish
+from kr5sim.planning.diagnostics import Plan, finish
 from kr5sim.planning.sampling import Samples
 
 Array = NDArray[np.float64]

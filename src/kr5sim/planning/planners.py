@@ -5,7 +5,7 @@
   last step.
 - `jacobian`, `pinv`, `clik`: step by step on the Jacobian (`kr5sim.planning.jacobian`).
 
-Every planner returns a `Plan` (`kr5sim.planning.plan`).
+Every planner returns a `Plan` (`kr5sim.planning.diagnostics`).
 """
 
 from __future__ import annotations
@@ -20,8 +20,8 @@ from numpy.typing import ArrayLike, NDArray
 from kr5sim.errors import InputError
 from kr5sim.geometry import as_array
 from kr5sim.kinematics import KR5, check_criterion
+from kr5sim.planning.diagnostics import Plan, finish
 from kr5sim.planning.jacobian import plan_clik, plan_jacobian, plan_pinv
-from kr5sim.planning.plan import Plan, finish
 from kr5sim.planning.sampling import Samples
 
 Array = NDArray[np.float64]

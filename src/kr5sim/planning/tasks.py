@@ -148,71 +148,82 @@ def _numbers(value: Any, size: int, where: str) -> np.ndarray:
     return np.array(numbers, dtype=np.float64)
 
 
+class _Poses:
+    """A task's named poses and its angle unit: `of` turns a name or six numbers into a pose."""
+
+    def __init__(self, data: dict[str, Any], where: str) -> None:
+        angles = data.get("angles", "deg")
+        if angles not in ("deg", "rad"):
+            raise InputError(f"{where}.angles: must be 'deg' or 'rad', got {angles!r}")
+        self.degrees = angles == "deg"
+        self.to_rad = np.pi / 180.0 if self.degrees else 1.0
+        names = data.get("poses", {})
+        if not isinstance(names, dict):
+            raise InputError(f"{where}.poses: must be a table of name = [x, y, z, phi, theta, psi]")
+        self.named = {name: self._vector(value, f"{where}.poses.{name}") for name, value in names.items()}
+
+    def _vector(self, value: Any, key: str) -> np.ndarray:
+        vec = _numbers(value, 6, key)
+        return pose_from_vector(np.concatenate([vec[:3], vec[3:] * self.to_rad]))
+
+    def of(self, value: Any, key: str) -> np.ndarray:
+        if isinstance(value, str):
+            if value not in self.named:
+                known = ", ".join(self.named) or "none defined"
+                raise InputError(f"{key}: no pose named {value!r} in [poses] ({known})")
+            return self.named[value]
+        return self._vector(value, key)
+
+
+def _segment(move: dict[str, Any], key: str, current: np.ndarray, poses: _Poses) -> tuple[Segment, _Reader]:
+    """The line or circle a [[moves]] table describes, starting at the pose `current`."""
+    kind = move.get("type")
+    if not isinstance(kind, str) or kind not in _MOVE_KEYS:
+        _Reader(move, key, set().union(*_MOVE_KEYS.values()))  # a misspelt key first ('tpye')
+        raise InputError(f"{key}.type: must be 'line' or 'circle', got {kind!r}")
+    m = _Reader(move, key, _MOVE_KEYS[kind])
+    try:
+        if kind == "line":
+            if not m.has("to"):
+                raise InputError(f"{key}: missing key 'to' (a pose name or six numbers)")
+            return Line(current, poses.of(move["to"], f"{key}.to")), m
+        end_rot = None
+        if m.has("orientation"):
+            end_rot = zyz_to_matrix(m.vector("orientation", 3) * poses.to_rad)
+        full_turn = 360.0 if poses.degrees else 2 * np.pi
+        arc = Circle(
+            m.vector("center", 3),
+            m.number("radius", positive=True),
+            m.vector("normal", 3),
+            current,
+            m.number("sweep", full_turn) * poses.to_rad,
+            end_rot,
+        )
+        return arc, m
+    except InputError as exc:
+        message = str(exc)
+        raise InputError(message if message.startswith(key) else f"{key}: {message}") from None
+
+
 def parse_task(data: dict[str, Any], where: str = "task") -> CartesianPath:
     """Build the `CartesianPath` a parsed TOML task describes; errors name the offending key."""
     top = _Reader(data, where, _TOP_KEYS)
-    angles = data.get("angles", "deg")
-    if angles not in ("deg", "rad"):
-        raise InputError(f"{where}.angles: must be 'deg' or 'rad', got {angles!r}")
-    to_rad = np.pi / 180.0 if angles == "deg" else 1.0
+    poses = _Poses(data, where)
     speed = top.number("speed", DEFAULT_SPEED, positive=True)
     accel = top.number("accel", positive=True) if top.has("accel") else None
-    names = data.get("poses", {})
-    if not isinstance(names, dict):
-        raise InputError(f"{where}.poses: must be a table of name = [x, y, z, phi, theta, psi]")
-    poses = {}
-    for name, value in names.items():
-        vec = _numbers(value, 6, f"{where}.poses.{name}")
-        poses[name] = pose_from_vector(np.concatenate([vec[:3], vec[3:] * to_rad]))
-
-    def pose_of(value: Any, key: str) -> np.ndarray:
-        if isinstance(value, str):
-            if value not in poses:
-                known = ", ".join(poses) or "none defined"
-                raise InputError(f"{key}: no pose named {value!r} in [poses] ({known})")
-            return poses[value]
-        vec = _numbers(value, 6, key)
-        return pose_from_vector(np.concatenate([vec[:3], vec[3:] * to_rad]))
-
     if "start" not in data:
         raise InputError(f"{where}: missing key 'start' (a pose name or [x, y, z, phi, theta, psi])")
-    current = pose_of(data["start"], f"{where}.start")
+    current = poses.of(data["start"], f"{where}.start")
     moves = data.get("moves")
     if not isinstance(moves, list) or not moves or not all(isinstance(m, dict) for m in moves):
         raise InputError(f"{where}: needs at least one [[moves]] table (type = 'line' or 'circle')")
     segments: list[Segment] = []
     speeds, accels = [], []
     for k, move in enumerate(moves):
-        key = f"{where}.moves[{k}]"
-        kind = move.get("type")
-        if not isinstance(kind, str) or kind not in _MOVE_KEYS:
-            _Reader(move, key, set().union(*_MOVE_KEYS.values()))  # a misspelt key first ('tpye')
-            raise InputError(f"{key}.type: must be 'line' or 'circle', got {kind!r}")
-        m = _Reader(move, key, _MOVE_KEYS[kind])
-        try:
-            if kind == "line":
-                if not m.has("to"):
-                    raise InputError(f"{key}: missing key 'to' (a pose name or six numbers)")
-                segment: Segment = Line(current, pose_of(move["to"], f"{key}.to"))
-            else:
-                end_rot = None
-                if m.has("orientation"):
-                    end_rot = zyz_to_matrix(m.vector("orientation", 3) * to_rad)
-                segment = Circle(
-                    m.vector("center", 3),
-                    m.number("radius", positive=True),
-                    m.vector("normal", 3),
-                    current,
-                    m.number("sweep", 360.0 if angles == "deg" else 2 * np.pi) * to_rad,
-                    end_rot,
-                )
-        except InputError as exc:
-            message = str(exc)
-            raise InputError(message if message.startswith(key) else f"{key}: {message}") from None
+        segment, m = _segment(move, f"{where}.moves[{k}]", current, poses)
         segments.append(segment)
         speeds.append(m.number("speed", speed, positive=True))
-        move_accel = m.number("accel", positive=True) if m.has("accel") else accel
-        accels.append(move_accel)
+        accels.append(m.number("accel", positive=True) if m.has("accel") else accel)
         current = make_pose(segment.end[:3, 3], segment.end[:3, :3])
     if any(a is None for a in accels) and any(a is not None for a in accels):
         raise InputError(f"{where}: give accel for every move or for none (one profile per path)")

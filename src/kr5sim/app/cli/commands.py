@@ -12,8 +12,8 @@ import numpy as np
 
 from kr5sim.app import paper, report
 from kr5sim.app.export import check_plan_target, plan_json, write_plan
+from kr5sim.app.pipeline import run
 from kr5sim.app.progress import ProgressBar
-from kr5sim.app.run import run
 from kr5sim.app.text import format_table, model_summary, plan_text, pose_text, run_text
 from kr5sim.errors import InputError, RenderError, UnreachableError
 from kr5sim.geometry import matrix_to_zyz, pose_from_vector
