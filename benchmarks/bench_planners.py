@@ -10,7 +10,7 @@ get the same --repeat runs, the best kept):
 - jacobian: eq. 14 open loop at 100 and 800 steps, the joint angles alone (as the paper times them)
   and the whole call with its per-sample diagnostics. Baseline: the same loop with numpy's batched
   `KR5.jacobian` and `np.linalg.solve` per step.
-Both baselines are checked to give the same joint angles before timing. Targets (issue 4): the
+Both baselines are checked to give the same joint angles before timing. Targets: the
 100-step analytic line under 2 ms, the 800-step Jacobian run under 20 ms.
 """
 

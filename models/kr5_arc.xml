@@ -1,7 +1,7 @@
 <!--
   KUKA KR5 Arc, six-axis wrist-partitioned arm, for kr5sim.
 
-  Kinematics follow the standard DH table of ../shared/design/kr5-arc.md exactly
+  Kinematics follow the standard DH table of README.md in this folder exactly
   (T_i = Rz(theta_i) Tz(b_i) Tx(a_i) Rx(alpha_i)): body link<i+1> sits in link<i> at
   pos = (a_i, 0, b_i) with quat = Rx(alpha_i), and every hinge turns about its body's z axis,
   so qpos[i] is theta_i with no offset. The `ee` site carries row 6 (a6 = 0, b6 = tool offset).
@@ -13,7 +13,7 @@
   <option integrator="implicitfast" timestep="0.002"/>
 
   <custom>
-    <!-- KUKA data sheet maximum joint speeds A1..A6 [deg/s] (design note; ROS-Industrial kr5_arc). -->
+    <!-- KUKA data sheet maximum joint speeds A1..A6 [deg/s] (as in ROS-Industrial kr5_arc). -->
     <numeric name="max_joint_speed_deg_s" data="154 154 228 343 384 721"/>
   </custom>
 

@@ -1,4 +1,5 @@
-"""The MJCF and what KR5 reads from it agree with the design note (../shared/design/kr5-arc.md)."""
+"""The MJCF and what KR5 reads from it agree with the KR5 Arc's facts, typed in here on purpose (the DH
+table, limits, speeds and estimated masses of models/README.md)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import pytest
 
 from kr5sim import KR5, ModelError, load_mjmodel, read_model_facts, robot_xml, scene_xml
 
-# The design note's table, typed here on purpose: an independent check of the MJCF.
+# The KR5 Arc's table (models/README.md), typed here on purpose: an independent check of the MJCF.
 DESIGN_A = [0.180, 0.600, 0.120, 0, 0, 0]
 DESIGN_B = [0.400, 0, 0, 0.620, 0, 0]
 DESIGN_ALPHA = np.pi / 2 * np.array([1, 0, 1, -1, 1, 0])
@@ -18,7 +19,7 @@ DESIGN_MASSES = [38, 26, 20, 7, 3, 1]
 
 
 def test_dh_table_matches_design_note() -> None:
-    """The DH table read from the MJCF is the design note's table."""
+    """The DH table read from the MJCF is the facts above.s table."""
     robot = KR5()
     np.testing.assert_allclose(robot.a, DESIGN_A, atol=1e-15)
     np.testing.assert_allclose(robot.b, DESIGN_B, atol=1e-15)
@@ -26,7 +27,7 @@ def test_dh_table_matches_design_note() -> None:
 
 
 def test_limits_speeds_masses_match_design_note_and_mjcf() -> None:
-    """Limits, speeds and masses equal the design note and the compiled MJCF; masses sum to 127 kg."""
+    """Limits, speeds and masses equal the facts above.and the compiled MJCF; masses sum to 127 kg."""
     robot = KR5()
     model = load_mjmodel(scene_xml())
     np.testing.assert_allclose(robot.joint_limits, np.deg2rad(DESIGN_LIMITS_DEG), atol=1e-12)

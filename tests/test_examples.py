@@ -1,0 +1,42 @@
+"""The runnable examples run: the Python script plans, simulates and renders (a smoke test), and the
+task files load."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import imageio
+import imageio.v3 as iio
+
+from kr5sim import load_path
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def test_python_example_plans_simulates_and_renders(tmp_path: Path) -> None:
+    """examples/plan_simulate_render.py writes a still and a video of the requested size."""
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    done = subprocess.run(
+        [sys.executable, str(EXAMPLES / "plan_simulate_render.py"), str(tmp_path)],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr
+    assert "max tracking error" in done.stdout
+    assert iio.imread(tmp_path / "circle.png").shape == (180, 320, 3)
+    with imageio.get_reader(tmp_path / "circle.mp4", format="ffmpeg") as reader:  # its len() is inf
+        frames = [frame.shape for frame in reader]
+    assert len(frames) >= 4 * 15 and set(frames) == {(180, 320, 3)}  # over 4 s at 15 frames/s
+
+
+def test_task_files_load() -> None:
+    """Every examples/*.toml is a valid task file."""
+    tasks = sorted(EXAMPLES.glob("*.toml"))
+    assert tasks
+    for task in tasks:
+        assert load_path(str(task)).length > 0
