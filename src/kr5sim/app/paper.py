@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from kr5sim.app.pipeline import run as run_sim
+from kr5sim.app.schema import BeyondRun, PaperReport, RunErrors, Setup, Table3Row, Table4Row, Video
 from kr5sim.kinematics import KR5
 from kr5sim.planning import CartesianPath, Plan, paper_circle, paper_line, plan, sample
 
@@ -58,7 +59,7 @@ class PaperResult:
     """The reproduced experiments: `report` is the JSON object; `plans` the plans behind Figure 5,
     keyed by (path name, planner, steps)."""
 
-    report: dict[str, Any]
+    report: PaperReport
     plans: dict[tuple[str, str, int], Plan]
 
 
@@ -79,7 +80,7 @@ def run(repeats: int = 5, robot: KR5 | None = None) -> PaperResult:
     table3 = _table3(robot, paths, repeats, plans)
     table4 = _table4(robot, paths, repeats, plans)
     analytic = {name: plans[(name, "analytic-all", ANALYTIC_STEPS)] for name in paths}
-    report = {
+    report: PaperReport = {
         "table3": table3,
         "table4": table4,
         "analytic_error_mm": {name: float(p.pos_error.max() * 1e3) for name, p in analytic.items()},
@@ -90,48 +91,49 @@ def run(repeats: int = 5, robot: KR5 | None = None) -> PaperResult:
     return PaperResult(report=report, plans=plans)
 
 
-def _errors(p: Plan) -> dict[str, float]:
-    return {"error_final_mm": float(p.pos_error[-1] * 1e3), "error_max_mm": float(p.pos_error.max() * 1e3)}
+def _errors(p: Plan) -> RunErrors:
+    final, peak = float(p.pos_error[-1] * 1e3), float(p.pos_error.max() * 1e3)
+    return {"error_final_mm": final, "error_max_mm": peak, "time_s": p.elapsed_s}
 
 
 def _table3(
     robot: KR5, paths: dict[str, CartesianPath], repeats: int, plans: dict[tuple[str, str, int], Plan]
-) -> list[dict[str, Any]]:
+) -> list[Table3Row]:
     """Eq. 14 at each of the paper's step counts on both paths (the plans go into `plans`)."""
-    table = []
+    table: list[Table3Row] = []
     for steps in PAPER_TABLE3:
-        row: dict[str, Any] = {"steps": steps}
         for name, path in paths.items():
-            p = _timed(robot, path, steps, "jacobian", "all", repeats)
-            plans[(name, "jacobian", steps)] = p
-            row[name] = {**_errors(p), "time_s": p.elapsed_s}
-        table.append(row)
+            plans[(name, "jacobian", steps)] = _timed(robot, path, steps, "jacobian", "all", repeats)
+        line, circle = (_errors(plans[(name, "jacobian", steps)]) for name in ("line", "circle"))
+        table.append({"steps": steps, "line": line, "circle": circle})
     return table
 
 
 def _table4(
     robot: KR5, paths: dict[str, CartesianPath], repeats: int, plans: dict[tuple[str, str, int], Plan]
-) -> list[dict[str, Any]]:
+) -> list[Table4Row]:
     """The analytic IK under each of the paper's criteria, 100 steps (the plans go into `plans`)."""
-    table = []
+    table: list[Table4Row] = []
     for criterion in PAPER_TABLE4:
-        entry: dict[str, Any] = {"criterion": criterion}
+        times = {}
         for name, path in paths.items():
             p = _timed(robot, path, ANALYTIC_STEPS, "analytic", criterion, repeats)
             plans[(name, f"analytic-{criterion}", ANALYTIC_STEPS)] = p
-            entry[f"{name}_s"] = p.elapsed_s
-        table.append(entry)
+            times[name] = p.elapsed_s
+        table.append({"criterion": criterion, "line_s": times["line"], "circle_s": times["circle"]})
     return table
 
 
-def _beyond(robot: KR5, paths: dict[str, CartesianPath], repeats: int) -> dict[str, dict[str, float]]:
+def _beyond(robot: KR5, paths: dict[str, CartesianPath], repeats: int) -> dict[str, BeyondRun]:
     """clik and pinv on both paths, 100 steps."""
-    out = {}
+    out: dict[str, BeyondRun] = {}
     for planner in ("clik", "pinv"):
         for name, path in paths.items():
             p = _timed(robot, path, ANALYTIC_STEPS, planner, "all", repeats)
+            errors = _errors(p)
             out[f"{planner}_{name}"] = {
-                **_errors(p),
+                "error_final_mm": errors["error_final_mm"],
+                "error_max_mm": errors["error_max_mm"],
                 "ori_err_max_deg": float(np.degrees(p.ori_error.max())),
                 "time_s": p.elapsed_s,
             }
@@ -156,7 +158,7 @@ def _paper_tables() -> dict[str, Any]:
 
 def _setup(
     robot: KR5, paths: dict[str, CartesianPath], repeats: int, plans: dict[tuple[str, str, int], Plan]
-) -> dict[str, Any]:
+) -> Setup:
     """How the experiments were run; the open-loop error from every usable start branch of the line."""
     line_100 = sample(paths["line"], steps=100)
     start_branches = {
@@ -180,7 +182,7 @@ def _setup(
 VIDEO_RUNS = [(name, planner) for name in ("line", "circle") for planner in ("analytic", "jacobian")]
 
 
-def render_videos(out_dir: str | Path, progress: Progress | None = None) -> dict[str, dict[str, Any]]:
+def render_videos(out_dir: str | Path, progress: Progress | None = None) -> dict[str, Video]:
     """Simulate the paper's line and circle with the analytic and the Jacobian planner (the `kr5sim
     run` defaults: 25 Hz, 0.25 m/s, 1 m/s^2 ramps, linear, pd-id) and render each to an MP4.
 
@@ -188,7 +190,7 @@ def render_videos(out_dir: str | Path, progress: Progress | None = None) -> dict
     """
     from kr5sim.viz import write_video
 
-    out = {}
+    out: dict[str, Video] = {}
     for name, planner in VIDEO_RUNS:
         log = run_sim(name, planner)
         key = f"{name}_{planner}"

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -18,6 +17,7 @@ from kr5sim.app.paper import (
     PAPER_TABLE4,
     PaperResult,
 )
+from kr5sim.app.schema import PaperReport, Video
 from kr5sim.app.text import format_table
 from kr5sim.files import atomic_path, write_text
 
@@ -35,11 +35,11 @@ TABLE4_HEADER = [
 ]  # fmt: skip
 
 
-def _table3_rows(report: dict[str, Any], name: str) -> list[list[str]]:
+def _table3_rows(report: PaperReport, name: str) -> list[list[str]]:
     """Table 3 for one path: the paper's error and time beside ours, per step count."""
     rows = []
     for row, (steps, paper) in zip(report["table3"], PAPER_TABLE3.items(), strict=True):
-        ours = row[name]
+        ours = row["line"] if name == "line" else row["circle"]
         err_p, time_p = (paper[0], paper[1]) if name == "line" else (paper[2], paper[3])
         rows.append(
             [
@@ -56,7 +56,7 @@ def _table3_rows(report: dict[str, Any], name: str) -> list[list[str]]:
     return rows
 
 
-def _table4_rows(report: dict[str, Any]) -> list[list[str]]:
+def _table4_rows(report: PaperReport) -> list[list[str]]:
     """Table 4: the paper's time per criterion beside ours, line and circle."""
     rows = []
     for entry in report["table4"]:
@@ -75,7 +75,7 @@ def _table4_rows(report: dict[str, Any]) -> list[list[str]]:
     return rows
 
 
-def tables_text(report: dict[str, Any]) -> str:
+def tables_text(report: PaperReport) -> str:
     """Tables 3 and 4 and the analytic error, paper beside ours, as plain-text tables."""
     out = []
     for name in ("line", "circle"):
@@ -92,7 +92,7 @@ def tables_text(report: dict[str, Any]) -> str:
     return "\n".join(out)
 
 
-def _differences(report: dict[str, Any]) -> list[str]:
+def _differences(report: PaperReport) -> list[str]:
     """Where our numbers differ from the paper's, and why: every claim is decided by the measured values."""
     t3 = {row["steps"]: row for row in report["table3"]}
     line = [t3[n]["line"]["error_final_mm"] for n in PAPER_TABLE3]
@@ -190,7 +190,7 @@ def report_markdown(result: PaperResult, figure: str | None = FIGURE) -> str:
     return "\n".join(parts) + "\n"
 
 
-def _videos_markdown(videos: dict[str, dict[str, Any]]) -> list[str]:
+def _videos_markdown(videos: dict[str, Video]) -> list[str]:
     """The report's video section: a line per video with its tracking error."""
     parts = [
         "",
@@ -242,7 +242,7 @@ def plot_figure5(result: PaperResult, target: str | Path) -> Path:
 
 
 def write_report(
-    result: PaperResult, out_dir: str | Path, videos: dict[str, dict[str, Any]] | None = None
+    result: PaperResult, out_dir: str | Path, videos: dict[str, Video] | None = None
 ) -> list[Path]:
     """Write report.md, report.json and figure5.png into `out_dir` (with links to `videos`, made by
     `render_videos`, if given); returns the paths written."""
