@@ -4,8 +4,9 @@ PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+VENV_MIN ?= .venv-min
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test test-min lint bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -19,6 +20,17 @@ demo: $(STAMP)  ## the main job
 test: $(STAMP)  ## the whole test suite
 	$(BIN)/python -m pytest
 
+test-min:  ## the test suite against the oldest supported versions (requirements-min.txt), in a fresh venv
+	rm -rf $(VENV_MIN)
+	$(PYTHON) -m venv $(VENV_MIN)
+	$(VENV_MIN)/bin/python -m pip install --quiet --upgrade pip
+	$(VENV_MIN)/bin/python -m pip install --quiet -c requirements-min.txt -e '.[test]'
+	$(VENV_MIN)/bin/python -c 'import importlib.metadata as m, re; \
+	  names = [re.split("[=;# ]", l.strip())[0] for l in open("requirements-min.txt") if l.strip()[:1].isalpha()]; \
+	  print("test-min:", *(f"{n}=={m.version(n)}" for n in names))'
+	$(VENV_MIN)/bin/python -c 'import os, kr5sim; print("test-min: MUJOCO_GL =", os.environ["MUJOCO_GL"])'
+	$(VENV_MIN)/bin/python -m pytest -q
+
 lint: $(STAMP)  ## ruff (lint + format check), mypy and the layer contract (import-linter)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
@@ -26,4 +38,4 @@ lint: $(STAMP)  ## ruff (lint + format check), mypy and the layer contract (impo
 	$(BIN)/lint-imports
 
 clean:
-	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) $(VENV_MIN) .pytest_cache .mypy_cache .ruff_cache

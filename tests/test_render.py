@@ -102,8 +102,8 @@ def kr5sim_cli(
     code = "import sys; from kr5sim.app.cli import main; code = main(sys.argv[1:]); "
     if report_backend:  # which GL context class mujoco's Renderer used
         code += (
-            "from mujoco.rendering.classic import gl_context as g; "
-            "print('backend', g.GLContext.__module__.split('.')[1]); "
+            "import mujoco; "
+            "print('backend', mujoco.GLContext.__module__.split('.')[-1]); "
         )
     code += "sys.exit(code)"
     return subprocess.run(
