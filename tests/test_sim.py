@@ -111,11 +111,12 @@ def test_infeasible_run_stops_and_keeps_its_log(tmp_path: Path) -> None:
         run("circle", speed=4.0, accel=5.0, rate=50, log_path=tmp_path / "fast")
     log = err.value.log
     assert log is not None and 0 < log.t[-1] < 2.0
-    written = json.loads((tmp_path / "fast.json").read_text())
+    written = json.loads((tmp_path / "fast.failed.json").read_text())  # a stopped run: beside, never over
+    assert not (tmp_path / "fast.json").exists()
     assert written["stopped"].startswith("infeasible") and written["logged_steps"] == len(log)
-    with np.load(tmp_path / "fast.npz") as data:
+    with np.load(tmp_path / "fast.failed.npz") as data:
         np.testing.assert_array_equal(data["q"], log.q)
-    assert len((tmp_path / "fast.csv").read_text().splitlines()) == len(log) + 1
+    assert len((tmp_path / "fast.failed.csv").read_text().splitlines()) == len(log) + 1
 
 
 def test_diverging_run_stops_with_a_clear_error() -> None:
@@ -161,7 +162,7 @@ def test_run_cli_default_json_and_errors(tmp_path: Path, capsys: pytest.CaptureF
     code = main(["run", "--path", "circle", "--speed", "4", "--accel", "5", "--log", str(log)])
     err = capsys.readouterr().err
     assert code == 2 and re.search(r"infeasible: joint A[1-3] moves at", err) and "log so far" in err
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["fast.csv", "fast.json", "fast.npz"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [f"fast.failed.{x}" for x in ("csv", "json", "npz")]
     assert main(["run", "--servo", "stiff"]) == 2
     assert "invalid choice: 'stiff'" in capsys.readouterr().err
 

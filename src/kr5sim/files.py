@@ -1,40 +1,168 @@
-"""Atomic file output: write to a temporary file beside the target, then rename it into place.
+"""Atomic file output: write to temporary files beside the targets, check them, then rename them into
+place, one file or a set of files at once.
 
-A crash or an error half-way leaves the old file (or none), never a half-written one.
+A crash or an error half-way leaves the old files (or none), never a half-written one. Temporary names
+are `.<name>.kr5sim-<pid>-<random>.tmp<suffix>`: a later write of the same target removes the ones
+whose process is gone (left by a SIGKILL). A set is renamed while holding an exclusive lock on its
+folder, so two writers of the same set never leave a mix of both.
 """
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import os
+import re
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 
+TAG = "kr5sim"
+_TEMP = re.compile(rf"^\.(?P<name>.+)\.{TAG}-(?P<pid>\d+)-[^.]+\.tmp")
 
-@contextmanager
-def atomic_path(target: str | Path) -> Iterator[Path]:
-    """Yield a temporary path in target's folder; on success it replaces `target`, else it is removed.
+Check = Callable[[Path], None]  # raises if the temporary file is not what it should be
 
-    The folder is created if missing. The temporary name keeps the target's suffix, so writers that
-    pick a format from it (matplotlib, imageio) still do.
-    """
-    target = Path(target)
+
+def _named(exc: OSError, target: Path) -> OSError:
+    """The same error, naming the file the user asked for rather than a temporary one."""
+    return OSError(exc.errno, exc.strerror, str(target))
+
+
+def remove_stale_temporaries(target: Path) -> list[Path]:
+    """Remove temporary files of `target` left by processes that no longer run; returns them."""
+    removed: list[Path] = []
+    try:
+        entries = list(target.parent.iterdir())
+    except OSError:
+        return removed
+    for entry in entries:
+        match = _TEMP.match(entry.name)
+        if match and match["name"] == target.name and not _alive(int(match["pid"])):
+            with contextlib.suppress(OSError):
+                entry.unlink()
+                removed.append(entry)
+    return removed
+
+
+def _alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
+
+
+def _temporary(target: Path) -> Path:
+    """A new empty temporary file beside `target`, keeping its suffix (writers pick formats by it)."""
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
+        remove_stale_temporaries(target)
         fd, name = tempfile.mkstemp(
-            prefix=f".{target.name}.", suffix=f".tmp{target.suffix}", dir=target.parent
+            prefix=f".{target.name}.{TAG}-{os.getpid()}-", suffix=f".tmp{target.suffix}", dir=target.parent
         )
-    except OSError as exc:  # name the file the user asked for, not the temporary one
-        raise OSError(exc.errno, exc.strerror, str(target)) from None
+    except OSError as exc:
+        raise _named(exc, target) from None
     os.close(fd)
-    tmp = Path(name)
+    return Path(name)
+
+
+@contextmanager
+def _lock(folder: Path) -> Iterator[None]:
+    """An exclusive advisory lock on a folder (flock on the folder itself: no lock file is left)."""
+    fd = os.open(folder, os.O_RDONLY)
     try:
-        yield tmp
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the file the usual mode
-        os.replace(tmp, target)
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
     finally:
-        tmp.unlink(missing_ok=True)
+        os.close(fd)  # closing releases the lock
+
+
+class StagedSet:
+    """Temporary files for a set of targets, to be written and then renamed into place together.
+
+    Use it as a context manager: leaving it without `commit` (an error, an interrupt) removes the
+    temporaries and leaves the targets as they were. A write to a temporary file that fails names
+    its target, not the temporary file.
+    """
+
+    def __init__(self, targets: Sequence[str | Path]) -> None:
+        self.targets = [Path(t) for t in targets]
+        self.temps: list[Path] = []
+        try:
+            for target in self.targets:
+                self.temps.append(_temporary(target))
+        except BaseException:
+            self.discard()
+            raise
+
+    def __enter__(self) -> StagedSet:
+        return self
+
+    def __exit__(self, kind: object, exc: BaseException | None, tb: object) -> None:
+        by_temp = {str(t): p for t, p in zip(self.temps, self.targets, strict=False)}
+        self.discard()
+        if isinstance(exc, OSError) and str(exc.filename) in by_temp:
+            raise _named(exc, by_temp[str(exc.filename)]) from None
+
+    def commit(
+        self, checks: Sequence[Check | None] = (), targets: Sequence[Path] | None = None
+    ) -> list[Path]:
+        """Check each temporary file (`checks[i](tmp)`, if given), then rename all onto the targets
+        (or onto `targets`, other names in the same folders) under the folder's lock; returns them."""
+        final = self.targets if targets is None else [Path(t) for t in targets]
+        for k, (tmp, path) in enumerate(zip(self.temps, final, strict=True)):
+            check = checks[k] if k < len(checks) else None
+            try:
+                os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the file the usual mode
+                if check is not None:
+                    check(tmp)
+            except OSError as exc:
+                raise _named(exc, path) from None
+        with _lock(final[0].parent):
+            for tmp, path in zip(self.temps, final, strict=True):
+                try:
+                    os.replace(tmp, path)
+                except OSError as exc:
+                    raise _named(exc, path) from None
+        self.temps = []
+        return final
+
+    def discard(self) -> None:
+        """Remove the temporary files that are left."""
+        for tmp in self.temps:
+            tmp.unlink(missing_ok=True)
+        self.temps = []
+
+
+@contextmanager
+def naming(target: str | Path) -> Iterator[None]:
+    """Re-raise an OSError (a failed write to an open file names no file) naming `target`."""
+    try:
+        yield
+    except OSError as exc:
+        raise _named(exc, Path(target)) from None
+
+
+@contextmanager
+def atomic_set(targets: Sequence[str | Path], checks: Sequence[Check | None] = ()) -> Iterator[list[Path]]:
+    """Yield temporary paths, one per target; on success each is checked (`checks[i](tmp)`, if given)
+    and then all replace their targets together (see `StagedSet`)."""
+    with StagedSet(targets) as staged:
+        yield list(staged.temps)
+        staged.commit(checks)
+
+
+@contextmanager
+def atomic_path(target: str | Path, check: Check | None = None) -> Iterator[Path]:
+    """Yield a temporary path in target's folder; on success (and `check` passing) it replaces
+    `target`, else it is removed. The folder is created if missing."""
+    with atomic_set([target], [check]) as temps:
+        yield temps[0]
 
 
 def _umask() -> int:

@@ -72,27 +72,50 @@ def tick_derivatives(plan_q: Array, ticks: Array) -> tuple[Array, Array]:
     return qdot, qacc
 
 
-def feedforward_torque(plant: Plant, plan_q: Array, ticks: Array, t: Array, interp: str) -> Array:
-    """`pd-id`'s torque [N m] at physics times t: the inverse dynamics of the planned motion at each
-    tick, interpolated like the position command (so `linear` uses the next tick's torque, which
-    needs the target two ticks ahead: the plan is known in advance)."""
+def tick_torques(plant: Plant, plan_q: Array, ticks: Array) -> Array:
+    """`pd-id`'s inverse-dynamics torque [N m] of the planned motion at each tick, (K, 6); uses the
+    plant's MjData (reset the plant afterwards)."""
     if len(plan_q) == 1:  # nothing moves: hold the pose against gravity
         qdot = qacc = np.zeros_like(plan_q)
     else:
         qdot, qacc = tick_derivatives(plan_q, ticks)
-    torque = plant.inverse_dynamics(plan_q, qdot, qacc)
-    tau, _, _ = commands(torque, ticks, t, interp)
+    return plant.inverse_dynamics(plan_q, qdot, qacc)
+
+
+def feedforward_torque(plant: Plant, plan_q: Array, ticks: Array, t: Array, interp: str) -> Array:
+    """`pd-id`'s torque [N m] at physics times t: the tick torques interpolated like the position
+    command (so `linear` uses the next tick's torque, which needs the target two ticks ahead: the plan
+    is known in advance)."""
+    tau, _, _ = commands(tick_torques(plant, plan_q, ticks), ticks, t, interp)
     return tau
+
+
+class ControlLaw:
+    """The servo inputs of a plan under a plant's servo mode, at any physics times.
+
+    `pd-id`'s tick torques are computed once, at construction (reset the plant afterwards); `inputs(t)`
+    then costs only interpolation, so a run asks for its inputs chunk by chunk.
+    """
+
+    def __init__(self, plant: Plant, plan_q: Array, ticks: Array, interp: str) -> None:
+        self.plant, self.plan_q, self.ticks, self.interp = plant, plan_q, ticks, check_interp(interp)
+        self.tick_torque = tick_torques(plant, plan_q, ticks) if plant.servo == "pd-id" else None
+
+    def inputs(self, t: Array) -> tuple[Array, Array, NDArray[np.int_]]:
+        """Position command [rad], servo input (ctrl) and tick index at physics times t (n,) [s]."""
+        q_cmd, qd_cmd, tick = commands(self.plan_q, self.ticks, t, self.interp)
+        if self.plant.servo == "pd":
+            return q_cmd, q_cmd, tick
+        ctrl = q_cmd + (self.plant.kv / self.plant.kp) * qd_cmd  # velocity feed-forward through the input
+        if self.tick_torque is not None:
+            tau, _, _ = commands(self.tick_torque, self.ticks, t, self.interp)
+            ctrl = ctrl + tau / self.plant.kp
+        return q_cmd, ctrl, tick
 
 
 def servo_inputs(
     plant: Plant, plan_q: Array, ticks: Array, t: Array, interp: str
 ) -> tuple[Array, Array, NDArray[np.int_]]:
-    """Position command, servo input (ctrl) and tick at physics times t, under the plant's servo mode."""
-    q_cmd, qd_cmd, tick = commands(plan_q, ticks, t, interp)
-    if plant.servo == "pd":
-        return q_cmd, q_cmd, tick
-    ctrl = q_cmd + (plant.kv / plant.kp) * qd_cmd  # velocity feed-forward through the servo input
-    if plant.servo == "pd-id":
-        ctrl = ctrl + feedforward_torque(plant, plan_q, ticks, t, interp) / plant.kp
-    return q_cmd, ctrl, tick
+    """Position command, servo input (ctrl) and tick at physics times t, under the plant's servo mode
+    (a `ControlLaw` used once)."""
+    return ControlLaw(plant, plan_q, ticks, interp).inputs(t)

@@ -4,9 +4,8 @@ run's summary; written as a set of three files (CSV, NPZ and the summary as JSON
 
 from __future__ import annotations
 
-import io
+import contextlib
 import json
-from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypedDict
@@ -15,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from kr5sim.errors import InputError
-from kr5sim.files import atomic_path
+from kr5sim.files import StagedSet, naming
 from kr5sim.planning import CartesianPath
 
 Array = NDArray[np.float64]
@@ -101,54 +100,97 @@ class SimLog:
         """The logged columns by name."""
         return {name: getattr(self, name) for name in LOG_FIELDS}
 
-    def decimated(self, every: int) -> SimLog:
-        """Every `every`-th step; the planner's error moves to the first kept step of each tick."""
-        if every == 1:
-            return self
-        rows = slice(0, len(self.t), every)
-        columns: dict[str, Any] = {name: value[rows] for name, value in self.arrays().items()}
-        per_tick = np.full(int(self.tick.max()) + 1, np.nan)
-        first = np.isfinite(self.planner_err_mm)
-        per_tick[self.tick[first]] = self.planner_err_mm[first]
-        kept = self.tick[rows]
-        columns["planner_err_mm"] = np.where(first_of_tick(kept), per_tick[kept], np.nan)
-        return SimLog(**columns, summary=self.summary, path=self.path)
-
     def write(self, target: str | Path) -> list[Path]:
-        """Write `<target>.csv`, `<target>.npz` and `<target>.json` (the summary), each atomically.
-
-        A suffix .csv, .npz or .json on `target` is dropped first.
-        """
-        base = check_log_target(target)
-        files = [base.with_name(base.name + suffix) for suffix in (".csv", ".npz", ".json")]
-        # all three are written first, then renamed in place (the summary last): never a mixed set
-        with ExitStack() as stack:
-            summary_tmp = stack.enter_context(atomic_path(files[2]))
-            npz_tmp = stack.enter_context(atomic_path(files[1]))
-            csv_tmp = stack.enter_context(atomic_path(files[0]))
-            csv_tmp.write_text(self._csv(), encoding="utf-8")
-            with npz_tmp.open("wb") as fh:
-                columns: dict[str, Any] = {**self.arrays(), "summary": np.array(json.dumps(self.summary))}
-                np.savez(fh, allow_pickle=False, **columns)
-            summary_tmp.write_text(json.dumps(self.summary, indent=2) + "\n", encoding="utf-8")
-        return files
-
-    def _csv(self) -> str:
-        """One row per logged step; vectors as name0, name1, ...; NaN (no planner error) as nan."""
-        header, cols = [], []
-        for name, arr in self.arrays().items():
-            arr2 = arr.reshape(len(self.t), -1)
-            width = arr2.shape[1]
-            header += [name] if width == 1 else [f"{name}{i}" for i in range(width)]
-            cols.append(arr2.astype(np.float64))
-        buf = io.StringIO()
-        np.savetxt(buf, np.hstack(cols), fmt="%.17g", delimiter=",", header=",".join(header), comments="")
-        return buf.getvalue()
+        """Write `<target>.csv`, `<target>.npz` and `<target>.json` (the summary) as one set (see
+        `LogFiles`); a suffix .csv, .npz or .json on `target` is dropped first."""
+        with LogFiles(target) as files:
+            files.append(self.arrays())
+            return files.finish(self)
 
 
-def first_of_tick(tick: NDArray[np.int_]) -> NDArray[np.bool_]:
+LOG_SUFFIXES = (".csv", ".npz", ".json")
+
+
+def log_files(base: Path) -> list[Path]:
+    """PATH.csv, PATH.npz and PATH.json of a log's base name."""
+    return [base.with_name(base.name + suffix) for suffix in LOG_SUFFIXES]
+
+
+def csv_header() -> str:
+    """The CSV's column names: scalars by name, vectors as name0, name1, ..."""
+    names = []
+    for name in LOG_FIELDS:
+        width = FIELD_WIDTHS[name]
+        names += [name] if width == 1 else [f"{name}{i}" for i in range(width)]
+    return ",".join(names)
+
+
+FIELD_WIDTHS = {
+    "t": 1, "tick": 1, "q_cmd": 6, "ctrl": 6, "q": 6, "qdot": 6, "force": 6, "ee_pos": 3, "ee_quat": 4,
+    "desired_pos": 3, "desired_quat": 4, "pos_err_mm": 1, "ori_err_deg": 1, "planner_err_mm": 1,
+}  # fmt: skip
+ROW_BYTES = 8 * sum(FIELD_WIDTHS.values())  # one logged step in memory
+
+
+class LogFiles:
+    """A run's log files, written as the run goes: CSV rows are streamed chunk by chunk into a
+    temporary file; `finish` adds the NPZ and the summary and renames the three into place as a set.
+
+    A run that stopped early is written as PATH.failed.csv, .npz, .json, beside (never over) a good
+    log. Leaving the context without `finish` (an error, an interrupt) leaves no file behind.
+    """
+
+    def __init__(self, target: str | Path) -> None:
+        self.base = check_log_target(target)
+        self.staged = StagedSet(log_files(self.base))
+        self.csv = self.staged.temps[0].open("w", encoding="utf-8")
+        self.csv.write(csv_header() + "\n")
+
+    def __enter__(self) -> LogFiles:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        with contextlib.suppress(OSError):  # the write that failed is reported already
+            self.csv.close()
+        self.staged.__exit__(*exc)
+
+    def append(self, columns: dict[str, Array]) -> None:
+        """Rows of the log columns (`LOG_FIELDS`, each (n, ...)); NaN (no planner error) as nan."""
+        n = len(columns["t"])
+        if not n:
+            return
+        with naming(self.staged.targets[0]):
+            table = np.hstack(
+                [np.asarray(columns[name], dtype=np.float64).reshape(n, -1) for name in LOG_FIELDS]
+            )
+            np.savetxt(self.csv, table, fmt="%.17g", delimiter=",")
+            self.csv.flush()
+
+    def finish(self, log: SimLog) -> list[Path]:
+        """Write the NPZ and the summary, then rename the set into place; returns the files."""
+        with naming(self.staged.targets[0]):
+            self.csv.close()
+        npz, summary = self.staged.temps[1], self.staged.temps[2]
+        with naming(self.staged.targets[1]), npz.open("wb") as fh:
+            columns: dict[str, Any] = {**log.arrays(), "summary": np.array(json.dumps(log.summary))}
+            np.savez(fh, allow_pickle=False, **columns)
+        with naming(self.staged.targets[2]):
+            summary.write_text(json.dumps(log.summary, indent=2) + "\n", encoding="utf-8")
+        failed = log.summary["stopped"] is not None
+        return self.staged.commit(targets=log_files(failed_base(self.base)) if failed else None)
+
+
+def failed_base(base: Path) -> Path:
+    """Where a run that stopped early leaves its log: PATH.failed (never over a good PATH.*)."""
+    return base.with_name(base.name + ".failed")
+
+
+def first_of_tick(tick: NDArray[np.int_], previous: int = -1) -> NDArray[np.bool_]:
+    """True where a row's tick differs from the row before (`previous`: the tick before the first)."""
     first = np.ones(len(tick), dtype=bool)
-    first[1:] = tick[1:] != tick[:-1]
+    if len(tick):
+        first[0] = tick[0] != previous
+        first[1:] = tick[1:] != tick[:-1]
     return first
 
 

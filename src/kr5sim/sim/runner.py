@@ -1,10 +1,14 @@
 """Running a plan in MuJoCo: the plant starts at rest at the plan's first configuration (qpos = ctrl,
-qvel = 0), the control law (`kr5sim.sim.control`) turns the plan's targets into servo inputs at every
-physics step, and MuJoCo's C rollout simulates them in chunks, with the monitor's checks between chunks.
+qvel = 0), the control law (`kr5sim.sim.control`) turns the plan's targets into servo inputs, and
+MuJoCo's C rollout simulates them one chunk (`CHUNK_S`) at a time, checked by the monitor after each.
+
+Memory does not grow with the run's length but for the log that is kept: each chunk's inputs,
+desired poses and states are made, checked, summarised and (every `decimation`-th step) logged and
+streamed to the log files before the next. A run whose kept log would exceed `log_budget_mb` is
+refused before it starts.
 
 The plan carries what the run must agree with: its samples' path and control rate, and the tool it
-was planned for. The planners here use their own commanded angles (none reads the measured state),
-so the whole command sequence is known before simulating.
+was planned for.
 """
 
 from __future__ import annotations
@@ -13,9 +17,8 @@ import math
 import time
 import warnings
 from collections.abc import Callable
-from dataclasses import dataclass
+from contextlib import ExitStack
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from mujoco import rollout
@@ -25,31 +28,19 @@ from kr5sim.errors import InputError, Kr5simWarning, SimulationError
 from kr5sim.geometry import matrix_to_quat, quat_angle
 from kr5sim.planning import CartesianPath, Plan
 from kr5sim.sim import monitor
-from kr5sim.sim.control import check_interp, servo_inputs
-from kr5sim.sim.log import RunSummary, SimLog, check_log_target, first_of_tick
+from kr5sim.sim.control import ControlLaw, check_interp
+from kr5sim.sim.log import ROW_BYTES, LogFiles, SimLog, check_log_target
 from kr5sim.sim.plant import DEFAULT_SERVO, Plant
+from kr5sim.sim.recorder import Recorder
 
 Array = NDArray[np.float64]
 
 RATE_RANGE = (10.0, 50.0)  # [Hz] the paper's controller update rates; others run with a warning
 SETTLE_S = 0.5  # [s] simulated after the last tick, holding the final target
-CHUNK_S = 1.0  # [s] simulated per rollout call (checks and progress between chunks)
+CHUNK_S = 1.0  # [s] simulated per rollout call (checks, progress and log writes between chunks)
+LOG_BUDGET_MB = 1024.0  # [MB] the most a run's kept log may take in memory
 
 Progress = Callable[[float], None]  # told the fraction done, 0..1
-
-
-@dataclass(frozen=True)
-class Trace:
-    """What a run recorded, per physics step (n of them): times, commands, states and sensors."""
-
-    t: Array
-    tick: NDArray[np.int_]
-    q_cmd: Array
-    ctrl: Array
-    qpos: Array
-    qvel: Array
-    sensors: Array
-    desired: Array  # (n, 4, 4) the path's poses
 
 
 def simulate(
@@ -62,6 +53,7 @@ def simulate(
     speed_tolerance: float | None = monitor.SPEED_TOLERANCE,
     log_path: str | Path | None = None,
     progress: Progress | None = None,
+    log_budget_mb: float = LOG_BUDGET_MB,
 ) -> SimLog:
     """Simulate a plan made on `sample(path, rate=...)`; returns the log (and writes it if asked).
 
@@ -69,22 +61,27 @@ def simulate(
         servo: one of `SERVOS`; interp: `hold` or `linear` between ticks.
         decimation: log every n-th physics step; settle: [s] simulated after the path's end.
         max_error_mm, speed_tolerance: the monitor's limits (see `kr5sim.sim.monitor`).
-        log_path: write `<log_path>.csv`, `.npz` and `.json` (also when the run stops early).
+        log_path: write `<log_path>.csv`, `.npz` and `.json` as one set, streamed as the run goes; a
+            run that stops early writes `<log_path>.failed.*` instead.
         progress: called with the fraction simulated after each chunk.
+        log_budget_mb: [MB] refuse a run whose kept log would take more memory than this.
     Raises:
         SimulationError: the state stopped being finite, the end-effector strayed more than
             `max_error_mm` from the path, a joint ran faster than `speed_tolerance` times its
             maximum speed (None: no check), or MuJoCo raised a warning. The log until then is on the
-            exception and, with `log_path`, written.
+            exception (and written, with `log_path`).
     """
     tic = time.perf_counter()
-    _check_args(interp, decimation, settle, max_error_mm, speed_tolerance)
+    _check_args(interp, decimation, settle, max_error_mm, speed_tolerance, log_budget_mb)
     log_base = None if log_path is None else check_log_target(log_path)
     path, rate = _clock(planned)
     plant = Plant(planned.tool_offset, servo)
-    dt = plant.timestep
-    if rate > 1.0 / dt:
-        raise InputError(f"control rate {rate:g} Hz is above the {1 / dt:g} Hz physics rate", arg="rate")
+    if rate > 1.0 / plant.timestep:
+        raise InputError(
+            f"control rate {rate:g} Hz is above the {1 / plant.timestep:g} Hz physics rate", arg="rate"
+        )
+    nstep = math.ceil((planned.samples.t[-1] + settle) / plant.timestep - 1e-9)
+    _check_budget(nstep, decimation, plant.timestep, log_budget_mb)
     if not planned.feasible.all():
         warnings.warn(
             f"{int((~planned.feasible).sum())} planned steps need more than the KR5's joint speeds "
@@ -92,23 +89,16 @@ def simulate(
             Kr5simWarning,
             stacklevel=2,
         )
-    nstep = math.ceil((planned.samples.t[-1] + settle) / dt - 1e-9)
-    t = np.arange(nstep) * dt
-    q_cmd, ctrl, tick = servo_inputs(plant, planned.q, planned.samples.t, t, interp)
-    qpos, qvel, sensors = (
-        np.empty((nstep, 6)),
-        np.empty((nstep, 6)),
-        np.empty((nstep, plant.model.nsensordata)),
-    )
-    trace = Trace(t, tick, q_cmd, ctrl, qpos, qvel, sensors, path.poses_at(t))
-    done, problem = _roll_out(plant, planned, trace, max_error_mm, speed_tolerance, progress)
-    columns = _columns(plant, planned, trace, done)
-    wall = time.perf_counter() - tic
-    summary = summarize(columns, plant, planned, path, rate, servo, interp, wall, problem)
-    log = SimLog(**columns, summary=summary, path=path).decimated(decimation)
-    log.summary["decimation"] = decimation
-    log.summary["logged_steps"] = len(log)
-    written = tuple(log.write(log_base)) if log_base is not None else ()
+    law = ControlLaw(plant, planned.q, planned.samples.t, interp)
+    recorder = Recorder(nstep, decimation, planned.pos_error)
+    with ExitStack() as stack:
+        files = None if log_base is None else stack.enter_context(LogFiles(log_base))
+        limits = (max_error_mm, speed_tolerance)
+        problem = _roll_out(plant, law, path, planned, recorder, files, limits, progress)
+        wall = time.perf_counter() - tic
+        summary = recorder.summary(plant, planned, path, (rate, servo, interp), wall, problem)
+        log = recorder.log(summary, path)
+        written = () if files is None else tuple(files.finish(log))
     if problem:
         raise SimulationError(problem, log, written)
     return log
@@ -138,7 +128,12 @@ def _clock(planned: Plan) -> tuple[CartesianPath, float]:
 
 
 def _check_args(
-    interp: str, decimation: int, settle: float, max_error_mm: float, speed_tolerance: float | None
+    interp: str,
+    decimation: int,
+    settle: float,
+    max_error_mm: float,
+    speed_tolerance: float | None,
+    log_budget_mb: float,
 ) -> None:
     check_interp(interp)
     if isinstance(decimation, bool) or not isinstance(decimation, int) or decimation < 1:
@@ -149,67 +144,86 @@ def _check_args(
         raise InputError(f"must be > 0, got {max_error_mm}", arg="max_error_mm")
     if speed_tolerance is not None and not speed_tolerance > 0:
         raise InputError(f"must be > 0 or None, got {speed_tolerance}", arg="speed_tolerance")
+    if not log_budget_mb > 0:
+        raise InputError(f"must be > 0 MB, got {log_budget_mb}", arg="log_budget_mb")
+
+
+def _check_budget(nstep: int, decimation: int, dt: float, budget_mb: float) -> None:
+    """InputError before a run whose kept log would not fit in `budget_mb`, saying how to shorten it."""
+    rows = -(-nstep // decimation)
+    need_mb = rows * ROW_BYTES / 1e6
+    if need_mb > budget_mb:
+        enough = math.ceil(nstep * ROW_BYTES / 1e6 / budget_mb)
+        raise InputError(
+            f"the run is {nstep:,} physics steps ({nstep * dt:,.1f} s simulated); logging every"
+            f" {decimation}. step keeps {rows:,} rows, {need_mb:,.0f} MB, over the {budget_mb:g} MB"
+            f" budget: log every {enough}. step or more (decimation), shorten the run (duration,"
+            " speed, settle) or raise the budget (log_budget_mb)",
+            arg="decimation",
+        )
 
 
 def _roll_out(
     plant: Plant,
+    law: ControlLaw,
+    path: CartesianPath,
     planned: Plan,
-    trace: Trace,
-    max_error_mm: float,
-    speed_tolerance: float | None,
+    recorder: Recorder,
+    files: LogFiles | None,
+    limits: tuple[float, float | None],
     progress: Progress | None,
-) -> tuple[int, str | None]:
-    """Simulate chunk by chunk into `trace`; returns the steps done and why the run stopped (or None).
-
-    A run that goes wrong ends at its first bad step.
-    """
-    nstep = len(trace.t)
-    state = plant.reset(planned.q[0])
-    chunk = max(1, round(CHUNK_S / plant.timestep))
+) -> str | None:
+    """Simulate chunk by chunk into the recorder (and the log files); returns why the run stopped,
+    or None. A run that goes wrong ends at its first bad step."""
+    nstep, dt = recorder.nstep, plant.timestep
+    state = plant.reset(planned.q[0])  # after the control law: its inverse dynamics use the same MjData
+    chunk = max(1, round(CHUNK_S / dt))
     for start in range(0, nstep, chunk):
-        stop = min(start + chunk, nstep)
-        trace.qpos[start], trace.qvel[start] = state[1:7], state[7:13]
-        states, sens = rollout.rollout(plant.model, plant.data, state, trace.ctrl[None, start:stop])
-        trace.sensors[start:stop] = sens[0]
-        trace.qpos[start + 1 : stop] = states[0, :-1, 1:7]
-        trace.qvel[start + 1 : stop] = states[0, :-1, 7:13]
+        t: Array = np.arange(start, min(start + chunk, nstep), dtype=np.float64) * dt
+        q_cmd, ctrl, tick = law.inputs(t)
+        qpos, qvel = np.empty((len(t), 6)), np.empty((len(t), 6))
+        qpos[0], qvel[0] = state[1:7], state[7:13]
+        states, sens = rollout.rollout(plant.model, plant.data, state, ctrl[None])
+        qpos[1:], qvel[1:] = states[0, :-1, 1:7], states[0, :-1, 7:13]
         state = states[0, -1]
-        err = np.linalg.norm(
-            trace.sensors[start:stop, plant.sensor_pos] - trace.desired[start:stop, :3, 3], axis=1
-        )
+        columns = _columns(plant, t, tick, q_cmd, ctrl, qpos, qvel, sens[0], path.poses_at(t))
         found = monitor.check(
-            trace.t[start:stop],
-            trace.qpos[start:stop],
-            trace.qvel[start:stop],
-            err * 1e3,
-            plant.warnings(),
-            planned.max_speed,
-            max_error_mm,
-            speed_tolerance,
+            t, qpos, qvel, columns["pos_err_mm"], plant.warnings(), planned.max_speed, *limits
         )
+        end = len(t) if found is None else found[0] + 1  # the log ends at the first bad step ...
+        while end and not (np.isfinite(qpos[end - 1]).all() and np.isfinite(qvel[end - 1]).all()):
+            end -= 1  # ... or, if that is not finite, at the last finite one
+        kept = recorder.add({name: value[:end] for name, value in columns.items()})
+        if files is not None:
+            files.append(kept)
         if found is not None:
-            row, message = found
-            return start + row + 1, message
+            return found[1]
         if progress:
-            progress(stop / nstep)
-    return nstep, None
+            progress((start + len(t)) / nstep)
+    return None
 
 
-def _columns(plant: Plant, planned: Plan, trace: Trace, done: int) -> dict[str, Any]:
-    """The log's columns (`LOG_FIELDS`) for physics steps 0 .. done - 1."""
-    keep = slice(0, done)
-    desired = trace.desired[keep]
+def _columns(
+    plant: Plant,
+    t: Array,
+    tick: NDArray[np.int_],
+    q_cmd: Array,
+    ctrl: Array,
+    qpos: Array,
+    qvel: Array,
+    sensors: Array,
+    desired: Array,
+) -> dict[str, Array]:
+    """A chunk's log columns (`LOG_FIELDS` but the planner's error, which the recorder adds)."""
     desired_quat = matrix_to_quat(desired[:, :3, :3])
-    sensors = trace.sensors[keep]
     ee_pos, ee_quat = sensors[:, plant.sensor_pos], sensors[:, plant.sensor_quat]
-    tick = trace.tick[keep]
     return {
-        "t": trace.t[keep],
+        "t": t,
         "tick": tick,
-        "q_cmd": trace.q_cmd[keep],
-        "ctrl": trace.ctrl[keep],
-        "q": trace.qpos[keep],
-        "qdot": trace.qvel[keep],
+        "q_cmd": q_cmd,
+        "ctrl": ctrl,
+        "q": qpos,
+        "qdot": qvel,
         "force": sensors[:, plant.sensor_force],
         "ee_pos": ee_pos,
         "ee_quat": ee_quat,
@@ -217,54 +231,4 @@ def _columns(plant: Plant, planned: Plan, trace: Trace, done: int) -> dict[str, 
         "desired_quat": desired_quat,
         "pos_err_mm": np.linalg.norm(ee_pos - desired[:, :3, 3], axis=1) * 1e3,
         "ori_err_deg": np.degrees(quat_angle(desired_quat, ee_quat)),
-        "planner_err_mm": np.where(first_of_tick(tick), planned.pos_error[tick] * 1e3, np.nan),
-    }
-
-
-def summarize(
-    log: dict[str, Any],
-    plant: Plant,
-    planned: Plan,
-    path: CartesianPath,
-    rate: float,
-    servo: str,
-    interp: str,
-    wall: float,
-    problem: str | None,
-) -> RunSummary:
-    """Headline numbers of a run from its log columns: errors, peaks against the KR5's limits, speed."""
-    pos_mm, ori_deg = log["pos_err_mm"], log["ori_err_deg"]
-    speed_peak = np.abs(log["qdot"]).max(axis=0)
-    force_peak = np.abs(log["force"]).max(axis=0)
-    sim_time = float(log["t"][-1] + plant.timestep)
-    return {
-        "pos_err_max_mm": float(pos_mm.max()),
-        "pos_err_rms_mm": float(np.sqrt(np.mean(pos_mm**2))),
-        "pos_err_final_mm": float(pos_mm[-1]),
-        "ori_err_max_deg": float(ori_deg.max()),
-        "ori_err_rms_deg": float(np.sqrt(np.mean(ori_deg**2))),
-        "ori_err_final_deg": float(ori_deg[-1]),
-        "planner_err_max_mm": float(planned.pos_error.max() * 1e3),
-        "joint_speed_peak_deg_s": np.degrees(speed_peak).tolist(),
-        "joint_speed_peak_ratio": float((speed_peak / planned.max_speed).max()),
-        "torque_peak_nm": force_peak.tolist(),
-        "torque_peak_ratio": float((force_peak / plant.force_limit).max()),
-        "infeasible_steps": int((~planned.feasible).sum()),
-        "path": path.name,
-        "planner": planned.planner,
-        "criterion": planned.criterion,
-        "rate_hz": rate,
-        "interp": interp,
-        "servo": servo,
-        "speed_m_s": float(path.speeds.max()),
-        "path_duration_s": path.duration,
-        "sim_time_s": sim_time,
-        "physics_steps": round(sim_time / plant.timestep),
-        "logged_steps": len(pos_mm),
-        "wall_time_s": wall,
-        "realtime_factor": float(sim_time / wall) if wall > 0 else float("inf"),
-        "stopped": problem,
-        "mujoco_warnings": plant.warnings(),
-        "tool_offset_m": planned.tool_offset,
-        "decimation": 1,
     }

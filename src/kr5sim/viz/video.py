@@ -137,7 +137,7 @@ def write_video(
     renderer = FrameRenderer(scene, *size, camera)
     mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
     try:
-        with atomic_path(target) as tmp:
+        with atomic_path(target, check=lambda tmp: check_video(tmp, target, len(scene), size)) as tmp:
             writer = mediapy.VideoWriter(
                 tmp,
                 (size[1], size[0]),
@@ -147,30 +147,52 @@ def write_video(
                 encoded_format="yuv420p",
                 ffmpeg_args=["-preset", "veryfast", "-threads", "1"],
             )
-            _encode_in_background(writer, renderer.frames(), len(scene), progress)
-            if tmp.stat().st_size == 0:
-                raise RenderError(f"ffmpeg wrote nothing to {target} ({imageio_ffmpeg.get_ffmpeg_exe()})")
+            _encode_in_background(writer, renderer.frames(), len(scene), progress, target)
     finally:
         renderer.close()
     return target
 
 
+def check_video(path: Path, target: Path, frames: int, size: tuple[int, int]) -> None:
+    """Read the encoded file back before it replaces `target`: RenderError unless it decodes to
+    `frames` frames of `size` (width, height)."""
+    import imageio_ffmpeg
+
+    try:
+        count, _ = imageio_ffmpeg.count_frames_and_secs(str(path))
+        reader = imageio_ffmpeg.read_frames(str(path))
+        meta = next(reader)
+        reader.close()
+    except (RuntimeError, OSError, StopIteration) as exc:
+        first = (str(exc).strip().splitlines() or [type(exc).__name__])[-1]
+        raise RenderError(
+            f"the video encoded for {target} does not decode ({first}); {target} is unchanged"
+        ) from None
+    if count != frames or tuple(meta["size"]) != tuple(size):
+        raise RenderError(
+            f"the video encoded for {target} has {count} frames of {meta['size']}, not {frames} of {size};"
+            f" {target} is unchanged"
+        )
+
+
 def _encode_in_background(
-    writer: Any, frames: Iterator[NDArray[np.uint8]], count: int, progress: Progress | None
+    writer: Any, frames: Iterator[NDArray[np.uint8]], count: int, progress: Progress | None, target: Path
 ) -> None:
     """Feed frames to the video writer from a thread, so encoding runs beside rendering."""
     pending: queue.Queue[NDArray[np.uint8] | None] = queue.Queue(maxsize=16)
     failure: list[BaseException] = []
 
     def encode() -> None:
+        done = False  # the end marker has been taken
         try:
             with writer:  # starts ffmpeg; on leaving, waits for it and raises on a non-zero exit
                 while (frame := pending.get()) is not None:
                     writer.add_image(frame)
+                done = True
         except BaseException as exc:  # reported on the main thread
             failure.append(exc)
-            while pending.get() is not None:  # drain so the renderer never blocks
-                pass
+            while not done:  # drain up to the end marker so the renderer never blocks
+                done = pending.get() is None
 
     thread = threading.Thread(target=encode, name="kr5sim-encoder", daemon=True)
     thread.start()
@@ -185,8 +207,9 @@ def _encode_in_background(
         pending.put(None)
         thread.join()
     if failure:
-        first = str(failure[0]).strip().splitlines() or [type(failure[0]).__name__]
-        raise RenderError(f"encoding the video failed: {first[0]}")
+        text = str(failure[0]).replace(f"Error writing '{writer.path}':", "").strip()
+        detail = (text.splitlines() or ["ffmpeg stopped with an error (a full disk?)"])[-1].strip()
+        raise RenderError(f"encoding {target} failed: {detail}; {target} is unchanged")
 
 
 def write_still(
