@@ -11,6 +11,7 @@ import signal
 import subprocess
 import sys
 import textwrap
+import time
 from pathlib import Path
 
 import numpy as np
@@ -142,3 +143,80 @@ def test_a_run_whose_log_would_not_fit_is_refused_before_it_starts() -> None:
     with pytest.raises(InputError, match=r"500,00[0-9],[0-9]{3} physics steps.*decimation") as err:
         run(settle=1e6)
     assert err.value.arg == "decimation"
+
+
+def test_an_interrupted_paper_keeps_the_earlier_report_and_videos(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """`kr5sim paper` writes its report and videos as one set: an interrupt while rendering leaves the
+    earlier report, figure and videos byte for byte, and no temporary file."""
+    from kr5sim.app import paper, report
+
+    result = paper.run(repeats=1)
+    for name in paper.VIDEO_FILES:
+        (tmp_path / name).write_bytes(b"an earlier video")
+    report.write_report(result, tmp_path)
+    before = _snapshot(tmp_path)
+
+    def interrupted(paths: list[Path], progress: object = None) -> dict[str, object]:
+        paths[0].write_bytes(b"half a video")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(report, "render_videos", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        report.publish(result, tmp_path)
+    assert _snapshot(tmp_path) == before
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT])
+def test_signals_during_a_render_leave_no_temporary_file(tmp_path: Path, sig: signal.Signals) -> None:
+    """SIGTERM, SIGHUP and SIGQUIT while a video renders: exit 130, the earlier video intact, nothing else."""
+    (tmp_path / "v.mp4").write_bytes(b"an earlier video")
+    code = "import sys; from kr5sim.app.cli import main; sys.exit(main(sys.argv[1:]))"
+    args = ["run", "--path", "circle", "--speed", "0.1", "--video", "v.mp4", "--size", "160x90"]
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code, *args], cwd=tmp_path, env=env, stderr=subprocess.PIPE, text=True
+    )
+    deadline = 60.0
+    while deadline > 0 and not any(".kr5sim-" in p.name for p in tmp_path.iterdir()):
+        time.sleep(0.05)  # wait until the video is being written
+        deadline -= 0.05
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["v.mp4"]
+    assert (tmp_path / "v.mp4").read_bytes() == b"an earlier video"
+
+
+def test_a_closed_stderr_changes_nothing_but_the_messages(tmp_path: Path) -> None:
+    """With stderr closed, a still is rendered (exit 0) and a bad option still exits 2."""
+
+    def close_stderr() -> None:
+        os.close(2)
+
+    code = "import sys; from kr5sim.app.cli import main; sys.exit(main(sys.argv[1:]))"
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    still = ["run", "--speed", "1", "--accel", "4", "--settle", "0", "--still", "s.png", "--size", "160x90"]
+    for args, expected in ((still, 0), (["run", "--log", "/"], 2)):
+        done = subprocess.run(
+            [sys.executable, "-c", code, *args], cwd=tmp_path, env=env, preexec_fn=close_stderr, timeout=120
+        )
+        assert done.returncode == expected, args
+    assert (tmp_path / "s.png").is_file()
+
+
+def test_temporaries_of_a_killed_writer_are_removed_by_the_next_write(tmp_path: Path) -> None:
+    """A temporary file whose process is gone (a SIGKILL) is removed when its target is written again;
+    one of a live process is kept."""
+    from kr5sim.files import write_text
+
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    stale = tmp_path / f".out.txt.kr5sim-{dead.pid}-abc123.tmp.txt"
+    live = tmp_path / f".out.txt.kr5sim-{os.getppid()}-def456.tmp.txt"
+    stale.write_text("left by a killed run")
+    live.write_text("being written")
+    write_text(tmp_path / "out.txt", "new")
+    assert not stale.exists() and live.exists()
+    assert (tmp_path / "out.txt").read_text() == "new"

@@ -2,13 +2,18 @@
 
 Layers, each importing only those below it (`make lint` checks the contract): geometry ->
 kinematics -> planning -> sim -> viz -> app. `errors` and `files` sit under all of them.
+
+The public names load on first use (`kr5sim.KR5` imports the kinematics, and mujoco with it), so
+`import kr5sim` is quick and an interrupt while loading is the command line's to report.
 """
+
+import importlib
+from typing import TYPE_CHECKING, Any
 
 from kr5sim.viz import gl as _gl
 
-_gl.configure()  # before anything imports mujoco: it reads MUJOCO_GL on import (kr5sim.viz does it too)
+_gl.configure()  # before anything imports mujoco: it reads MUJOCO_GL on import
 
-from kr5sim.app import run, write_plan
 from kr5sim.errors import (
     InputError,
     Kr5simError,
@@ -19,44 +24,103 @@ from kr5sim.errors import (
     SimulationError,
     UnreachableError,
 )
-from kr5sim.geometry import (
-    equivalent_in_limits,
-    make_pose,
-    matrix_to_quat,
-    matrix_to_zyz,
-    pose_from_vector,
-    pose_to_vector,
-    quat_to_matrix,
-    rotation_angle,
-    wrap_angle,
-    zyz_to_matrix,
-)
-from kr5sim.kinematics import (
-    BRANCH_LABELS,
-    CRITERIA,
-    KR5,
-    BranchPath,
-    IKResult,
-    load_mjmodel,
-    read_model_facts,
-    robot_xml,
-    scene_xml,
-)
-from kr5sim.planning import (
-    PLANNERS,
-    CartesianPath,
-    Circle,
-    Line,
-    Path,
-    Plan,
-    PlanSummary,
-    Samples,
-    load_path,
-    plan,
-    sample,
-)
-from kr5sim.sim import Plant, RunSummary, SimLog, simulate
-from kr5sim.viz import Camera, write_still, write_video
+
+if TYPE_CHECKING:
+    from kr5sim.app import run, write_plan
+    from kr5sim.geometry import (
+        equivalent_in_limits,
+        make_pose,
+        matrix_to_quat,
+        matrix_to_zyz,
+        pose_from_vector,
+        pose_to_vector,
+        quat_to_matrix,
+        rotation_angle,
+        wrap_angle,
+        zyz_to_matrix,
+    )
+    from kr5sim.kinematics import (
+        BRANCH_LABELS,
+        CRITERIA,
+        KR5,
+        BranchPath,
+        IKResult,
+        load_mjmodel,
+        read_model_facts,
+        robot_xml,
+        scene_xml,
+    )
+    from kr5sim.planning import (
+        PLANNERS,
+        CartesianPath,
+        Circle,
+        Line,
+        Path,
+        Plan,
+        PlanSummary,
+        Samples,
+        load_path,
+        plan,
+        sample,
+    )
+    from kr5sim.sim import Plant, RunSummary, SimLog, simulate
+    from kr5sim.viz import Camera, write_still, write_video
+
+_EXPORTS = {
+    "BRANCH_LABELS": "kr5sim.kinematics",
+    "BranchPath": "kr5sim.kinematics",
+    "CRITERIA": "kr5sim.kinematics",
+    "Camera": "kr5sim.viz",
+    "CartesianPath": "kr5sim.planning",
+    "Circle": "kr5sim.planning",
+    "IKResult": "kr5sim.kinematics",
+    "KR5": "kr5sim.kinematics",
+    "Line": "kr5sim.planning",
+    "PLANNERS": "kr5sim.planning",
+    "Path": "kr5sim.planning",
+    "Plan": "kr5sim.planning",
+    "PlanSummary": "kr5sim.planning",
+    "Plant": "kr5sim.sim",
+    "RunSummary": "kr5sim.sim",
+    "Samples": "kr5sim.planning",
+    "SimLog": "kr5sim.sim",
+    "equivalent_in_limits": "kr5sim.geometry",
+    "load_mjmodel": "kr5sim.kinematics",
+    "load_path": "kr5sim.planning",
+    "make_pose": "kr5sim.geometry",
+    "matrix_to_quat": "kr5sim.geometry",
+    "matrix_to_zyz": "kr5sim.geometry",
+    "plan": "kr5sim.planning",
+    "pose_from_vector": "kr5sim.geometry",
+    "pose_to_vector": "kr5sim.geometry",
+    "quat_to_matrix": "kr5sim.geometry",
+    "read_model_facts": "kr5sim.kinematics",
+    "robot_xml": "kr5sim.kinematics",
+    "rotation_angle": "kr5sim.geometry",
+    "run": "kr5sim.app",
+    "sample": "kr5sim.planning",
+    "scene_xml": "kr5sim.kinematics",
+    "simulate": "kr5sim.sim",
+    "wrap_angle": "kr5sim.geometry",
+    "write_plan": "kr5sim.app",
+    "write_still": "kr5sim.viz",
+    "write_video": "kr5sim.viz",
+    "zyz_to_matrix": "kr5sim.geometry",
+}
+
+
+def __getattr__(name: str) -> Any:
+    """Load a public name from its module on first use."""
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'kr5sim' has no attribute {name!r}")
+    value = getattr(importlib.import_module(_EXPORTS[name]), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *__all__])
+
 
 __version__ = "0.2.0"
 

@@ -180,23 +180,24 @@ def _setup(
 
 
 VIDEO_RUNS = [(name, planner) for name in ("line", "circle") for planner in ("analytic", "jacobian")]
+VIDEO_FILES = [f"{name}_{planner}.mp4" for name, planner in VIDEO_RUNS]
 
 
-def render_videos(out_dir: str | Path, progress: Progress | None = None) -> dict[str, Video]:
+def render_videos(paths: list[Path], progress: Progress | None = None) -> dict[str, Video]:
     """Simulate the paper's line and circle with the analytic and the Jacobian planner (the `kr5sim
-    run` defaults: 25 Hz, 0.25 m/s, 1 m/s^2 ramps, linear, pd-id) and render each to an MP4.
+    run` defaults: 25 Hz, 0.25 m/s, 1 m/s^2 ramps, linear, pd-id) and render each into the file at
+    the same place in `paths` (temporary files: the caller renames them to `VIDEO_FILES`).
 
     Returns {"<path>_<planner>": {"file", "pos_err_max_mm", "pos_err_rms_mm"}}.
     """
-    from kr5sim.viz import write_video
+    from kr5sim.viz import encode_video
 
     out: dict[str, Video] = {}
-    for name, planner in VIDEO_RUNS:
+    for (name, planner), path, file in zip(VIDEO_RUNS, paths, VIDEO_FILES, strict=True):
         log = run_sim(name, planner)
-        key = f"{name}_{planner}"
-        target = write_video(log, Path(out_dir) / f"{key}.mp4", progress=progress)
-        out[key] = {
-            "file": target.name,
+        encode_video(log, path, progress=progress, name=Path(file))
+        out[f"{name}_{planner}"] = {
+            "file": file,
             "pos_err_max_mm": log.summary["pos_err_max_mm"],
             "pos_err_rms_mm": log.summary["pos_err_rms_mm"],
         }

@@ -19,17 +19,16 @@ class ProgressBar:
         self.shown = False
 
     def __call__(self, fraction: float) -> None:
-        if time.perf_counter() - self.start < self.delay or not sys.stderr.isatty():
+        if time.perf_counter() - self.start < self.delay or not _terminal():
             return
         fraction = min(max(fraction, 0.0), 1.0)
         filled = int(WIDTH * fraction)
         bar = "#" * filled + "." * (WIDTH - filled)
-        print(f"\r{self.label} [{bar}] {fraction * 100:5.1f}%", end="", file=sys.stderr, flush=True)
-        self.shown = True
+        self.shown = _write(f"\r{self.label} [{bar}] {fraction * 100:5.1f}%")
 
     def done(self) -> None:
         if self.shown:
-            print(file=sys.stderr)
+            _write("\n")
             self.shown = False
 
     def __enter__(self) -> ProgressBar:
@@ -37,3 +36,21 @@ class ProgressBar:
 
     def __exit__(self, *_: object) -> None:
         self.done()
+
+
+def _terminal() -> bool:
+    """stderr is an open terminal (it may be closed, or None under some launchers)."""
+    try:
+        return sys.stderr is not None and sys.stderr.isatty()
+    except (ValueError, OSError):
+        return False
+
+
+def _write(text: str) -> bool:
+    """Write to stderr; False if it cannot take it."""
+    try:
+        sys.stderr.write(text)
+        sys.stderr.flush()
+    except (ValueError, OSError, AttributeError):
+        return False
+    return True

@@ -15,11 +15,14 @@ from kr5sim.app.paper import (
     PAPER_ANALYTIC_ERROR_MM,
     PAPER_TABLE3,
     PAPER_TABLE4,
+    VIDEO_FILES,
     PaperResult,
+    Progress,
+    render_videos,
 )
 from kr5sim.app.schema import PaperReport, Video
 from kr5sim.app.text import format_table
-from kr5sim.files import atomic_path, write_text
+from kr5sim.files import StagedSet
 
 
 def _ratio(ours: float, theirs: float) -> str:
@@ -211,7 +214,8 @@ def _videos_markdown(videos: dict[str, Video]) -> list[str]:
 
 
 def plot_figure5(result: PaperResult, target: str | Path) -> Path:
-    """Error versus step like the paper's Figure 5 (a-d), as a PNG written atomically."""
+    """Error versus step like the paper's Figure 5 (a-d), as a PNG at `target` (not atomically: the
+    report writes it into a staged file)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -235,21 +239,42 @@ def plot_figure5(result: PaperResult, target: str | Path) -> Path:
             ax.set_xlabel("step k")
             ax.set_ylabel("position error [mm]")
             ax.grid(True, alpha=0.3)
-    with atomic_path(target) as tmp:
-        fig.savefig(tmp, dpi=90, format="png")
+    fig.savefig(target, dpi=90, format="png")
     plt.close(fig)
     return Path(target)
+
+
+REPORT_FILES = ("report.md", "report.json", FIGURE)
 
 
 def write_report(
     result: PaperResult, out_dir: str | Path, videos: dict[str, Video] | None = None
 ) -> list[Path]:
-    """Write report.md, report.json and figure5.png into `out_dir` (with links to `videos`, made by
-    `render_videos`, if given); returns the paths written."""
+    """Write report.md, report.json and figure5.png into `out_dir` as one set (with links to `videos`,
+    files already there, if given); returns the paths written."""
     out = Path(out_dir)
+    with StagedSet([out / name for name in REPORT_FILES]) as staged:
+        _report_files(result, videos, staged.temps)
+        written = staged.commit()
+    return written + [out / v["file"] for v in (videos or {}).values()]
+
+
+def publish(result: PaperResult, out_dir: str | Path, progress: Progress | None = None) -> list[Path]:
+    """Render the four videos, then write them and the report (which links them) into `out_dir` as
+    one set: an interrupt or a failure leaves the earlier report and videos as they were."""
+    out = Path(out_dir)
+    names = [out / name for name in (*REPORT_FILES, *VIDEO_FILES)]
+    with StagedSet(names) as staged:
+        videos = render_videos(staged.temps[len(REPORT_FILES) :], progress)
+        _report_files(result, videos, staged.temps[: len(REPORT_FILES)])
+        return staged.commit()
+
+
+def _report_files(result: PaperResult, videos: dict[str, Video] | None, temps: list[Path]) -> None:
+    """The report's Markdown, JSON and figure into three (temporary) files."""
     if videos:
         result.report["videos"] = videos
-    figure = plot_figure5(result, out / FIGURE)
-    md = write_text(out / "report.md", report_markdown(result))
-    js = write_text(out / "report.json", json.dumps(result.report, indent=2, allow_nan=False) + "\n")
-    return [md, js, figure] + [out / v["file"] for v in (videos or {}).values()]
+    md, js, figure = temps
+    plot_figure5(result, figure)
+    md.write_text(report_markdown(result), encoding="utf-8")
+    js.write_text(json.dumps(result.report, indent=2, allow_nan=False) + "\n", encoding="utf-8")

@@ -1,12 +1,32 @@
 """Rendering: the OpenGL backend chosen before mujoco is imported (`gl`), the render scene of a run
-(`scene`: path, trail, target, cameras) and its videos and stills (`video`)."""
+(`scene`: path, trail, target, cameras) and its videos and stills (`video`).
+
+Importing this package chooses the backend only; the rest loads on first use.
+"""
+
+import importlib
+from typing import TYPE_CHECKING, Any
 
 from kr5sim.viz import gl
 
-gl.configure()  # before mujoco is imported below: mujoco reads MUJOCO_GL on import
+gl.configure()  # before mujoco is imported: mujoco reads MUJOCO_GL on import
 
-from kr5sim.viz.scene import DEFAULT_CAMERA, DEFAULT_FPS, DEFAULT_SIZE, Camera, Scene, parse_size
-from kr5sim.viz.video import check_request, write_still, write_video
+if TYPE_CHECKING:
+    from kr5sim.viz.scene import DEFAULT_CAMERA, DEFAULT_FPS, DEFAULT_SIZE, Camera, Scene, parse_size
+    from kr5sim.viz.video import check_request, encode_video, write_still, write_video
+
+_EXPORTS = {
+    "DEFAULT_CAMERA": "kr5sim.viz.scene",
+    "DEFAULT_FPS": "kr5sim.viz.scene",
+    "DEFAULT_SIZE": "kr5sim.viz.scene",
+    "Camera": "kr5sim.viz.scene",
+    "Scene": "kr5sim.viz.scene",
+    "parse_size": "kr5sim.viz.scene",
+    "check_request": "kr5sim.viz.video",
+    "encode_video": "kr5sim.viz.video",
+    "write_still": "kr5sim.viz.video",
+    "write_video": "kr5sim.viz.video",
+}
 
 __all__ = [
     "DEFAULT_CAMERA",
@@ -15,8 +35,18 @@ __all__ = [
     "Camera",
     "Scene",
     "check_request",
+    "encode_video",
     "gl",
     "parse_size",
     "write_still",
     "write_video",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    """Load a public name from its module on first use."""
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'kr5sim.viz' has no attribute {name!r}")
+    value = getattr(importlib.import_module(_EXPORTS[name]), name)
+    globals()[name] = value
+    return value

@@ -123,34 +123,51 @@ def write_video(
     camera: Camera = DEFAULT,
     progress: Progress | None = None,
 ) -> Path:
-    """Render the run to an H.264 MP4 at `target`, atomically; returns the path.
+    """Render the run to an H.264 MP4 at `target`, atomically (checked before it replaces an earlier
+    file); returns the path.
 
     Args:
         fps: frames per second of simulation time; size: (width, height) [px], even.
         progress: called with the fraction of frames rendered.
     """
+    target = check_output(target, ".mp4", "video")
+    with atomic_path(target) as tmp:
+        encode_video(log, tmp, fps, size, camera, progress, name=target)
+    return target
+
+
+def encode_video(
+    log: SimLog,
+    path: Path,
+    fps: float = DEFAULT_FPS,
+    size: tuple[int, int] = DEFAULT_SIZE,
+    camera: Camera = DEFAULT,
+    progress: Progress | None = None,
+    name: Path | None = None,
+) -> None:
+    """Render the run into the MP4 file `path` (not atomically: `write_video` is) and read it back:
+    RenderError unless it decodes to every frame at `size`. `name` is the file messages speak of."""
     import imageio_ffmpeg
     import mediapy
 
-    target = check_output(target, ".mp4", "video")
+    name = name or path
     scene = Scene(log, fps)
     renderer = FrameRenderer(scene, *size, camera)
     mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
     try:
-        with atomic_path(target, check=lambda tmp: check_video(tmp, target, len(scene), size)) as tmp:
-            writer = mediapy.VideoWriter(
-                tmp,
-                (size[1], size[0]),
-                codec="h264",
-                fps=fps,
-                crf=CRF,
-                encoded_format="yuv420p",
-                ffmpeg_args=["-preset", "veryfast", "-threads", "1"],
-            )
-            _encode_in_background(writer, renderer.frames(), len(scene), progress, target)
+        writer = mediapy.VideoWriter(
+            path,
+            (size[1], size[0]),
+            codec="h264",
+            fps=fps,
+            crf=CRF,
+            encoded_format="yuv420p",
+            ffmpeg_args=["-preset", "veryfast", "-threads", "1"],
+        )
+        _encode_in_background(writer, renderer.frames(), len(scene), progress, name)
     finally:
         renderer.close()
-    return target
+    check_video(path, name, len(scene), size)
 
 
 def check_video(path: Path, target: Path, frames: int, size: tuple[int, int]) -> None:

@@ -6,6 +6,7 @@ flags that set them; warnings (`Kr5simWarning`) become one line each.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import sys
@@ -13,8 +14,6 @@ import warnings
 from collections.abc import Sequence
 from typing import Any
 
-from kr5sim.app.cli.commands import COMMANDS
-from kr5sim.app.cli.parser import build_parser
 from kr5sim.errors import InputError, Kr5simError, Kr5simWarning, SimulationError
 
 # the Python API's argument names and the flags that set them
@@ -48,46 +47,69 @@ def error_text(exc: Kr5simError) -> str:
     return str(exc)
 
 
+# signals that end a run like Ctrl-C: through the finally blocks, so no temporary file is left
+TERMINATING = (signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT)
+
+
 def _terminate(signum: int, frame: object) -> None:
     raise KeyboardInterrupt
 
 
+def say(text: str) -> None:
+    """A line on stderr, if there is a stderr to write to (it may be closed)."""
+    with contextlib.suppress(OSError, ValueError, AttributeError):
+        print(text, file=sys.stderr, flush=True)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the `kr5sim` console script; returns the exit code."""
-    parser = build_parser()
-    try:
+    try:  # the parser loads the model's names (and mujoco): an interrupt here is reported too
+        from kr5sim.app.cli.parser import build_parser
+
+        parser = build_parser()
         args = parser.parse_args(argv)
     except SystemExit as exc:  # --help (0) or a usage error (2), already printed
         return int(exc.code or 0)
+    except KeyboardInterrupt:
+        say("kr5sim: interrupted")
+        return 130
     if args.command is None:
         parser.print_help()
         return 2
+    return _run(args)
+
+
+def _run(args: Any) -> int:
+    """Run one command: errors and warnings become one line each on stderr."""
     name = f"kr5sim {args.command}"
 
     def show(message: Any, category: type[Warning], *_: Any, **__: Any) -> None:
-        print(f"{name}: warning: {message}", file=sys.stderr)
+        say(f"{name}: warning: {message}")
 
-    previous = signal.signal(signal.SIGTERM, _terminate)  # leave through finally blocks: no temp files
+    previous = {sig: signal.signal(sig, _terminate) for sig in TERMINATING}  # leave through finally blocks
     try:
+        from kr5sim.app.cli.commands import COMMANDS
+
         with warnings.catch_warnings():
             warnings.simplefilter("always", Kr5simWarning)
             warnings.showwarning = show
             print(COMMANDS[args.command](args))
     except KeyboardInterrupt:
-        print(f"{name}: interrupted", file=sys.stderr)
+        say(f"{name}: interrupted")
         return 130
     except BrokenPipeError:  # `kr5sim ... | head`: the reader left; say nothing more
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
     except Kr5simError as exc:
-        print(f"{name}: error: {error_text(exc)}", file=sys.stderr)
+        say(f"{name}: error: {error_text(exc)}")
         return 2
     except OSError as exc:  # a file or folder that cannot be written
         where = f" {exc.filename}" if exc.filename else ""
-        print(f"{name}: error: cannot write{where}: {exc.strerror or exc}", file=sys.stderr)
+        say(f"{name}: error: cannot write{where}: {exc.strerror or exc}")
         return 2
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     return 0
 
 

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from kr5sim.app import paper, report
+from kr5sim.app.cli import say
 from kr5sim.app.export import check_plan_target, plan_json, write_plan
 from kr5sim.app.pipeline import run
 from kr5sim.app.progress import ProgressBar
@@ -20,7 +20,7 @@ from kr5sim.geometry import matrix_to_zyz, pose_from_vector
 from kr5sim.kinematics import BRANCH_LABELS, KR5, IKResult
 from kr5sim.planning import load_path, plan, sample
 from kr5sim.sim import SPEED_TOLERANCE, check_log_target
-from kr5sim.viz import Camera, check_request, parse_size, write_still, write_video
+from kr5sim.viz import DEFAULT_SIZE, Camera, check_request, parse_size, write_still, write_video
 
 
 def _q_start(args: argparse.Namespace) -> np.ndarray | None:
@@ -177,21 +177,23 @@ def cmd_run(args: argparse.Namespace) -> str:
 def cmd_paper(args: argparse.Namespace) -> str:
     if Path(args.out).exists() and not Path(args.out).is_dir():
         raise InputError(f"--out {args.out}: exists and is not a folder")
-    result = paper.run(repeats=args.repeats)
-    written = report.write_report(result, args.out)  # the tables and figure first: they stand alone
     if not args.no_videos:
+        check_request(DEFAULT_SIZE)  # a GL backend that cannot work: say so before the experiments
+    result = paper.run(repeats=args.repeats)
+    if args.no_videos:
+        written = report.write_report(result, args.out)
+    else:
         try:
             with ProgressBar("rendering") as bar:
-                videos = paper.render_videos(args.out, progress=bar)
+                written = report.publish(result, args.out, progress=bar)
         except RenderError as exc:
             raise RenderError(
-                f"{exc}; the report and figure are written (without videos) in {args.out}, "
-                "or run kr5sim paper --no-videos"
+                f"{exc}; nothing in {args.out} was replaced: fix the rendering, or run kr5sim paper"
+                " --no-videos"
             ) from None
-        written = report.write_report(result, args.out, videos)
     files = ", ".join(str(p) for p in written)
     if args.json:
-        print(f"kr5sim paper: wrote {files}", file=sys.stderr)
+        say(f"kr5sim paper: wrote {files}")
         return json.dumps(result.report, indent=2, allow_nan=False)
     return report.tables_text(result.report) + f"\n\nwrote {files}"
 
