@@ -18,10 +18,26 @@ from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 
+from kr5sim.errors import InputError
+
 TAG = "kr5sim"
 _TEMP = re.compile(rf"^\.(?P<name>.+)\.{TAG}-(?P<pid>\d+)-[^.]+\.tmp")
 
 Check = Callable[[Path], None]  # raises if the temporary file is not what it should be
+
+
+def check_folder(target: Path, arg: str) -> None:
+    """InputError unless `target` can become a file: its nearest existing ancestor is a writable folder
+    and it is not itself something else (a device such as /dev/null, a socket)."""
+    if target.exists() and not target.is_file():
+        raise InputError("exists and is not a regular file; give a file name", arg=arg, value=str(target))
+    folder = target.parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    if not folder.is_dir():
+        raise InputError(f"{folder} is not a folder", arg=arg, value=str(target))
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise InputError(f"the folder {folder} is not writable", arg=arg, value=str(target))
 
 
 def _named(exc: OSError, target: Path) -> OSError:

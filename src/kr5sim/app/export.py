@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from kr5sim.errors import InputError
-from kr5sim.files import atomic_path, write_text
+from kr5sim.files import atomic_path, check_folder, write_text
 from kr5sim.planning import Plan
 
 FORMATS = (".csv", ".json", ".npz")
@@ -49,6 +49,8 @@ def plan_json(plan: Plan) -> str:
 
 def check_plan_target(target: str | Path) -> Path:
     """The output file, if its suffix names a format and it is not a folder (checked before planning)."""
+    if not str(target).strip():
+        raise InputError(f"give a file name ending in {', '.join(FORMATS)}", arg="out", value=str(target))
     target = Path(target)
     suffix = target.suffix.lower()
     if suffix not in FORMATS:
@@ -61,6 +63,7 @@ def check_plan_target(target: str | Path) -> Path:
         raise InputError(
             f"is a folder; give a file name ending in {', '.join(FORMATS)}", arg="out", value=str(target)
         )
+    check_folder(target, "out")
     return target
 
 

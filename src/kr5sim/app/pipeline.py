@@ -9,10 +9,11 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 from numpy.typing import ArrayLike
 
 from kr5sim.kinematics import KR5
-from kr5sim.planning import BUILTIN, CartesianPath, lasting, load_path, plan, retime, sample
+from kr5sim.planning import BUILTIN, MAX_ERROR_MM, CartesianPath, lasting, load_path, plan, retime, sample
 from kr5sim.sim import DEFAULT_SERVO, SimLog, simulate
 
 DEFAULT_ACCEL = 1.0  # [m/s^2] the built-in paths' profile in `run` (a LIN move's ramp); 0: constant speed
@@ -30,6 +31,7 @@ def run(
     servo: str = DEFAULT_SERVO,
     tool_offset: float = 0.0,
     q_start: ArrayLike | None = None,
+    max_error_mm: float | None = MAX_ERROR_MM,
     **options: Any,
 ) -> SimLog:
     """Plan `path` at `rate` [Hz] and simulate it: the defaults are `kr5sim run` with no options (the
@@ -43,7 +45,9 @@ def run(
             `CartesianPath`'s profile and gives the built-in paths `DEFAULT_ACCEL`.
         tool_offset: b6 [m] for the planner's kinematics and the simulated `ee` site alike.
         q_start: the configuration the arm starts from [rad] (see `kr5sim.plan`).
-        options: go to `simulate` (decimation, settle, max_error_mm, speed_tolerance, log_path, progress).
+        max_error_mm: [mm] how far off the path is too far, for the plan's own error and for the
+            simulated end-effector alike; None: never stop for it.
+        options: go to `simulate` (decimation, settle, speed_tolerance, log_path, progress, log_budget_mb).
     """
     base = load_path(path) if isinstance(path, str) else path
     if accel is None and isinstance(path, str) and path in BUILTIN:
@@ -52,5 +56,7 @@ def run(
         cartesian = lasting(retime(base, None, accel), duration)
     else:
         cartesian = retime(base, speed, accel)
-    planned = plan(KR5(tool_offset), sample(cartesian, rate=rate), planner, criterion, q_start)
-    return simulate(planned, servo, interp, **options)
+    samples = sample(cartesian, rate=rate)
+    planned = plan(KR5(tool_offset), samples, planner, criterion, q_start, max_error_mm=max_error_mm)
+    limit = np.inf if max_error_mm is None else max_error_mm
+    return simulate(planned, servo, interp, max_error_mm=limit, **options)

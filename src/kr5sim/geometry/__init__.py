@@ -3,6 +3,7 @@
 from kr5sim.geometry.angles import TWO_PI, equivalent_in_limits, wrap_angle
 from kr5sim.geometry.rotations import (
     as_array,
+    check_rotation,
     describe_pose,
     make_pose,
     matrix_to_quat,
@@ -22,6 +23,7 @@ from kr5sim.geometry.rotations import (
 __all__ = [
     "TWO_PI",
     "as_array",
+    "check_rotation",
     "describe_pose",
     "equivalent_in_limits",
     "make_pose",

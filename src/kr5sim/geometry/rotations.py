@@ -21,7 +21,12 @@ ZYZ_SINGULAR_SIN = 1e-12
 
 def as_array(x: ArrayLike, last_shape: tuple[int, ...], name: str) -> Array:
     """Return `x` as a float array whose trailing axes are `last_shape`; reject NaN and inf."""
-    arr = np.asarray(x, dtype=np.float64)
+    try:
+        arr = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError, OverflowError):
+        raise InputError(
+            f"{name} must be numbers of shape (..., {', '.join(map(str, last_shape))}), got {_short(x)}"
+        ) from None
     n = len(last_shape)
     if arr.ndim < n or arr.shape[arr.ndim - n :] != last_shape:
         want = "(..., " + ", ".join(map(str, last_shape)) + ")"
@@ -29,6 +34,26 @@ def as_array(x: ArrayLike, last_shape: tuple[int, ...], name: str) -> Array:
     if not np.isfinite(arr).all():
         raise InputError(f"{name} contains NaN or inf: {arr.tolist() if arr.size <= 16 else '...'}")
     return arr
+
+
+def _short(value: object) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def check_rotation(rot: Array, name: str, tol: float = 1e-6) -> Array:
+    """`rot` (..., 3, 3) if every matrix is a rotation (orthonormal to `tol`, determinant +1), else
+    InputError giving the deviation."""
+    gram = np.swapaxes(rot, -1, -2) @ rot
+    deviation = float(np.abs(gram - np.eye(3)).max()) if rot.size else 0.0
+    if deviation > tol:
+        raise InputError(
+            f"{name} is not a rotation: |R^T R - I| reaches {deviation:.3g} (at most {tol:g}); orthonormalise"
+            " it or build the pose with make_pose / pose_from_vector"
+        )
+    if rot.size and float(np.linalg.det(rot).min()) < 0:
+        raise InputError(f"{name} is a reflection (det R = -1), not a rotation")
+    return rot
 
 
 def zyz_to_matrix(zyz: ArrayLike) -> Array:

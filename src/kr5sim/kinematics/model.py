@@ -24,6 +24,7 @@ JOINT_NAMES = tuple(f"joint{i}" for i in range(1, 7))
 EE_SITE = "ee"
 WRIST_SITE = "wrist_center"
 SPEED_FIELD = "max_joint_speed_deg_s"
+MAX_TOOL_OFFSET = 2.0  # [m] longer than the arm's reach: no tool of a 5 kg-payload arm
 _EXACT = 1e-12  # tolerance for "this MJCF number is exactly 0" [m or rad]
 
 
@@ -73,10 +74,13 @@ def load_mjmodel(path: Path | None = None, tool_offset: float | None = None) -> 
 
 def check_tool_offset(tool_offset: float) -> float:
     """Return the tool offset b6 [m] as a float if it is finite and >= 0, else raise InputError."""
-    value = float(tool_offset)
-    if not np.isfinite(value) or value < 0:
+    try:
+        value = float(tool_offset)
+    except (TypeError, ValueError):
+        raise InputError(f"must be a length [m], got {tool_offset!r}", arg="tool_offset") from None
+    if not np.isfinite(value) or not 0 <= value <= MAX_TOOL_OFFSET:
         raise InputError(
-            f"tool offset b6 must be a finite length >= 0 m, got {tool_offset!r}", arg="tool_offset"
+            f"the tool offset b6 must be 0 to {MAX_TOOL_OFFSET:g} m, got {tool_offset!r}", arg="tool_offset"
         )
     return value
 

@@ -10,7 +10,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from kr5sim.errors import InputError, UnreachableError
 from kr5sim.geometry.angles import wrap_angle
-from kr5sim.geometry.rotations import as_array, describe_pose
+from kr5sim.geometry.rotations import as_array, check_rotation, describe_pose
 from kr5sim.kinematics import chain
 from kr5sim.kinematics import ik as closed_form
 from kr5sim.kinematics.ik import BRANCH_LABELS, IKResult
@@ -127,6 +127,7 @@ class KR5:
             `IKResult` with branches in the fixed slots of `kr5sim.kinematics.ik.BRANCH_LABELS`.
         """
         t = as_array(pose, (4, 4), "pose")
+        check_rotation(t[..., :3, :3], "the pose's rotation part")
         ref = None if q_ref is None else as_array(q_ref, (6,), "reference joint angles q_ref")
         if ref is not None and ref.ndim > 1:
             try:
@@ -135,6 +136,22 @@ class KR5:
                 raise InputError(f"q_ref {ref.shape} does not broadcast with the poses {t.shape}") from None
             t = np.broadcast_to(t, (*shape, 4, 4))
         return closed_form.solve(t, self.a, self.b, self.alpha, self.joint_limits, ref, check)
+
+    def check_configuration(self, q: ArrayLike, name: str = "q") -> Array:
+        """One configuration q (6,) [rad] inside the joint limits, else InputError naming the joint."""
+        arr = as_array(q, (6,), name)
+        if arr.shape != (6,):
+            raise InputError(f"must be one configuration of 6 joint angles, got shape {arr.shape}", arg=name)
+        lo, hi = self.joint_limits[:, 0], self.joint_limits[:, 1]
+        outside = np.flatnonzero((arr < lo) | (arr > hi))
+        if outside.size:
+            j = int(outside[0])
+            raise InputError(
+                f"joint A{j + 1} is at {np.degrees(arr[j]):.2f} deg, outside its range"
+                f" {np.degrees(lo[j]):.0f} .. {np.degrees(hi[j]):.0f} deg",
+                arg=name,
+            )
+        return arr
 
     def classify(self, q: ArrayLike) -> tuple[NDArray[np.int_], NDArray[np.bool_]]:
         """Which IK branch each configuration q (N, 6) [rad] is on: slots (N,) (-1 if none matches to
@@ -184,7 +201,7 @@ class KR5:
         if criterion == "manipulability" and q_start is None:
             start = None
         else:
-            start = np.asarray(self.home if q_start is None else as_array(q_start, (6,), "q_start"))
+            start = np.asarray(self.home if q_start is None else self.check_configuration(q_start, "q_start"))
         q_out, slots = follow_branches(
             res,
             t,

@@ -7,13 +7,14 @@ paths from TOML files and builds the paper's two.
 
 from kr5sim.planning.diagnostics import Plan, PlanSummary
 from kr5sim.planning.path import CartesianPath, Path, circle, lasting, line, retime
-from kr5sim.planning.planners import PLANNERS, plan, start_configuration
+from kr5sim.planning.planners import MAX_ERROR_MM, PLANNERS, plan, start_configuration
 from kr5sim.planning.sampling import Samples, sample
 from kr5sim.planning.segments import Circle, Line, Segment
 from kr5sim.planning.tasks import BUILTIN, load_path, paper_circle, paper_line, parse_task
 
 __all__ = [
     "BUILTIN",
+    "MAX_ERROR_MM",
     "PLANNERS",
     "CartesianPath",
     "Circle",

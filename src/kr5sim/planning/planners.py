@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from kr5sim.errors import InputError
+from kr5sim.errors import InputError, PlanningError
 from kr5sim.geometry import as_array
 from kr5sim.kinematics import KR5, check_criterion
 from kr5sim.planning.diagnostics import Plan, finish
@@ -27,6 +27,7 @@ from kr5sim.planning.sampling import Samples
 Array = NDArray[np.float64]
 
 PLANNERS = ("analytic", "jacobian", "pinv", "clik")
+MAX_ERROR_MM = 100.0  # a plan whose own error exceeds this has not followed the path (the sim's limit too)
 
 
 def plan(
@@ -35,18 +36,49 @@ def plan(
     planner: str = "analytic",
     criterion: str = "all",
     q_start: ArrayLike | None = None,
+    max_error_mm: float | None = MAX_ERROR_MM,
     **options: Any,
 ) -> Plan:
-    """Run one of `PLANNERS` on the samples; `options` go to it (see the plan_* functions)."""
+    """Run one of `PLANNERS` on the samples; `options` go to it (see the plan_* functions).
+
+    Args:
+        max_error_mm: PlanningError where the planner's own position error exceeds this [mm] (an
+            open-loop planner off a path it cannot follow); None keeps any plan.
+    """
+    if not isinstance(robot, KR5):
+        raise InputError(f"must be a kr5sim.KR5, got {type(robot).__name__}", arg="robot")
+    if not isinstance(samples, Samples):
+        raise InputError(
+            f"must be kr5sim.Samples (from sample()), got {type(samples).__name__}", arg="samples"
+        )
+    if max_error_mm is not None and not max_error_mm > 0:
+        raise InputError(f"must be > 0 mm or None, got {max_error_mm}", arg="max_error_mm")
     if planner == "analytic":
         _check_options(planner, plan_analytic, options)
-        return plan_analytic(robot, samples, criterion, q_start, **options)
-    if planner not in PLANNERS:
-        raise InputError(f"unknown planner {planner!r}; choose one of {', '.join(PLANNERS)}")
-    start = start_configuration(robot, samples, criterion, q_start)
-    run = {"jacobian": plan_jacobian, "pinv": plan_pinv, "clik": plan_clik}[planner]
-    _check_options(planner, run, options)
-    return run(robot, samples, start, **options)
+        result = plan_analytic(robot, samples, criterion, q_start, **options)
+    elif planner in PLANNERS:
+        start = start_configuration(robot, samples, criterion, q_start)
+        run = {"jacobian": plan_jacobian, "pinv": plan_pinv, "clik": plan_clik}[planner]
+        _check_options(planner, run, options)
+        result = run(robot, samples, start, **options)
+    else:
+        raise InputError(f"unknown planner {planner!r}; choose one of {', '.join(PLANNERS)}", arg="planner")
+    _check_error(result, max_error_mm)
+    return result
+
+
+def _check_error(result: Plan, max_error_mm: float | None) -> None:
+    """PlanningError at the first sample where the plan's own error exceeds `max_error_mm`."""
+    over = result.pos_error * 1e3 > (np.inf if max_error_mm is None else max_error_mm)
+    if over.any():
+        k = int(np.argmax(over))
+        raise PlanningError(
+            f"the {result.planner} planner's own error is {result.pos_error[k] * 1e3:.1f} mm here (at most"
+            f" {result.pos_error.max() * 1e3:.1f} mm; limit {max_error_mm:g} mm): the path leaves what it can"
+            " follow (out of reach, or through a singularity); to keep the plan anyway, raise max_error_mm"
+            " (or pass None)",
+            k,
+        )
 
 
 def _check_options(planner: str, fn: Any, options: dict[str, Any]) -> None:

@@ -93,4 +93,5 @@ def speed_for_duration(total_length: float, accel: Array | None, duration: float
             f"duration {duration:g} s is too short for the path's acceleration: at least {shortest:.3f} s",
             arg="duration",
         )
-    return (duration - math.sqrt(disc)) / (2.0 * inv_a)
+    # the smaller root of v^2 sum(1/a) - T v + L = 0, written without the cancellation of T - sqrt(disc)
+    return 2.0 * total_length / (duration + math.sqrt(disc))

@@ -70,7 +70,7 @@ def sample(path: CartesianPath, steps: int | None = None, rate: float | None = N
         assert rate is not None
         if not np.isfinite(rate) or rate <= 0:
             raise InputError(f"rate must be > 0 Hz, got {rate}")
-        count = int(np.ceil(path.duration * rate - 1e-9))
+        count = max(1, int(np.ceil(path.duration * rate - 1e-9)))  # at least the start and the end
         _check_count(count + 1, f"{rate:g} Hz over {path.duration:.4g} s")
         t = np.append(np.arange(count) / rate, path.duration)
         s, speed = path.timing(t)
@@ -90,5 +90,6 @@ def sample(path: CartesianPath, steps: int | None = None, rate: float | None = N
 def _check_count(count: int, what: str) -> None:
     if count > MAX_SAMPLES:
         raise InputError(
-            f"{what} makes {count:,} samples, more than {MAX_SAMPLES:,}: lower the rate or the steps"
+            f"{what} makes {count:,} samples, more than {MAX_SAMPLES:,}: lower the rate or the steps, or"
+            " shorten the path's duration (a higher speed)"
         )

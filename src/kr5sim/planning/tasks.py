@@ -79,6 +79,8 @@ def load_path(spec: str, speed: float | None = None, accel: float | None = None)
         raise InputError("not 'line', 'circle' or an existing TOML task file", arg="path", value=spec)
     try:
         data = tomllib.loads(file.read_text(encoding="utf-8"))
+    except RecursionError:
+        raise InputError(f"{file}: nested too deeply to be a task file") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise InputError(f"{file}: not valid TOML: {exc}") from None
     path = parse_task(data, where=str(file))

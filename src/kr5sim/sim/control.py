@@ -42,11 +42,19 @@ def check_interp(interp: str) -> str:
     return interp
 
 
-def commands(plan_q: Array, ticks: Array, t: Array, interp: str) -> tuple[Array, Array, NDArray[np.int_]]:
+def commands(
+    plan_q: Array, ticks: Array, t: Array, interp: str, dt: float | None = None
+) -> tuple[Array, Array, NDArray[np.int_]]:
     """Position command [rad], velocity command [rad/s] and tick index at physics times t (n,) [s], for
-    targets plan_q (K, 6) at tick times `ticks` (K,) [s]."""
+    targets plan_q (K, 6) at tick times `ticks` (K,) [s].
+
+    With the physics step `dt` [s], each tick takes effect at the physics step nearest its time (the
+    ticks are put on the physics grid: a 12 ms cycle typed as 83.333333 Hz switches on the same steps
+    as 1/0.012 Hz); without it, at the first step at or after it (to 1 ns).
+    """
     last = len(plan_q) - 1
-    tick = np.clip(np.searchsorted(ticks, t + 1e-9, side="right") - 1, 0, last)
+    early = 1e-9 if dt is None else 0.5 * dt
+    tick = np.clip(np.searchsorted(ticks, t + early, side="right") - 1, 0, last)
     nxt = np.minimum(tick + 1, last)
     span = np.where(nxt > tick, ticks[nxt] - ticks[tick], np.inf)[:, None]
     step = plan_q[nxt] - plan_q[tick]
@@ -103,12 +111,13 @@ class ControlLaw:
 
     def inputs(self, t: Array) -> tuple[Array, Array, NDArray[np.int_]]:
         """Position command [rad], servo input (ctrl) and tick index at physics times t (n,) [s]."""
-        q_cmd, qd_cmd, tick = commands(self.plan_q, self.ticks, t, self.interp)
+        dt = self.plant.timestep
+        q_cmd, qd_cmd, tick = commands(self.plan_q, self.ticks, t, self.interp, dt)
         if self.plant.servo == "pd":
             return q_cmd, q_cmd, tick
         ctrl = q_cmd + (self.plant.kv / self.plant.kp) * qd_cmd  # velocity feed-forward through the input
         if self.tick_torque is not None:
-            tau, _, _ = commands(self.tick_torque, self.ticks, t, self.interp)
+            tau, _, _ = commands(self.tick_torque, self.ticks, t, self.interp, dt)
             ctrl = ctrl + tau / self.plant.kp
         return q_cmd, ctrl, tick
 

@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from kr5sim.errors import InputError
-from kr5sim.files import StagedSet, naming
+from kr5sim.files import StagedSet, check_folder, naming
 from kr5sim.planning import CartesianPath
 
 Array = NDArray[np.float64]
@@ -204,4 +204,7 @@ def check_log_target(target: str | Path) -> Path:
         raise InputError(
             "give a file name without suffix, e.g. renders/run (not a folder)", arg="log_path", value=text
         )
+    check_folder(base, "log_path")
+    for path in log_files(base):
+        check_folder(path, "log_path")
     return base

@@ -50,6 +50,9 @@ def configure() -> None:
             os.environ["MUJOCO_GL"] = "disable"  # mujoco refuses to import with an unknown value
         elif value in OFFSCREEN:
             os.environ["PYOPENGL_PLATFORM"] = value  # PyOpenGL must agree, or mujoco refuses
+            library = "EGL" if value == "egl" else "OSMesa"
+            if not ctypes.util.find_library(library):
+                problem = f"MUJOCO_GL={value} needs lib{library}, which is not installed: {INSTALL_HINT}"
         elif not display:
             problem = f"MUJOCO_GL={value!r} needs a display and there is none: set MUJOCO_GL=egl or osmesa"
         return

@@ -36,7 +36,7 @@ TRAIL_RADIUS = 0.004  # [m] the trail's
 PATH_RGBA = (0.15, 0.45, 1.0, 1.0)
 TARGET_RGBA = (1.0, 1.0, 1.0, 1.0)
 TARGET_HALF = 0.12  # [m] half-length of the target crosshair's arms
-MAX_FPS = 240.0
+MIN_FPS, MAX_FPS = 1.0, 240.0
 TRAIL_SEGMENTS = 600  # a longer run draws its trail with fewer, longer segments (render cost)
 
 
@@ -121,8 +121,8 @@ def error_colours(err_mm: Array, scale: float = ERR_SCALE_MM) -> Array:
 
 def check_fps(fps: float) -> float:
     """fps if 0 < fps <= MAX_FPS."""
-    if not np.isfinite(fps) or not 0 < fps <= MAX_FPS:
-        raise InputError(f"must be > 0 and at most {MAX_FPS:g}, got {fps:g}", arg="fps")
+    if not np.isfinite(fps) or not MIN_FPS <= fps <= MAX_FPS:
+        raise InputError(f"must be {MIN_FPS:g} to {MAX_FPS:g} frames per second, got {fps:g}", arg="fps")
     return fps
 
 

@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from kr5sim.errors import InputError, RenderError
-from kr5sim.files import atomic_path
+from kr5sim.files import atomic_path, check_folder
 from kr5sim.sim import SimLog
 from kr5sim.viz import gl as _gl
 from kr5sim.viz.scene import (
@@ -47,6 +47,7 @@ def check_output(target: str | Path, suffix: str, arg: str) -> Path:
         raise InputError(f"the file name must end in {suffix}", arg=arg, value=str(target))
     if path.is_dir():
         raise InputError("is a folder; give a file name", arg=arg, value=str(target))
+    check_folder(path, arg)
     return path
 
 

@@ -14,7 +14,7 @@ import warnings
 from collections.abc import Sequence
 from typing import Any
 
-from kr5sim.errors import InputError, Kr5simError, Kr5simWarning, SimulationError
+from kr5sim.errors import InputError, Kr5simError, Kr5simWarning, PlanningError, SimulationError
 
 # the Python API's argument names and the flags that set them
 FLAGS = {
@@ -23,6 +23,7 @@ FLAGS = {
     "duration": "--duration",
     "fps": "--fps",
     "interp": "--interp",
+    "max_error_mm": "--max-error",
     "log_path": "--log",
     "out": "--out",
     "path": "--path",
@@ -33,6 +34,7 @@ FLAGS = {
     "size": "--size",
     "speed": "--speed",
     "still": "--still",
+    "tool_offset": "--tool",
     "video": "--video",
 }
 
@@ -42,6 +44,10 @@ def error_text(exc: Kr5simError) -> str:
     if isinstance(exc, InputError) and exc.arg in FLAGS:
         value = "" if exc.value is None else f" {exc.value}"
         return f"{FLAGS[exc.arg]}{value}: {exc.message}"
+    if isinstance(exc, PlanningError):
+        return str(exc).replace(
+            "raise max_error_mm (or pass None)", "raise --max-error MM (or pass --allow-error)"
+        )
     if isinstance(exc, SimulationError) and exc.written:
         return f"{exc} (log so far: {', '.join(str(p) for p in exc.written)})"
     return str(exc)

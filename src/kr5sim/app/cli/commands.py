@@ -27,6 +27,10 @@ def _q_start(args: argparse.Namespace) -> np.ndarray | None:
     return None if args.q_start is None else np.radians(args.q_start)
 
 
+def _max_error(args: argparse.Namespace) -> float | None:
+    return None if args.allow_error else float(args.max_error)
+
+
 def cmd_info(args: argparse.Namespace) -> str:
     robot = KR5(tool_offset=args.tool)
     if not args.json:
@@ -124,13 +128,15 @@ def cmd_ik(args: argparse.Namespace) -> str:
 
 
 def cmd_plan(args: argparse.Namespace) -> str:
-    if args.out:
+    if args.out is not None:
         check_plan_target(args.out)
     path = load_path(args.path, args.speed, args.accel)
     steps = args.steps if args.steps is not None or args.rate is not None else 100
     samples = sample(path, steps=steps, rate=args.rate)
-    result = plan(KR5(args.tool), samples, args.planner, args.criterion, _q_start(args))
-    if args.out:
+    result = plan(
+        KR5(args.tool), samples, args.planner, args.criterion, _q_start(args), max_error_mm=_max_error(args)
+    )
+    if args.out is not None:
         written = write_plan(result, args.out)
         if not args.json:
             return plan_text(result) + f"\nwrote {written}"
@@ -157,6 +163,7 @@ def cmd_run(args: argparse.Namespace) -> str:
             servo=args.servo,
             tool_offset=args.tool,
             q_start=_q_start(args),
+            max_error_mm=_max_error(args),
             decimation=args.decimation,
             settle=args.settle,
             speed_tolerance=None if args.no_speed_check else SPEED_TOLERANCE,
@@ -175,6 +182,8 @@ def cmd_run(args: argparse.Namespace) -> str:
 
 
 def cmd_paper(args: argparse.Namespace) -> str:
+    if not args.out.strip():
+        raise InputError("--out: give a folder name, e.g. renders/paper")
     if Path(args.out).exists() and not Path(args.out).is_dir():
         raise InputError(f"--out {args.out}: exists and is not a folder")
     if not args.no_videos:

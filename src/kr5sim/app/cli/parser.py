@@ -7,7 +7,7 @@ import math
 from typing import Any, NoReturn
 
 from kr5sim.kinematics import CRITERIA
-from kr5sim.planning import PLANNERS
+from kr5sim.planning import MAX_ERROR_MM, PLANNERS
 from kr5sim.sim import DEFAULT_SERVO, INTERPOLATIONS, SERVOS, SETTLE_S
 
 
@@ -49,6 +49,22 @@ def _add_path_planner(p: argparse.ArgumentParser, criterion: str) -> None:
         default=criterion,
         choices=CRITERIA,
         help=f"branch selection for analytic; the Jacobian planners' start branch (default {criterion})",
+    )
+
+
+def _add_max_error(p: argparse.ArgumentParser) -> None:
+    """--max-error and --allow-error, shared by `plan` and `run`."""
+    limit = p.add_mutually_exclusive_group()
+    limit.add_argument(
+        "--max-error",
+        type=finite_float,
+        default=MAX_ERROR_MM,
+        metavar="MM",
+        help=f"fail where the plan's own error (and, for run, the simulated error) exceeds this [mm]"
+        f" (default {MAX_ERROR_MM:g})",
+    )
+    limit.add_argument(
+        "--allow-error", action="store_true", help="keep a plan however far its own error is off the path"
     )
 
 
@@ -170,6 +186,7 @@ def _add_plan(sub: Any) -> None:
     )
     _add_tool(pl)
     _add_q_start(pl)
+    _add_max_error(pl)
     pl.add_argument("--json", action="store_true", help='print {"summary": {...}, "samples": {...}} as JSON')
     pl.add_argument("--out", metavar="FILE", help="write the plan per sample to FILE (.csv, .json or .npz)")
 
@@ -205,6 +222,7 @@ def _add_run(sub: Any) -> None:
     ru.add_argument("--servo", default=DEFAULT_SERVO, choices=SERVOS, help=f"default {DEFAULT_SERVO}")
     _add_tool(ru)
     _add_q_start(ru)
+    _add_max_error(ru)
     ru.add_argument("--log", metavar="PATH", help="write PATH.csv, PATH.npz and PATH.json (summary)")
     ru.add_argument("--decimation", type=positive_int, default=1, metavar="N", help="log every N-th step")
     ru.add_argument(
