@@ -217,11 +217,11 @@ def test_bad_speed_accel_and_sampling_arguments_are_refused() -> None:
             line(a, b, speed=0.25, accel=accel)
     path = line(a, b, speed=0.25)
     for steps in (0, -3, 2.5, True):
-        with pytest.raises(InputError, match="steps must be a whole number >= 1"):
+        with pytest.raises(InputError, match="steps: must be a whole number >= 1"):
             sample(path, steps=steps)  # type: ignore[arg-type]
     with pytest.raises(InputError, match="give either steps"):
         sample(path)
     with pytest.raises(InputError, match="give either steps"):
         sample(path, steps=10, rate=100.0)
-    with pytest.raises(InputError, match="rate must be > 0"):
+    with pytest.raises(InputError, match="rate: must be > 0"):
         sample(path, rate=0.0)

@@ -72,7 +72,7 @@ def test_plan_out_writes_every_sample(
         (["--steps", "0"], "--steps: must be >= 1"),
         (["--steps", "10", "--rate", "25"], "not allowed with argument"),
         (["--speed", "-1"], "Cartesian speed must be > 0"),
-        (["--rate", "0"], "rate must be > 0 Hz"),
+        (["--rate", "0"], "--rate: must be > 0, got 0"),
         (["--out", "plan.txt"], "unknown format '.txt'"),
         (["--criterion", "fastest"], "invalid choice: 'fastest'"),
     ],

@@ -23,8 +23,10 @@ class InputError(Kr5simError, ValueError):
     """
 
     def __init__(self, message: str, arg: str | None = None, value: object = None) -> None:
+        message = " ".join(str(message).split())  # one line, whatever the values printed in it
         self.message, self.arg, self.value = message, arg, value
-        where = "" if arg is None else (f"{arg}: " if value is None else f"{arg}={value!r}: ")
+        shown = " ".join(repr(value).split())
+        where = "" if arg is None else (f"{arg}: " if value is None else f"{arg}={shown}: ")
         super().__init__(where + message)
 
 

@@ -39,7 +39,7 @@ def mass_weights(link_masses: Array) -> Array:
 
 def check_criterion(criterion: str) -> str:
     """Return the criterion name if known, else raise InputError listing the known ones."""
-    if criterion not in CRITERIA:
+    if not isinstance(criterion, str) or criterion not in CRITERIA:
         raise InputError(f"unknown selection criterion {criterion!r}; choose one of {', '.join(CRITERIA)}")
     return criterion
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from kr5sim.checks import real
 from kr5sim.errors import InputError
 from kr5sim.geometry import as_array, rotation_angle
 from kr5sim.planning import profiles
@@ -146,7 +147,8 @@ def retime(path: CartesianPath, speed: float | None = None, accel: float | None 
     """The same path with every segment's speed [m/s] and/or acceleration [m/s^2] replaced
     (None keeps it; accel 0 means the constant-speed profile)."""
     n = len(path.segments)
-    speeds = path.speeds if speed is None else np.full(n, speed)
+    speeds = path.speeds if speed is None else np.full(n, real(speed, "speed"))
+    accel = None if accel is None else real(accel, "accel")
     accels = path.accels if accel is None else (None if accel == 0 else np.full(n, accel))
     return dataclasses.replace(path, speeds=speeds, accels=accels)
 

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from kr5sim.checks import instance, real, text
 from kr5sim.errors import InputError, PlanningError
 from kr5sim.geometry import as_array
 from kr5sim.kinematics import KR5, check_criterion
@@ -45,14 +46,11 @@ def plan(
         max_error_mm: PlanningError where the planner's own position error exceeds this [mm] (an
             open-loop planner off a path it cannot follow); None keeps any plan.
     """
-    if not isinstance(robot, KR5):
-        raise InputError(f"must be a kr5sim.KR5, got {type(robot).__name__}", arg="robot")
-    if not isinstance(samples, Samples):
-        raise InputError(
-            f"must be kr5sim.Samples (from sample()), got {type(samples).__name__}", arg="samples"
-        )
-    if max_error_mm is not None and not max_error_mm > 0:
-        raise InputError(f"must be > 0 mm or None, got {max_error_mm}", arg="max_error_mm")
+    instance(robot, KR5, "robot")
+    instance(samples, Samples, "samples", "from kr5sim.sample")
+    text(planner, "planner", PLANNERS)
+    if max_error_mm is not None:
+        max_error_mm = real(max_error_mm, "max_error_mm", positive=True)
     if planner == "analytic":
         _check_options(planner, plan_analytic, options)
         result = plan_analytic(robot, samples, criterion, q_start, **options)

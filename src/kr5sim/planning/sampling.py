@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from kr5sim.checks import instance, real, whole
 from kr5sim.errors import InputError
 from kr5sim.planning.path import CartesianPath
 
@@ -57,21 +58,21 @@ def sample(path: CartesianPath, steps: int | None = None, rate: float | None = N
     Steps: N + 1 samples at s = k L / N, timed by the path's profile. Rate: samples at t = k / rate
     while t < duration, then the end (so the last interval may be shorter).
     """
+    instance(path, CartesianPath, "path", "a line, circle or load_path()")
     if (steps is None) == (rate is None):
         raise InputError("give either steps (equal steps along the path) or rate (samples per second)")
     if steps is not None:
-        if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 1:
-            raise InputError(f"steps must be a whole number >= 1, got {steps!r}")
+        steps = whole(steps, "steps")
         _check_count(steps + 1, "steps")
         s = path.length * np.arange(steps + 1) / steps
         t = path.time_at(s)
         _, speed = path.timing(t)
     else:
         assert rate is not None
-        if not np.isfinite(rate) or rate <= 0:
-            raise InputError(f"rate must be > 0 Hz, got {rate}")
-        count = max(1, int(np.ceil(path.duration * rate - 1e-9)))  # at least the start and the end
-        _check_count(count + 1, f"{rate:g} Hz over {path.duration:.4g} s")
+        rate = real(rate, "rate", positive=True)
+        ticks = path.duration * rate  # may overflow to inf: refused below, before any int()
+        _check_count(ticks + 1, f"{rate:g} Hz over {path.duration:.4g} s")
+        count = max(1, int(np.ceil(ticks - 1e-9)))  # at least the start and the end
         t = np.append(np.arange(count) / rate, path.duration)
         s, speed = path.timing(t)
     poses, tangent, angular, seg = path.evaluate(s)
@@ -87,9 +88,10 @@ def sample(path: CartesianPath, steps: int | None = None, rate: float | None = N
     )
 
 
-def _check_count(count: int, what: str) -> None:
-    if count > MAX_SAMPLES:
+def _check_count(count: float, what: str) -> None:
+    if not count <= MAX_SAMPLES:
+        shown = f"{count:,.0f}" if count < 1e18 else "more than 1e18"  # also inf
         raise InputError(
-            f"{what} makes {count:,} samples, more than {MAX_SAMPLES:,}: lower the rate or the steps, or"
+            f"{what} makes {shown} samples, more than {MAX_SAMPLES:,}: lower the rate or the steps, or"
             " shorten the path's duration (a higher speed)"
         )

@@ -20,7 +20,10 @@ ON_CIRCLE_TOL = 1e-6  # [m] how far the start point may be off the circle (or it
 
 
 def _finite(value: ArrayLike, shape: tuple[int, ...], name: str) -> Array:
-    arr = np.asarray(value, dtype=np.float64)
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError, OverflowError):
+        raise InputError(f"{name} must be numbers of shape {shape}, got {value!r}") from None
     if arr.shape != shape:
         raise InputError(f"{name} must have shape {shape}, got {arr.shape}")
     if not np.isfinite(arr).all():

@@ -27,6 +27,7 @@ A task file (see examples/ and the README's "Task files" section)::
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -71,6 +72,9 @@ def paper_circle(speed: float = DEFAULT_SPEED, accel: float | None = None) -> Ca
 
 def load_path(spec: str, speed: float | None = None, accel: float | None = None) -> CartesianPath:
     """`line`, `circle` (the paper's) or a TOML task file; `speed`/`accel` override the task's."""
+    if not isinstance(spec, str | os.PathLike):
+        raise InputError(f"must be 'line', 'circle' or a task file's name, got {spec!r}", arg="path")
+    spec = str(spec)
     if spec in BUILTIN:
         build = paper_line if spec == "line" else paper_circle
         return build(DEFAULT_SPEED if speed is None else speed, accel or None)

@@ -24,6 +24,7 @@ import numpy as np
 from mujoco import rollout
 from numpy.typing import NDArray
 
+from kr5sim.checks import instance
 from kr5sim.errors import InputError, Kr5simWarning, SimulationError
 from kr5sim.geometry import matrix_to_quat, quat_angle
 from kr5sim.planning import CartesianPath, Plan
@@ -72,6 +73,7 @@ def simulate(
             exception (and written, with `log_path`).
     """
     tic = time.perf_counter()
+    instance(planned, Plan, "planned", "from kr5sim.plan")
     _check_args(interp, decimation, settle, max_error_mm, speed_tolerance, log_budget_mb)
     log_base = None if log_path is None else check_log_target(log_path)
     path, rate = _clock(planned)

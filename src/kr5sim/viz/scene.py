@@ -19,6 +19,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from kr5sim.checks import instance, real
 from kr5sim.errors import InputError
 from kr5sim.kinematics import EE_SITE, check_tool_offset, load_mjmodel, scene_xml
 from kr5sim.planning import CartesianPath, Line
@@ -121,7 +122,8 @@ def error_colours(err_mm: Array, scale: float = ERR_SCALE_MM) -> Array:
 
 def check_fps(fps: float) -> float:
     """fps if 0 < fps <= MAX_FPS."""
-    if not np.isfinite(fps) or not MIN_FPS <= fps <= MAX_FPS:
+    fps = real(fps, "fps")
+    if not MIN_FPS <= fps <= MAX_FPS:
         raise InputError(f"must be {MIN_FPS:g} to {MAX_FPS:g} frames per second, got {fps:g}", arg="fps")
     return fps
 
@@ -139,6 +141,7 @@ class Scene:
     def __init__(
         self, log: SimLog, fps: float = DEFAULT_FPS, err_scale: float = ERR_SCALE_MM, to_end: bool = False
     ) -> None:
+        instance(log, SimLog, "log", "from kr5sim.simulate or kr5sim.run")
         if log.path is None:
             raise InputError(
                 "this log has no path to draw: render logs that kr5sim.simulate returned", arg="log"

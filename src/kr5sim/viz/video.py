@@ -20,6 +20,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from kr5sim.checks import instance
 from kr5sim.errors import InputError, RenderError
 from kr5sim.files import atomic_path, check_folder
 from kr5sim.sim import SimLog
@@ -131,6 +132,7 @@ def write_video(
         fps: frames per second of simulation time; size: (width, height) [px], even.
         progress: called with the fraction of frames rendered.
     """
+    instance(log, SimLog, "log", "from kr5sim.simulate or kr5sim.run")
     target = check_output(target, ".mp4", "video")
     with atomic_path(target) as tmp:
         encode_video(log, tmp, fps, size, camera, progress, name=target)
@@ -240,6 +242,7 @@ def write_still(
     """One PNG frame at the last logged step (the whole trail drawn), atomically; returns the path."""
     import imageio.v3 as iio
 
+    instance(log, SimLog, "log", "from kr5sim.simulate or kr5sim.run")
     target = check_output(target, ".png", "still")
     scene = Scene(log, fps, to_end=True)
     renderer = FrameRenderer(scene, *size, camera)

@@ -1,0 +1,45 @@
+"""Checks of argument types at the public API, each raising an `InputError` that names the argument."""
+
+from __future__ import annotations
+
+import math
+from numbers import Integral, Real
+from typing import Any, TypeVar
+
+from kr5sim.errors import InputError
+
+T = TypeVar("T")
+
+
+def real(value: Any, arg: str, positive: bool = False) -> float:
+    """`value` as a finite float (> 0 with `positive`), else InputError."""
+    if isinstance(value, bool) or not isinstance(value, Real):
+        raise InputError(f"must be a number, got {type(value).__name__} {value!r}", arg=arg)
+    number = float(value)
+    if not math.isfinite(number):
+        raise InputError(f"must be a finite number, got {number}", arg=arg)
+    if positive and number <= 0:
+        raise InputError(f"must be > 0, got {number:g}", arg=arg)
+    return number
+
+
+def whole(value: Any, arg: str, minimum: int = 1) -> int:
+    """`value` as an int >= `minimum`, else InputError."""
+    if isinstance(value, bool) or not isinstance(value, Integral) or int(value) < minimum:
+        raise InputError(f"must be a whole number >= {minimum}, got {value!r}", arg=arg)
+    return int(value)
+
+
+def text(value: Any, arg: str, choices: tuple[str, ...]) -> str:
+    """`value` if it is one of `choices`, else InputError listing them."""
+    if not isinstance(value, str) or value not in choices:
+        raise InputError(f"unknown {arg} {value!r}; choose one of {', '.join(choices)}", arg=arg)
+    return value
+
+
+def instance(value: Any, kind: type[T], arg: str, hint: str = "") -> T:
+    """`value` if it is a `kind`, else InputError (with `hint`: where such a value comes from)."""
+    if not isinstance(value, kind):
+        where = f" ({hint})" if hint else ""
+        raise InputError(f"must be a {kind.__name__}{where}, got {type(value).__name__}", arg=arg)
+    return value
