@@ -13,6 +13,8 @@ the error diagnostics are not timed.
 
 from __future__ import annotations
 
+import multiprocessing
+import os
 import platform
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -183,22 +185,52 @@ VIDEO_RUNS = [(name, planner) for name in ("line", "circle") for planner in ("an
 VIDEO_FILES = [f"{name}_{planner}.mp4" for name, planner in VIDEO_RUNS]
 
 
-def render_videos(paths: list[Path], progress: Progress | None = None) -> dict[str, Video]:
+def render_videos(
+    paths: list[Path], progress: Progress | None = None, workers: int | None = None
+) -> dict[str, Video]:
     """Simulate the paper's line and circle with the analytic and the Jacobian planner (the `kr5sim
     run` defaults: 25 Hz, 0.25 m/s, 1 m/s^2 ramps, linear, pd-id) and render each into the file at
     the same place in `paths` (temporary files: the caller renames them to `VIDEO_FILES`).
 
+    The four videos are independent: `workers` processes (default: one per core, at most four)
+    render them side by side, each with its own GL context; the files are the same as one process
+    makes. `progress` is told the share of videos done.
+
     Returns {"<path>_<planner>": {"file", "pos_err_max_mm", "pos_err_rms_mm"}}.
     """
+    jobs = [
+        (name, planner, str(path), file)
+        for (name, planner), path, file in zip(VIDEO_RUNS, paths, VIDEO_FILES, strict=True)
+    ]
+    workers = min(len(jobs), os.cpu_count() or 1) if workers is None else max(1, workers)
+    done: list[tuple[str, Video]] = []
+    if workers == 1:
+        for job in jobs:
+            done.append(_render_one(job))
+            if progress:
+                progress(len(done) / len(jobs))
+    else:
+        # fork where there is one: this process has opened no GL context, and a forked worker needs no
+        # importable __main__ (spawn does); leaving the pool terminates the workers, also on an interrupt
+        method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+        with multiprocessing.get_context(method).Pool(workers) as pool:
+            for result in pool.imap(_render_one, jobs):
+                done.append(result)
+                if progress:
+                    progress(len(done) / len(jobs))
+    return dict(done)
+
+
+def _render_one(job: tuple[str, str, str, str]) -> tuple[str, Video]:
+    """Simulate one of the paper's video runs and render it into a file (in a worker process)."""
     from kr5sim.viz import encode_video
 
-    out: dict[str, Video] = {}
-    for (name, planner), path, file in zip(VIDEO_RUNS, paths, VIDEO_FILES, strict=True):
-        log = run_sim(name, planner)
-        encode_video(log, path, progress=progress, name=Path(file))
-        out[f"{name}_{planner}"] = {
-            "file": file,
-            "pos_err_max_mm": log.summary["pos_err_max_mm"],
-            "pos_err_rms_mm": log.summary["pos_err_rms_mm"],
-        }
-    return out
+    name, planner, path, file = job
+    log = run_sim(name, planner)
+    encode_video(log, Path(path), name=Path(file))
+    video: Video = {
+        "file": file,
+        "pos_err_max_mm": log.summary["pos_err_max_mm"],
+        "pos_err_rms_mm": log.summary["pos_err_rms_mm"],
+    }
+    return f"{name}_{planner}", video
