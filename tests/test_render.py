@@ -101,10 +101,7 @@ def kr5sim_cli(
         env["MUJOCO_GL"] = gl
     code = "import sys; from kr5sim.app.cli import main; code = main(sys.argv[1:]); "
     if report_backend:  # which GL context class mujoco's Renderer used
-        code += (
-            "import mujoco; "
-            "print('backend', mujoco.GLContext.__module__.split('.')[-1]); "
-        )
+        code += "import mujoco; print('backend', mujoco.GLContext.__module__.split('.')[-1]); "
     code += "sys.exit(code)"
     return subprocess.run(
         [sys.executable, "-c", code, *args], env=env, cwd=cwd, capture_output=True, text=True, timeout=120
