@@ -6,7 +6,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 VENV_MIN ?= .venv-min
 
-.PHONY: demo test test-min lint bench clean
+.PHONY: demo test test-min lint mutate bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -37,5 +37,37 @@ lint: $(STAMP)  ## ruff (lint + format check), mypy and the layer contract (impo
 	$(BIN)/mypy
 	$(BIN)/lint-imports
 
+# Mutation testing of the core modules ([tool.mutmut] in pyproject.toml); not run by CI. A fresh run
+# (mutants/ is rebuilt) takes about 45 minutes on 2 cores; `$(BIN)/mutmut run NAME` re-checks one mutant
+# and `$(BIN)/mutmut show NAME` prints its diff.
+MUTATE_JOBS ?= 2
+define MUTATION_SCORE
+import collections, re, sys
+by = collections.defaultdict(collections.Counter)
+missed = []
+for line in sys.stdin:
+    name, _, status = line.strip().rpartition(": ")
+    if not name:
+        continue
+    by[re.match(r"(.*?)\.x[_\u01c1]", name).group(1)][status] += 1
+    if status != "killed":
+        missed.append(f"  {status:10s} {name}")
+total = collections.Counter()
+for module, count in sorted(by.items()):
+    total.update(count)
+    n = sum(count.values())
+    rest = ", ".join(f"{v} {k}" for k, v in sorted(count.items()) if k != "killed")
+    print(f"{module:32s} {count['killed']:5d} / {n:4d} killed {100 * count['killed'] / n:5.1f} %  {rest}")
+n = sum(total.values())
+print("\n".join(["not killed:", *missed]))
+print(f"mutation score: {total['killed']} / {n} killed = {100 * total['killed'] / max(n, 1):.1f} %")
+endef
+export MUTATION_SCORE
+
+mutate: $(STAMP)  ## mutation testing (mutmut): the score (killed / total) per module and every survivor
+	rm -rf mutants
+	$(BIN)/mutmut run --max-children $(MUTATE_JOBS) > mutants.log 2>&1 || (tail -50 mutants.log; exit 1)
+	$(BIN)/mutmut results --all true | $(BIN)/python -c "$$MUTATION_SCORE"
+
 clean:
-	rm -rf $(VENV) $(VENV_MIN) .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) $(VENV_MIN) .pytest_cache .mypy_cache .ruff_cache mutants mutants.log

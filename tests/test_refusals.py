@@ -38,6 +38,15 @@ def test_a_planner_off_its_path_fails_unless_allowed(planner: str) -> None:
     assert kept.pos_error.max() > 0.1
 
 
+def test_the_error_limit_is_in_millimetres() -> None:
+    """A limit just above the plan's own error keeps it, one just below fails (the limit is in mm)."""
+    samples = sample(load_path("circle"), steps=100)
+    worst_mm = plan(KR5(), samples, "jacobian").pos_error.max() * 1e3  # about 19 mm, open loop
+    plan(KR5(), samples, "jacobian", max_error_mm=worst_mm * 1.0002)
+    with pytest.raises(PlanningError):
+        plan(KR5(), samples, "jacobian", max_error_mm=worst_mm * 0.9998)
+
+
 def test_plan_cli_exits_2_off_the_path_and_0_with_allow_error(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import functools
+from pathlib import Path
+
+import mujoco
 import numpy as np
 import pytest
 
 from kr5sim import BRANCH_LABELS, CRITERIA, KR5, InputError, UnreachableError, make_pose, pose_from_vector
-from kr5sim.geometry import equivalent_in_limits
 from kr5sim.kinematics.selection import deviation_cost, mass_weights, pick
 
 # Deviations from q_prev = 0, built so that each criterion has its own winner (see each comment).
@@ -117,21 +120,60 @@ def test_q_ref_that_does_not_broadcast_is_refused() -> None:
     assert robot.ik(robot.fk(robot.home), q_ref=np.zeros((2, 6))).q.shape == (2, 8, 6)
 
 
+@functools.lru_cache(maxsize=1)
+def eq8_weights() -> tuple[float, ...]:
+    """Eq. 8's weights of joints 1-3, w_i = (1 / m_i) / max_j (1 / m_j), from the link masses that
+    MuJoCo reads from models/kr5_arc.xml."""
+    model = mujoco.MjModel.from_xml_path(str(Path(__file__).resolve().parents[1] / "models" / "kr5_arc.xml"))
+    inverse = np.array([1.0 / model.body(f"link{i}").mass[0] for i in (1, 2, 3)])
+    return tuple(inverse / inverse.max())
+
+
+def rule_cost(d: np.ndarray, criterion: str) -> float:
+    """A criterion's cost of the joint changes d (6,) [rad], written out from eq. 6, 7, 8 and L-inf."""
+    if criterion == "all":
+        return float(sum(x * x for x in d))
+    if criterion == "first3":
+        return float(sum(x * x for x in d[:3]))
+    if criterion == "weighted":
+        return float(sum((w * x) ** 2 for w, x in zip(eq8_weights(), d[:3], strict=True)))
+    return float(max(abs(x) for x in d))
+
+
+def nearest_turns(q: np.ndarray, prev: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray | None:
+    """Each joint of q (6,) as its 2 pi-equivalent inside [lo, hi] nearest prev; None if one has none."""
+    out = np.empty(6)
+    for j in range(6):
+        options = [q[j] + 2 * np.pi * k for k in range(-3, 4) if lo[j] <= q[j] + 2 * np.pi * k <= hi[j]]
+        if not options:
+            return None
+        out[j] = min(options, key=lambda o: abs(o - prev[j]))
+    return out
+
+
 def reference_follow(robot: KR5, poses: np.ndarray, q_start: np.ndarray, criterion: str) -> np.ndarray:
-    """`KR5.follow` written step by step from its definition: the slow reference for the fast one."""
+    """`KR5.follow` written step by step from its definition, with its own costs and eq. 8 weights:
+    the slow reference for the fast one. Ties (within 1e-12) go to the smaller all-joint change,
+    then to the lower slot."""
     lo, hi = robot.joint_limits.T
     prev, out = q_start, []
     for pose in poses:
         res = robot.ik(pose, check=False)
-        if (res.wrist_singular | res.shoulder_singular).any():
+        candidates: list[tuple[float, float, int, np.ndarray]] = []
+        if (res.wrist_singular | res.shoulder_singular).any():  # undefined angles: hold the previous
             res = robot.ik(pose, q_ref=prev, check=False)
-            cand, usable = res.q, res.within_limits
+            for slot in np.flatnonzero(res.within_limits):
+                d = res.q[slot] - prev
+                candidates.append((rule_cost(d, criterion), rule_cost(d, "all"), int(slot), res.q[slot]))
         else:
-            cand, ok = equivalent_in_limits(res.q, lo, hi, prev)
-            usable = res.exists & ok.all(axis=-1)
-        cost = deviation_cost(cand, prev, criterion, robot.weights)
-        slot = pick(cost, usable, deviation_cost(cand, prev, "all"))
-        prev = cand[slot]
+            for slot in np.flatnonzero(res.exists):
+                cand = nearest_turns(res.q[slot], prev, lo, hi)
+                if cand is not None:
+                    d = cand - prev
+                    candidates.append((rule_cost(d, criterion), rule_cost(d, "all"), int(slot), cand))
+        best = min(c[0] for c in candidates)
+        tied = [c for c in candidates if c[0] <= best + 1e-12]
+        prev = min(tied, key=lambda c: (c[1], c[2]))[3]
         out.append(prev)
     return np.array(out)
 
@@ -179,14 +221,7 @@ def brute_force_cost(robot: KR5, q: np.ndarray, q_start: np.ndarray, criterion: 
     for j in range(6):
         options = [q[j] + 2 * np.pi * k for k in range(-2, 3) if lo[j] <= q[j] + 2 * np.pi * k <= hi[j]]
         best[j] = min(abs(o - q_start[j]) for o in options)
-    w = np.ones(3) if criterion == "first3" else robot.weights
-    cost = {
-        "all": float((best**2).sum()),
-        "first3": float((best[:3] ** 2).sum()),
-        "weighted": float(((w * best[:3]) ** 2).sum()),
-        "linf": float(best.max()),
-    }[criterion]
-    return cost, float((best**2).sum())
+    return rule_cost(best, criterion), rule_cost(best, "all")
 
 
 def test_criteria_tell_apart_on_a_path_built_for_it() -> None:

@@ -90,14 +90,6 @@ def tick_torques(plant: Plant, plan_q: Array, ticks: Array) -> Array:
     return plant.inverse_dynamics(plan_q, qdot, qacc)
 
 
-def feedforward_torque(plant: Plant, plan_q: Array, ticks: Array, t: Array, interp: str) -> Array:
-    """`pd-id`'s torque [N m] at physics times t: the tick torques interpolated like the position
-    command (so `linear` uses the next tick's torque, which needs the target two ticks ahead: the plan
-    is known in advance)."""
-    tau, _, _ = commands(tick_torques(plant, plan_q, ticks), ticks, t, interp)
-    return tau
-
-
 class ControlLaw:
     """The servo inputs of a plan under a plant's servo mode, at any physics times.
 
