@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from kr5sim.errors import InputError
-from kr5sim.geometry import make_pose, matrix_to_rotvec, slerp
+from kr5sim.geometry import make_pose, matrix_to_rotvec, rotvec_to_matrix
 
 Array = NDArray[np.float64]
 
@@ -45,6 +45,7 @@ class Line:
 
     start: Array
     end: Array
+    _local: Array = field(init=False, repr=False)  # the turn R0^T R1 as a rotation vector [rad]
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "start", _pose(self.start, "line start pose"))
@@ -54,6 +55,8 @@ class Line:
                 f"zero-length line: start and end positions coincide at {self.start[:3, 3].tolist()} m; "
                 "a line must move the tool point (a pure reorientation is not a line)"
             )
+        r0, r1 = self.start[:3, :3], self.end[:3, :3]
+        object.__setattr__(self, "_local", matrix_to_rotvec(r0.T @ r1))
 
     @property
     def length(self) -> float:
@@ -64,11 +67,11 @@ class Line:
         """Poses (n, 4, 4), tangents dp/ds (n, 3) and angular rates dw/ds (n, 3) [rad/m] at s (n,) [m]."""
         u = s / self.length
         p0, p1 = self.start[:3, 3], self.end[:3, 3]
-        r0, r1 = self.start[:3, :3], self.end[:3, :3]
-        poses = make_pose(p0 + u[:, None] * (p1 - p0), slerp(r0, r1, u))
+        r0 = self.start[:3, :3]
+        poses = make_pose(p0 + u[:, None] * (p1 - p0), _turned(r0, self._local, u))
         tangent = np.broadcast_to((p1 - p0) / self.length, (len(s), 3))
         # R(u) = R0 exp(u w_local): the world angular rate R0 w_local is constant along the line
-        rate = np.broadcast_to(r0 @ matrix_to_rotvec(r0.T @ r1) / self.length, (len(s), 3))
+        rate = np.broadcast_to(r0 @ self._local / self.length, (len(s), 3))
         return poses, tangent, rate
 
 
@@ -158,10 +161,20 @@ class Circle:
             rotation = np.broadcast_to(r0, (len(s), 3, 3))
             rate = np.zeros((len(s), 3))
         else:
-            rotation = slerp(r0, self.end_rotation, s / self.length)
             local = matrix_to_rotvec(r0.T @ self.end_rotation)
+            rotation = _turned(r0, local, s / self.length)
             rate = np.broadcast_to(r0 @ local / self.length, (len(s), 3))
         return make_pose(position, rotation), tangent, rate
+
+
+def _turned(r0: Array, local: Array, u: Array) -> Array:
+    """Slerp from r0 by the fractions u (n,) of the turn `local` (a rotation vector in r0's frame):
+    R(u) = r0 exp(u local), (n, 3, 3); no turn at all is r0 itself, exactly."""
+    if not local.any():
+        same: Array = np.broadcast_to(r0, (len(u), 3, 3)).copy()
+        return same
+    out: Array = r0 @ rotvec_to_matrix(u[:, None] * local)
+    return out
 
 
 Segment = Line | Circle

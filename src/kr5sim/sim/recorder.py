@@ -52,11 +52,12 @@ class Recorder:
         for name in ("qdot", "force"):
             self.peaks[name] = np.maximum(self.peaks[name], np.abs(columns[name]).max(axis=0))
         self.last["t"] = float(columns["t"][-1])
-        keep = (self.steps + np.arange(n)) % self.decimation == 0
+        first_kept = (-self.steps) % self.decimation  # the chunk's first row whose step is kept
         self.steps += n
-        kept = {name: value[keep] for name, value in columns.items()}
-        first = first_of_tick(kept["tick"], self.last_tick)
-        kept["planner_err_mm"] = np.where(first, self.planner_pos_error[kept["tick"]] * 1e3, np.nan)
+        kept = {name: value[first_kept :: self.decimation] for name, value in columns.items()}  # views
+        tick = kept["tick"].astype(np.int_, copy=False)
+        first = first_of_tick(tick, self.last_tick)
+        kept["planner_err_mm"] = np.where(first, self.planner_pos_error[tick] * 1e3, np.nan)
         m = len(kept["t"])
         for name in LOG_FIELDS:
             self.kept[name][self.rows : self.rows + m] = kept[name]

@@ -38,7 +38,7 @@ Array = NDArray[np.float64]
 
 RATE_RANGE = (10.0, 50.0)  # [Hz] the paper's controller update rates; others run with a warning
 SETTLE_S = 0.5  # [s] simulated after the last tick, holding the final target
-CHUNK_S = 1.0  # [s] simulated per rollout call (checks, progress and log writes between chunks)
+CHUNK_S = 2.0  # [s] simulated per rollout call (checks, progress and log writes between chunks)
 LOG_BUDGET_MB = 1024.0  # [MB] the most a run's kept log may take in memory
 
 Progress = Callable[[float], None]  # told the fraction done, 0..1
