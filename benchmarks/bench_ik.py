@@ -27,7 +27,8 @@ import numpy as np
 import py_opw_kinematics as opw
 from scipy.spatial.transform import RigidTransform
 
-from kr5sim import KR5, ik, pose_from_vector
+from kr5sim import KR5, pose_from_vector
+from kr5sim.kinematics import ik
 
 # OPW parameters giving joint angles equal to kr5sim's DH theta_i. Found by brute force: every
 # offset in {0, pi/2, pi, 3pi/2} and every flip pattern, keeping those where opw batch_forward equals

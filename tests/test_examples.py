@@ -40,3 +40,18 @@ def test_task_files_load() -> None:
     assert tasks
     for task in tasks:
         assert load_path(str(task)).length > 0
+
+
+def test_benchmark_scripts_import() -> None:
+    """Every benchmarks/*.py imports what it names from kr5sim (they are not run here: too slow)."""
+    import ast
+    import importlib
+
+    for script in sorted((EXAMPLES.parent / "benchmarks").glob("*.py")):
+        for node in ast.walk(ast.parse(script.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("kr5sim"):
+                module = importlib.import_module(node.module or "")
+                for alias in node.names:
+                    assert hasattr(module, alias.name) or importlib.util.find_spec(
+                        f"{node.module}.{alias.name}"
+                    ), f"{script.name}: {node.module}.{alias.name}"
