@@ -109,8 +109,13 @@ _EXPORTS = {
 }
 
 
+_SUBPACKAGES = ("app", "checks", "files", "geometry", "kinematics", "planning", "sim", "viz")
+
+
 def __getattr__(name: str) -> Any:
     """Load a public name from its module on first use."""
+    if name in _SUBPACKAGES:  # kr5sim.sim.Servo and the like, without importing kr5sim.sim first
+        return importlib.import_module(f"kr5sim.{name}")
     if name not in _EXPORTS:
         raise AttributeError(f"module 'kr5sim' has no attribute {name!r}")
     value = getattr(importlib.import_module(_EXPORTS[name]), name)

@@ -10,6 +10,7 @@ folder, so two writers of the same set never leave a mix of both.
 from __future__ import annotations
 
 import contextlib
+import errno
 import fcntl
 import os
 import re
@@ -139,6 +140,11 @@ class StagedSet:
                     check(tmp)
             except OSError as exc:
                 raise _named(exc, path) from None
+        for path in final:  # before any rename: a set is replaced whole or not at all
+            if path.exists() and not path.is_file():
+                raise OSError(
+                    errno.EISDIR if path.is_dir() else errno.EEXIST, "in the way (not a file)", str(path)
+                )
         with _lock(final[0].parent):
             for tmp, path in zip(self.temps, final, strict=True):
                 try:

@@ -58,12 +58,14 @@ class CartesianPath:
         n = len(self.segments)
         speeds = _per_segment(self.speeds, n, "speeds")
         if not (np.isfinite(speeds).all() and (speeds > 0).all()):
-            raise InputError(f"Cartesian speed must be > 0 m/s, got {speeds.tolist()}")
+            raise InputError(f"the Cartesian speed must be > 0 m/s, got {speeds.tolist()}", arg="speed")
         object.__setattr__(self, "speeds", speeds)
         if self.accels is not None:
             accels = _per_segment(self.accels, n, "accels")
             if not (np.isfinite(accels).all() and (accels > 0).all()):
-                raise InputError(f"Cartesian acceleration must be > 0 m/s^2, got {accels.tolist()}")
+                raise InputError(
+                    f"the Cartesian acceleration must be > 0 m/s^2, got {accels.tolist()}", arg="accel"
+                )
             object.__setattr__(self, "accels", accels)
         for k in range(1, n):
             prev_end, start = self.segments[k - 1].end, self.segments[k].start

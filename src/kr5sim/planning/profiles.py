@@ -17,6 +17,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from kr5sim.checks import real
 from kr5sim.errors import InputError
 
 Array = NDArray[np.float64]
@@ -81,17 +82,16 @@ def speed_for_duration(total_length: float, accel: Array | None, duration: float
     Constant: v = L / T. Trapezoids that all reach v: T = L / v + v sum(1 / a_i), whose smaller root
     is taken; a duration below 2 sqrt(L sum(1 / a_i)) cannot be reached (InputError).
     """
-    if not (math.isfinite(duration) and duration > 0):
-        raise InputError(f"must be > 0 s, got {duration}", arg="duration")
+    duration = real(duration, "duration", positive=True)
     if accel is None:
         return total_length / duration
     inv_a = float(np.sum(1.0 / accel))
-    disc = duration**2 - 4.0 * total_length * inv_a
-    if disc < 0:
+    ratio = 4.0 * total_length * inv_a / duration / duration  # disc / T^2, without overflowing T^2
+    if ratio > 1.0:
         shortest = 2.0 * math.sqrt(total_length * inv_a)
         raise InputError(
             f"duration {duration:g} s is too short for the path's acceleration: at least {shortest:.3f} s",
             arg="duration",
         )
     # the smaller root of v^2 sum(1/a) - T v + L = 0, written without the cancellation of T - sqrt(disc)
-    return 2.0 * total_length / (duration + math.sqrt(disc))
+    return 2.0 * total_length / (duration * (1.0 + math.sqrt(1.0 - ratio)))

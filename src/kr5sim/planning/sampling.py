@@ -63,7 +63,7 @@ def sample(path: CartesianPath, steps: int | None = None, rate: float | None = N
         raise InputError("give either steps (equal steps along the path) or rate (samples per second)")
     if steps is not None:
         steps = whole(steps, "steps")
-        _check_count(steps + 1, "steps")
+        _check_count(steps + 1, f"{steps:,} steps" if steps < 1e18 else "so many steps", "steps")
         s = path.length * np.arange(steps + 1) / steps
         t = path.time_at(s)
         _, speed = path.timing(t)
@@ -71,7 +71,7 @@ def sample(path: CartesianPath, steps: int | None = None, rate: float | None = N
         assert rate is not None
         rate = real(rate, "rate", positive=True)
         ticks = path.duration * rate  # may overflow to inf: refused below, before any int()
-        _check_count(ticks + 1, f"{rate:g} Hz over {path.duration:.4g} s")
+        _check_count(ticks + 1, f"{rate:g} Hz over {path.duration:.4g} s", "rate")
         count = max(1, int(np.ceil(ticks - 1e-9)))  # at least the start and the end
         t = np.append(np.arange(count) / rate, path.duration)
         s, speed = path.timing(t)
@@ -88,10 +88,8 @@ def sample(path: CartesianPath, steps: int | None = None, rate: float | None = N
     )
 
 
-def _check_count(count: float, what: str) -> None:
+def _check_count(count: float, what: str, arg: str) -> None:
     if not count <= MAX_SAMPLES:
         shown = f"{count:,.0f}" if count < 1e18 else "more than 1e18"  # also inf
-        raise InputError(
-            f"{what} makes {shown} samples, more than {MAX_SAMPLES:,}: lower the rate or the steps, or"
-            " shorten the path's duration (a higher speed)"
-        )
+        fix = "fewer steps" if arg == "steps" else "a lower rate, or a shorter duration (a higher speed)"
+        raise InputError(f"{what} makes {shown} samples, more than {MAX_SAMPLES:,}: give {fix}", arg=arg)

@@ -79,10 +79,16 @@ def load_path(spec: str, speed: float | None = None, accel: float | None = None)
         build = paper_line if spec == "line" else paper_circle
         return build(DEFAULT_SPEED if speed is None else speed, accel or None)
     file = Path(spec)
-    if not file.is_file():
+    try:
+        is_file = file.is_file()
+    except OSError:  # a name too long, say
+        is_file = False
+    if not is_file:
         raise InputError("not 'line', 'circle' or an existing TOML task file", arg="path", value=spec)
     try:
-        data = tomllib.loads(file.read_text(encoding="utf-8"))
+        data = tomllib.loads(file.read_text(encoding="utf-8-sig"))  # -sig: a BOM is not TOML's
+    except OSError as exc:
+        raise InputError(f"{file}: cannot read it ({exc.strerror or exc})", arg="path") from None
     except RecursionError:
         raise InputError(f"{file}: nested too deeply to be a task file") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:

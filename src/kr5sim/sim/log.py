@@ -205,6 +205,6 @@ def check_log_target(target: str | Path) -> Path:
             "give a file name without suffix, e.g. renders/run (not a folder)", arg="log_path", value=text
         )
     check_folder(base, "log_path")
-    for path in log_files(base):
+    for path in log_files(base) + log_files(failed_base(base)):
         check_folder(path, "log_path")
     return base

@@ -24,7 +24,7 @@ import numpy as np
 from mujoco import rollout
 from numpy.typing import NDArray
 
-from kr5sim.checks import instance
+from kr5sim.checks import instance, real
 from kr5sim.errors import InputError, Kr5simWarning, SimulationError
 from kr5sim.geometry import matrix_to_quat, quat_angle
 from kr5sim.planning import CartesianPath, Plan
@@ -38,6 +38,7 @@ Array = NDArray[np.float64]
 
 RATE_RANGE = (10.0, 50.0)  # [Hz] the paper's controller update rates; others run with a warning
 SETTLE_S = 0.5  # [s] simulated after the last tick, holding the final target
+MAX_SETTLE_S = 1e6  # [s] longer is a typing mistake (11.6 days)
 CHUNK_S = 2.0  # [s] simulated per rollout call (checks, progress and log writes between chunks)
 LOG_BUDGET_MB = 1024.0  # [MB] the most a run's kept log may take in memory
 
@@ -76,12 +77,8 @@ def simulate(
     instance(planned, Plan, "planned", "from kr5sim.plan")
     _check_args(interp, decimation, settle, max_error_mm, speed_tolerance, log_budget_mb)
     log_base = None if log_path is None else check_log_target(log_path)
-    path, rate = _clock(planned)
     plant = Plant(planned.tool_offset, servo)
-    if rate > 1.0 / plant.timestep:
-        raise InputError(
-            f"control rate {rate:g} Hz is above the {1 / plant.timestep:g} Hz physics rate", arg="rate"
-        )
+    path, rate = _clock(planned, plant.timestep)
     nstep = math.ceil((planned.samples.t[-1] + settle) / plant.timestep - 1e-9)
     _check_budget(nstep, decimation, plant.timestep, log_budget_mb)
     if not planned.feasible.all():
@@ -106,14 +103,17 @@ def simulate(
     return log
 
 
-def _clock(planned: Plan) -> tuple[CartesianPath, float]:
-    """The plan's path and control rate, checked: its samples must be the ticks of that clock."""
+def _clock(planned: Plan, dt: float) -> tuple[CartesianPath, float]:
+    """The plan's path and control rate, checked: its samples must be the ticks of that clock, no
+    faster than the physics step `dt` [s]."""
     samples = planned.samples
     if samples.path is None or samples.rate is None:
         raise InputError(
             "the plan was not sampled at a control rate: plan on sample(path, rate=HZ)", arg="planned"
         )
     rate, ticks = samples.rate, samples.t
+    if rate > 1.0 / dt:
+        raise InputError(f"control rate {rate:g} Hz is above the {1 / dt:g} Hz physics rate", arg="rate")
     if not RATE_RANGE[0] <= rate <= RATE_RANGE[1]:
         warnings.warn(
             f"control rate {rate:g} Hz is outside the paper's {RATE_RANGE[0]:g}-{RATE_RANGE[1]:g} Hz",
@@ -140,14 +140,14 @@ def _check_args(
     check_interp(interp)
     if isinstance(decimation, bool) or not isinstance(decimation, int) or decimation < 1:
         raise InputError(f"must be a whole number >= 1, got {decimation!r}", arg="decimation")
-    if not math.isfinite(settle) or settle < 0:
-        raise InputError(f"settle time must be >= 0 s, got {settle}", arg="settle")
-    if not max_error_mm > 0:
-        raise InputError(f"must be > 0, got {max_error_mm}", arg="max_error_mm")
-    if speed_tolerance is not None and not speed_tolerance > 0:
-        raise InputError(f"must be > 0 or None, got {speed_tolerance}", arg="speed_tolerance")
-    if not log_budget_mb > 0:
-        raise InputError(f"must be > 0 MB, got {log_budget_mb}", arg="log_budget_mb")
+    settle = real(settle, "settle")
+    if not 0 <= settle <= MAX_SETTLE_S:
+        raise InputError(f"settle time must be 0 to {MAX_SETTLE_S:g} s, got {settle:g}", arg="settle")
+    if max_error_mm != math.inf:  # inf: never stop for the error (run's max_error_mm=None)
+        real(max_error_mm, "max_error_mm", positive=True)
+    if speed_tolerance is not None:
+        real(speed_tolerance, "speed_tolerance", positive=True)
+    real(log_budget_mb, "log_budget_mb", positive=True)
 
 
 def _check_budget(nstep: int, decimation: int, dt: float, budget_mb: float) -> None:
@@ -159,9 +159,8 @@ def _check_budget(nstep: int, decimation: int, dt: float, budget_mb: float) -> N
         raise InputError(
             f"the run is {nstep:,} physics steps ({nstep * dt:,.1f} s simulated); logging every"
             f" {decimation}. step keeps {rows:,} rows, {need_mb:,.0f} MB, over the {budget_mb:g} MB"
-            f" budget: log every {enough}. step or more (decimation), shorten the run (duration,"
-            " speed, settle) or raise the budget (log_budget_mb)",
-            arg="decimation",
+            f" budget for the log: log every {enough}. step or more (decimation), or shorten the run"
+            " (its duration or speed, the settle time)"
         )
 
 

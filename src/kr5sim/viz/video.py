@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 
 from kr5sim.checks import instance
 from kr5sim.errors import InputError, RenderError
-from kr5sim.files import atomic_path, check_folder
+from kr5sim.files import atomic_path, check_folder, naming
 from kr5sim.sim import SimLog
 from kr5sim.viz import gl as _gl
 from kr5sim.viz.scene import (
@@ -250,6 +250,6 @@ def write_still(
         frame = renderer.render(len(scene) - 1)
     finally:
         renderer.close()
-    with atomic_path(target) as tmp:
+    with atomic_path(target) as tmp, naming(target):
         iio.imwrite(tmp, frame, extension=".png")
     return target

@@ -69,7 +69,9 @@ def say(text: str) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the `kr5sim` console script; returns the exit code."""
-    try:  # the parser loads the model's names (and mujoco): an interrupt here is reported too
+    for sig in TERMINATING:  # from the start: the parser loads the model's names (and mujoco)
+        signal.signal(sig, _terminate)
+    try:  # an interrupt while loading is reported too
         from kr5sim.app.cli.parser import build_parser
 
         parser = build_parser()
@@ -90,7 +92,8 @@ def _run(args: Any) -> int:
     name = f"kr5sim {args.command}"
 
     def show(message: Any, category: type[Warning], *_: Any, **__: Any) -> None:
-        say(f"{name}: warning: {message}")
+        if issubclass(category, Kr5simWarning):  # numpy's overflow warnings and the like are not news
+            say(f"{name}: warning: {message}")
 
     previous = {sig: signal.signal(sig, _terminate) for sig in TERMINATING}  # leave through finally blocks
     try:

@@ -16,6 +16,7 @@ from kr5sim.app.pipeline import run
 from kr5sim.app.progress import ProgressBar
 from kr5sim.app.text import format_table, model_summary, plan_text, pose_text, run_text
 from kr5sim.errors import InputError, RenderError, UnreachableError
+from kr5sim.files import check_folder
 from kr5sim.geometry import matrix_to_zyz, pose_from_vector
 from kr5sim.kinematics import BRANCH_LABELS, KR5, IKResult
 from kr5sim.planning import load_path, plan, sample
@@ -186,6 +187,9 @@ def cmd_paper(args: argparse.Namespace) -> str:
         raise InputError("--out: give a folder name, e.g. renders/paper")
     if Path(args.out).exists() and not Path(args.out).is_dir():
         raise InputError(f"--out {args.out}: exists and is not a folder")
+    names = report.REPORT_FILES if args.no_videos else (*report.REPORT_FILES, *paper.VIDEO_FILES)
+    for name in names:  # before the experiments: every file of the set can be written
+        check_folder(Path(args.out) / name, "out")
     if not args.no_videos:
         check_request(DEFAULT_SIZE)  # a GL backend that cannot work: say so before the experiments
     result = paper.run(repeats=args.repeats)
