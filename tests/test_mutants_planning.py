@@ -176,7 +176,7 @@ def test_pinv_on_the_full_pose_is_eq14_and_bad_options_are_refused() -> None:
     position = plan(robot, samples, "pinv", null_gain=0.0)
     assert position.task == "position" and position.ori_error.max() > 1e-3  # orientation left free
     for gain in (-0.5, float("nan"), float("inf")):
-        with pytest.raises(InputError, match="null_gain must be >= 0 rad/m"):
+        with pytest.raises(InputError, match=r"null_gain(: must be a finite number| must be >= 0 rad/m)"):
             plan(robot, samples, "pinv", null_gain=gain)
     with pytest.raises(InputError, match="pinv task must be 'position' or 'pose'"):
         plan(robot, samples, "pinv", task="orientation")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 from numbers import Integral, Real
 from typing import Any, TypeVar
 
@@ -15,7 +16,10 @@ def real(value: Any, arg: str, positive: bool = False) -> float:
     """`value` as a finite float (> 0 with `positive`), else InputError."""
     if isinstance(value, bool) or not isinstance(value, Real):
         raise InputError(f"must be a number, got {type(value).__name__} {value!r}", arg=arg)
-    number = float(value)
+    try:
+        number = float(value)
+    except OverflowError:  # an int beyond float
+        raise InputError(f"must be a finite number, got one of {len(str(value))} digits", arg=arg) from None
     if not math.isfinite(number):
         raise InputError(f"must be a finite number, got {number}", arg=arg)
     if positive and number <= 0:
@@ -35,6 +39,20 @@ def text(value: Any, arg: str, choices: tuple[str, ...]) -> str:
     if not isinstance(value, str) or value not in choices:
         raise InputError(f"unknown {arg} {value!r}; choose one of {', '.join(choices)}", arg=arg)
     return value
+
+
+def file_name(value: Any, arg: str) -> str:
+    """`value` as a file name (a str or os.PathLike, not empty), else InputError."""
+    if not isinstance(value, str | os.PathLike) or not str(value).strip():
+        raise InputError(f"must be a file name, got {value!r}", arg=arg)
+    return str(value)
+
+
+def size(value: Any, arg: str = "size") -> tuple[int, int]:
+    """`value` as (width, height) in whole pixels, else InputError."""
+    if not isinstance(value, tuple | list) or len(value) != 2:
+        raise InputError(f"must be (width, height) in pixels, got {value!r}", arg=arg)
+    return whole(value[0], arg), whole(value[1], arg)
 
 
 def instance(value: Any, kind: type[T], arg: str, hint: str = "") -> T:

@@ -5,11 +5,13 @@ from __future__ import annotations
 import csv
 import io
 import json
+import os
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from kr5sim.checks import instance
 from kr5sim.errors import InputError
 from kr5sim.files import atomic_path, check_folder, write_text
 from kr5sim.planning import Plan
@@ -49,7 +51,7 @@ def plan_json(plan: Plan) -> str:
 
 def check_plan_target(target: str | Path) -> Path:
     """The output file, if its suffix names a format and it is not a folder (checked before planning)."""
-    if not str(target).strip():
+    if not isinstance(target, str | os.PathLike) or not str(target).strip():
         raise InputError(f"give a file name ending in {', '.join(FORMATS)}", arg="out", value=str(target))
     target = Path(target)
     suffix = target.suffix.lower()
@@ -69,6 +71,7 @@ def check_plan_target(target: str | Path) -> Path:
 
 def write_plan(plan: Plan, target: str | Path) -> Path:
     """Write the plan to `target`; the format follows the suffix (.csv, .json or .npz)."""
+    instance(plan, Plan, "plan", "from kr5sim.plan")
     target = check_plan_target(target)
     suffix = target.suffix.lower()
     if suffix == ".json":

@@ -12,10 +12,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from kr5sim.errors import InputError
 from kr5sim.kinematics import KR5
 from kr5sim.planning import BUILTIN, MAX_ERROR_MM, CartesianPath, lasting, load_path, plan, retime, sample
 from kr5sim.sim import DEFAULT_SERVO, SimLog, simulate
 
+SIMULATE_OPTIONS = {"decimation", "settle", "speed_tolerance", "log_path", "progress", "log_budget_mb"}
 DEFAULT_ACCEL = 1.0  # [m/s^2] the built-in paths' profile in `run` (a LIN move's ramp); 0: constant speed
 
 
@@ -49,7 +51,12 @@ def run(
             simulated end-effector alike; None: never stop for it.
         options: go to `simulate` (decimation, settle, speed_tolerance, log_path, progress, log_budget_mb).
     """
-    base = load_path(path) if isinstance(path, str) else path
+    unknown = sorted(set(options) - SIMULATE_OPTIONS)
+    if unknown:
+        raise InputError(
+            f"run takes no option {unknown[0]!r} (simulate's: {', '.join(sorted(SIMULATE_OPTIONS))})"
+        )
+    base = path if isinstance(path, CartesianPath) else load_path(path)
     if accel is None and isinstance(path, str) and path in BUILTIN:
         accel = DEFAULT_ACCEL
     if duration is not None:

@@ -94,6 +94,7 @@ def matrix_to_zyz(rot: ArrayLike) -> Array:
 def quat_to_matrix(quat: ArrayLike) -> Array:
     """Quaternions (..., 4) as (w, x, y, z), normalised here -> rotation matrices (..., 3, 3)."""
     q = as_array(quat, (4,), "quaternion")
+    q = q / np.maximum(np.abs(q).max(axis=-1, keepdims=True), 1e-300)  # scaled first: no overflow
     norm = np.linalg.norm(q, axis=-1, keepdims=True)
     if (norm < 1e-12).any():
         raise InputError("quaternion has zero norm")
@@ -171,7 +172,10 @@ def make_pose(position: ArrayLike, rotation: ArrayLike) -> Array:
     """Position (..., 3) [m] and rotation matrix (..., 3, 3) -> homogeneous pose (..., 4, 4)."""
     p = as_array(position, (3,), "position")
     r = as_array(rotation, (3, 3), "rotation matrix")
-    shape = np.broadcast_shapes(p.shape[:-1], r.shape[:-2])
+    try:
+        shape = np.broadcast_shapes(p.shape[:-1], r.shape[:-2])
+    except ValueError:
+        raise InputError(f"positions {p.shape} and rotations {r.shape} do not broadcast") from None
     pose = np.zeros((*shape, 4, 4))
     pose[..., :3, :3] = r
     pose[..., :3, 3] = p

@@ -64,7 +64,11 @@ class ModelFacts:
 
 def load_mjmodel(path: Path | None = None, tool_offset: float | None = None) -> mujoco.MjModel:
     """Compile an MJCF (default: the scene); `tool_offset` [m] moves the `ee` site along axis 6."""
-    model = mujoco.MjModel.from_xml_path(str(path or scene_xml()))
+    try:
+        model = mujoco.MjModel.from_xml_path(str(path or scene_xml()))
+    except (ValueError, TypeError) as exc:  # MuJoCo's parse and compile errors
+        first = " ".join(str(exc).split())[:200]
+        raise ModelError(f"cannot load the MJCF {path}: {first}") from None
     if tool_offset is not None:
         site_id = model.site(EE_SITE).id
         model.site_pos[site_id, 2] = check_tool_offset(tool_offset)
@@ -76,7 +80,7 @@ def check_tool_offset(tool_offset: float) -> float:
     """Return the tool offset b6 [m] as a float if it is finite and >= 0, else raise InputError."""
     try:
         value = float(tool_offset)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise InputError(f"must be a length [m], got {tool_offset!r}", arg="tool_offset") from None
     if not np.isfinite(value) or not 0 <= value <= MAX_TOOL_OFFSET:
         raise InputError(

@@ -128,6 +128,8 @@ class KR5:
         """
         t = as_array(pose, (4, 4), "pose")
         check_rotation(t[..., :3, :3], "the pose's rotation part")
+        if t.size and np.abs(t[..., 3, :] - [0.0, 0.0, 0.0, 1.0]).max() > 1e-9:
+            raise InputError("the pose's last row must be [0, 0, 0, 1]: give a homogeneous transform")
         ref = None if q_ref is None else as_array(q_ref, (6,), "reference joint angles q_ref")
         if ref is not None and ref.ndim > 1:
             try:
@@ -173,6 +175,8 @@ class KR5:
         t = as_array(pose, (4, 4), "pose")
         if t.ndim != 2:
             raise InputError(f"solutions() takes one (4, 4) pose, got shape {t.shape}; use ik() for batches")
+        if q_ref is not None and np.shape(q_ref) != (6,):
+            raise InputError(f"must be one configuration (6,), got shape {np.shape(q_ref)}", arg="q_ref")
         res = self.ik(t, q_ref)
         if not res.within_limits.any():
             raise UnreachableError(str(res.reason.item()), pose=t, pose_text=describe_pose(t))

@@ -21,6 +21,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from kr5sim.checks import real
 from kr5sim.errors import InputError, PlanningError
 from kr5sim.geometry import as_array, matrix_to_rotvec, pose_error
 from kr5sim.kinematics import KR5
@@ -85,7 +86,8 @@ def plan_pinv(
     """
     if task not in ("position", "pose"):
         raise InputError(f"pinv task must be 'position' or 'pose', got {task!r}")
-    if not np.isfinite(null_gain) or null_gain < 0:
+    null_gain = real(null_gain, "null_gain")
+    if null_gain < 0:
         raise InputError(f"null_gain must be >= 0 rad/m, got {null_gain}")
     rows = slice(3, 6) if task == "position" else slice(0, 6)
     lo, hi = robot.joint_limits[:, 0], robot.joint_limits[:, 1]

@@ -53,8 +53,13 @@ class CartesianPath:
     name: str = "path"
 
     def __post_init__(self) -> None:
-        if not self.segments:
-            raise InputError("a path needs at least one line or circle")
+        if not isinstance(self.segments, tuple | list) or not self.segments:
+            raise InputError("a path needs a tuple of at least one line or circle", arg="segments")
+        if not all(isinstance(seg, Line | Circle) for seg in self.segments):
+            raise InputError("a path's segments must be Line or Circle objects", arg="segments")
+        object.__setattr__(self, "segments", tuple(self.segments))
+        if not isinstance(self.name, str):
+            raise InputError(f"must be text, got {self.name!r}", arg="name")
         n = len(self.segments)
         speeds = _per_segment(self.speeds, n, "speeds")
         if not (np.isfinite(speeds).all() and (speeds > 0).all()):
@@ -193,4 +198,7 @@ def circle(
 
 
 def _accels(accel: float | Sequence[float] | None) -> Array | None:
-    return None if accel is None else np.atleast_1d(np.asarray(accel, dtype=np.float64))
+    if accel is None:
+        return None
+    values = [accel] if isinstance(accel, int | float) else list(accel)
+    return np.array([real(a, "accel") for a in values])

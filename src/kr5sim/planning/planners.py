@@ -71,9 +71,10 @@ def _check_error(result: Plan, max_error_mm: float | None) -> None:
     if over.any():
         k = int(np.argmax(over))
         raise PlanningError(
-            f"the {result.planner} planner's own error is {result.pos_error[k] * 1e3:.1f} mm here (at most"
-            f" {result.pos_error.max() * 1e3:.1f} mm; limit {max_error_mm:g} mm): the path leaves what it can"
-            " follow (out of reach, or through a singularity); to keep the plan anyway, raise max_error_mm"
+            f"the {result.planner} planner's own error is {result.pos_error[k] * 1e3:.4g} mm here (at most"
+            f" {result.pos_error.max() * 1e3:.4g} mm; limit {max_error_mm:g} mm): the path leaves what it can"
+            " follow (out of reach, through a singularity, or in too few steps); to keep the plan anyway,"
+            " raise max_error_mm"
             " (or pass None)",
             k,
         )

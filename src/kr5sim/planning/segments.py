@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from kr5sim.checks import real
 from kr5sim.errors import InputError
 from kr5sim.geometry import make_pose, matrix_to_rotvec, rotvec_to_matrix
 
@@ -101,7 +102,7 @@ class Circle:
         center = _finite(self.center, (3,), "circle centre")
         normal = _finite(self.normal, (3,), "circle normal")
         start = _pose(self.start, "circle start pose")
-        radius, sweep = float(self.radius), float(self.sweep)
+        radius, sweep = real(self.radius, "radius"), real(self.sweep, "sweep")
         if not np.isfinite(radius) or radius <= 0:
             raise InputError(f"circle radius must be > 0 m, got {radius}")
         if radius < 10 * ON_CIRCLE_TOL:

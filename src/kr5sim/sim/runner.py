@@ -75,6 +75,10 @@ def simulate(
     """
     tic = time.perf_counter()
     instance(planned, Plan, "planned", "from kr5sim.plan")
+    if progress is not None and not callable(progress):
+        raise InputError(
+            f"must be a function of the fraction done, or None, got {progress!r}", arg="progress"
+        )
     _check_args(interp, decimation, settle, max_error_mm, speed_tolerance, log_budget_mb)
     log_base = None if log_path is None else check_log_target(log_path)
     plant = Plant(planned.tool_offset, servo)

@@ -52,9 +52,23 @@ class Camera:
     distance: float = 3.0
     lookat: tuple[float, float, float] = (0.55, 0.0, 0.75)
 
+    def __post_init__(self) -> None:
+        if self.name is not None and not isinstance(self.name, str):
+            raise InputError(f"a camera's name must be text or None, got {self.name!r}", arg="camera")
+        for field_name in ("azimuth", "elevation", "distance"):
+            object.__setattr__(self, field_name, real(getattr(self, field_name), "camera"))
+        if self.distance <= 0:
+            raise InputError(f"a free camera's distance must be > 0 m, got {self.distance:g}", arg="camera")
+        look = self.lookat
+        if not isinstance(look, tuple | list) or len(look) != 3:
+            raise InputError(f"a camera's lookat must be three numbers [m], got {look!r}", arg="camera")
+        object.__setattr__(self, "lookat", tuple(real(v, "camera") for v in look))
+
     @staticmethod
     def parse(text: str) -> Camera:
         """`NAME` or `AZ,EL,DIST,X,Y,Z` (a free camera)."""
+        if not isinstance(text, str):
+            raise InputError(f"must be a camera's name or AZ,EL,DIST,X,Y,Z, got {text!r}", arg="camera")
         parts = text.split(",")
         if len(parts) == 1:
             return Camera(name=text)

@@ -20,7 +20,8 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from kr5sim.checks import instance
+from kr5sim.checks import file_name, instance
+from kr5sim.checks import size as check_size_arg
 from kr5sim.errors import InputError, RenderError
 from kr5sim.files import atomic_path, check_folder, naming
 from kr5sim.sim import SimLog
@@ -43,7 +44,7 @@ CRF = 15  # x264 constant rate factor (lower is better; 15 is near-transparent f
 
 def check_output(target: str | Path, suffix: str, arg: str) -> Path:
     """The output file, if its name ends in `suffix` and it is not a folder."""
-    path = Path(target)
+    path = Path(file_name(target, arg))
     if path.suffix.lower() != suffix:
         raise InputError(f"the file name must end in {suffix}", arg=arg, value=str(target))
     if path.is_dir():
@@ -58,8 +59,9 @@ def check_request(
     still: str | Path | None = None,
     camera: Camera | None = None,
     fps: float = DEFAULT_FPS,
+    gl: bool = True,
 ) -> None:
-    """Refuse a bad size, fps, camera, file name or GL backend before anything is simulated."""
+    """Refuse a bad size, fps, camera, file name or (with `gl`) GL backend before anything is simulated."""
     check_fps(fps)
     if video is not None:
         check_output(video, ".mp4", "video")
@@ -69,7 +71,7 @@ def check_request(
     check_size(model, *size)
     if camera is not None and camera.name is not None:
         camera_id(model, camera.name)
-    if _gl.problem:
+    if gl and _gl.problem:
         raise RenderError(_gl.problem)
 
 
@@ -134,6 +136,7 @@ def write_video(
     """
     instance(log, SimLog, "log", "from kr5sim.simulate or kr5sim.run")
     target = check_output(target, ".mp4", "video")
+    size, camera = check_size_arg(size), instance(camera, Camera, "camera")
     with atomic_path(target) as tmp:
         encode_video(log, tmp, fps, size, camera, progress, name=target)
     return target
@@ -244,6 +247,7 @@ def write_still(
 
     instance(log, SimLog, "log", "from kr5sim.simulate or kr5sim.run")
     target = check_output(target, ".png", "still")
+    size, camera = check_size_arg(size), instance(camera, Camera, "camera")
     scene = Scene(log, fps, to_end=True)
     renderer = FrameRenderer(scene, *size, camera)
     try:

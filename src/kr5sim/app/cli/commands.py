@@ -146,10 +146,10 @@ def cmd_plan(args: argparse.Namespace) -> str:
 
 def cmd_run(args: argparse.Namespace) -> str:
     size, camera = parse_size(args.size), Camera.parse(args.camera)
-    if args.video or args.still:
-        if args.decimation > 1:
-            raise InputError("--video and --still draw every physics step: drop --decimation")
-        check_request(size, args.video, args.still, camera, args.fps)
+    rendering = bool(args.video or args.still)
+    if rendering and args.decimation > 1:
+        raise InputError("--video and --still draw every physics step: drop --decimation")
+    check_request(size, args.video, args.still, camera, args.fps, gl=rendering)  # also when not rendering
     base = None if args.log is None else check_log_target(args.log)
     with ProgressBar("simulating") as bar:
         log = run(
