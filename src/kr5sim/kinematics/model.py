@@ -78,6 +78,8 @@ def load_mjmodel(path: Path | None = None, tool_offset: float | None = None) -> 
 
 def check_tool_offset(tool_offset: float) -> float:
     """Return the tool offset b6 [m] as a float if it is finite and >= 0, else raise InputError."""
+    if isinstance(tool_offset, bool | str | bytes):
+        raise InputError(f"must be a length [m], got {tool_offset!r}", arg="tool_offset")
     try:
         value = float(tool_offset)
     except (TypeError, ValueError, OverflowError):

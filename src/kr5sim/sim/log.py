@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypedDict
@@ -196,6 +197,8 @@ def first_of_tick(tick: NDArray[np.int_], previous: int = -1) -> NDArray[np.bool
 
 def check_log_target(target: str | Path) -> Path:
     """The base name of a run's log files (PATH.csv, PATH.npz, PATH.json), checked before simulating."""
+    if not isinstance(target, str | os.PathLike):
+        raise InputError(f"must be a file name, got {target!r}", arg="log_path")
     text = str(target)
     base = Path(text)
     if base.suffix.lower() in (".csv", ".npz", ".json"):
