@@ -179,5 +179,5 @@ def test_path_speeds_must_match_the_segments() -> None:
     from kr5sim.errors import InputError
 
     start, end = (pose_from_vector([x, 0.0, 1.0, 0.0, 0.0, np.pi]) for x in (0.8, 0.9))
-    with pytest.raises(InputError, match=r"speeds must give 1 or 1 numbers \(one per segment\), got 2"):
+    with pytest.raises(InputError, match=r"speeds must give one number, got 2"):
         Path((Line(start, end),), np.array([0.1, 0.2]))

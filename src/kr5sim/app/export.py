@@ -54,16 +54,16 @@ def check_plan_target(target: str | Path) -> Path:
     if not isinstance(target, str | os.PathLike) or not str(target).strip():
         raise InputError(f"give a file name ending in {', '.join(FORMATS)}", arg="out", value=str(target))
     target = Path(target)
+    if target.is_dir():
+        raise InputError(
+            f"is a folder; give a file name ending in {', '.join(FORMATS)}", arg="out", value=str(target)
+        )
     suffix = target.suffix.lower()
     if suffix not in FORMATS:
         raise InputError(
             f"unknown format {suffix or '(none)'!r}; use one of {', '.join(FORMATS)}",
             arg="out",
             value=str(target),
-        )
-    if target.is_dir():
-        raise InputError(
-            f"is a folder; give a file name ending in {', '.join(FORMATS)}", arg="out", value=str(target)
         )
     check_folder(target, "out")
     return target

@@ -30,7 +30,8 @@ def _per_segment(values: ArrayLike, n: int, name: str) -> Array:
     except (TypeError, ValueError):
         raise InputError(f"{name} must be numbers, one per segment, got {values!r}") from None
     if arr.ndim > 1 or arr.size not in (1, n):
-        raise InputError(f"{name} must give 1 or {n} numbers (one per segment), got {arr.size}")
+        want = "one number" if n == 1 else f"1 or {n} numbers (one per segment)"
+        raise InputError(f"{name} must give {want}, got {arr.size}")
     out: Array = np.broadcast_to(arr.reshape(-1), (n,)).copy()
     return out
 
