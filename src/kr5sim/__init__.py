@@ -7,9 +7,9 @@ The public names load on first use (`kr5sim.KR5` imports the kinematics, and muj
 `import kr5sim` is quick and an interrupt while loading is the command line's to report.
 """
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
+from kr5sim.lazy import loader
 from kr5sim.viz import gl as _gl
 
 _gl.configure()  # before anything imports mujoco: it reads MUJOCO_GL on import
@@ -112,15 +112,7 @@ _EXPORTS = {
 _SUBPACKAGES = ("app", "checks", "files", "geometry", "kinematics", "planning", "sim", "viz")
 
 
-def __getattr__(name: str) -> Any:
-    """Load a public name from its module on first use."""
-    if name in _SUBPACKAGES:  # kr5sim.sim.Servo and the like, without importing kr5sim.sim first
-        return importlib.import_module(f"kr5sim.{name}")
-    if name not in _EXPORTS:
-        raise AttributeError(f"module 'kr5sim' has no attribute {name!r}")
-    value = getattr(importlib.import_module(_EXPORTS[name]), name)
-    globals()[name] = value
-    return value
+__getattr__ = loader("kr5sim", globals(), _EXPORTS, _SUBPACKAGES)
 
 
 def __dir__() -> list[str]:

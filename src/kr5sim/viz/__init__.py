@@ -4,9 +4,9 @@
 Importing this package chooses the backend only; the rest loads on first use.
 """
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
+from kr5sim.lazy import loader
 from kr5sim.viz import gl
 
 gl.configure()  # before mujoco is imported: mujoco reads MUJOCO_GL on import
@@ -43,10 +43,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
-    """Load a public name from its module on first use."""
-    if name not in _EXPORTS:
-        raise AttributeError(f"module 'kr5sim.viz' has no attribute {name!r}")
-    value = getattr(importlib.import_module(_EXPORTS[name]), name)
-    globals()[name] = value
-    return value
+__getattr__ = loader("kr5sim.viz", globals(), _EXPORTS)
