@@ -171,20 +171,12 @@ def naming(target: str | Path) -> Iterator[None]:
 
 
 @contextmanager
-def atomic_set(targets: Sequence[str | Path], checks: Sequence[Check | None] = ()) -> Iterator[list[Path]]:
-    """Yield temporary paths, one per target; on success each is checked (`checks[i](tmp)`, if given)
-    and then all replace their targets together (see `StagedSet`)."""
-    with StagedSet(targets) as staged:
-        yield list(staged.temps)
-        staged.commit(checks)
-
-
-@contextmanager
 def atomic_path(target: str | Path, check: Check | None = None) -> Iterator[Path]:
     """Yield a temporary path in target's folder; on success (and `check` passing) it replaces
-    `target`, else it is removed. The folder is created if missing."""
-    with atomic_set([target], [check]) as temps:
-        yield temps[0]
+    `target`, else it is removed (see `StagedSet`). The folder is created if missing."""
+    with StagedSet([target]) as staged:
+        yield staged.temps[0]
+        staged.commit([check])
 
 
 def _umask() -> int:

@@ -137,6 +137,10 @@ class KR5:
             except ValueError:
                 raise InputError(f"q_ref {ref.shape} does not broadcast with the poses {t.shape}") from None
             t = np.broadcast_to(t, (*shape, 4, 4))
+        return self._solve(t, ref, check)
+
+    def _solve(self, t: Array, ref: Array | None, check: bool) -> IKResult:
+        """`ik` of poses already checked (or made by FK): the closed form, without the input checks."""
         return closed_form.solve(t, self.a, self.b, self.alpha, self.joint_limits, ref, check)
 
     def check_configuration(self, q: ArrayLike, name: str = "q") -> Array:
@@ -159,7 +163,7 @@ class KR5:
         """Which IK branch each configuration q (N, 6) [rad] is on: slots (N,) (-1 if none matches to
         1e-6 rad) and that branch's singularity flag (N,)."""
         qn = as_array(q, (6,), "joint angles q").reshape(-1, 6)
-        res = self.ik(self.fk(qn), q_ref=qn, check=False)
+        res = self._solve(self.fk(qn), qn, check=False)  # FK's poses need no checking
         gap = np.abs(wrap_angle(res.q - qn[:, None, :])).max(axis=-1)
         match = res.exists & (gap < 1e-6)
         slot = np.where(match.any(axis=-1), np.argmax(match, axis=-1), -1)
@@ -213,7 +217,7 @@ class KR5:
             criterion,
             self.weights,
             self.joint_limits,
-            resolve=lambda k, prev: self.ik(t[k], q_ref=prev, check=False),
+            resolve=lambda k, prev: self._solve(t[k], prev, check=False),  # t was checked above
             manipulability=self.manipulability,
         )
         n = len(t)

@@ -37,7 +37,12 @@ class Recorder:
         self.steps = 0  # seen so far
         self.last_tick = -1  # the tick of the last kept row
         self.sums = {"pos_err_mm": 0.0, "ori_err_deg": 0.0}  # sums of squares
-        self.peaks: dict[str, Any] = {"pos_err_mm": 0.0, "ori_err_deg": 0.0, "qdot": 0.0, "force": 0.0}
+        self.peaks: dict[str, Any] = {
+            "pos_err_mm": 0.0,
+            "ori_err_deg": 0.0,
+            "qdot": np.zeros(6),
+            "force": np.zeros(6),
+        }
         self.last: dict[str, float] = {}
 
     def add(self, columns: dict[str, Array]) -> dict[str, Array]:
@@ -83,8 +88,7 @@ class Recorder:
         """Headline numbers of the steps seen: errors, peaks against the KR5's limits, speed of the run."""
         rate, servo, interp = clock
         steps = max(self.steps, 1)
-        speed_peak = np.asarray(self.peaks["qdot"], dtype=np.float64) * np.ones(6)
-        force_peak = np.asarray(self.peaks["force"], dtype=np.float64) * np.ones(6)
+        speed_peak, force_peak = self.peaks["qdot"], self.peaks["force"]
         sim_time = self.last.get("t", 0.0) + plant.timestep
         return {
             "pos_err_max_mm": self.peaks["pos_err_mm"],
