@@ -68,9 +68,18 @@ def say(text: str) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the `kr5sim` console script; returns the exit code."""
-    for sig in TERMINATING:  # from the start: the parser loads the model's names (and mujoco)
-        signal.signal(sig, _terminate)
+    """Entry point of the `kr5sim` console script; returns the exit code. SIGTERM, SIGHUP and SIGQUIT
+    end it like Ctrl-C from its first line to its last (the parser already loads mujoco); the
+    caller's handlers are restored on return."""
+    previous = {sig: signal.signal(sig, _terminate) for sig in TERMINATING}
+    try:
+        return _parse_and_run(argv)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _parse_and_run(argv: Sequence[str] | None) -> int:
     try:  # an interrupt while loading is reported too
         from kr5sim.app.cli.parser import build_parser
 
@@ -95,7 +104,6 @@ def _run(args: Any) -> int:
         if issubclass(category, Kr5simWarning):  # numpy's overflow warnings and the like are not news
             say(f"{name}: warning: {message}")
 
-    previous = {sig: signal.signal(sig, _terminate) for sig in TERMINATING}  # leave through finally blocks
     try:
         from kr5sim.app.cli.commands import COMMANDS
 
@@ -116,9 +124,6 @@ def _run(args: Any) -> int:
         where = f" {exc.filename}" if exc.filename else ""
         say(f"{name}: error: cannot write{where}: {exc.strerror or exc}")
         return 2
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
     return 0
 
 
