@@ -17,6 +17,7 @@ Array = NDArray[np.float64]
 # Below this sin(theta) the ZYZ angles phi and psi are not separable; all of the turn about z is
 # then reported in psi and phi = 0, so Rz(pi) reads back as the paper's (0, 0, pi).
 ZYZ_SINGULAR_SIN = 1e-12
+_BLOCK = 8192  # matrices per block in the batched checks
 
 
 def as_array(x: ArrayLike, last_shape: tuple[int, ...], name: str) -> Array:
@@ -44,16 +45,42 @@ def _short(value: object) -> str:
 def check_rotation(rot: Array, name: str, tol: float = 1e-6) -> Array:
     """`rot` (..., 3, 3) if every matrix is a rotation (orthonormal to `tol`, determinant +1), else
     InputError giving the deviation."""
-    gram = np.swapaxes(rot, -1, -2) @ rot
-    deviation = float(np.abs(gram - np.eye(3)).max()) if rot.size else 0.0
+    deviation, det = _rotation_defects(rot)
     if deviation > tol:
         raise InputError(
             f"{name} is not a rotation: |R^T R - I| reaches {deviation:.3g} (at most {tol:g}); orthonormalise"
             " it or build the pose with make_pose / pose_from_vector"
         )
-    if rot.size and float(np.linalg.det(rot).min()) < 0:
+    if det < 0:
         raise InputError(f"{name} is a reflection (det R = -1), not a rotation")
     return rot
+
+
+def _rotation_defects(rot: Array) -> tuple[float, float]:
+    """Largest |R^T R - I| entry and smallest det R over matrices (..., 3, 3); (0, 1) if none.
+
+    Computed on the nine entries as rows over the batch (in blocks that stay in cache), where a
+    batched matmul and det would cost several times more; one matrix goes through plain floats.
+    """
+    if rot.ndim == 2:
+        (x0, y0, z0), (x1, y1, z1), (x2, y2, z2) = rot.tolist()
+        x, y, z = (x0, x1, x2), (y0, y1, y2), (z0, z1, z2)
+        gram = [
+            sum(u[k] * v[k] for k in range(3)) - (u is v)
+            for u, v in ((x, x), (x, y), (x, z), (y, y), (y, z), (z, z))
+        ]
+        det = x0 * (y1 * z2 - y2 * z1) + x1 * (y2 * z0 - y0 * z2) + x2 * (y0 * z1 - y1 * z0)
+        return max(abs(d) for d in gram), det
+    deviation, det = 0.0, 1.0
+    flat = np.reshape(rot, (-1, 9))
+    for start in range(0, len(flat), _BLOCK):
+        m = flat[start : start + _BLOCK].T
+        cols = m[0::3], m[1::3], m[2::3]  # columns x, y, z: (3, k) each
+        dots = [(cols[i] * cols[j]).sum(axis=0) - (i == j) for i in range(3) for j in range(i, 3)]
+        cross = cols[1][[1, 2, 0]] * cols[2][[2, 0, 1]] - cols[1][[2, 0, 1]] * cols[2][[1, 2, 0]]
+        deviation = max(deviation, *(float(np.abs(d).max()) for d in dots))
+        det = min(det, float((cols[0] * cross).sum(axis=0).min()))
+    return deviation, det
 
 
 def zyz_to_matrix(zyz: ArrayLike) -> Array:

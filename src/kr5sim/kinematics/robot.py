@@ -11,9 +11,8 @@ from numpy.typing import ArrayLike, NDArray
 from kr5sim.errors import InputError, UnreachableError
 from kr5sim.geometry.angles import wrap_angle
 from kr5sim.geometry.rotations import as_array, check_rotation, describe_pose
-from kr5sim.kinematics import chain
-from kr5sim.kinematics import ik as closed_form
-from kr5sim.kinematics.ik import BRANCH_LABELS, IKResult
+from kr5sim.kinematics import chain, ik_batch, ik_one
+from kr5sim.kinematics.ik import BRANCH_LABELS, IKResult, check_kr5_structure
 from kr5sim.kinematics.model import check_tool_offset, read_model_facts
 from kr5sim.kinematics.selection import (
     BranchPath,
@@ -29,6 +28,14 @@ def _read_only(arr: Array) -> Array:
     out = np.array(arr, dtype=np.float64)
     out.flags.writeable = False
     return out
+
+
+def _last_row_defect(t: Array) -> float:
+    """Largest deviation of the poses' (..., 4, 4) last rows from [0, 0, 0, 1]."""
+    if t.ndim == 2:
+        x0, x1, x2, x3 = t[3].tolist()
+        return float(max(abs(x0), abs(x1), abs(x2), abs(x3 - 1.0)))
+    return float(np.abs(t[..., 3, :] - [0.0, 0.0, 0.0, 1.0]).max()) if t.size else 0.0
 
 
 class KR5:
@@ -61,7 +68,8 @@ class KR5:
         self.base_mass = facts.base_mass
         self.home = _read_only(facts.home)
         self.weights = _read_only(mass_weights(facts.link_masses))  # eq. 8, joints 1-3
-        closed_form.check_kr5_structure(self.a, self.b, self.alpha)
+        check_kr5_structure(self.a, self.b, self.alpha)
+        self._geometry = ik_one.geometry(self.a.tolist(), self.b.tolist(), self.joint_limits.tolist())
         # the DH table as plain floats, for the one-configuration kinematics of the step planners
         self.dh_floats: chain.DH = (
             self.a.tolist(),
@@ -128,7 +136,7 @@ class KR5:
         """
         t = as_array(pose, (4, 4), "pose")
         check_rotation(t[..., :3, :3], "the pose's rotation part")
-        if t.size and np.abs(t[..., 3, :] - [0.0, 0.0, 0.0, 1.0]).max() > 1e-9:
+        if _last_row_defect(t) > 1e-9:
             raise InputError("the pose's last row must be [0, 0, 0, 1]: give a homogeneous transform")
         ref = None if q_ref is None else as_array(q_ref, (6,), "reference joint angles q_ref")
         if ref is not None and ref.ndim > 1:
@@ -140,8 +148,11 @@ class KR5:
         return self._solve(t, ref, check)
 
     def _solve(self, t: Array, ref: Array | None, check: bool) -> IKResult:
-        """`ik` of poses already checked (or made by FK): the closed form, without the input checks."""
-        return closed_form.solve(t, self.a, self.b, self.alpha, self.joint_limits, ref, check)
+        """`ik` of poses already checked (or made by FK): the closed form, without the input checks.
+        One pose (4, 4) with at most one reference (6,) goes through plain floats (`ik_one`)."""
+        if t.ndim == 2 and (ref is None or ref.ndim == 1):
+            return ik_one.solve_one(t.tolist(), self._geometry, None if ref is None else ref.tolist(), check)
+        return ik_batch.solve(t, self.a, self.b, self.alpha, self.joint_limits, ref, check)
 
     def check_configuration(self, q: ArrayLike, name: str = "q") -> Array:
         """One configuration q (6,) [rad] inside the joint limits, else InputError naming the joint."""

@@ -1,0 +1,182 @@
+"""The closed form of `kr5sim.kinematics.ik` for ONE pose, in plain floats.
+
+The same formulas as `ik_batch`, branch by branch: for one pose numpy's per-call overhead would cost
+ten times the arithmetic (an online controller or a step planner solves one pose per tick).
+tests/test_ik_fast.py checks that both give the same result.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from kr5sim.kinematics.ik import (
+    ELBOW_SIGN,
+    ELBOW_TOL,
+    EXACT_TOL,
+    REACH_TOL,
+    SHOULDER_TOL,
+    WRIST_TOL,
+    IKResult,
+    reasons,
+)
+
+TWO_PI = 2.0 * math.pi
+NAN = math.nan
+
+
+class Geometry(NamedTuple):
+    """What the closed form needs of the arm, as floats [m, rad]."""
+
+    a1: float
+    a2: float
+    a3: float
+    b1: float
+    b4: float
+    b6: float
+    arm_l: float  # hypot(a3, b4)
+    phi3: float  # atan2(b4, a3)
+    lo: tuple[float, ...]  # joint limits (6,) [rad]
+    hi: tuple[float, ...]
+
+
+def geometry(a: Sequence[float], b: Sequence[float], limits: Sequence[Sequence[float]]) -> Geometry:
+    """`Geometry` of a KR5-shaped DH table (a, b (6,) [m]) with joint limits (6, 2) [rad]."""
+    a1, a2, a3, b1, b4, b6 = float(a[0]), float(a[1]), float(a[2]), float(b[0]), float(b[3]), float(b[5])
+    lo = tuple(float(lim[0]) for lim in limits)
+    hi = tuple(float(lim[1]) for lim in limits)
+    return Geometry(a1, a2, a3, b1, b4, b6, math.hypot(a3, b4), math.atan2(b4, a3), lo, hi)
+
+
+def _fit(t: float, lo: float, hi: float, ref: float | None) -> tuple[float, bool]:
+    """`geometry.angles.equivalent_in_limits` of one angle [rad]: (angle, whether it is in range)."""
+    if t != t:  # NaN
+        return t, False
+    if ref is None:
+        nearest = t if -math.pi < t <= math.pi else t - TWO_PI * math.ceil((t - math.pi) / TWO_PI)
+    else:
+        nearest = t + TWO_PI * round((ref - t) / TWO_PI)
+    if lo <= nearest <= hi:
+        return nearest, True
+    cand = nearest - TWO_PI if nearest > hi else nearest + TWO_PI
+    return (cand, True) if lo <= cand <= hi else (nearest, False)
+
+
+def solve_one(
+    pose: Sequence[Sequence[float]], g: Geometry, q_ref: Sequence[float] | None, check: bool
+) -> IKResult:
+    """All eight branches of one pose (4, 4) [m] (nested floats): `IKResult` with batch shape ()."""
+    (r00, r01, r02, px), (r10, r11, r12, py), (r20, r21, r22, pz) = pose[0], pose[1], pose[2]
+    ref = (0.0,) * 6 if q_ref is None else tuple(q_ref)
+    refs = (None,) * 6 if q_ref is None else ref
+    cx, cy, cz = px - g.b6 * r02, py - g.b6 * r12, pz - g.b6 * r22
+    radius = math.hypot(cx, cy)
+    th1_front = ref[0] if radius < EXACT_TOL else math.atan2(cy, cx)
+    y_arm = cz - g.b1
+    rows: list[
+        list[float | bool]
+    ] = []  # per branch: 6 angles, 6 in-range flags, exists, wrist, elbow singular
+    res: list[tuple[float, float]] = []
+    for shoulder in (0, 1):
+        x_arm = (radius if shoulder == 0 else -radius) - g.a1
+        k = (x_arm * x_arm + y_arm * y_arm - g.a2 * g.a2 - g.arm_l * g.arm_l) / (2.0 * g.a2 * g.arm_l)
+        if abs(k) > 1.0 + REACH_TOL:
+            rows += [[NAN] * 6 + [False] * 9] * 4
+            res += [(NAN, NAN)] * 4
+            continue
+        k = min(1.0, max(-1.0, k))
+        bend = math.acos(k)
+        beta = math.atan2(g.arm_l * math.sqrt((1.0 - k) * (1.0 + k)), g.a2 + g.arm_l * k)
+        gamma = math.atan2(y_arm, x_arm)
+        elbow_singular = bend < ELBOW_TOL or bend > math.pi - ELBOW_TOL
+        th1 = th1_front + math.pi * shoulder
+        c1, s1 = math.cos(th1), math.sin(th1)
+        h = (c1 * r00 + s1 * r10, c1 * r01 + s1 * r11, c1 * r02 + s1 * r12)
+        row1 = (s1 * r00 - c1 * r10, s1 * r01 - c1 * r11, s1 * r02 - c1 * r12)
+        for elbow in (0, 1):
+            sign = ELBOW_SIGN[shoulder][elbow]
+            th2, th3 = gamma - sign * beta, g.phi3 + sign * bend
+            c23, s23 = math.cos(th2 + th3), math.sin(th2 + th3)
+            row0 = (c23 * h[0] + s23 * r20, c23 * h[1] + s23 * r21, c23 * h[2] + s23 * r22)
+            row2 = (s23 * h[0] - c23 * r20, s23 * h[1] - c23 * r21, s23 * h[2] - c23 * r22)
+            sin5 = math.hypot(row0[2], row1[2])
+            th4 = ref[3] if sin5 < EXACT_TOL else math.atan2(row1[2], row0[2])
+            c4, s4 = math.cos(th4), math.sin(th4)
+            th5 = math.atan2(c4 * row0[2] + s4 * row1[2], row2[2])
+            th5 = abs(th5) if sin5 < EXACT_TOL else th5
+            th6 = math.atan2(c4 * row1[0] - s4 * row0[0], c4 * row1[1] - s4 * row0[1])
+            arm = [_fit(t, g.lo[j], g.hi[j], refs[j]) for j, t in enumerate((th1, th2, th3))]
+            flags = [True, sin5 < WRIST_TOL, elbow_singular]
+            for wrist in ((th4, th5, th6), (th4 + math.pi, -th5, th6 + math.pi)):
+                fits = arm + [_fit(t, g.lo[j], g.hi[j], refs[j]) for j, t in enumerate(wrist, 3)]
+                rows.append([*(f[0] for f in fits), *(f[1] for f in fits), *flags])
+            if check:
+                cs = (c1, s1, c23, s23, math.cos(th2), math.sin(th2))
+                res += [_residual(g, cs, (c4, s4, th5, th6), (row0, row1, row2), (px, py, pz))] * 2
+            else:
+                res += [(NAN, NAN)] * 2
+    return _result(np.array(rows), np.array(res), radius, y_arm, g)
+
+
+def _residual(
+    g: Geometry,
+    arm: tuple[float, ...],
+    wrist: tuple[float, float, float, float],
+    rows: tuple[tuple[float, float, float], ...],
+    p: tuple[float, float, float],
+) -> tuple[float, float]:
+    """`ik_batch._residuals` of one (shoulder, elbow): FK position [m] and orientation [rad] error."""
+    c1, s1, c23, s23, c2, s2 = arm
+    c4, s4, th5, th6 = wrist
+    c5, s5, c6, s6 = math.cos(th5), math.sin(th5), math.cos(th6), math.sin(th6)
+    ext = g.a1 + g.a2 * c2 + g.a3 * c23 + g.b4 * s23
+    u, v, w = c4 * s5, s4 * s5, c5
+    lever = c23 * u + s23 * w
+    ex = c1 * ext + g.b6 * (c1 * lever + s1 * v) - p[0]
+    ey = s1 * ext + g.b6 * (s1 * lever - c1 * v) - p[1]
+    ez = g.b1 + g.a2 * s2 + g.a3 * s23 - g.b4 * c23 + g.b6 * (s23 * u - c23 * w) - p[2]
+    c5c6, c5s6 = c5 * c6, c5 * s6
+    r36 = (
+        (c4 * c5c6 - s4 * s6, -c4 * c5s6 - s4 * c6, u),
+        (s4 * c5c6 + c4 * s6, -s4 * c5s6 + c4 * c6, v),
+        (-s5 * c6, s5 * s6, w),
+    )
+
+    def e(i: int, j: int) -> float:  # (R36^T M)[i, j], M = R03^T R
+        return r36[0][i] * rows[0][j] + r36[1][i] * rows[1][j] + r36[2][i] * rows[2][j]
+
+    trace = e(0, 0) + e(1, 1) + e(2, 2)
+    vee = math.sqrt((e(2, 1) - e(1, 2)) ** 2 + (e(0, 2) - e(2, 0)) ** 2 + (e(1, 0) - e(0, 1)) ** 2)
+    return math.sqrt(ex * ex + ey * ey + ez * ez), math.atan2(vee / 2.0, (trace - 1.0) / 2.0)
+
+
+def _result(
+    rows: NDArray[np.float64], res: NDArray[np.float64], radius: float, y_arm: float, g: Geometry
+) -> IKResult:
+    """`IKResult` of batch shape () from the branches' rows (8, 15) and residuals (8, 2)."""
+    exists = rows[:, 12] == 1.0
+    ok = rows[:, 6:12] == 1.0
+    violations = exists[:, None] & ~ok
+    within = exists & ok.all(axis=-1)
+    if within.any():
+        reason = np.array("", dtype=object)
+    else:
+        reach = np.array([math.hypot(radius - g.a1, y_arm)])
+        shape = ((g.a1, g.a2, g.a3), (g.b1, 0.0, 0.0, g.b4))
+        reason = reasons(exists[None], violations[None], within[None], reach, *shape).reshape(())
+    return IKResult(
+        q=rows[:, :6],
+        exists=exists,
+        within_limits=within,
+        violations=violations,
+        residual_m=res[:, 0],
+        residual_rad=res[:, 1],
+        wrist_singular=rows[:, 13] == 1.0,
+        shoulder_singular=exists & (radius < SHOULDER_TOL),
+        elbow_singular=rows[:, 14] == 1.0,
+        reason=reason,
+    )
