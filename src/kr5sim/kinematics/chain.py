@@ -156,3 +156,73 @@ def solve_jacobian_one(q: Sequence[float], dx: Sequence[float], dh: DH) -> list[
     if last is None:
         return None
     return [*first, *last]
+
+
+# The KR5's DH shape in closed form (`ik.check_kr5_structure`: alpha = (90, 0, 90, -90, 90, 0) deg,
+# a4 = a5 = a6 = b2 = b3 = b5 = 0), for the closed-loop planner's many FK and J^-1 evaluations.
+Frame4 = tuple[Vec, Vec, Vec, Vec]  # x, y, z axes and origin p
+WristFK = tuple[Frame4, tuple[float, ...]]  # the end frame, and what `wrist_solve_one` reuses
+
+
+def wrist_fk_one(q: Sequence[float], dh: DH) -> WristFK:
+    """End frame (x, y, z, p) [m] of ONE configuration q (6,) [rad], in closed form (same as `chain_one`
+    to rounding), with the terms `wrist_solve_one` needs.
+
+    With u = (c1, s1, 0), t = (-s1, c1, 0), k = z0 and th23 = th2 + th3: x3 = c23 u + s23 k, y3 = -t,
+    z3 = s23 u - c23 k; the wrist centre c = rho u + h k; frames 4-6 then turn about z3, z4, z5.
+    """
+    (a1, a2, a3, *_), (b1, _, _, b4, _, b6) = dh[0], dh[1]
+    c1, s1, c2, s2 = math.cos(q[0]), math.sin(q[0]), math.cos(q[1]), math.sin(q[1])
+    c23, s23 = math.cos(q[1] + q[2]), math.sin(q[1] + q[2])
+    c4, s4, c5, s5 = math.cos(q[3]), math.sin(q[3]), math.cos(q[4]), math.sin(q[4])
+    c6, s6 = math.cos(q[5]), math.sin(q[5])
+    rho3, h3 = a3 * c23 + b4 * s23, a3 * s23 - b4 * c23  # c - o2 along u and k
+    rho2, h2 = a2 * c2 + rho3, a2 * s2 + h3  # c - o1
+    rho, h = a1 + rho2, b1 + h2  # c
+    x3, y3, z3 = (c23 * c1, c23 * s1, s23), (s1, -c1, 0.0), (s23 * c1, s23 * s1, -c23)
+    x4, z4 = _turn(c4, s4, x3, y3)
+    x5, z5 = _turn(c5, -s5, x4, z3)
+    x6, y6 = _turn(c6, s6, x5, z4)
+    p = (rho * c1 + b6 * z5[0], rho * s1 + b6 * z5[1], h + b6 * z5[2])
+    return (x6, y6, z5, p), (c1, s1, rho, rho2, rho3, h2, h3, c4, s4, c5, s5, *x3, *z3, b6)
+
+
+def _turn(c: float, s: float, u: Vec, v: Vec) -> tuple[Vec, Vec]:
+    """The pair (u, v) turned by the angle of cosine c and sine s: (c u + s v, c v - s u)."""
+    u0, u1, u2 = u
+    v0, v1, v2 = v
+    return (c * u0 + s * v0, c * u1 + s * v1, c * u2 + s * v2), (
+        c * v0 - s * u0,
+        c * v1 - s * u1,
+        c * v2 - s * u2,
+    )
+
+
+def wrist_solve_one(fk: WristFK, dx: Sequence[float], sigma: float) -> list[float] | None:
+    """dq = J^-1 dx [rad] at `wrist_fk_one`'s configuration where sigma_min(J) >= sigma is proven, else
+    None. dx = [angular (3); linear (3)] at the end point, as in `solve_jacobian_one`.
+
+    The linear part moved to the wrist centre, v_c = v - w x b6 z6, is J' = T J with T = [[I, 0],
+    [[b6 z6]x, I]], ||T|| <= 1 + |b6|, and J' = [[U, W], [V, 0]] is block-triangular: in the bases
+    (u, t, k) and (x3, y3, z3), V = [[0, -h2, -h3], [rho, 0, 0], [0, rho2, rho3]] and W = [z3, z4, z5] =
+    [[0, -s4, s5 c4], [0, c4, s5 s4], [1, 0, c5]]. As J'^-1 = [[0, V^-1], [W^-1, -W^-1 U V^-1]] and
+    ||U||^2 = 2 (U = [k, -t, -t]), 1 / sigma_min(J)^2 = ||J^-1||^2 <= (1 + |b6|)^2 (|V^-1|^2 +
+    |W^-1|^2 + 2 |V^-1|^2 |W^-1|^2) in Frobenius norms, which the closed-form inverses give.
+    """
+    (_, _, z, _), (c1, s1, rho, rho2, rho3, h2, h3, c4, s4, c5, s5, x0, x1, x2, z0, z1, z2, b6) = fk
+    det2 = h3 * rho2 - h2 * rho3  # = a2 (a3 s3 - b4 c3): the elbow singularity
+    if rho == 0.0 or det2 == 0.0 or s5 == 0.0:
+        return None
+    inv_v = 1.0 / (rho * rho) + (rho2 * rho2 + h2 * h2 + rho3 * rho3 + h3 * h3) / (det2 * det2)
+    inv_w = 2.0 / (s5 * s5) + 1.0
+    if not (1.0 + abs(b6)) ** 2 * (inv_v + inv_w + 2.0 * inv_v * inv_w) * sigma * sigma <= 1.0:  # NaN too
+        return None
+    w0, w1, w2 = dx[0], dx[1], dx[2]
+    d0, d1, d2 = b6 * z[0], b6 * z[1], b6 * z[2]
+    v0, v1, v2 = dx[3] - (w1 * d2 - w2 * d1), dx[4] - (w2 * d0 - w0 * d2), dx[5] - (w0 * d1 - w1 * d0)
+    v_u, v_t = c1 * v0 + s1 * v1, c1 * v1 - s1 * v0
+    dq1, dq2, dq3 = v_t / rho, (rho3 * v_u + h3 * v2) / det2, -(rho2 * v_u + h2 * v2) / det2
+    r0, r1, r2 = w0 - (dq2 + dq3) * s1, w1 + (dq2 + dq3) * c1, w2 - dq1  # w - dq1 k + (dq2 + dq3) t
+    a, b, c = r0 * x0 + r1 * x1 + r2 * x2, r0 * s1 - r1 * c1, r0 * z0 + r1 * z1 + r2 * z2
+    dq6 = (c4 * a + s4 * b) / s5
+    return [dq1, dq2, dq3, c - c5 * dq6, c4 * b - s4 * a, dq6]

@@ -89,6 +89,16 @@ class KR5:
         where J is singular."""
         return chain.solve_jacobian_one(q, dx, self.dh_floats)
 
+    def wrist_fk_one(self, q: Sequence[float]) -> chain.WristFK:
+        """End frame (x, y, z, p) [m] of ONE configuration q (6,) [rad] in closed form, in plain floats,
+        with the terms `wrist_solve_one` reuses: for the closed-loop planner."""
+        return chain.wrist_fk_one(q, self.dh_floats)
+
+    def wrist_solve_one(self, fk: chain.WristFK, dx: Sequence[float], sigma: float) -> list[float] | None:
+        """dq = J^-1 dx [rad] at `wrist_fk_one`'s configuration, for dx (6,) [angular; linear], where a
+        cheap bound proves that J's smallest singular value is >= sigma; None where it may be smaller."""
+        return chain.wrist_solve_one(fk, dx, sigma)
+
     def __repr__(self) -> str:
         return f"KR5(tool_offset={self.tool_offset!r})"
 

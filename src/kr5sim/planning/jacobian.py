@@ -15,6 +15,7 @@
 from __future__ import annotations
 
 import math
+import operator
 import time
 from collections.abc import Sequence
 
@@ -113,24 +114,30 @@ def plan_pinv(
 
 
 def plan_clik(robot: KR5, samples: Samples, q_start: ArrayLike, iterations: int = CLIK_ITERATIONS) -> Plan:
-    """Closed-loop IK with damped least squares; `iterations` corrections per sample (>= 1)."""
+    """Closed-loop IK with damped least squares; `iterations` corrections per sample (>= 1).
+
+    In plain floats: FK, pose error and, where a bound proves sigma_min(J) >= DLS_SIGMA (no damping),
+    dq = J^-1 e by the wrist partition; elsewhere numpy's SVD sets the damping (`dls_step`).
+    """
     if isinstance(iterations, bool) or not isinstance(iterations, int) or iterations < 1:
         raise InputError(f"clik iterations must be a whole number >= 1, got {iterations!r}")
-    q = np.empty((len(samples), 6))
-    q[0] = as_array(q_start, (6,), "q_start")
+    q = [as_array(q_start, (6,), "q_start").tolist()]
     tic = time.perf_counter()
+    targets = np.swapaxes(samples.pose[:, :3], 1, 2).tolist()  # each sample's columns x, y, z, p
     for k in range(1, len(samples)):
-        qk = q[k - 1].copy()
-        target = samples.pose[k]
+        qk = q[-1]
         for _ in range(iterations):
-            pose, jac = robot.pose_and_jacobian_one(qk.tolist())
-            err = _pose_error_one(target, pose)
-            if max(abs(err).max(), 0.0) < CLIK_TOL:
+            fk = robot.wrist_fk_one(qk)
+            err = _pose_error_floats(targets[k], fk[0])
+            if all(abs(e) < CLIK_TOL for e in err):  # NaN keeps correcting, as max(|e|) < tol would
                 break
-            qk += dls_step(jac, err)
-        q[k] = qk
+            dq = robot.wrist_solve_one(fk, err, DLS_SIGMA)
+            if dq is None:  # sigma_min(J) may be below DLS_SIGMA: damp by the SVD
+                dq = dls_step(robot.pose_and_jacobian_one(qk)[1], np.array(err)).tolist()
+            qk = list(map(operator.add, qk, dq))
+        q.append(qk)
     elapsed = time.perf_counter() - tic
-    return finish(robot, "clik", None, samples, q, elapsed)
+    return finish(robot, "clik", None, samples, np.array(q), elapsed)
 
 
 def dls_step(jac: Array, err: Array) -> Array:
@@ -142,14 +149,38 @@ def dls_step(jac: Array, err: Array) -> Array:
     return step
 
 
-def _pose_error_one(desired: Array, actual: Array) -> Array:
-    """`pose_error` of one pose pair, without the batch machinery (small errors are the fast case)."""
-    rel = desired[:3, :3] @ actual[:3, :3].T
-    vee = np.array([rel[2, 1] - rel[1, 2], rel[0, 2] - rel[2, 0], rel[1, 0] - rel[0, 1]])
-    sin2 = math.sqrt(vee @ vee)  # 2 sin(angle)
-    cos = (rel[0, 0] + rel[1, 1] + rel[2, 2] - 1.0) / 2.0
+Columns = Sequence[Sequence[float]]  # a pose's columns x, y, z, p as float triples
+
+
+def _pose_error_floats(desired: Columns, actual: Columns) -> list[float]:
+    """`pose_error` [rad, m] of one pose pair given by their columns; the general formula beyond 90 deg.
+
+    vee(R_d R_a^T - R_a R_d^T) is the sum of a x d over the axis pairs, trace(R_d R_a^T) of a . d.
+    """
+    (xd, yd, zd, pd), (xa, ya, za, pa) = desired, actual
+    v0 = xa[1] * xd[2] - xa[2] * xd[1] + ya[1] * yd[2] - ya[2] * yd[1] + za[1] * zd[2] - za[2] * zd[1]
+    v1 = xa[2] * xd[0] - xa[0] * xd[2] + ya[2] * yd[0] - ya[0] * yd[2] + za[2] * zd[0] - za[0] * zd[2]
+    v2 = xa[0] * xd[1] - xa[1] * xd[0] + ya[0] * yd[1] - ya[1] * yd[0] + za[0] * zd[1] - za[1] * zd[0]
+    trace = (
+        xa[0] * xd[0] + xa[1] * xd[1] + xa[2] * xd[2] + ya[0] * yd[0] + ya[1] * yd[1] + ya[2] * yd[2]
+        + za[0] * zd[0] + za[1] * zd[1] + za[2] * zd[2]
+    )  # fmt: skip
+    cos = (trace - 1.0) / 2.0
     if cos < 0.0:  # beyond 90 deg: the general (robust) formula
-        return pose_error(desired, actual)
+        general: list[float] = pose_error(_matrix(desired), _matrix(actual)).tolist()
+        return general
+    sin2 = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)  # 2 sin(angle)
     angle = math.atan2(sin2 / 2.0, cos)
     scale = 0.5 if sin2 < 1e-300 else angle / sin2
-    return np.concatenate([scale * vee, desired[:3, 3] - actual[:3, 3]])
+    return [scale * v0, scale * v1, scale * v2, pd[0] - pa[0], pd[1] - pa[1], pd[2] - pa[2]]
+
+
+def _matrix(columns: Columns) -> Array:
+    out = np.eye(4)
+    out[:3] = np.transpose(columns)
+    return out
+
+
+def _pose_error_one(desired: Array, actual: Array) -> Array:
+    """`_pose_error_floats` of two (4, 4) poses."""
+    return np.array(_pose_error_floats(desired[:3].T.tolist(), actual[:3].T.tolist()))
