@@ -258,13 +258,13 @@ def test_clik_corrects_orientation_and_stops_once_converged() -> None:
     p = plan(robot, samples, "clik")
     assert p.pos_error.max() < 1e-9 and p.ori_error.max() < 1e-9
     calls = []
-    original = robot.pose_and_jacobian_one
+    original = robot.wrist_fk_one
 
-    def counted(q: list[float]) -> tuple[np.ndarray, np.ndarray]:
+    def counted(q: list[float]) -> object:
         calls.append(1)
         return original(q)
 
-    robot.pose_and_jacobian_one = counted  # type: ignore[method-assign]
+    robot.wrist_fk_one = counted  # type: ignore[assignment, method-assign]
     many = plan(robot, samples, "clik", iterations=10)
     assert many.pos_error.max() < 1e-12 and many.ori_error.max() < 1e-12
     assert len(samples) - 1 < len(calls) <= 5 * (len(samples) - 1)

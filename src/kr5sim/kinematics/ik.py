@@ -50,7 +50,7 @@ REACH_TOL = 1e-12  # relative slack on |cos(th3 - phi3)| <= 1 for rounding at th
 # shoulder-wrist line while the wrist centre lies ahead of the shoulder (away from axis 1); the labels
 # are a fixed sign of th3 - phi3 per shoulder, which is what keeps a path on one branch.
 ELBOW_SIGN = ((-1.0, 1.0), (1.0, -1.0))
-_KR5_ALPHA = np.pi / 2 * np.array([1, 0, 1, -1, 1, 0])
+_KR5_ALPHA = [math.pi / 2 * k for k in (1, 0, 1, -1, 1, 0)]
 
 
 @dataclass(frozen=True)
@@ -95,9 +95,11 @@ class IKResult:
 
 def check_kr5_structure(a: Array, b: Array, alpha: Array) -> None:
     """Raise ModelError unless the DH table has the KR5's wrist-partitioned shape this IK solves."""
-    zero_a = np.abs(a[3:]).max() < 1e-12
-    zero_b = max(abs(b[1]), abs(b[2]), abs(b[4])) < 1e-12
-    if not (zero_a and zero_b and np.allclose(alpha, _KR5_ALPHA, atol=1e-12) and a[1] > 0):
+    a_, b_, alpha_ = (np.asarray(x, dtype=np.float64).tolist() for x in (a, b, alpha))
+    zero_a = max(abs(a_[3]), abs(a_[4]), abs(a_[5])) < 1e-12
+    zero_b = max(abs(b_[1]), abs(b_[2]), abs(b_[4])) < 1e-12
+    twists = all(abs(x - y) <= 1e-12 + 1e-5 * abs(y) for x, y in zip(alpha_, _KR5_ALPHA, strict=True))
+    if not (zero_a and zero_b and twists and a_[1] > 0):
         raise ModelError(
             "the closed-form IK needs the KR5's DH shape: a4 = a5 = a6 = 0, b2 = b3 = b5 = 0, "
             "a2 > 0, alpha = (pi/2, 0, pi/2, -pi/2, pi/2, 0)"

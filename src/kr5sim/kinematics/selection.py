@@ -119,21 +119,24 @@ def _best_successors(
     """For every sample k >= 1 and branch i at k - 1, the branch j the criterion picks at k: (N - 1, 8).
 
     Multi-turn joints move by their wrapped change (the nearest equivalent), limits ignored: the
-    caller checks the limits of the branch it takes. -1 where no branch is usable. Computed in
-    blocks of samples, so long paths need little memory.
+    caller checks the limits of the branch it takes. -1 where no branch is usable. Computed batch-last
+    (joint, from i, to j, sample) in blocks of samples, so long paths need little memory.
     """
+    angles = np.ascontiguousarray(base.transpose(2, 1, 0))  # (6, 8, N)
+    usable_t = usable.T  # (8, N)
     out = np.empty((len(base) - 1, 8), dtype=np.int_)
     for lo in range(0, len(base) - 1, TABLE_BLOCK):
         hi = min(lo + TABLE_BLOCK, len(base) - 1)
-        d = base[lo + 1 : hi + 1, None, :, :] - base[lo:hi, :, None, :]  # (block, from i, to j, 6)
-        d[..., turns] = wrap_angle(d[..., turns])
+        d = angles[:, None, :, lo + 1 : hi + 1] - angles[:, :, None, lo:hi]  # (6, from i, to j, block)
+        d[turns] = wrap_angle(d[turns])
         sq = d * d
-        cost = np.abs(d).max(axis=-1) if factors is None else sq @ factors
-        cost = np.where(usable[lo + 1 : hi + 1, None, :], cost, np.inf)  # also masks NaN (absent branches)
-        best = cost.min(axis=-1, keepdims=True)
+        cost = np.abs(d).max(axis=0) if factors is None else np.tensordot(factors, sq, axes=1)
+        cost = np.where(usable_t[None, :, lo + 1 : hi + 1], cost, np.inf)  # also masks NaN (absent branches)
+        best = cost.min(axis=1, keepdims=True)
         tied = cost <= best + 1e-12
-        out[lo:hi] = np.argmin(np.where(tied, sq.sum(axis=-1), np.inf), axis=-1)
-        out[lo:hi][np.isinf(best[..., 0])] = -1
+        choice = np.argmin(np.where(tied, sq.sum(axis=0), np.inf), axis=1)  # (from i, block)
+        choice[np.isinf(best[:, 0])] = -1
+        out[lo:hi] = choice.T
     return out
 
 
