@@ -24,18 +24,12 @@ import time
 from importlib.metadata import version
 
 import numpy as np
-import py_opw_kinematics as opw
+from opw_model import opw_robot as make_opw_robot
 from scipy.spatial.transform import RigidTransform
 
 from kr5sim import KR5, pose_from_vector
-from kr5sim.kinematics import ik
+from kr5sim.kinematics import ik_batch as ik
 
-# OPW parameters giving joint angles equal to kr5sim's DH theta_i. Found by brute force: every
-# offset in {0, pi/2, pi, 3pi/2} and every flip pattern, keeping those where opw batch_forward equals
-# robot.fk on random q (b6 = 0 and 0.115). Two settings match, related by the wrist identity
-# (q4 + pi, -q5, q6 + pi); this is the one with fewer flips. c4 = b6 (OPW's c4 is the DH b6).
-OPW_OFFSETS = (0.0, -np.pi / 2, -np.pi / 2, np.pi, 0.0, 0.0)
-OPW_FLIPS = (False, True, True, False, False, False)
 PAPER_SECONDS = 4.338  # the paper's Table 4 time for the 100-step line
 TOL_M = 1e-9
 
@@ -101,10 +95,7 @@ def main():
 
     robot = KR5(tool_offset=args.tool)
     limits = np.array(robot.joint_limits)
-    a, b = robot.a.tolist(), robot.b.tolist()  # OPW: a1=0.18, a2=-0.12, c1=0.4, c2=0.6, c3=0.62, c4=b6
-    geometry = dict(a1=a[0], a2=-a[2], b=0.0, c1=b[0], c2=a[1], c3=b[3], c4=b[5])
-    model = opw.KinematicModel(**geometry, offsets=OPW_OFFSETS, flip_axes=OPW_FLIPS)
-    opw_robot = opw.Robot(model, degrees=False)
+    opw_robot = make_opw_robot(robot)
     rng = np.random.default_rng(args.seed)
     q_true = rng.uniform(limits[:, 0], limits[:, 1], (args.n, 6))
     poses = robot.fk(q_true)

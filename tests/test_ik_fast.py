@@ -82,7 +82,7 @@ def test_batch_keeps_the_leading_shape_and_takes_no_poses() -> None:
 
 @pytest.mark.parametrize("tool", [0.0, 0.115])
 def test_one_pose_path_matches_the_batch(tool: float) -> None:
-    """`KR5.ik` on a (4, 4) goes through plain floats: the same result as the batch, pose by pose."""
+    """`KR5.ik` on a (4, 4) or (1, 4, 4) goes through plain floats: the same result as the batch."""
     robot = KR5(tool_offset=tool)
     poses = hard_poses(robot, 300, seed=6)
     refs = np.random.default_rng(7).uniform(-6.0, 6.0, (len(poses), 6))
@@ -93,6 +93,8 @@ def test_one_pose_path_matches_the_batch(tool: float) -> None:
             assert one.q.shape == (8, 6) and one.reason.shape == ()
             batch = ik_batch.solve(pose[None], *dh, None if q_ref is None else q_ref[None], True)
             assert_same(one, type(batch)(**{f: getattr(batch, f)[0, ...] for f in FIELDS}), angle_tol=1e-12)
+            # a batch of one pose takes the same float path
+            assert_same(robot.ik(pose[None], None if q_ref is None else q_ref[None]), batch, angle_tol=1e-12)
 
 
 def test_residuals_equal_the_chain_fk_error() -> None:

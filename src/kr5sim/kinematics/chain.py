@@ -31,15 +31,18 @@ def walk_chain(q: Array, a: Array, b: Array, alpha: Array) -> Iterator[Frame]:
     x, y, z = (np.broadcast_to(axis.reshape(3, *([1] * len(batch))), (3, *batch)) for axis in np.eye(3))
     p = np.zeros((3, *batch))
     yield x, y, z, p
-    ct, st = np.cos(q), np.sin(q)
-    ca, sa = np.cos(alpha), np.sin(alpha)
-    for i in range(q.shape[-1]):
-        c, s = np.ascontiguousarray(ct[..., i]), np.ascontiguousarray(st[..., i])
+    joints_first = np.ascontiguousarray(np.moveaxis(q, -1, 0))
+    ct, st = np.cos(joints_first), np.sin(joints_first)
+    dh = (np.asarray(col, dtype=np.float64).tolist() for col in (a, b, alpha))
+    for c, s, ai, bi, twist in zip(ct, st, *dh, strict=True):
+        ca, sa = math.cos(twist), math.sin(twist)
         w = c * y - s * x
-        p = p + b[i] * z
+        if bi:  # zero offsets (most of the KR5's) skip their no-op
+            p = p + bi * z
         x = c * x + s * y
-        y, z = ca[i] * w + sa[i] * z, ca[i] * z - sa[i] * w
-        p = p + a[i] * x
+        y, z = ca * w + sa * z, ca * z - sa * w
+        if ai:
+            p = p + ai * x
         yield x, y, z, p
 
 

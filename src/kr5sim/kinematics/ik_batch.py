@@ -102,11 +102,13 @@ def _wrist(rot: Array, arm: _Arm, ref: Array) -> _Wrist:
     sin5 = np.hypot(row0[:, :, 2], row1[:, :, 2])
     th4 = np.arctan2(row1[:, :, 2], row0[:, :, 2])
     undefined = sin5 < EXACT_TOL
-    if undefined.any():
+    exact = undefined.any()
+    if exact:
         th4 = np.where(undefined, ref[3], th4)
     c4, s4 = np.cos(th4), np.sin(th4)
     th5 = np.arctan2(c4 * row0[:, :, 2] + s4 * row1[:, :, 2], row2[:, :, 2])
-    th5 = np.where(undefined, np.abs(th5), th5)
+    if exact:
+        th5 = np.where(undefined, np.abs(th5), th5)
     th6 = np.arctan2(c4 * row1[:, :, 0] - s4 * row0[:, :, 0], c4 * row1[:, :, 1] - s4 * row0[:, :, 1])
     r03 = (c1[:, :, 0], s1[:, :, 0], c23[:, :, 0], s23[:, :, 0])
     return _Wrist(th4, th5, th6, sin5, (c4, s4), (row0, row1, row2), r03)
@@ -232,9 +234,9 @@ def _block(
         violations=exists[..., None] & ~ok,
         residual_m=res_m,
         residual_rad=res_rad,
-        wrist_singular=exists & _per_branch(wrist.sin5[:, :, None] < WRIST_TOL),
+        wrist_singular=_per_branch(wrist.sin5[:, :, None] < WRIST_TOL),  # sin5 is NaN where absent
         shoulder_singular=exists & (arm.radius < SHOULDER_TOL)[:, None],
-        elbow_singular=exists & _per_branch(arm.elbow_singular[:, None, None]),
+        elbow_singular=_per_branch(arm.elbow_singular[:, None, None]),
         reach=arm.reach,
     )
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -162,6 +163,11 @@ class KR5:
         One pose (4, 4) with at most one reference (6,) goes through plain floats (`ik_one`)."""
         if t.ndim == 2 and (ref is None or ref.ndim == 1):
             return ik_one.solve_one(t.tolist(), self._geometry, None if ref is None else ref.tolist(), check)
+        if t.shape[:-2] == (1,) and (ref is None or ref.shape in ((6,), (1, 6))):  # a batch of one
+            one = ik_one.solve_one(
+                t[0].tolist(), self._geometry, None if ref is None else ref.ravel().tolist(), check
+            )
+            return IKResult(**{f.name: getattr(one, f.name)[None] for f in dataclasses.fields(one)})
         return ik_batch.solve(t, self.a, self.b, self.alpha, self.joint_limits, ref, check)
 
     def check_configuration(self, q: ArrayLike, name: str = "q") -> Array:

@@ -10,6 +10,7 @@ Every planner returns a `Plan` (`kr5sim.planning.diagnostics`).
 
 from __future__ import annotations
 
+import functools
 import inspect
 import time
 from typing import Any
@@ -80,10 +81,16 @@ def _check_error(result: Plan, max_error_mm: float | None) -> None:
         )
 
 
+@functools.cache
+def _options_of(fn: Any) -> list[str]:
+    """The options a planner function takes: its parameters but the ones `plan` fills."""
+    fixed = ("robot", "samples", "q_start", "criterion")
+    return [p for p in inspect.signature(fn).parameters if p not in fixed]
+
+
 def _check_options(planner: str, fn: Any, options: dict[str, Any]) -> None:
     """InputError naming an option the planner does not take."""
-    fixed = ("robot", "samples", "q_start", "criterion")
-    taken = [p for p in inspect.signature(fn).parameters if p not in fixed]
+    taken = _options_of(fn)
     unknown = sorted(set(options) - set(taken))
     if unknown:
         offer = ", ".join(taken) or "none"

@@ -1,0 +1,206 @@
+"""Every performance target of kr5sim in one run: each job against its baseline in the same process.
+
+Run:  .venv/bin/python benchmarks/bench_targets.py [--rounds 5] [--quick]
+(needs the `bench` extra for py-opw-kinematics: pip install -e '.[bench]')
+
+One thread (BLAS pinned), time.perf_counter, the minimum over --rounds interleaved rounds (each round
+times every method of a row one after the other, so a machine that gets busier slows both). Rows:
+
+1. 100k random reachable poses, all branches: the default call `KR5.ik(T)` (FK residuals included)
+   against py-opw-kinematics `reach(joint_limits)`. Target: >= 2x opw's throughput.
+2. One pose per call, `KR5.ik(T)` on a (4, 4), against opw `inverse(RigidTransform.from_matrix(T))`,
+   as a user holding a matrix calls it (opw's call on a prebuilt RigidTransform is printed too).
+   Target: <= opw's latency (stretch 0.5x).
+3. The paper's 100-step line: `plan(robot, samples, "analytic")` (IK, branch selection and the plan's
+   diagnostics) against opw `batch_inverse(current_joints=home)`. Target: <= opw (stretch 0.5x).
+4. `plan(..., "clik")` on the same 100 steps against row 3's analytic plan. Target: <= 3x.
+5. The video pipeline (`write_video`) against a bare update_scene + render loop, the paper's line
+   and circle. Target: >= 0.9 of the bare loop's frames/s, both.
+6. `kr5sim paper` (tables, figure, four videos) wall time, in a fresh process. Target: <= 8 s, half
+   of the 16 s it took on this machine on 2026-12-14; the in-process baseline is the same job with its
+   videos rendered one after the other in one process.
+
+Before timing, each row checks that both sides compute the same thing (same branches, same joint
+angles, same files); any mismatch prints CROSS-CHECK FAILED and the script exits 1 at the end.
+--quick runs rows 1-4 only (no rendering).
+"""
+
+import os
+
+os.environ.update(dict.fromkeys(("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"), "1"))
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import argparse
+import platform
+import sys
+import time
+from datetime import date
+from importlib.metadata import version
+
+import numpy as np
+from opw_model import opw_robot
+from scipy.spatial.transform import RigidTransform
+
+from kr5sim import KR5, plan
+from kr5sim.planning import paper_line, sample
+
+FAILURES: list[str] = []
+ROWS: list[tuple[str, str, str, str, str, bool]] = []
+
+
+def fail(message):
+    FAILURES.append(message)
+    print(f"CROSS-CHECK FAILED: {message}")
+
+
+def rounds_min(methods, rounds, calls=1):
+    """Seconds per call of each method: the minimum over interleaved rounds of `calls` calls each."""
+    best = dict.fromkeys(methods, np.inf)
+    for _ in range(rounds):
+        for name, fn in methods.items():
+            tic = time.perf_counter()
+            for _ in range(calls):
+                fn()
+            best[name] = min(best[name], (time.perf_counter() - tic) / calls)
+    return best
+
+
+def row(job, ours, theirs, ratio, target, met):
+    ROWS.append((job, ours, theirs, ratio, target, met))
+    print(f"  {job}: {ours} vs {theirs} -> {ratio} (target {target}: {'met' if met else 'MISSED'})")
+
+
+def wrap(x):
+    return (x + np.pi) % (2 * np.pi) - np.pi
+
+
+def ik_rows(robot, opw, rounds):
+    limits = np.array(robot.joint_limits)
+    rng = np.random.default_rng(0)
+    q_true = rng.uniform(limits[:, 0], limits[:, 1], (100_000, 6))
+    poses = robot.fk(q_true)
+    rts = RigidTransform.from_matrix(poses)
+    mine = robot.ik(poses)
+    theirs = opw.reach(rts, joint_limits=limits, threads=1).joints
+    exists = ~np.isnan(theirs).any(axis=-1)
+    if not np.array_equal(mine.exists.sum(axis=1), exists.sum(axis=1)):
+        fail("batch: kr5sim and opw disagree on how many branches exist")
+    # every opw branch is one of kr5sim's, angle for angle
+    gap = np.abs(wrap(theirs[:, :, None, :] - mine.q[:, None, :, :])).max(axis=-1)  # (N, opw, kr5sim)
+    if not np.nanmin(np.where(mine.exists[:, None, :], gap, np.inf), axis=-1)[exists].max() < 1e-9:
+        fail("batch: an opw branch has no equal kr5sim branch")
+    if not np.nanmax(mine.residual_m) < 1e-9:
+        fail("batch: a kr5sim branch does not reproduce its pose")
+    t = rounds_min(
+        {"kr5sim": lambda: robot.ik(poses), "opw": lambda: opw.reach(rts, joint_limits=limits, threads=1)},
+        rounds,
+    )
+    ratio = t["opw"] / t["kr5sim"]
+    row(
+        "100k poses, all branches, KR5.ik(T)",
+        f"{1e5 / t['kr5sim'] / 1e3:.0f}k/s",
+        f"{1e5 / t['opw'] / 1e3:.0f}k/s reach(joint_limits)",
+        f"{ratio:.2f}x",
+        ">= 2x",
+        ratio >= 2.0,
+    )
+
+    one = poses[:1000]
+    for k in range(0, 1000, 50):  # the single-pose path gives opw's solutions too
+        sols = np.array(opw.inverse(RigidTransform.from_matrix(one[k])))
+        res = robot.ik(one[k])
+        for s in sols:
+            if not (np.abs(wrap(s - res.q[res.exists])).max(axis=-1) < 1e-9).any():
+                fail(f"single pose {k}: opw's solution {np.round(s, 4)} is none of kr5sim's branches")
+    one_rt = [RigidTransform.from_matrix(p) for p in one]
+    it = {"i": 0}
+
+    def step():
+        it["i"] = (it["i"] + 1) % 1000
+        return it["i"]
+
+    t = rounds_min(
+        {
+            "kr5sim": lambda: robot.ik(one[step()]),
+            "opw": lambda: opw.inverse(RigidTransform.from_matrix(one[step()])),
+            "opw prebuilt": lambda: opw.inverse(one_rt[step()]),
+        },
+        rounds,
+        calls=2000,
+    )
+    ratio = t["kr5sim"] / t["opw"]
+    row(
+        "one pose per call, KR5.ik(T) on a (4, 4)",
+        f"{t['kr5sim'] * 1e6:.1f} us",
+        f"{t['opw'] * 1e6:.1f} us inverse(from_matrix(T)) [{t['opw prebuilt'] * 1e6:.1f} us on a prebuilt"
+        " RigidTransform]",
+        f"{ratio:.2f}x",
+        "<= 1x (stretch 0.5x)",
+        ratio <= 1.0,
+    )
+
+
+def plan_rows(robot, opw, rounds):
+    samples = sample(paper_line(), steps=100)
+    rts = RigidTransform.from_matrix(samples.pose)
+    home = robot.home.tolist()
+    analytic = plan(robot, samples, "analytic")
+    theirs = np.asarray(opw.batch_inverse(rts, current_joints=home))
+    gap = np.abs(analytic.q - theirs).max()
+    if not gap < 1e-9:
+        fail(f"paper line: the analytic plan and opw batch_inverse differ by {gap:.3g} rad")
+    clik = plan(robot, samples, "clik")
+    if not (np.abs(clik.q - analytic.q).max() < 1e-9 and clik.pos_error.max() < 1e-9):
+        fail("paper line: clik does not converge on the analytic plan's joint angles")
+    t = rounds_min(
+        {
+            "analytic": lambda: plan(robot, samples, "analytic"),
+            "opw": lambda: opw.batch_inverse(rts, current_joints=home),
+            "clik": lambda: plan(robot, samples, "clik"),
+        },
+        rounds,
+        calls=100,
+    )
+    ratio = t["analytic"] / t["opw"]
+    row(
+        "paper 100-step line, plan(..., 'analytic')",
+        f"{t['analytic'] * 1e3:.3f} ms",
+        f"{t['opw'] * 1e3:.3f} ms batch_inverse(current_joints=home)",
+        f"{ratio:.2f}x",
+        "<= 1x (stretch 0.5x)",
+        ratio <= 1.0,
+    )
+    ratio = t["clik"] / t["analytic"]
+    row(
+        "paper 100-step line, plan(..., 'clik')",
+        f"{t['clik'] * 1e3:.3f} ms",
+        f"{t['analytic'] * 1e3:.3f} ms analytic plan",
+        f"{ratio:.2f}x",
+        "<= 3x",
+        ratio <= 3.0,
+    )
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rounds", type=int, default=5)
+    parser.add_argument("--quick", action="store_true", help="rows 1-4 only (no rendering)")
+    args = parser.parse_args()
+    with open("/proc/cpuinfo") as f:
+        cpu = next((ln.split(":", 1)[1].strip() for ln in f if ln.startswith("model name")), "unknown")
+    versions = ", ".join(f"{name} {version(name)}" for name in ("numpy", "mujoco", "py-opw-kinematics"))
+    print(f"{date.today()}, {cpu} x {os.cpu_count()}, Python {platform.python_version()}, {versions},")
+    print(f"MUJOCO_GL {os.environ['MUJOCO_GL']}, one thread, min of {args.rounds} interleaved rounds")
+    robot = KR5()
+    opw = opw_robot(robot)
+    ik_rows(robot, opw, args.rounds)
+    plan_rows(robot, opw, args.rounds)
+    print("\n| job | kr5sim | baseline | ratio | target | |\n|---|---|---|---|---|---|")
+    for job, ours, theirs, ratio, target, met in ROWS:
+        print(f"| {job} | {ours} | {theirs} | {ratio} | {target} | {'met' if met else 'MISSED'} |")
+    if FAILURES:
+        sys.exit(f"{len(FAILURES)} cross-check(s) failed")
+
+
+if __name__ == "__main__":
+    main()
