@@ -64,13 +64,16 @@ def _rotation_defects(rot: Array) -> tuple[float, float]:
     """
     if rot.ndim == 2:
         (x0, y0, z0), (x1, y1, z1), (x2, y2, z2) = rot.tolist()
-        x, y, z = (x0, x1, x2), (y0, y1, y2), (z0, z1, z2)
-        gram = [
-            sum(u[k] * v[k] for k in range(3)) - (u is v)
-            for u, v in ((x, x), (x, y), (x, z), (y, y), (y, z), (z, z))
-        ]
+        gram = (
+            x0 * x0 + x1 * x1 + x2 * x2 - 1.0,
+            y0 * y0 + y1 * y1 + y2 * y2 - 1.0,
+            z0 * z0 + z1 * z1 + z2 * z2 - 1.0,
+            x0 * y0 + x1 * y1 + x2 * y2,
+            x0 * z0 + x1 * z1 + x2 * z2,
+            y0 * z0 + y1 * z1 + y2 * z2,
+        )
         det = x0 * (y1 * z2 - y2 * z1) + x1 * (y2 * z0 - y0 * z2) + x2 * (y0 * z1 - y1 * z0)
-        return max(abs(d) for d in gram), det
+        return max(map(abs, gram)), det
     deviation, det = 0.0, 1.0
     flat = np.reshape(rot, (-1, 9))
     for start in range(0, len(flat), _BLOCK):

@@ -72,20 +72,19 @@ def solve_one(
     """All eight branches of one pose (4, 4) [m] (nested floats): `IKResult` with batch shape ()."""
     (r00, r01, r02, px), (r10, r11, r12, py), (r20, r21, r22, pz) = pose[0], pose[1], pose[2]
     ref = (0.0,) * 6 if q_ref is None else tuple(q_ref)
-    refs = (None,) * 6 if q_ref is None else ref
     cx, cy, cz = px - g.b6 * r02, py - g.b6 * r12, pz - g.b6 * r22
     radius = math.hypot(cx, cy)
     th1_front = ref[0] if radius < EXACT_TOL else math.atan2(cy, cx)
     y_arm = cz - g.b1
-    rows: list[
-        list[float | bool]
-    ] = []  # per branch: 6 angles, 6 in-range flags, exists, wrist, elbow singular
+    raw: list[list[float]] = []  # per branch: the six angles before they are put in limits
+    flags: list[tuple[bool, bool, bool]] = []  # per branch: exists, wrist and elbow singular
     res: list[tuple[float, float]] = []
     for shoulder in (0, 1):
         x_arm = (radius if shoulder == 0 else -radius) - g.a1
         k = (x_arm * x_arm + y_arm * y_arm - g.a2 * g.a2 - g.arm_l * g.arm_l) / (2.0 * g.a2 * g.arm_l)
         if abs(k) > 1.0 + REACH_TOL:
-            rows += [[NAN] * 6 + [False] * 9] * 4
+            raw += [[NAN] * 6] * 4
+            flags += [(False, False, False)] * 4
             res += [(NAN, NAN)] * 4
             continue
         k = min(1.0, max(-1.0, k))
@@ -109,17 +108,33 @@ def solve_one(
             th5 = math.atan2(c4 * row0[2] + s4 * row1[2], row2[2])
             th5 = abs(th5) if sin5 < EXACT_TOL else th5
             th6 = math.atan2(c4 * row1[0] - s4 * row0[0], c4 * row1[1] - s4 * row0[1])
-            arm = [_fit(t, g.lo[j], g.hi[j], refs[j]) for j, t in enumerate((th1, th2, th3))]
-            flags = [True, sin5 < WRIST_TOL, elbow_singular]
-            for wrist in ((th4, th5, th6), (th4 + math.pi, -th5, th6 + math.pi)):
-                fits = arm + [_fit(t, g.lo[j], g.hi[j], refs[j]) for j, t in enumerate(wrist, 3)]
-                rows.append([*(f[0] for f in fits), *(f[1] for f in fits), *flags])
+            raw += [[th1, th2, th3, th4, th5, th6], [th1, th2, th3, th4 + math.pi, -th5, th6 + math.pi]]
+            flags += [(True, sin5 < WRIST_TOL, elbow_singular)] * 2
             if check:
                 cs = (c1, s1, c23, s23, math.cos(th2), math.sin(th2))
                 res += [_residual(g, cs, (c4, s4, th5, th6), (row0, row1, row2), (px, py, pz))] * 2
             else:
                 res += [(NAN, NAN)] * 2
-    return _result(np.array(rows), np.array(res), radius, y_arm, g)
+    q, ok = _in_limits(raw, g, None if q_ref is None else ref)
+    return _result(np.array(q), np.array(ok), np.array(flags), np.array(res), (radius, y_arm), g)
+
+
+def _in_limits(
+    raw: list[list[float]], g: Geometry, ref: tuple[float, ...] | None
+) -> tuple[list[list[float]], list[list[bool]]]:
+    """Each branch's angles (8 x 6) [rad] as their equivalents in limits, and whether each is in range."""
+    q, ok = [], []
+    for row in raw:
+        q_row, ok_row = [], []
+        for j, t in enumerate(row):
+            lo, hi = g.lo[j], g.hi[j]
+            near = -math.pi < t <= math.pi if ref is None else abs(ref[j] - t) < math.pi
+            fit = (t, True) if near and lo <= t <= hi else _fit(t, lo, hi, None if ref is None else ref[j])
+            q_row.append(fit[0])
+            ok_row.append(fit[1])
+        q.append(q_row)
+        ok.append(ok_row)
+    return q, ok
 
 
 def _residual(
@@ -139,29 +154,40 @@ def _residual(
     ex = c1 * ext + g.b6 * (c1 * lever + s1 * v) - p[0]
     ey = s1 * ext + g.b6 * (s1 * lever - c1 * v) - p[1]
     ez = g.b1 + g.a2 * s2 + g.a3 * s23 - g.b4 * c23 + g.b6 * (s23 * u - c23 * w) - p[2]
-    c5c6, c5s6 = c5 * c6, c5 * s6
-    r36 = (
-        (c4 * c5c6 - s4 * s6, -c4 * c5s6 - s4 * c6, u),
-        (s4 * c5c6 + c4 * s6, -s4 * c5s6 + c4 * c6, v),
-        (-s5 * c6, s5 * s6, w),
+    # R36(th) = [[c4 c5 c6 - s4 s6, -c4 c5 s6 - s4 c6, u], [s4 c5 c6 + c4 s6, -s4 c5 s6 + c4 c6, v],
+    # [-s5 c6, s5 s6, w]]; E = R36^T M with M = R03^T R (`rows`); angle from tr E and E's skew part
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = rows
+    a00, a01 = c4 * c5 * c6 - s4 * s6, -c4 * c5 * s6 - s4 * c6
+    a10, a11 = s4 * c5 * c6 + c4 * s6, -s4 * c5 * s6 + c4 * c6
+    a20, a21 = -s5 * c6, s5 * s6
+    e00, e11, e22 = (
+        a00 * m00 + a10 * m10 + a20 * m20,
+        a01 * m01 + a11 * m11 + a21 * m21,
+        u * m02 + v * m12 + w * m22,
     )
-
-    def e(i: int, j: int) -> float:  # (R36^T M)[i, j], M = R03^T R
-        return r36[0][i] * rows[0][j] + r36[1][i] * rows[1][j] + r36[2][i] * rows[2][j]
-
-    trace = e(0, 0) + e(1, 1) + e(2, 2)
-    vee = math.sqrt((e(2, 1) - e(1, 2)) ** 2 + (e(0, 2) - e(2, 0)) ** 2 + (e(1, 0) - e(0, 1)) ** 2)
-    return math.sqrt(ex * ex + ey * ey + ez * ez), math.atan2(vee / 2.0, (trace - 1.0) / 2.0)
+    e01, e10 = a00 * m01 + a10 * m11 + a20 * m21, a01 * m00 + a11 * m10 + a21 * m20
+    e02, e20 = a00 * m02 + a10 * m12 + a20 * m22, u * m00 + v * m10 + w * m20
+    e12, e21 = a01 * m02 + a11 * m12 + a21 * m22, u * m01 + v * m11 + w * m21
+    vee = math.sqrt((e21 - e12) ** 2 + (e02 - e20) ** 2 + (e10 - e01) ** 2)
+    angle = math.atan2(vee / 2.0, (e00 + e11 + e22 - 1.0) / 2.0)
+    return math.sqrt(ex * ex + ey * ey + ez * ez), angle
 
 
 def _result(
-    rows: NDArray[np.float64], res: NDArray[np.float64], radius: float, y_arm: float, g: Geometry
+    q: NDArray[np.float64],
+    ok: NDArray[np.bool_],
+    flags: NDArray[np.bool_],
+    res: NDArray[np.float64],
+    arm_plane: tuple[float, float],
+    g: Geometry,
 ) -> IKResult:
-    """`IKResult` of batch shape () from the branches' rows (8, 15) and residuals (8, 2)."""
-    exists = rows[:, 12] == 1.0
-    ok = rows[:, 6:12] == 1.0
+    """`IKResult` of batch shape () from the branches' angles and in-range flags (8, 6), their
+    existence and singularity flags (8, 3) and residuals (8, 2); `arm_plane`: the wrist centre's
+    distance from axis 1 and height above the shoulder [m]."""
+    exists = flags[:, 0]
     violations = exists[:, None] & ~ok
     within = exists & ok.all(axis=-1)
+    radius, y_arm = arm_plane
     if within.any():
         reason = np.array("", dtype=object)
     else:
@@ -169,14 +195,14 @@ def _result(
         shape = ((g.a1, g.a2, g.a3), (g.b1, 0.0, 0.0, g.b4))
         reason = reasons(exists[None], violations[None], within[None], reach, *shape).reshape(())
     return IKResult(
-        q=rows[:, :6],
+        q=q,
         exists=exists,
         within_limits=within,
         violations=violations,
         residual_m=res[:, 0],
         residual_rad=res[:, 1],
-        wrist_singular=rows[:, 13] == 1.0,
+        wrist_singular=flags[:, 1],
         shoulder_singular=exists & (radius < SHOULDER_TOL),
-        elbow_singular=rows[:, 14] == 1.0,
+        elbow_singular=flags[:, 2],
         reason=reason,
     )
