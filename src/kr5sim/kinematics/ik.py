@@ -1,4 +1,8 @@
-"""Closed-form inverse kinematics of the KR5 Arc: all eight branches, batched (paper section 2.1).
+"""Closed-form inverse kinematics of the KR5 Arc: all eight branches (paper section 2.1).
+
+This module holds the result type, the tolerances and the reasons a pose is unreachable; the
+closed form itself is in `ik_batch` (any number of poses, batch-last numpy) and `ik_one` (one pose in
+plain floats), which tests/test_ik_fast.py holds equal. `KR5.ik` picks between them.
 
 The wrist centre C = p - b6 z_e depends on theta1..3 only (paper Fig. 2). With the DH table of
 models/kr5_arc.xml, C in the base frame is
@@ -8,7 +12,8 @@ models/kr5_arc.xml, C in the base frame is
 
 so th1 = atan2(Cy, Cx) (shoulder front) or that + pi (back); X^2 + Y^2 fixes th3 through
 a3 cos th3 + b4 sin th3 = L cos(th3 - phi3) with L = hypot(a3, b4), phi3 = atan2(b4, a3) (elbow up
-or down); th2 = atan2(Y, X) - atan2(v, u). Because alpha4 = -pi/2 and alpha5 = +pi/2 the wrist
+or down); th2 = atan2(Y, X) - atan2(v, u), where with k = cos(th3 - phi3) u = a2 + L k and
+v = +-L sqrt(1 - k^2). Because alpha4 = -pi/2 and alpha5 = +pi/2 the wrist
 rotation R36 = R03^T R is Rz(th4) Ry(th5) Rz(th6): ZYZ angles, with th5 >= 0 (no flip) or <= 0 (flip).
 
 Branch slots are fixed: slot = 4 * shoulder + 2 * elbow + wrist, labelled as in `BRANCH_LABELS`.
@@ -21,6 +26,10 @@ Singularity policy (tolerances below; flagged per branch, never hidden):
 - shoulder, C within SHOULDER_TOL of axis 1: th1 follows C's azimuth (exact); exactly on the axis
   (r < EXACT_TOL) th1 keeps its reference value.
 - elbow, arm stretched or folded to within ELBOW_TOL rad: the two elbow branches merge.
+
+Residuals (`check=True`) are each branch's FK error, FK evaluated in the wrist-partitioned form: the
+wrist centre C(th1..3) plus b6 along axis 6, and the angle between R36(th4..6) and R03^T R. The flip
+(th4 + pi, -th5, th6 + pi) has the same R36 sign for sign, so its residual is its partner's.
 """
 
 from __future__ import annotations
