@@ -5,6 +5,10 @@ do nothing. MUJOCO_GL set by the user is kept; unset, it becomes
 `egl` when libEGL is installed, else `osmesa` when libOSMesa is. An unusable value (or no library)
 sets it to `disable`, so that everything but rendering still works, and `problem` says what to do;
 the renderer raises it.
+
+`context(width, height)` is this process's GL context for that size, made on first use and kept, so
+that a process rendering several videos opens one (a new context costs 0.2 s with Mesa's software
+renderer, and its compiled shaders are lost with it).
 """
 
 from __future__ import annotations
@@ -12,6 +16,7 @@ from __future__ import annotations
 import ctypes.util
 import os
 import sys
+from typing import Any
 
 OFFSCREEN = ("egl", "osmesa")  # the backends that work without a display
 _MUJOCO_ACCEPTS = ("", "enable", "enabled", "on", "true", "1", "glfw", "glx", "egl", "osmesa")
@@ -22,6 +27,7 @@ INSTALL_HINT = (
 
 problem: str | None = None  # why rendering cannot work in this process, if known at import
 _configured = False
+_contexts: dict[tuple[int, int, int], Any] = {}  # (pid, width, height) -> mujoco's GLContext
 
 
 def configure() -> None:
@@ -71,3 +77,22 @@ def configure() -> None:
 def backend() -> str:
     """The backend mujoco was (or will be) imported with."""
     return os.environ.get("MUJOCO_GL", "").strip().lower() or "glfw"
+
+
+def context(width: int, height: int) -> Any:
+    """This process's GL context for rendering at width x height [px] (mujoco's `GLContext` of the
+    backend), made on first use and kept until the process ends. A forked child does not use or free
+    the ones it inherited (see `opened`)."""
+    key = (os.getpid(), width, height)
+    if key not in _contexts:
+        import mujoco
+
+        kept = type("KeptGLContext", (mujoco.GLContext,), {"__del__": lambda self: None})
+        _contexts[key] = kept(width, height)
+    return _contexts[key]
+
+
+def opened() -> bool:
+    """Whether this process (or the one it was forked from) has opened a GL context through
+    `context`: its forked children cannot render (the driver's threads do not survive a fork)."""
+    return bool(_contexts)

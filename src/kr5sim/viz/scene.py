@@ -2,7 +2,9 @@
 segments, the end-effector's trail coloured by its tracking error (green at 0 through yellow to red at
 `err_scale` mm and above), and the current target on the path as a white crosshair (large enough to
 show around the wrist). Frames are taken at the simulation times k / fps, not per physics step; the
-trail appears by raising the alpha of its segments, so a frame costs no Python per segment.
+trail appears by raising the alpha of its segments, so a frame costs no Python per segment. The floor
+and the path, which never change, are in geom group `STATIC_GROUP` (5, hidden by MuJoCo's default
+options): `kr5sim.viz.frames` draws them once per video.
 
 Curved shapes have 12 slices instead of 28 and multisampling is off: with Mesa's software renderer
 that is most of the speed-up over the scene's full quality (see `kr5sim.viz.video`).
@@ -39,6 +41,7 @@ TARGET_RGBA = (1.0, 1.0, 1.0, 1.0)
 TARGET_HALF = 0.12  # [m] half-length of the target crosshair's arms
 MIN_FPS, MAX_FPS = 1.0, 240.0
 TRAIL_SEGMENTS = 600  # a longer run draws its trail with fewer, longer segments (render cost)
+STATIC_GROUP = 5  # geom group of what never moves or changes (floor, path): drawn once per video
 
 
 @dataclass(frozen=True)
@@ -203,6 +206,10 @@ class Scene:
             [self.model.geom(f"trail{k}").id for k in range(1, len(trail))], dtype=np.int_
         )
         self.trail_alpha = 1.0
+        static = self.model.geom_bodyid == 0  # the world's geoms but the trail: the floor and the path
+        static[self.trail_ids] = False
+        self.static_ids = np.flatnonzero(static)
+        self.model.geom_group[self.static_ids] = STATIC_GROUP
 
     def set_frame(self, k: int) -> None:
         """Put the arm, the target and the trail at frame k."""

@@ -1,4 +1,4 @@
-"""Off-screen MP4 videos and PNG stills of a simulated run, on MuJoCo's `Renderer` (EGL or OSMesa).
+"""Off-screen MP4 videos and PNG stills of a simulated run (frames from `kr5sim.viz.frames`, EGL or OSMesa).
 
 Shadows, reflections and multisampling are off and curved shapes have 12 slices: with Mesa's software
 renderer (no GPU) that is about 16x faster than the scene's full quality (61 against 3.7 frames/s on
@@ -11,12 +11,13 @@ place at the end.
 from __future__ import annotations
 
 import queue
+import re
+import subprocess
 import threading
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
-import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
@@ -26,6 +27,7 @@ from kr5sim.errors import InputError, RenderError
 from kr5sim.files import atomic_path, check_folder, naming
 from kr5sim.sim import SimLog
 from kr5sim.viz import gl as _gl
+from kr5sim.viz.frames import FrameRenderer
 from kr5sim.viz.scene import (
     DEFAULT,
     DEFAULT_FPS,
@@ -73,50 +75,6 @@ def check_request(
         camera_id(model, camera.name)
     if gl and _gl.problem:
         raise RenderError(_gl.problem)
-
-
-class FrameRenderer:
-    """MuJoCo's off-screen Renderer on a `Scene`, with a clear error when no GL context can be made."""
-
-    def __init__(self, scene: Scene, width: int, height: int, camera: Camera = DEFAULT) -> None:
-        check_size(scene.model, width, height)
-        if _gl.problem:
-            raise RenderError(_gl.problem)
-        self.scene = scene
-        try:
-            self.renderer = mujoco.Renderer(scene.model, height, width, max_geom=scene.model.ngeom + 500)
-        except Exception as exc:  # EGL/OSMesa initialisation: the library raises many kinds
-            other = "osmesa" if _gl.backend() == "egl" else "egl"
-            raise RenderError(
-                f"could not open an off-screen OpenGL context with MUJOCO_GL={_gl.backend()} ({exc}); "
-                f"try MUJOCO_GL={other}, or {_gl.INSTALL_HINT}"
-            ) from None
-        flags = self.renderer.scene.flags
-        flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
-        flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
-        self.camera: int | mujoco.MjvCamera
-        if camera.name is not None:
-            self.camera = camera_id(scene.model, camera.name)
-        else:
-            free = mujoco.MjvCamera()
-            free.type = mujoco.mjtCamera.mjCAMERA_FREE
-            free.azimuth, free.elevation, free.distance = camera.azimuth, camera.elevation, camera.distance
-            free.lookat[:] = camera.lookat
-            self.camera = free
-
-    def render(self, k: int) -> NDArray[np.uint8]:
-        """Frame k as (height, width, 3) uint8."""
-        self.scene.set_frame(k)
-        self.renderer.update_scene(self.scene.data, camera=self.camera)
-        frame: NDArray[np.uint8] = self.renderer.render()
-        return frame
-
-    def frames(self) -> Iterator[NDArray[np.uint8]]:
-        for k in range(len(self.scene)):
-            yield self.render(k)
-
-    def close(self) -> None:
-        self.renderer.close()
 
 
 def write_video(
@@ -177,23 +135,29 @@ def encode_video(
 
 
 def check_video(path: Path, target: Path, frames: int, size: tuple[int, int]) -> None:
-    """Read the encoded file back before it replaces `target`: RenderError unless it decodes to
-    `frames` frames of `size` (width, height)."""
+    """Read the encoded file back before it replaces `target`: RenderError unless ffmpeg reads it
+    through (demuxed, not decoded: 20 ms rather than 0.2 s for the paper's circle) and finds `frames`
+    frames of `size` (width, height) in its video stream."""
     import imageio_ffmpeg
 
+    command = [imageio_ffmpeg.get_ffmpeg_exe(), "-hide_banner", "-nostdin", "-i", str(path)]
+    command += ["-map", "0:v:0", "-c", "copy", "-f", "null", "-"]
     try:
-        count, _ = imageio_ffmpeg.count_frames_and_secs(str(path))
-        reader = imageio_ffmpeg.read_frames(str(path))
-        meta = next(reader)
-        reader.close()
-    except (RuntimeError, OSError, StopIteration) as exc:
-        first = (str(exc).strip().splitlines() or [type(exc).__name__])[-1]
+        done = subprocess.run(command, capture_output=True, text=True, errors="replace", check=False)
+    except OSError as exc:
+        raise RenderError(f"cannot run ffmpeg to read {target} back ({exc}); {target} is unchanged") from None
+    text = done.stderr
+    counts = re.findall(r"frame=\s*(\d+)", text)
+    shape = re.search(r"Video: .*?, (\d+)x(\d+)", text)
+    if done.returncode or not counts or not shape:
+        first = (text.strip().splitlines() or [f"ffmpeg exited with {done.returncode}"])[-1]
         raise RenderError(
-            f"the video encoded for {target} does not decode ({first}); {target} is unchanged"
-        ) from None
-    if count != frames or tuple(meta["size"]) != tuple(size):
+            f"the video encoded for {target} does not read back ({first}); {target} is unchanged"
+        )
+    count, found = int(counts[-1]), (int(shape[1]), int(shape[2]))
+    if count != frames or found != tuple(size):
         raise RenderError(
-            f"the video encoded for {target} has {count} frames of {meta['size']}, not {frames} of {size};"
+            f"the video encoded for {target} has {count} frames of {found}, not {frames} of {size};"
             f" {target} is unchanged"
         )
 
