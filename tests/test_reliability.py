@@ -157,7 +157,7 @@ def test_an_interrupted_paper_keeps_the_earlier_report_and_videos(
     report.write_report(result, tmp_path)
     before = _snapshot(tmp_path)
 
-    def interrupted(paths: list[Path], progress: object = None) -> dict[str, object]:
+    def interrupted(paths: list[Path], progress: object = None, **_: object) -> dict[str, object]:
         paths[0].write_bytes(b"half a video")
         raise KeyboardInterrupt
 

@@ -16,7 +16,8 @@ from __future__ import annotations
 import multiprocessing
 import os
 import platform
-from collections.abc import Callable
+import signal
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -27,6 +28,7 @@ from kr5sim.app.pipeline import run as run_sim
 from kr5sim.app.schema import BeyondRun, PaperReport, RunErrors, Setup, Table3Row, Table4Row, Video
 from kr5sim.kinematics import KR5
 from kr5sim.planning import CartesianPath, Plan, paper_circle, paper_line, plan, sample
+from kr5sim.viz import gl
 
 Progress = Callable[[float], None]  # told the fraction done, 0..1
 
@@ -186,39 +188,86 @@ VIDEO_FILES = [f"{name}_{planner}.mp4" for name, planner in VIDEO_RUNS]
 
 
 def render_videos(
-    paths: list[Path], progress: Progress | None = None, workers: int | None = None
+    paths: list[Path],
+    progress: Progress | None = None,
+    workers: int | None = None,
+    meanwhile: Callable[[], object] | None = None,
 ) -> dict[str, Video]:
     """Simulate the paper's line and circle with the analytic and the Jacobian planner (the `kr5sim
     run` defaults: 25 Hz, 0.25 m/s, 1 m/s^2 ramps, linear, pd-id) and render each into the file at
     the same place in `paths` (temporary files: the caller renames them to `VIDEO_FILES`).
 
     The four videos are independent: `workers` processes (default: one per core, at most four)
-    render them side by side, each with its own GL context; the files are the same as one process
-    makes. `progress` is told the share of videos done.
+    render them side by side, the circles (twice the frames) first, each worker on one GL context;
+    the files are the same as one process makes. `meanwhile` runs in this process while they render
+    (before them with one worker). `progress` is told the share of videos done.
 
-    Returns {"<path>_<planner>": {"file", "pos_err_max_mm", "pos_err_rms_mm"}}.
+    Returns {"<path>_<planner>": {"file", "pos_err_max_mm", "pos_err_rms_mm"}}, in `VIDEO_RUNS` order.
     """
     jobs = [
         (name, planner, str(path), file)
         for (name, planner), path, file in zip(VIDEO_RUNS, paths, VIDEO_FILES, strict=True)
     ]
+    jobs.sort(key=lambda job: job[0] != "circle")  # longest first: the last job is a short one
     workers = min(len(jobs), os.cpu_count() or 1) if workers is None else max(1, workers)
-    done: list[tuple[str, Video]] = []
+    done: dict[str, Video] = {}
     if workers == 1:
-        for job in jobs:
-            done.append(_render_one(job))
-            if progress:
-                progress(len(done) / len(jobs))
+        if meanwhile:
+            meanwhile()
+        results: Iterable[tuple[str, Video]] = map(_render_one, jobs)
+        _collect(results, done, len(jobs), progress)
     else:
-        # fork where there is one: this process has opened no GL context, and a forked worker needs no
-        # importable __main__ (spawn does); leaving the pool terminates the workers, also on an interrupt
-        method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
-        with multiprocessing.get_context(method).Pool(workers) as pool:
-            for result in pool.imap(_render_one, jobs):
-                done.append(result)
-                if progress:
-                    progress(len(done) / len(jobs))
-    return dict(done)
+        _render_in_pool(jobs, workers, done, progress, meanwhile)
+    return {f"{name}_{planner}": done[f"{name}_{planner}"] for name, planner in VIDEO_RUNS}
+
+
+def _render_in_pool(
+    jobs: list[tuple[str, str, str, str]],
+    workers: int,
+    done: dict[str, Video],
+    progress: Progress | None,
+    meanwhile: Callable[[], object] | None,
+) -> None:
+    """The jobs in `workers` processes; closed and joined when all are done, terminated (SIGTERM, which
+    ends them quietly: `_start_worker`) on an error or an interrupt."""
+    # fork where there is one and this process has opened no GL context (a forked one would not work);
+    # a forked worker needs no importable __main__ (spawn does)
+    fork = "fork" in multiprocessing.get_all_start_methods() and not gl.opened()
+    threads = (os.cpu_count() or 1) // workers  # llvmpipe's: 0 draws on the worker's own thread
+    context = multiprocessing.get_context("fork" if fork else "spawn")
+    pool = context.Pool(workers, _start_worker, (threads if threads > 1 else 0,))
+    try:
+        results = pool.imap_unordered(_render_one, jobs)
+        if meanwhile:
+            meanwhile()
+        _collect(results, done, len(jobs), progress)
+        pool.close()
+    except BaseException:
+        pool.terminate()
+        raise
+    finally:
+        pool.join()
+
+
+def _collect(
+    results: Iterable[tuple[str, Video]], done: dict[str, Video], count: int, progress: Progress | None
+) -> None:
+    for key, video in results:
+        done[key] = video
+        if progress:
+            progress(len(done) / count)
+
+
+def _start_worker(raster_threads: int) -> None:
+    """A pool worker's start: SIGTERM, SIGHUP and SIGQUIT end it at once (the defaults, not the
+    handlers it inherited from the command line, which raise KeyboardInterrupt and print a traceback);
+    Ctrl-C is left to the parent, which terminates the pool. Mesa's software renderer gets the
+    worker's share of the cores (unless LP_NUM_THREADS is set): its default, a thread per core in
+    every worker, made the paper's videos 1.3x slower on two cores."""
+    os.environ.setdefault("LP_NUM_THREADS", str(raster_threads))
+    for sig in (signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT):
+        signal.signal(sig, signal.SIG_DFL)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _render_one(job: tuple[str, str, str, str]) -> tuple[str, Video]:

@@ -260,21 +260,29 @@ def write_report(
 
 
 def publish(result: PaperResult, out_dir: str | Path, progress: Progress | None = None) -> list[Path]:
-    """Render the four videos, then write them and the report (which links them) into `out_dir` as
-    one set: an interrupt or a failure leaves the earlier report and videos as they were."""
+    """Render the four videos (the figure is drawn meanwhile), then write them and the report (which
+    links them) into `out_dir` as one set: an interrupt or a failure leaves the earlier report and
+    videos as they were."""
     out = Path(out_dir)
     names = [out / name for name in (*REPORT_FILES, *VIDEO_FILES)]
     with StagedSet(names) as staged:
-        videos = render_videos(staged.temps[len(REPORT_FILES) :], progress)
-        _report_files(result, videos, staged.temps[: len(REPORT_FILES)])
+        temps = staged.temps[: len(REPORT_FILES)]
+        figure = temps[REPORT_FILES.index(FIGURE)]
+        videos = render_videos(
+            staged.temps[len(REPORT_FILES) :], progress, meanwhile=lambda: plot_figure5(result, figure)
+        )
+        _report_files(result, videos, temps, plot=False)
         return staged.commit()
 
 
-def _report_files(result: PaperResult, videos: dict[str, Video] | None, temps: list[Path]) -> None:
-    """The report's Markdown, JSON and figure into three (temporary) files."""
+def _report_files(
+    result: PaperResult, videos: dict[str, Video] | None, temps: list[Path], plot: bool = True
+) -> None:
+    """The report's Markdown, JSON and (with `plot`) figure into three (temporary) files."""
     if videos:
         result.report["videos"] = videos
     md, js, figure = temps
-    plot_figure5(result, figure)
+    if plot:
+        plot_figure5(result, figure)
     md.write_text(report_markdown(result), encoding="utf-8")
     js.write_text(json.dumps(result.report, indent=2, allow_nan=False) + "\n", encoding="utf-8")
