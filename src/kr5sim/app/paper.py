@@ -262,8 +262,8 @@ def _start_worker(raster_threads: int) -> None:
     """A pool worker's start: SIGTERM, SIGHUP and SIGQUIT end it at once (the defaults, not the
     handlers it inherited from the command line, which raise KeyboardInterrupt and print a traceback);
     Ctrl-C is left to the parent, which terminates the pool. Mesa's software renderer gets the
-    worker's share of the cores (unless LP_NUM_THREADS is set): its default, a thread per core in
-    every worker, made the paper's videos 1.3x slower on two cores."""
+    worker's share of the cores (unless LP_NUM_THREADS is set): with its default, a thread per core
+    in every worker, `kr5sim paper` took 7.6-8.1 s instead of 7.0-7.3 s on two cores."""
     os.environ.setdefault("LP_NUM_THREADS", str(raster_threads))
     for sig in (signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT):
         signal.signal(sig, signal.SIG_DFL)
