@@ -16,9 +16,9 @@ times every method of a row one after the other, so a machine that gets busier s
 4. `plan(..., "clik")` on the same 100 steps against row 3's analytic plan. Target: <= 3x.
 5. The video pipeline (`write_video`) against a bare update_scene + render loop, the paper's line
    and circle. Target: >= 0.9 of the bare loop's frames/s, both.
-6. `kr5sim paper` (tables, figure, four videos) wall time, in a fresh process. Target: <= 8 s, half
-   of the 16 s it took on this machine on 2026-12-14; the in-process baseline is the same job with its
-   videos rendered one after the other in one process.
+6. `kr5sim paper --repeats 1` (tables, figure, four videos) wall time, in a fresh process as a user
+   runs it. Target: <= 8 s, half of the 16 s it took on this machine on 2026-12-14; the baseline run
+   beside it is the same job with its videos rendered one after the other (`--jobs 1`).
 
 Before timing, each row checks that both sides compute the same thing (same branches, same joint
 angles, same files); any mismatch prints CROSS-CHECK FAILED and the script exits 1 at the end.
@@ -31,11 +31,15 @@ os.environ.update(dict.fromkeys(("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import argparse
+import hashlib
 import platform
+import subprocess
 import sys
+import tempfile
 import time
 from datetime import date
 from importlib.metadata import version
+from pathlib import Path
 
 import numpy as np
 from opw_model import opw_robot
@@ -181,9 +185,91 @@ def plan_rows(robot, opw, rounds):
     )
 
 
+def video_row(name, rounds):
+    """write_video of the paper's `name` path against MuJoCo's Renderer drawing as many frames."""
+    import mujoco
+
+    from kr5sim import run
+    from kr5sim.viz import video
+    from kr5sim.viz.frames import FrameRenderer
+    from kr5sim.viz.scene import DEFAULT_CAMERA, STATIC_GROUP, Scene
+
+    size, fps = (640, 360), 30.0
+    log = run(name)
+    scene = Scene(log, fps)
+    frames = len(scene)
+    renderer = mujoco.Renderer(scene.model, size[1], size[0], max_geom=scene.model.ngeom + 500)
+    for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION):
+        renderer.scene.flags[flag] = 0
+    option = mujoco.MjvOption()
+    option.geomgroup[STATIC_GROUP] = 1
+    camera = scene.model.camera(DEFAULT_CAMERA).id
+
+    def bare_frame(k):
+        scene.set_frame(k)
+        renderer.update_scene(scene.data, camera=camera, scene_option=option)
+        return renderer.render()
+
+    ours = FrameRenderer(scene, *size)  # the pipeline's frames are the bare renderer's pixels
+    for k in (0, frames // 2, frames - 1):
+        if not np.array_equal(ours.render(k), bare_frame(k)):
+            fail(f"{name}: the pipeline's frame {k} differs from mujoco.Renderer's")
+    ours.close()
+    scene.set_frame(frames // 2)  # the bare loop draws one mid-run state (half the trail) each time
+
+    def bare():
+        for _ in range(frames):
+            renderer.update_scene(scene.data, camera=camera, scene_option=option)
+            renderer.render()
+
+    with tempfile.TemporaryDirectory() as tmp:
+        t = rounds_min(
+            {"bare": bare, "pipeline": lambda: video.write_video(log, Path(tmp) / "v.mp4", fps, size)},
+            rounds,
+        )
+    renderer.close()
+    ratio = t["bare"] / t["pipeline"]
+    row(
+        f"video pipeline, paper {name} ({frames} frames, 640x360)",
+        f"{frames / t['pipeline']:.0f} frames/s write_video",
+        f"{frames / t['bare']:.0f} frames/s bare update_scene + render",
+        f"{ratio:.2f}",
+        ">= 0.9",
+        ratio >= 0.9,
+    )
+
+
+def paper_row(rounds):
+    """`kr5sim paper` as a user runs it (a fresh process), against the same with --jobs 1."""
+    command = [str(Path(sys.executable).with_name("kr5sim")), "paper", "--repeats", "1", "--out"]
+    walls = {"parallel": np.inf, "serial": np.inf}
+    with tempfile.TemporaryDirectory() as tmp:
+        for r in range(rounds):
+            for name, extra in (("parallel", []), ("serial", ["--jobs", "1"])):
+                out = Path(tmp) / f"{name}{r}"
+                tic = time.perf_counter()
+                subprocess.run([*command, str(out), *extra], check=True, capture_output=True)
+                walls[name] = min(walls[name], time.perf_counter() - tic)
+        for name in ("line_analytic.mp4", "line_jacobian.mp4", "circle_analytic.mp4", "circle_jacobian.mp4"):
+            digests = {
+                hashlib.sha256((Path(tmp) / run / name).read_bytes()).hexdigest() for run in os.listdir(tmp)
+            }
+            if len(digests) != 1:
+                fail(f"kr5sim paper: {name} differs between runs")
+    row(
+        "kr5sim paper (tables, figure, four videos), wall",
+        f"{walls['parallel']:.1f} s",
+        f"{walls['serial']:.1f} s with --jobs 1",
+        f"{walls['serial'] / walls['parallel']:.2f}x faster",
+        "<= 8 s (half of 16 s on 2026-12-14)",
+        walls["parallel"] <= 8.0,
+    )
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=5)
+    parser.add_argument("--paper-rounds", type=int, default=2, help="runs of kr5sim paper, each way")
     parser.add_argument("--quick", action="store_true", help="rows 1-4 only (no rendering)")
     args = parser.parse_args()
     with open("/proc/cpuinfo") as f:
@@ -195,6 +281,10 @@ def main():
     opw = opw_robot(robot)
     ik_rows(robot, opw, args.rounds)
     plan_rows(robot, opw, args.rounds)
+    if not args.quick:
+        for name in ("line", "circle"):
+            video_row(name, args.rounds)
+        paper_row(args.paper_rounds)
     print("\n| job | kr5sim | baseline | ratio | target | |\n|---|---|---|---|---|---|")
     for job, ours, theirs, ratio, target, met in ROWS:
         print(f"| {job} | {ours} | {theirs} | {ratio} | {target} | {'met' if met else 'MISSED'} |")

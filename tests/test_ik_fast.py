@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from kr5sim import KR5, InputError, make_pose, pose_from_vector, rotation_angle
-from kr5sim.geometry.rotations import check_rotation
+from kr5sim.geometry.arrays import check_rotation
 from kr5sim.kinematics import ik_batch
 from kr5sim.kinematics.chain import end_frame
 

@@ -15,6 +15,8 @@ import numpy as np
 import pytest
 
 from kr5sim import SimLog, run
+from kr5sim.app import report
+from kr5sim.app.cli import main
 from kr5sim.viz import video
 from kr5sim.viz.frames import FrameRenderer
 from kr5sim.viz.scene import STATIC_GROUP, Camera, Scene
@@ -141,3 +143,22 @@ def test_the_paper_command_ends_its_render_workers_quietly(tmp_path: Path) -> No
     assert done.returncode == 0, done.stderr
     assert "Traceback" not in done.stderr and "KeyboardInterrupt" not in done.stderr, done.stderr
     assert (tmp_path / "b" / "circle_jacobian.mp4").read_bytes() == b"a video"
+
+
+def test_paper_jobs_sets_the_render_processes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """`kr5sim paper --jobs N` renders in N processes (the default: one per core)."""
+    seen: list[int | None] = []
+
+    def fake(paths, progress=None, workers=None, meanwhile=None):  # type: ignore[no-untyped-def]
+        seen.append(workers)
+        if meanwhile:
+            meanwhile()
+        for p in paths:
+            Path(p).write_bytes(b"a video")
+        return {}
+
+    monkeypatch.setattr(report, "render_videos", fake)
+    for extra in (["--jobs", "1"], []):
+        assert main(["paper", "--out", str(tmp_path / "out"), "--repeats", "1", *extra]) == 0
+    assert seen == [1, None]
+    assert main(["paper", "--out", str(tmp_path / "out"), "--jobs", "0"]) == 2

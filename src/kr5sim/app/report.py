@@ -259,17 +259,22 @@ def write_report(
     return written + [out / v["file"] for v in (videos or {}).values()]
 
 
-def publish(result: PaperResult, out_dir: str | Path, progress: Progress | None = None) -> list[Path]:
-    """Render the four videos (the figure is drawn meanwhile), then write them and the report (which
-    links them) into `out_dir` as one set: an interrupt or a failure leaves the earlier report and
-    videos as they were."""
+def publish(
+    result: PaperResult, out_dir: str | Path, progress: Progress | None = None, workers: int | None = None
+) -> list[Path]:
+    """Render the four videos in `workers` processes (default one per core; the figure is drawn
+    meanwhile), then write them and the report (which links them) into `out_dir` as one set: an
+    interrupt or a failure leaves the earlier report and videos as they were."""
     out = Path(out_dir)
     names = [out / name for name in (*REPORT_FILES, *VIDEO_FILES)]
     with StagedSet(names) as staged:
         temps = staged.temps[: len(REPORT_FILES)]
         figure = temps[REPORT_FILES.index(FIGURE)]
         videos = render_videos(
-            staged.temps[len(REPORT_FILES) :], progress, meanwhile=lambda: plot_figure5(result, figure)
+            staged.temps[len(REPORT_FILES) :],
+            progress,
+            workers=workers,
+            meanwhile=lambda: plot_figure5(result, figure),
         )
         _report_files(result, videos, temps, plot=False)
         return staged.commit()

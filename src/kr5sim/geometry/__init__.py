@@ -1,9 +1,8 @@
 """Angles, rotations and poses, batched over leading axes; numpy only (the import contract checks it)."""
 
 from kr5sim.geometry.angles import TWO_PI, equivalent_in_limits, wrap_angle
+from kr5sim.geometry.arrays import as_array, check_rotation
 from kr5sim.geometry.rotations import (
-    as_array,
-    check_rotation,
     describe_pose,
     make_pose,
     matrix_to_quat,

@@ -11,79 +11,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from kr5sim.errors import InputError
+from kr5sim.geometry.arrays import as_array
 
 Array = NDArray[np.float64]
 
 # Below this sin(theta) the ZYZ angles phi and psi are not separable; all of the turn about z is
 # then reported in psi and phi = 0, so Rz(pi) reads back as the paper's (0, 0, pi).
 ZYZ_SINGULAR_SIN = 1e-12
-_BLOCK = 8192  # matrices per block in the batched checks
-
-
-def as_array(x: ArrayLike, last_shape: tuple[int, ...], name: str) -> Array:
-    """Return `x` as a float array whose trailing axes are `last_shape`; reject NaN and inf."""
-    try:
-        arr = np.asarray(x, dtype=np.float64)
-    except (TypeError, ValueError, OverflowError):
-        raise InputError(
-            f"{name} must be numbers of shape (..., {', '.join(map(str, last_shape))}), got {_short(x)}"
-        ) from None
-    n = len(last_shape)
-    if arr.ndim < n or arr.shape[arr.ndim - n :] != last_shape:
-        want = "(..., " + ", ".join(map(str, last_shape)) + ")"
-        raise InputError(f"{name} must have shape {want}, got {arr.shape}")
-    if not np.isfinite(arr).all():
-        raise InputError(f"{name} contains NaN or inf: {arr.tolist() if arr.size <= 16 else '...'}")
-    return arr
-
-
-def _short(value: object) -> str:
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
-
-
-def check_rotation(rot: Array, name: str, tol: float = 1e-6) -> Array:
-    """`rot` (..., 3, 3) if every matrix is a rotation (orthonormal to `tol`, determinant +1), else
-    InputError giving the deviation."""
-    deviation, det = _rotation_defects(rot)
-    if deviation > tol:
-        raise InputError(
-            f"{name} is not a rotation: |R^T R - I| reaches {deviation:.3g} (at most {tol:g}); orthonormalise"
-            " it or build the pose with make_pose / pose_from_vector"
-        )
-    if det < 0:
-        raise InputError(f"{name} is a reflection (det R = -1), not a rotation")
-    return rot
-
-
-def _rotation_defects(rot: Array) -> tuple[float, float]:
-    """Largest |R^T R - I| entry and smallest det R over matrices (..., 3, 3); (0, 1) if none.
-
-    Computed on the nine entries as rows over the batch (in blocks that stay in cache), where a
-    batched matmul and det would cost several times more; one matrix goes through plain floats.
-    """
-    if rot.ndim == 2:
-        (x0, y0, z0), (x1, y1, z1), (x2, y2, z2) = rot.tolist()
-        gram = (
-            x0 * x0 + x1 * x1 + x2 * x2 - 1.0,
-            y0 * y0 + y1 * y1 + y2 * y2 - 1.0,
-            z0 * z0 + z1 * z1 + z2 * z2 - 1.0,
-            x0 * y0 + x1 * y1 + x2 * y2,
-            x0 * z0 + x1 * z1 + x2 * z2,
-            y0 * z0 + y1 * z1 + y2 * z2,
-        )
-        det = x0 * (y1 * z2 - y2 * z1) + x1 * (y2 * z0 - y0 * z2) + x2 * (y0 * z1 - y1 * z0)
-        return max(map(abs, gram)), det
-    deviation, det = 0.0, 1.0
-    flat = np.reshape(rot, (-1, 9))
-    for start in range(0, len(flat), _BLOCK):
-        m = flat[start : start + _BLOCK].T
-        cols = m[0::3], m[1::3], m[2::3]  # columns x, y, z: (3, k) each
-        dots = [(cols[i] * cols[j]).sum(axis=0) - (i == j) for i in range(3) for j in range(i, 3)]
-        cross = cols[1][[1, 2, 0]] * cols[2][[2, 0, 1]] - cols[1][[2, 0, 1]] * cols[2][[1, 2, 0]]
-        deviation = max(deviation, *(float(np.abs(d).max()) for d in dots))
-        det = min(det, float((cols[0] * cross).sum(axis=0).min()))
-    return deviation, det
 
 
 def zyz_to_matrix(zyz: ArrayLike) -> Array:

@@ -11,7 +11,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from kr5sim.errors import InputError, UnreachableError
 from kr5sim.geometry.angles import wrap_angle
-from kr5sim.geometry.rotations import as_array, check_rotation, describe_pose
+from kr5sim.geometry.arrays import as_array, check_rotation
+from kr5sim.geometry.rotations import describe_pose
 from kr5sim.kinematics import chain, ik_batch, ik_one
 from kr5sim.kinematics.ik import BRANCH_LABELS, IKResult, check_kr5_structure
 from kr5sim.kinematics.model import check_tool_offset, read_model_facts

@@ -198,7 +198,7 @@ def cmd_paper(args: argparse.Namespace) -> str:
     else:
         try:
             with ProgressBar("rendering") as bar:
-                written = report.publish(result, args.out, progress=bar)
+                written = report.publish(result, args.out, progress=bar, workers=args.jobs)
         except RenderError as exc:
             raise RenderError(
                 f"{exc}; nothing in {args.out} was replaced: fix the rendering, or run kr5sim paper"

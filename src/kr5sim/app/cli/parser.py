@@ -270,6 +270,14 @@ def _add_paper(sub: Any) -> None:
     pa.add_argument(
         "--repeats", type=positive_int, default=5, metavar="N", help="timing runs per job; the median is kept"
     )
+    pa.add_argument(
+        "--jobs",
+        type=positive_int,
+        default=None,
+        metavar="N",
+        help="processes rendering the videos side by side (default: one per core, at most 4); the files"
+        " are the same for any N",
+    )
     pa.add_argument("--json", action="store_true", help="print the report.json object instead of the tables")
     pa.add_argument(
         "--no-videos", action="store_true", help="skip the four simulation videos (tables and figure only)"
