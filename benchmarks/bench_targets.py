@@ -12,7 +12,8 @@ times every method of a row one after the other, so a machine that gets busier s
    as a user holding a matrix calls it (opw's call on a prebuilt RigidTransform is printed too).
    Target: <= opw's latency (stretch 0.5x).
 3. The paper's 100-step line: `plan(robot, samples, "analytic")` (IK, branch selection and the plan's
-   diagnostics) against opw `batch_inverse(current_joints=home)`. Target: <= opw (stretch 0.5x).
+   diagnostics) against opw `batch_inverse(current_joints=home)`. Target: <= opw (stretch 0.5x). Also
+   `KR5.follow` alone (IK + selection, the angles opw returns), against the same.
 4. `plan(..., "clik")` on the same 100 steps against row 3's analytic plan. Target: <= 3x.
 5. The video pipeline (`write_video`) against a bare update_scene + render loop, the paper's line
    and circle. Target: >= 0.9 of the bare loop's frames/s, both.
@@ -159,6 +160,7 @@ def plan_rows(robot, opw, rounds):
     t = rounds_min(
         {
             "analytic": lambda: plan(robot, samples, "analytic"),
+            "follow": lambda: robot.follow(samples.pose),
             "opw": lambda: opw.batch_inverse(rts, current_joints=home),
             "clik": lambda: plan(robot, samples, "clik"),
         },
@@ -169,6 +171,15 @@ def plan_rows(robot, opw, rounds):
     row(
         "paper 100-step line, plan(..., 'analytic')",
         f"{t['analytic'] * 1e3:.3f} ms",
+        f"{t['opw'] * 1e3:.3f} ms batch_inverse(current_joints=home)",
+        f"{ratio:.2f}x",
+        "<= 1x (stretch 0.5x)",
+        ratio <= 1.0,
+    )
+    ratio = t["follow"] / t["opw"]
+    row(
+        "the same, IK + selection alone (KR5.follow, as opw returns angles alone)",
+        f"{t['follow'] * 1e3:.3f} ms",
         f"{t['opw'] * 1e3:.3f} ms batch_inverse(current_joints=home)",
         f"{ratio:.2f}x",
         "<= 1x (stretch 0.5x)",
