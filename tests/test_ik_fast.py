@@ -124,7 +124,7 @@ def test_residuals_measure_wrong_angles() -> None:
     moved_arm = arm._replace(th2=arm.th2 + 1e-3)  # the wrist is then solved for the moved arm
     wrist = ik_batch._wrist(rot, moved_arm, ref)
     moved_wrist = wrist._replace(th6=wrist.th6 - 2e-3)
-    res_m, res_rad = ik_batch._residuals(moved_arm, moved_wrist, robot.a, robot.b, p)
+    res_m, res_rad = ik_batch._residuals(moved_arm, moved_wrist, robot.a, robot.b, p, [0.0, 0.0, robot.b[5]])
     q = ik_batch._joint_angles(moved_arm, moved_wrist)[0::2]  # the no-flip slots: (4, 6, n)
     fk = end_frame(np.moveaxis(q, -1, 0), robot.a, robot.b, robot.alpha)  # (n, 4, 4, 4)
     exists = ~np.isnan(q[:, 0].T)

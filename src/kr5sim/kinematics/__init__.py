@@ -16,19 +16,37 @@ from kr5sim.kinematics.model import (
 )
 from kr5sim.kinematics.robot import KR5
 from kr5sim.kinematics.selection import CRITERIA, BranchPath, check_criterion
+from kr5sim.kinematics.tool import (
+    FLANGE_IN_FRAME6,
+    FLANGE_OFFSET,
+    Tool,
+    flange_tool,
+    get_tool,
+    kuka_tool,
+    offset_tool,
+    tool_names,
+)
 
 __all__ = [
     "BRANCH_LABELS",
     "CRITERIA",
     "EE_SITE",
+    "FLANGE_IN_FRAME6",
+    "FLANGE_OFFSET",
     "KR5",
     "BranchPath",
     "IKResult",
     "ModelFacts",
+    "Tool",
     "check_criterion",
     "check_tool_offset",
+    "flange_tool",
+    "get_tool",
+    "kuka_tool",
     "load_mjmodel",
+    "offset_tool",
     "read_model_facts",
     "robot_xml",
     "scene_xml",
+    "tool_names",
 ]

@@ -111,9 +111,31 @@ def _cross(u: Vec, v: Vec) -> Vec:
     return (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
 
 
-def pose_and_jacobian_one(q: Sequence[float], dh: DH) -> tuple[Array, Array]:
-    """End pose (4, 4) and geometric Jacobian (6, 6), rows [angular; linear], of ONE configuration."""
-    axes, origins, (x, y, z, p) = chain_one(q, dh)
+# A tool beyond DH frame 6 (at b6): its axes' rows in frame 6 and its lateral lever (x, y) [m]
+Rest = tuple[tuple[tuple[float, float, float], ...], tuple[float, float]]
+
+
+def beyond(frame: tuple[Vec, Vec, Vec, Vec], rest: Rest | None) -> tuple[Vec, Vec, Vec, Vec]:
+    """The end frame (x, y, z, p) moved on to the tool's frame `rest` (None: unchanged)."""
+    if rest is None:
+        return frame
+    x, y, z, p = frame
+    (t0, t1, t2), (lx, ly) = rest
+    end = (p[0] + lx * x[0] + ly * y[0], p[1] + lx * x[1] + ly * y[1], p[2] + lx * x[2] + ly * y[2])
+    tx, ty, tz = (
+        (t0[k] * x[0] + t1[k] * y[0] + t2[k] * z[0],
+         t0[k] * x[1] + t1[k] * y[1] + t2[k] * z[1],
+         t0[k] * x[2] + t1[k] * y[2] + t2[k] * z[2])
+        for k in range(3)
+    )  # fmt: skip
+    return tx, ty, tz, end
+
+
+def pose_and_jacobian_one(q: Sequence[float], dh: DH, rest: Rest | None = None) -> tuple[Array, Array]:
+    """End pose (4, 4) and geometric Jacobian (6, 6), rows [angular; linear], of ONE configuration;
+    with `rest`, of the tool's frame beyond DH frame 6."""
+    axes, origins, end = chain_one(q, dh)
+    x, y, z, p = beyond(end, rest)
     cols = [
         (*e, *_cross(e, (p[0] - o[0], p[1] - o[1], p[2] - o[2]))) for e, o in zip(axes, origins, strict=True)
     ]
@@ -135,15 +157,18 @@ def _dot(u: Vec, v: Vec) -> float:
     return u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
 
 
-def solve_jacobian_one(q: Sequence[float], dx: Sequence[float], dh: DH) -> list[float] | None:
+def solve_jacobian_one(
+    q: Sequence[float], dx: Sequence[float], dh: DH, rest: Rest | None = None
+) -> list[float] | None:
     """dq = J(q)^-1 dx for ONE configuration of a wrist-partitioned arm (axes 4-6 meet at frame 4).
 
-    dx = [angular (3); linear (3)] at the end point. Moving the linear part to the wrist centre c,
-    v_c = v - w x (p - c), leaves J block-triangular: joints 1-3 alone give v_c, then joints 4-6 give
-    the rest of w. Two 3x3 solves, the same dq as solving the 6x6 system. None if J is singular
-    (shoulder, elbow or wrist singularity).
+    dx = [angular (3); linear (3)] at the end point (with `rest`: the tool's point). Moving the linear
+    part to the wrist centre c, v_c = v - w x (p - c), leaves J block-triangular: joints 1-3 alone
+    give v_c, then joints 4-6 give the rest of w. Two 3x3 solves, the same dq as solving the 6x6
+    system. None if J is singular (shoulder, elbow or wrist singularity).
     """
-    axes, origins, (_, _, _, p) = chain_one(q, dh)
+    axes, origins, end = chain_one(q, dh)
+    p = beyond(end, rest)[3]
     c = origins[4]  # the wrist centre: origin of frame 4 (b4 along z3 from frame 3)
     w: Vec = (dx[0], dx[1], dx[2])
     arm = _cross(w, (p[0] - c[0], p[1] - c[1], p[2] - c[2]))
@@ -154,8 +179,8 @@ def solve_jacobian_one(q: Sequence[float], dx: Sequence[float], dh: DH) -> list[
     first = _solve3(lin[0], lin[1], lin[2], v_c)
     if first is None:
         return None
-    rest = tuple(w[i] - sum(first[j] * axes[j][i] for j in range(3)) for i in range(3))
-    last = _solve3(axes[3], axes[4], axes[5], rest)  # type: ignore[arg-type]
+    wrist = tuple(w[i] - sum(first[j] * axes[j][i] for j in range(3)) for i in range(3))
+    last = _solve3(axes[3], axes[4], axes[5], wrist)  # type: ignore[arg-type]
     if last is None:
         return None
     return [*first, *last]
@@ -167,9 +192,10 @@ Frame4 = tuple[Vec, Vec, Vec, Vec]  # x, y, z axes and origin p
 WristFK = tuple[Frame4, tuple[float, ...]]  # the end frame, and what `wrist_solve_one` reuses
 
 
-def wrist_fk_one(q: Sequence[float], dh: DH) -> WristFK:
+def wrist_fk_one(q: Sequence[float], dh: DH, rest: Rest | None = None) -> WristFK:
     """End frame (x, y, z, p) [m] of ONE configuration q (6,) [rad], in closed form (same as `chain_one`
-    to rounding), with the terms `wrist_solve_one` needs.
+    to rounding), with the terms `wrist_solve_one` needs. `rest`: the tool beyond DH frame 6, whose
+    frame is then the end frame.
 
     With u = (c1, s1, 0), t = (-s1, c1, 0), k = z0 and th23 = th2 + th3: x3 = c23 u + s23 k, y3 = -t,
     z3 = s23 u - c23 k; the wrist centre c = rho u + h k; frames 4-6 then turn about z3, z4, z5.
@@ -186,8 +212,10 @@ def wrist_fk_one(q: Sequence[float], dh: DH) -> WristFK:
     x4, z4 = _turn(c4, s4, x3, y3)
     x5, z5 = _turn(c5, -s5, x4, z3)
     x6, y6 = _turn(c6, s6, x5, z4)
-    p = (rho * c1 + b6 * z5[0], rho * s1 + b6 * z5[1], h + b6 * z5[2])
-    return (x6, y6, z5, p), (c1, s1, rho, rho2, rho3, h2, h3, c4, s4, c5, s5, *x3, *z3, b6)
+    c = (rho * c1, rho * s1, h)
+    x, y, z, p = beyond((x6, y6, z5, (c[0] + b6 * z5[0], c[1] + b6 * z5[1], c[2] + b6 * z5[2])), rest)
+    d = (p[0] - c[0], p[1] - c[1], p[2] - c[2])  # the end point from the wrist centre
+    return (x, y, z, p), (c1, s1, rho, rho2, rho3, h2, h3, c4, s4, c5, s5, *x3, *z3, *d)
 
 
 def _turn(c: float, s: float, u: Vec, v: Vec) -> tuple[Vec, Vec]:
@@ -205,23 +233,24 @@ def wrist_solve_one(fk: WristFK, dx: Sequence[float], sigma: float) -> list[floa
     """dq = J^-1 dx [rad] at `wrist_fk_one`'s configuration where sigma_min(J) >= sigma is proven, else
     None. dx = [angular (3); linear (3)] at the end point, as in `solve_jacobian_one`.
 
-    The linear part moved to the wrist centre, v_c = v - w x b6 z6, is J' = T J with T = [[I, 0],
-    [[b6 z6]x, I]], ||T|| <= 1 + |b6|, and J' = [[U, W], [V, 0]] is block-triangular: in the bases
+    The linear part moved to the wrist centre, v_c = v - w x d (d the end point from the wrist centre,
+    b6 z6 for the b6 shorthand), is J' = T J with T = [[I, 0], [[d]x, I]], ||T|| <= 1 + |d|, and
+    J' = [[U, W], [V, 0]] is block-triangular: in the bases
     (u, t, k) and (x3, y3, z3), V = [[0, -h2, -h3], [rho, 0, 0], [0, rho2, rho3]] and W = [z3, z4, z5] =
     [[0, -s4, s5 c4], [0, c4, s5 s4], [1, 0, c5]]. As J'^-1 = [[0, V^-1], [W^-1, -W^-1 U V^-1]] and
-    ||U||^2 = 2 (U = [k, -t, -t]), 1 / sigma_min(J)^2 = ||J^-1||^2 <= (1 + |b6|)^2 (|V^-1|^2 +
+    ||U||^2 = 2 (U = [k, -t, -t]), 1 / sigma_min(J)^2 = ||J^-1||^2 <= (1 + |d|)^2 (|V^-1|^2 +
     |W^-1|^2 + 2 |V^-1|^2 |W^-1|^2) in Frobenius norms, which the closed-form inverses give.
     """
-    (_, _, z, _), (c1, s1, rho, rho2, rho3, h2, h3, c4, s4, c5, s5, x0, x1, x2, z0, z1, z2, b6) = fk
+    _, (c1, s1, rho, rho2, rho3, h2, h3, c4, s4, c5, s5, x0, x1, x2, z0, z1, z2, d0, d1, d2) = fk
     det2 = h3 * rho2 - h2 * rho3  # = a2 (a3 s3 - b4 c3): the elbow singularity
     if rho == 0.0 or det2 == 0.0 or s5 == 0.0:
         return None
     inv_v = 1.0 / (rho * rho) + (rho2 * rho2 + h2 * h2 + rho3 * rho3 + h3 * h3) / (det2 * det2)
     inv_w = 2.0 / (s5 * s5) + 1.0
-    if not (1.0 + abs(b6)) ** 2 * (inv_v + inv_w + 2.0 * inv_v * inv_w) * sigma * sigma <= 1.0:  # NaN too
+    lever = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    if not (1.0 + lever) ** 2 * (inv_v + inv_w + 2.0 * inv_v * inv_w) * sigma * sigma <= 1.0:  # NaN too
         return None
     w0, w1, w2 = dx[0], dx[1], dx[2]
-    d0, d1, d2 = b6 * z[0], b6 * z[1], b6 * z[2]
     v0, v1, v2 = dx[3] - (w1 * d2 - w2 * d1), dx[4] - (w2 * d0 - w0 * d2), dx[5] - (w0 * d1 - w1 * d0)
     v_u, v_t = c1 * v0 + s1 * v1, c1 * v1 - s1 * v0
     dq1, dq2, dq3 = v_t / rho, (rho3 * v_u + h3 * v2) / det2, -(rho2 * v_u + h2 * v2) / det2

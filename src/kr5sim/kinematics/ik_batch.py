@@ -114,35 +114,36 @@ def _wrist(rot: Array, arm: _Arm, ref: Array) -> _Wrist:
     return _Wrist(th4, th5, th6, sin5, (c4, s4), (row0, row1, row2), r03)
 
 
-def _residuals(arm: _Arm, wrist: _Wrist, a: Array, b: Array, p: Array) -> tuple[Array, Array]:
+def _residuals(arm: _Arm, wrist: _Wrist, a: Array, b: Array, p: Array, lever: Array) -> tuple[Array, Array]:
     """FK position [m] and orientation [rad] error per (shoulder, elbow), (2, 2, n) each, of the no-flip
     wrist: the flip (th4 + pi, -th5, th6 + pi) has the same R36, sign for sign, so the same errors.
 
-    FK in the wrist-partitioned form: C(th1..3) + b6 R03 R36 e_z for the position; the orientation
-    error is the angle between R36(th4..6) and R03^T R (the rows the wrist was solved from), which
-    equals that between R03 R36 and R. tests/test_ik_fast.py checks both against the DH chain's FK.
+    FK in the wrist-partitioned form: C(th1..3) + R03 R36 l for the TCP, l the tool's lever (3,) in
+    frame 6 [m]; the orientation error is the angle between R36(th4..6) and R03^T R (the rows the
+    wrist was solved from), which equals that between R03 R36 and R. tests/test_ik_fast.py checks
+    both against the DH chain's FK.
     """
-    a1, a2, a3, b1, b4, b6 = a[0], a[1], a[2], b[0], b[3], b[5]
+    a1, a2, a3, b1, b4 = a[0], a[1], a[2], b[0], b[3]
     c1, s1, c23, s23 = wrist.r03
     c2, s2 = np.cos(arm.th2), np.sin(arm.th2)
     c4, s4 = wrist.cos_sin
     c5, s5, c6, s6 = np.cos(wrist.th5), np.sin(wrist.th5), np.cos(wrist.th6), np.sin(wrist.th6)
-    # position: the wrist centre C and axis 6, z6 = R03 (c4 s5, s4 s5, c5)
+    c5c6, c5s6 = c5 * c6, c5 * s6
+    r36 = (
+        (c4 * c5c6 - s4 * s6, -c4 * c5s6 - s4 * c6, c4 * s5),
+        (s4 * c5c6 + c4 * s6, -s4 * c5s6 + c4 * c6, s4 * s5),
+        (-s5 * c6, s5 * s6, c5),
+    )
+    # position: the wrist centre C plus the lever turned by R36, then by R03
+    u, v, w = (sum(row[j] * lever[j] for j in range(3) if lever[j]) for row in r36)  # R36 l
     ext = a1 + a2 * c2 + a3 * c23 + b4 * s23
-    u, v, w = c4 * s5, s4 * s5, c5
     err = (
-        c1 * ext + b6 * (c1 * (c23 * u + s23 * w) + s1 * v) - p[0],
-        s1 * ext + b6 * (s1 * (c23 * u + s23 * w) - c1 * v) - p[1],
-        b1 + a2 * s2 + a3 * s23 - b4 * c23 + b6 * (s23 * u - c23 * w) - p[2],
+        c1 * ext + c1 * (c23 * u + s23 * w) + s1 * v - p[0],
+        s1 * ext + s1 * (c23 * u + s23 * w) - c1 * v - p[1],
+        b1 + a2 * s2 + a3 * s23 - b4 * c23 + s23 * u - c23 * w - p[2],
     )
     res_m = np.sqrt(err[0] ** 2 + err[1] ** 2 + err[2] ** 2)
     # orientation: E = R36(th)^T M with M = R03^T R; angle = atan2(|vee E| / 2, (tr E - 1) / 2)
-    c5c6, c5s6 = c5 * c6, c5 * s6
-    r36 = (
-        (c4 * c5c6 - s4 * s6, -c4 * c5s6 - s4 * c6, u),
-        (s4 * c5c6 + c4 * s6, -s4 * c5s6 + c4 * c6, v),
-        (-s5 * c6, s5 * s6, w),
-    )
     m = [[row[:, :, j] for j in range(3)] for row in wrist.rows]
 
     def e(i: int, j: int) -> Array:  # (R36^T M)[i, j]
@@ -175,8 +176,9 @@ def solve(
     limits: Array,
     q_ref: Array | None = None,
     check: bool = True,
+    tool: Array | None = None,
 ) -> IKResult:
-    """All eight branches for poses (B, 4, 4) [m]; see `IKResult`.
+    """All eight branches for TCP poses (B, 4, 4) [m]; see `IKResult`.
 
     Args:
         a, b, alpha: DH columns (6,) of a KR5-shaped arm (`check_kr5_structure`).
@@ -184,8 +186,13 @@ def solve(
         q_ref: (B, 6) or (6,) previous joint angles [rad]: equivalents nearest them are returned and
             undefined angles at exact singularities keep their value. Default: none (Algorithm 1).
         check: compute the FK residuals; NaN when False.
+        tool: (4, 4) the TCP in DH frame 6 at the wrist centre [m]; default: b[5] along axis 6 (then
+            b[5] is the lever; with a tool, b[5] is not used).
     """
     check_kr5_structure(a, b, alpha)
+    if tool is None:
+        tool = np.eye(4)
+        tool[2, 3] = b[5]
     batch = pose.shape[:-2]
     n = math.prod(batch)
     flat = np.reshape(pose, (n, 16))
@@ -194,7 +201,7 @@ def solve(
     for start in range(0, max(n, 1), BLOCK):
         part = slice(start, start + BLOCK)
         ref = None if refs is None else refs if refs.ndim == 1 else refs[part]
-        for name, value in _block(flat[part], ref, a, b, limits, check).items():
+        for name, value in _block(flat[part], ref, a, b, limits, check, tool).items():
             if n <= BLOCK:
                 out[name] = value
             else:
@@ -207,15 +214,22 @@ def solve(
 
 
 def _block(
-    flat: Array, q_ref: Array | None, a: Array, b: Array, limits: Array, check: bool
+    flat: Array, q_ref: Array | None, a: Array, b: Array, limits: Array, check: bool, tool: Array
 ) -> dict[str, NDArray[Any]]:
     """`IKResult`'s fields (but the reasons) for k poses flattened to (k, 16), each (k, 8, ...), and
     the wrist centres' reach (k,)."""
     n = len(flat)
     m = np.ascontiguousarray(flat.T)  # m[4 i + j] is T[i, j], (n,)
     rot, p = m[_ROTATION].reshape(3, 3, n), m[[3, 7, 11]]
+    if not np.array_equal(tool[:3, :3], np.eye(3)):  # frame 6's rotation: R R_tool^T
+        rot = np.einsum("ikn,jk->ijn", rot, tool[:3, :3])
+    lever = tool[:3, 3].tolist()
+    centre = p.copy()
+    for j in range(3):  # C = p - R6 lever
+        if lever[j]:
+            centre -= lever[j] * rot[:, j]
     ref = np.zeros((6, 1)) if q_ref is None else q_ref.reshape(6, 1) if q_ref.ndim == 1 else q_ref.T
-    arm = _arm(p - b[5] * rot[:, 2], a, b, ref)
+    arm = _arm(centre, a, b, ref)
     wrist = _wrist(rot, arm, ref)
     q, ok = equivalent_in_limits(
         _joint_angles(arm, wrist), limits[:, :1], limits[:, 1:], None if q_ref is None else ref
@@ -224,7 +238,7 @@ def _block(
     ok = ok.transpose(2, 0, 1)
     within = exists & ok.all(axis=-1)
     if check:
-        res_m, res_rad = (_per_branch(r[:, :, None]) for r in _residuals(arm, wrist, a, b, p))
+        res_m, res_rad = (_per_branch(r[:, :, None]) for r in _residuals(arm, wrist, a, b, p, lever))
     else:
         res_m = res_rad = np.full((n, 8), np.nan)
     return dict(

@@ -37,19 +37,32 @@ class Geometry(NamedTuple):
     a3: float
     b1: float
     b4: float
-    b6: float
+    lever: tuple[float, float, float]  # the TCP in frame 6 [m]
+    tool_rot: tuple[tuple[float, ...], ...] | None  # the TCP's axes in frame 6, None if frame 6's
     arm_l: float  # hypot(a3, b4)
     phi3: float  # atan2(b4, a3)
     lo: tuple[float, ...]  # joint limits (6,) [rad]
     hi: tuple[float, ...]
 
 
-def geometry(a: Sequence[float], b: Sequence[float], limits: Sequence[Sequence[float]]) -> Geometry:
-    """`Geometry` of a KR5-shaped DH table (a, b (6,) [m]) with joint limits (6, 2) [rad]."""
-    a1, a2, a3, b1, b4, b6 = float(a[0]), float(a[1]), float(a[2]), float(b[0]), float(b[3]), float(b[5])
+def geometry(
+    a: Sequence[float],
+    b: Sequence[float],
+    limits: Sequence[Sequence[float]],
+    tool: Sequence[Sequence[float]] | None = None,
+) -> Geometry:
+    """`Geometry` of a KR5-shaped DH table (a, b (6,) [m]) with joint limits (6, 2) [rad] and the TCP
+    in frame 6 at the wrist centre, `tool` (4, 4) [m] (default: b[5] along axis 6)."""
+    a1, a2, a3, b1, b4 = float(a[0]), float(a[1]), float(a[2]), float(b[0]), float(b[3])
     lo = tuple(float(lim[0]) for lim in limits)
     hi = tuple(float(lim[1]) for lim in limits)
-    return Geometry(a1, a2, a3, b1, b4, b6, math.hypot(a3, b4), math.atan2(b4, a3), lo, hi)
+    if tool is None:
+        lever, rot = (0.0, 0.0, float(b[5])), None
+    else:
+        lever = (float(tool[0][3]), float(tool[1][3]), float(tool[2][3]))
+        rows = tuple(tuple(float(x) for x in row[:3]) for row in tool[:3])
+        rot = None if rows == ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)) else rows
+    return Geometry(a1, a2, a3, b1, b4, lever, rot, math.hypot(a3, b4), math.atan2(b4, a3), lo, hi)
 
 
 def _fit(t: float, lo: float, hi: float, ref: float | None) -> tuple[float, bool]:
@@ -70,9 +83,11 @@ def solve_one(
     pose: Sequence[Sequence[float]], g: Geometry, q_ref: Sequence[float] | None, check: bool
 ) -> IKResult:
     """All eight branches of one pose (4, 4) [m] (nested floats): `IKResult` with batch shape ()."""
-    (r00, r01, r02, px), (r10, r11, r12, py), (r20, r21, r22, pz) = pose[0], pose[1], pose[2]
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rot = _frame6_rotation(pose, g)
+    px, py, pz = pose[0][3], pose[1][3], pose[2][3]
     ref = (0.0,) * 6 if q_ref is None else tuple(q_ref)
-    cx, cy, cz = px - g.b6 * r02, py - g.b6 * r12, pz - g.b6 * r22
+    lx, ly, lz = g.lever
+    cx, cy, cz = (p - lx * r[0] - ly * r[1] - lz * r[2] for p, r in zip((px, py, pz), rot, strict=True))
     radius = math.hypot(cx, cy)
     th1_front = ref[0] if radius < EXACT_TOL else math.atan2(cy, cx)
     y_arm = cz - g.b1
@@ -137,6 +152,14 @@ def _in_limits(
     return q, ok
 
 
+def _frame6_rotation(pose: Sequence[Sequence[float]], g: Geometry) -> tuple[tuple[float, float, float], ...]:
+    """The rows of frame 6's target rotation, R R_tool^T, from the TCP pose's rows."""
+    rows = tuple((float(row[0]), float(row[1]), float(row[2])) for row in pose[:3])
+    if g.tool_rot is None:
+        return rows
+    return tuple(tuple(r[0] * t[0] + r[1] * t[1] + r[2] * t[2] for t in g.tool_rot) for r in rows)  # type: ignore[misc]
+
+
 def _residual(
     g: Geometry,
     arm: tuple[float, ...],
@@ -148,18 +171,21 @@ def _residual(
     c1, s1, c23, s23, c2, s2 = arm
     c4, s4, th5, th6 = wrist
     c5, s5, c6, s6 = math.cos(th5), math.sin(th5), math.cos(th6), math.sin(th6)
-    ext = g.a1 + g.a2 * c2 + g.a3 * c23 + g.b4 * s23
-    u, v, w = c4 * s5, s4 * s5, c5
-    lever = c23 * u + s23 * w
-    ex = c1 * ext + g.b6 * (c1 * lever + s1 * v) - p[0]
-    ey = s1 * ext + g.b6 * (s1 * lever - c1 * v) - p[1]
-    ez = g.b1 + g.a2 * s2 + g.a3 * s23 - g.b4 * c23 + g.b6 * (s23 * u - c23 * w) - p[2]
     # R36(th) = [[c4 c5 c6 - s4 s6, -c4 c5 s6 - s4 c6, u], [s4 c5 c6 + c4 s6, -s4 c5 s6 + c4 c6, v],
     # [-s5 c6, s5 s6, w]]; E = R36^T M with M = R03^T R (`rows`); angle from tr E and E's skew part
-    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = rows
+    u, v, w = c4 * s5, s4 * s5, c5
     a00, a01 = c4 * c5 * c6 - s4 * s6, -c4 * c5 * s6 - s4 * c6
     a10, a11 = s4 * c5 * c6 + c4 * s6, -s4 * c5 * s6 + c4 * c6
     a20, a21 = -s5 * c6, s5 * s6
+    # the TCP: C + R03 R36 l, l the lever in frame 6
+    lx, ly, lz = g.lever
+    l0, l1, l2 = a00 * lx + a01 * ly + u * lz, a10 * lx + a11 * ly + v * lz, a20 * lx + a21 * ly + w * lz
+    ext = g.a1 + g.a2 * c2 + g.a3 * c23 + g.b4 * s23
+    turned = c23 * l0 + s23 * l2
+    ex = c1 * ext + c1 * turned + s1 * l1 - p[0]
+    ey = s1 * ext + s1 * turned - c1 * l1 - p[1]
+    ez = g.b1 + g.a2 * s2 + g.a3 * s23 - g.b4 * c23 + s23 * l0 - c23 * l2 - p[2]
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = rows
     e00, e11, e22 = (
         a00 * m00 + a10 * m10 + a20 * m20,
         a01 * m01 + a11 * m11 + a21 * m21,

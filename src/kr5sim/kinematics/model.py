@@ -62,17 +62,24 @@ class ModelFacts:
     timestep: float  # physics step [s]
 
 
-def load_mjmodel(path: Path | None = None, tool_offset: float | None = None) -> mujoco.MjModel:
-    """Compile an MJCF (default: the scene); `tool_offset` [m] moves the `ee` site along axis 6."""
+def load_mjmodel(
+    path: Path | None = None, tool_offset: float | None = None, tool: Array | None = None
+) -> mujoco.MjModel:
+    """Compile an MJCF (default: the scene); `tool_offset` [m] moves the `ee` site along axis 6, or
+    `tool` (4, 4), the TCP in frame 6 [m] (`Tool.frame6`), puts it at the TCP with the TCP's axes."""
     try:
         model = mujoco.MjModel.from_xml_path(str(path or scene_xml()))
     except (ValueError, TypeError) as exc:  # MuJoCo's parse and compile errors
         first = " ".join(str(exc).split())[:200]
         raise ModelError(f"cannot load the MJCF {path}: {first}") from None
-    if tool_offset is not None:
-        site_id = model.site(EE_SITE).id
-        model.site_pos[site_id, 2] = check_tool_offset(tool_offset)
+    site_id = model.site(EE_SITE).id
+    if tool is not None:
+        model.site_pos[site_id] = tool[:3, 3]
+        mujoco.mju_mat2Quat(model.site_quat[site_id], np.ascontiguousarray(tool[:3, :3]).ravel())
         model.site_sameframe[site_id] = 0  # else MuJoCo keeps the site on the body frame
+    elif tool_offset is not None:
+        model.site_pos[site_id, 2] = check_tool_offset(tool_offset)
+        model.site_sameframe[site_id] = 0
     return model
 
 

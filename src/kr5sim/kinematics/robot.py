@@ -15,13 +15,14 @@ from kr5sim.geometry.arrays import as_array, check_rotation
 from kr5sim.geometry.rotations import describe_pose
 from kr5sim.kinematics import chain, ik_batch, ik_one
 from kr5sim.kinematics.ik import BRANCH_LABELS, IKResult, check_kr5_structure
-from kr5sim.kinematics.model import check_tool_offset, read_model_facts
+from kr5sim.kinematics.model import read_model_facts
 from kr5sim.kinematics.selection import (
     BranchPath,
     check_criterion,
     follow_branches,
     mass_weights,
 )
+from kr5sim.kinematics.tool import get_tool
 
 Array = NDArray[np.float64]
 
@@ -44,21 +45,29 @@ class KR5:
     """The KR5 Arc's kinematics, built from the facts in its MJCF.
 
     Args:
-        tool_offset: b6, the tool point's distance beyond the wrist centre along axis 6 [m].
-            0 is the paper's end-effector (the wrist centre C); 0.115 is the real flange.
+        tool_offset: b6, the tool point's distance beyond the wrist centre along axis 6 [m], with
+            frame 6's axes: the paper's shorthand. 0 is its end-effector (the wrist centre C).
         model_path: robot MJCF to read; default `models/kr5_arc.xml`.
+        tool: the tool instead (`kinematics.tool`): a `Tool`, a library name (models/tools.toml:
+            "point-c", "flange", "torch"), a TOML file, or a (4, 4) flange-to-TCP transform [m] in
+            KUKA's flange frame. FK, the Jacobian, IK and everything built on them are of its TCP.
 
     Attributes (all read-only arrays, SI units):
-        a, b, alpha: DH table columns (6,) [m, m, rad]; b[5] is `tool_offset`.
+        tool: the `Tool`; tool_offset: its TCP's distance along axis 6 from C [m] (b6).
+        a, b, alpha: DH table columns (6,) [m, m, rad]; b[5] is `tool_offset`: DH frame 6 is then the
+            TCP for the b6 shorthand; a tool off axis 6 or turned is the transform beyond it.
         joint_limits: (6, 2) lower and upper joint limits [rad] (the paper's Table 2).
         max_speed: (6,) KUKA data-sheet joint speeds [rad/s].
         link_masses: (6,) masses of links 1..6 [kg] (estimates; see models/README.md).
         home: (6,) the `home` keyframe [rad].
     """
 
-    def __init__(self, tool_offset: float = 0.0, model_path: str | Path | None = None) -> None:
+    def __init__(
+        self, tool_offset: float = 0.0, model_path: str | Path | None = None, tool: object = None
+    ) -> None:
         facts = read_model_facts(Path(model_path) if model_path is not None else None)
-        self.tool_offset = check_tool_offset(tool_offset)
+        self.tool = get_tool(tool, tool_offset)  # type: ignore[arg-type]
+        self.tool_offset = float(self.tool.frame6[2, 3])
         b = facts.b.copy()
         b[5] = self.tool_offset
         self.a = _read_only(facts.a)
@@ -71,7 +80,22 @@ class KR5:
         self.home = _read_only(facts.home)
         self.weights = _read_only(mass_weights(facts.link_masses))  # eq. 8, joints 1-3
         check_kr5_structure(self.a, self.b, self.alpha)
-        self._geometry = ik_one.geometry(self.a.tolist(), self.b.tolist(), self.joint_limits.tolist())
+        frame6 = None if self.tool.axial else self.tool.frame6
+        self._geometry = ik_one.geometry(
+            self.a.tolist(),
+            self.b.tolist(),
+            self.joint_limits.tolist(),
+            None if frame6 is None else frame6.tolist(),
+        )
+        # the tool beyond DH frame 6 (at b6): None for the b6 shorthand
+        self._beyond: Array | None = None
+        self._rest: chain.Rest | None = None
+        if frame6 is not None:
+            beyond = frame6.copy()
+            beyond[2, 3] = 0.0
+            self._beyond = _read_only(beyond)
+            rows = beyond[:3, :3].tolist()
+            self._rest = (tuple(tuple(r) for r in rows), (float(beyond[0, 3]), float(beyond[1, 3])))
         # the DH table as plain floats, for the one-configuration kinematics of the step planners
         self.dh_floats: chain.DH = (
             self.a.tolist(),
@@ -83,18 +107,18 @@ class KR5:
     def pose_and_jacobian_one(self, q: Sequence[float]) -> tuple[Array, Array]:
         """End pose (4, 4) and Jacobian (6, 6), rows [angular; linear], of ONE configuration q (6,)
         [rad], in plain floats: for step-by-step planners, where numpy's per-call overhead dominates."""
-        return chain.pose_and_jacobian_one(q, self.dh_floats)
+        return chain.pose_and_jacobian_one(q, self.dh_floats, self._rest)
 
     def solve_jacobian_one(self, q: Sequence[float], dx: Sequence[float]) -> list[float] | None:
         """dq = J(q)^-1 dx [rad] for ONE configuration q (6,) [rad] and twist or increment dx (6,)
         [angular; linear]: two 3x3 solves on the wrist partition, the same dq as the 6x6 solve. None
         where J is singular."""
-        return chain.solve_jacobian_one(q, dx, self.dh_floats)
+        return chain.solve_jacobian_one(q, dx, self.dh_floats, self._rest)
 
     def wrist_fk_one(self, q: Sequence[float]) -> chain.WristFK:
         """End frame (x, y, z, p) [m] of ONE configuration q (6,) [rad] in closed form, in plain floats,
         with the terms `wrist_solve_one` reuses: for the closed-loop planner."""
-        return chain.wrist_fk_one(q, self.dh_floats)
+        return chain.wrist_fk_one(q, self.dh_floats, self._rest)
 
     def wrist_solve_one(self, fk: chain.WristFK, dx: Sequence[float], sigma: float) -> list[float] | None:
         """dq = J^-1 dx [rad] at `wrist_fk_one`'s configuration, for dx (6,) [angular; linear], where a
@@ -102,17 +126,22 @@ class KR5:
         return chain.wrist_solve_one(fk, dx, sigma)
 
     def __repr__(self) -> str:
-        return f"KR5(tool_offset={self.tool_offset!r})"
+        if self.tool.axial:
+            return f"KR5(tool_offset={self.tool_offset!r})"
+        return f"KR5(tool={self.tool.name!r})"
 
     def frames(self, q: ArrayLike) -> Array:
-        """All DH frames 0..6 in the base frame: q (..., 6) [rad] -> (..., 7, 4, 4) [m]."""
+        """All DH frames 0..6 in the base frame (frame 6 at b6; `fk` is the TCP): q (..., 6) [rad] ->
+        (..., 7, 4, 4) [m]."""
         q = as_array(q, (6,), "joint angles q")
         return chain.all_frames(q, self.a, self.b, self.alpha)
 
     def fk(self, q: ArrayLike) -> Array:
-        """End-effector pose T = T1...T6 (paper eq. 1-4): q (..., 6) [rad] -> (..., 4, 4) [m]."""
+        """The TCP's pose T = T1...T6 (paper eq. 1-4), then the tool beyond frame 6: q (..., 6) [rad]
+        -> (..., 4, 4) [m]."""
         q = as_array(q, (6,), "joint angles q")
-        return chain.end_frame(q, self.a, self.b, self.alpha)
+        end = chain.end_frame(q, self.a, self.b, self.alpha)
+        return end if self._beyond is None else end @ self._beyond
 
     def wrist_center(self, q: ArrayLike) -> Array:
         """Wrist centre C, where axes 4, 5, 6 meet: q (..., 6) [rad] -> (..., 3) [m]."""
@@ -121,7 +150,11 @@ class KR5:
     def jacobian(self, q: ArrayLike) -> Array:
         """Geometric Jacobian (paper eq. 12), rows [angular; linear]: (..., 6) -> (..., 6, 6)."""
         q = as_array(q, (6,), "joint angles q")
-        return chain.jacobian(q, self.a, self.b, self.alpha)
+        jac = chain.jacobian(q, self.a, self.b, self.alpha)
+        if self._beyond is not None:  # the TCP off axis 6: v_tcp = v_6 + w x d, d = R6 (x, y, 0)
+            d = chain.end_frame(q, self.a, self.b, self.alpha)[..., :3, :3] @ self._beyond[:3, 3]
+            jac[..., 3:, :] += np.cross(jac[..., :3, :], d[..., :, None], axis=-2)
+        return jac
 
     def manipulability(self, q: ArrayLike) -> Array:
         """Yoshikawa's measure sqrt(det(J J^T)) (paper eq. 9), computed as |det J| (J is square)."""
@@ -169,7 +202,8 @@ class KR5:
                 t[0].tolist(), self._geometry, None if ref is None else ref.ravel().tolist(), check
             )
             return IKResult(**{f.name: getattr(one, f.name)[None] for f in dataclasses.fields(one)})
-        return ik_batch.solve(t, self.a, self.b, self.alpha, self.joint_limits, ref, check)
+        frame6 = None if self.tool.axial else self.tool.frame6
+        return ik_batch.solve(t, self.a, self.b, self.alpha, self.joint_limits, ref, check, frame6)
 
     def check_configuration(self, q: ArrayLike, name: str = "q") -> Array:
         """One configuration q (6,) [rad] inside the joint limits, else InputError naming the joint."""

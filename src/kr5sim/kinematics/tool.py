@@ -1,0 +1,210 @@
+"""Tools on the KR5's flange: the tool centre point (TCP) as a full transform, and a named library.
+
+Frames. DH frame 6 sits at the wrist centre C (b6 = 0) with z along axis 6: it is the paper's
+end-effector frame and the MJCF's `ee` site frame. KUKA's flange frame sits `FLANGE_OFFSET` further
+along axis 6 with x out of the flange: flange x = frame-6 z, flange y = -frame-6 y, flange z = frame-6 x
+(REP-199; see ../shared/design/kr5-arc.md). A tool is given the KUKA way, as the transform from the
+flange frame to the TCP (TOOL_DATA), or as the paper's shorthand b6: the TCP b6 along axis 6 from C,
+with frame 6's axes. `Tool.frame6` is the TCP in frame 6, what the kinematics use.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from kr5sim.errors import InputError
+from kr5sim.geometry.arrays import as_array, check_rotation
+from kr5sim.kinematics.model import MAX_TOOL_OFFSET, check_tool_offset, models_dir
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib  # type: ignore[import-not-found,no-redef,unused-ignore]
+
+Array = NDArray[np.float64]
+
+FLANGE_OFFSET = 0.115  # [m] the flange face beyond the wrist centre along axis 6
+_FLANGE_AXES = np.array([[0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]])  # flange x, y, z in frame 6
+FLANGE_IN_FRAME6 = np.eye(4)
+FLANGE_IN_FRAME6[:3, :3] = _FLANGE_AXES
+FLANGE_IN_FRAME6[2, 3] = FLANGE_OFFSET
+FLANGE_IN_FRAME6.flags.writeable = False
+LIBRARY = "tools.toml"  # in models/, beside kr5_arc.xml
+
+
+@dataclass(frozen=True)
+class Tool:
+    """A tool: its name and its TCP.
+
+    Attributes:
+        name: the library name, or a description of how it was given.
+        frame6: (4, 4) the TCP in DH frame 6 at the wrist centre [m] (read-only).
+    """
+
+    name: str
+    frame6: Array
+
+    @property
+    def flange(self) -> Array:
+        """(4, 4) the TCP in KUKA's flange frame [m] (TOOL_DATA in SI)."""
+        out: Array = _inverse(FLANGE_IN_FRAME6) @ self.frame6
+        return out
+
+    @property
+    def lever(self) -> Array:
+        """(3,) the TCP's position in frame 6 [m]."""
+        return np.array(self.frame6[:3, 3])
+
+    @property
+    def rotation(self) -> Array:
+        """(3, 3) the TCP's axes in frame 6."""
+        return np.array(self.frame6[:3, :3])
+
+    @property
+    def axial(self) -> bool:
+        """The TCP lies on axis 6 with frame 6's axes: the paper's b6 shorthand."""
+        return bool(np.array_equal(self.frame6[:3, :3], np.eye(3)) and not self.frame6[:2, 3].any())
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-ready: name, b6 [m] if axial, the TCP in frame 6 and in the flange frame (4 x 4 rows)."""
+        return {
+            "name": self.name,
+            "b6_m": float(self.frame6[2, 3]) if self.axial else None,
+            "frame6": self.frame6.tolist(),
+            "flange": self.flange.tolist(),
+        }
+
+
+def _inverse(t: Array) -> Array:
+    out = np.eye(4)
+    out[:3, :3] = t[:3, :3].T
+    out[:3, 3] = -t[:3, :3].T @ t[:3, 3]
+    return out
+
+
+def _frozen(name: str, frame6: Array) -> Tool:
+    frame6 = np.array(frame6, dtype=np.float64)
+    frame6.flags.writeable = False
+    return Tool(name, frame6)
+
+
+def offset_tool(b6: float) -> Tool:
+    """The paper's shorthand: the TCP b6 [m] along axis 6 from the wrist centre, frame 6's axes."""
+    frame6 = np.eye(4)
+    frame6[2, 3] = check_tool_offset(b6)
+    return _frozen(f"b6 = {frame6[2, 3]:g} m", frame6)
+
+
+def flange_tool(flange_to_tcp: ArrayLike, name: str = "custom") -> Tool:
+    """A tool from its TCP in KUKA's flange frame: a (4, 4) homogeneous transform [m]."""
+    t = as_array(flange_to_tcp, (4, 4), "tool (flange-to-TCP transform)")
+    if t.ndim != 2:
+        raise InputError(f"a tool is one (4, 4) transform, got shape {t.shape}", arg="tool")
+    check_rotation(t[:3, :3], "the tool's rotation part")
+    if np.abs(t[3] - [0.0, 0.0, 0.0, 1.0]).max() > 1e-9:
+        raise InputError("the tool transform's last row must be [0, 0, 0, 1]", arg="tool")
+    reach = float(np.linalg.norm(t[:3, 3]))
+    if reach > MAX_TOOL_OFFSET:
+        raise InputError(
+            f"the TCP is {reach:.3g} m from the flange, at most {MAX_TOOL_OFFSET:g} m", arg="tool"
+        )
+    return _frozen(name, FLANGE_IN_FRAME6 @ t)
+
+
+def kuka_tool(xyz_mm: ArrayLike, abc_deg: ArrayLike, name: str = "custom") -> Tool:
+    """A tool from KUKA TOOL_DATA: X, Y, Z [mm] and A, B, C [deg] (R = Rz(A) Ry(B) Rx(C)), flange frame."""
+    xyz = as_array(xyz_mm, (3,), "tool X, Y, Z [mm]")
+    abc = np.radians(as_array(abc_deg, (3,), "tool A, B, C [deg]"))
+    if xyz.ndim != 1 or abc.ndim != 1:
+        raise InputError("a tool has one X, Y, Z and one A, B, C", arg="tool")
+    t = np.eye(4)
+    t[:3, :3] = _rz(abc[0]) @ _ry(abc[1]) @ _rx(abc[2])
+    t[:3, 3] = xyz / 1000.0
+    return flange_tool(t, name)
+
+
+def _rz(a: float) -> Array:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _ry(a: float) -> Array:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def _rx(a: float) -> Array:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def tool_names() -> list[str]:
+    """The named tools of the library (models/tools.toml)."""
+    return list(_library())
+
+
+def get_tool(tool: Tool | str | ArrayLike | None = None, tool_offset: float = 0.0) -> Tool:
+    """A `Tool` from what users give: a Tool, a library name, a TOML file of one tool, or a (4, 4)
+    flange-to-TCP transform [m]; None: the b6 shorthand `tool_offset` [m]."""
+    if tool is None:
+        return offset_tool(tool_offset)
+    if float(tool_offset) != 0.0:
+        raise InputError("give a tool or a tool offset b6, not both", arg="tool_offset")
+    if isinstance(tool, Tool):
+        return tool
+    if isinstance(tool, str | Path):
+        name = str(tool)
+        library = _library()
+        if name in library:
+            return _from_table(name, library[name], LIBRARY)
+        if name.endswith(".toml") or Path(name).is_file():
+            return _from_file(Path(name))
+        raise InputError(
+            f"unknown tool {name!r}: give a name ({', '.join(library)}), a .toml file or a 4 x 4 transform",
+            arg="tool",
+        )
+    return flange_tool(tool)
+
+
+def _library() -> dict[str, dict[str, Any]]:
+    with open(models_dir() / LIBRARY, "rb") as f:
+        return dict(tomllib.load(f)["tool"])
+
+
+def _from_file(path: Path) -> Tool:
+    """One tool from a TOML file: a [tool] table with the library's keys."""
+    try:
+        with open(path, "rb") as f:
+            doc = tomllib.load(f)
+    except OSError as exc:
+        raise InputError(f"cannot read the tool file {path}: {exc.strerror}", arg="tool") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"the tool file {path} is not TOML: {exc}", arg="tool") from None
+    table = doc.get("tool")
+    if not isinstance(table, dict):
+        raise InputError(f"the tool file {path} needs a [tool] table (see models/{LIBRARY})", arg="tool")
+    return _from_table(str(table.get("name", path.stem)), table, str(path))
+
+
+def _from_table(name: str, table: dict[str, Any], where: str) -> Tool:
+    """A tool from a TOML table: `b6_m` (the shorthand), or `xyz_mm` and `abc_deg` (TOOL_DATA)."""
+    known = {"name", "description", "b6_m", "xyz_mm", "abc_deg"}
+    unknown = sorted(set(table) - known)
+    if unknown:
+        raise InputError(
+            f"{where}: tool {name!r} has an unknown key {unknown[0]!r} (keys: {', '.join(sorted(known))})"
+        )
+    if "b6_m" in table:
+        if "xyz_mm" in table or "abc_deg" in table:
+            raise InputError(f"{where}: tool {name!r} gives b6_m and xyz_mm/abc_deg: give one")
+        tool = offset_tool(table["b6_m"])
+    else:
+        tool = kuka_tool(table.get("xyz_mm", [0.0, 0.0, 0.0]), table.get("abc_deg", [0.0, 0.0, 0.0]))
+    return _frozen(name, tool.frame6)
