@@ -144,3 +144,23 @@ def test_tool_refusals(tmp_path) -> None:
     good.write_text("[tool]\nxyz_mm = [0, 0, 100]\nabc_deg = [90, 0, 0]\n", encoding="utf-8")
     tool = get_tool(str(good))
     assert tool.name == "probe" and np.allclose(tool.flange[:3, 3], [0.0, 0.0, 0.1])
+
+
+def test_a_run_with_the_torch_simulates_and_draws_its_tcp() -> None:
+    """The simulated `ee` site is the torch's TCP (FK of the measured angles), it tracks the seam, the
+    log names the tool, and the render scene puts its site at the same TCP."""
+    from kr5sim import run
+    from kr5sim.viz.scene import Scene
+
+    robot = KR5(tool="torch")
+    start = robot.fk(np.radians([-20.0, 60.0, 10.0, 10.0, 60.0, 0.0]))
+    end = start.copy()
+    end[1, 3] += 0.6
+    log = run(line(start, end, speed=0.25, accel=1.0), tool="torch")
+    assert np.abs(robot.fk(log.q)[:, :3, 3] - log.ee_pos).max() < 1e-9
+    assert log.summary["tool"]["name"] == "torch" and log.summary["pos_err_max_mm"] < 1.0
+    assert np.allclose(log.summary["tool"]["frame6"], get_tool("torch").frame6)
+    scene = Scene(log, fps=10)
+    site = scene.model.site("ee").id
+    scene.set_frame(len(scene) - 1)
+    assert np.abs(scene.data.site_xpos[site] - robot.fk(log.q[-1])[:3, 3]).max() < 1e-6  # a placed site: mm off

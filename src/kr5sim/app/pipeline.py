@@ -34,6 +34,7 @@ def run(
     tool_offset: float = 0.0,
     q_start: ArrayLike | None = None,
     max_error_mm: float | None = MAX_ERROR_MM,
+    tool: Any = None,
     **options: Any,
 ) -> SimLog:
     """Plan `path` at `rate` [Hz] and simulate it: the defaults are `kr5sim run` with no options (the
@@ -46,6 +47,8 @@ def run(
         accel: [m/s^2] trapezoidal profile; 0 is the constant speed; None keeps a task file's or
             `CartesianPath`'s profile and gives the built-in paths `DEFAULT_ACCEL`.
         tool_offset: b6 [m] for the planner's kinematics and the simulated `ee` site alike.
+        tool: a tool instead (a library name, a TOML file, a `Tool` or a flange-to-TCP (4, 4); see
+            `KR5`): the planner's TCP and the simulated `ee` site.
         q_start: the configuration the arm starts from [rad] (see `kr5sim.plan`).
         max_error_mm: [mm] how far off the path is too far, for the plan's own error and for the
             simulated end-effector alike; None: never stop for it.
@@ -64,6 +67,7 @@ def run(
     else:
         cartesian = retime(base, speed, accel)
     samples = sample(cartesian, rate=rate)
-    planned = plan(KR5(tool_offset), samples, planner, criterion, q_start, max_error_mm=max_error_mm)
+    robot = KR5(tool_offset, tool=tool)
+    planned = plan(robot, samples, planner, criterion, q_start, max_error_mm=max_error_mm)
     limit = np.inf if max_error_mm is None else max_error_mm
     return simulate(planned, servo, interp, max_error_mm=limit, **options)

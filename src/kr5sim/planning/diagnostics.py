@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from kr5sim.geometry import rotation_angle
-from kr5sim.kinematics import BRANCH_LABELS, KR5
+from kr5sim.kinematics import BRANCH_LABELS, KR5, Tool
 from kr5sim.planning.sampling import Samples
 
 Array = NDArray[np.float64]
@@ -41,6 +41,7 @@ class PlanSummary(TypedDict):
     speed_ratio_max: float
     time_s: float
     tool_offset_m: float
+    tool: str | None  # the tool's name
     start_branch: str
 
 
@@ -64,7 +65,8 @@ class Plan:
         ori_error: (N,) angle between FK(q)'s and the desired orientation [rad].
         elapsed_s: wall time the planner took to compute q [s] (diagnostics excluded).
         task: "pose", or "position" for pinv's reduced task.
-        tool_offset: b6 of the robot it was planned for [m]: the simulation uses the same tool.
+        tool_offset: b6 of the robot it was planned for [m] (its TCP's distance along axis 6).
+        tool: the robot's `Tool` (its TCP): the simulation puts its `ee` site there.
     """
 
     planner: str
@@ -84,6 +86,7 @@ class Plan:
     elapsed_s: float
     task: str = "pose"
     tool_offset: float = 0.0
+    tool: Tool | None = None
 
     @property
     def labels(self) -> list[str]:
@@ -112,6 +115,7 @@ class Plan:
             "speed_ratio_max": float(self.speed_ratio.max()),
             "time_s": self.elapsed_s,
             "tool_offset_m": self.tool_offset,
+            "tool": self.tool.name if self.tool is not None else None,
             "start_branch": self.labels[0],
         }
 
@@ -157,4 +161,5 @@ def finish(
         elapsed_s=elapsed,
         task=task,
         tool_offset=robot.tool_offset,
+        tool=robot.tool,
     )

@@ -81,7 +81,7 @@ def simulate(
         )
     _check_args(interp, decimation, settle, max_error_mm, speed_tolerance, log_budget_mb)
     log_base = None if log_path is None else check_log_target(log_path)
-    plant = Plant(planned.tool_offset, servo)
+    plant = Plant(planned.tool_offset, servo, tool=planned.tool)
     path, rate = _clock(planned, plant.timestep)
     nstep = math.ceil((planned.samples.t[-1] + settle) / plant.timestep - 1e-9)
     _check_budget(nstep, decimation, plant.timestep, log_budget_mb)

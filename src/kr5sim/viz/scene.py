@@ -164,7 +164,6 @@ class Scene:
                 "this log has no path to draw: render logs that kr5sim.simulate returned", arg="log"
             )
         path = log.path
-        tool_offset = float(log.summary["tool_offset_m"])
         self.times = frame_times(log, fps)
         if to_end and self.times[-1] < log.t[-1]:  # a last frame at the last logged step
             self.times = np.append(self.times, log.t[-1])
@@ -172,7 +171,7 @@ class Scene:
         self.steps = np.clip(np.searchsorted(log.t, self.times + 1e-9, side="right") - 1, 0, len(log.t) - 1)
         self.log = log
         spec = mujoco.MjSpec.from_file(str(scene_xml()))
-        spec.site(EE_SITE).pos = [0.0, 0.0, check_tool_offset(tool_offset)]
+        _place_tcp(spec.site(EE_SITE), log.summary)
         spec.visual.quality.offsamples = 0  # 2.5x faster than 2x multisampling in software
         spec.visual.quality.numslices, spec.visual.quality.numstacks = 12, 6  # capsules: fewer triangles
         world = spec.worldbody
@@ -224,6 +223,18 @@ class Scene:
 
     def __len__(self) -> int:
         return len(self.times)
+
+
+def _place_tcp(site: Any, summary: Any) -> None:
+    """Put the `ee` site spec at the run's TCP: the summary's tool (frame 6 to TCP), else its b6."""
+    tool = summary.get("tool")
+    if isinstance(tool, dict) and tool.get("frame6") is not None:
+        frame6 = np.array(tool["frame6"], dtype=np.float64)
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, np.ascontiguousarray(frame6[:3, :3]).ravel())
+        site.pos, site.quat = frame6[:3, 3].tolist(), quat.tolist()
+    else:
+        site.pos = [0.0, 0.0, check_tool_offset(float(summary["tool_offset_m"]))]
 
 
 def _path_points(path: CartesianPath) -> Array:
