@@ -27,14 +27,31 @@
            through it (ctrl = q_cmd + (kv/kp) qdot_cmd + tau/kp), which may lead the joint past a
            limit near one; the joint's own range still holds the arm. -->
       <position ctrllimited="false" dampratio="1"/>
+      <!-- Drive limits [N m] (models/README.md, "Drive limits"): each joint's total actuator torque
+           (servo plus gravity compensation) is limited by its actuatorfrcrange, the servo alone by
+           the same forcerange. A2: 2 x its worst static gravity torque with the rated 5 kg (382 N m);
+           A1: A2's (same gear ratio, 125); A3: 2 x 94 N m; A4-A6: 2 x the allowable wrist moments of
+           a robot of this class (FANUC M-10iA: 15.7, 9.8, 5.9 N m). -->
       <default class="axis_big">
         <!-- A1..A3: armature is the reflected motor inertia through the gearbox [kg m^2]. -->
-        <joint armature="1.0" actuatorfrcrange="-1500 1500"/>
-        <position kp="30000" forcerange="-1500 1500"/>
+        <joint armature="1.0" actuatorfrcrange="-764 764"/>
+        <position kp="30000" forcerange="-764 764"/>
+        <default class="axis3">
+          <joint actuatorfrcrange="-188 188"/>
+          <position forcerange="-188 188"/>
+        </default>
       </default>
       <default class="axis_wrist">
-        <joint armature="0.1" actuatorfrcrange="-200 200"/>
-        <position kp="3000" forcerange="-200 200"/>
+        <joint armature="0.1" actuatorfrcrange="-31.4 31.4"/>
+        <position kp="3000" forcerange="-31.4 31.4"/>
+        <default class="axis5">
+          <joint actuatorfrcrange="-19.6 19.6"/>
+          <position forcerange="-19.6 19.6"/>
+        </default>
+        <default class="axis6">
+          <joint actuatorfrcrange="-11.8 11.8"/>
+          <position forcerange="-11.8 11.8"/>
+        </default>
       </default>
       <default class="visual">
         <geom contype="0" conaffinity="0" group="2" material="kuka_orange"/>
@@ -81,7 +98,7 @@
           <!-- Row 2: b2 = 0, a2 = 0.600, alpha2 = 0 (axes 2 and 3 parallel). -->
           <body name="link3" gravcomp="1" pos="0.6 0 0">
             <inertial pos="0.1 0.03 0" mass="20" diaginertia="0.237 0.133 0.237"/>
-            <joint name="joint3" class="axis_big" range="-1.1868238913561442 1.8325957145940461"/>
+            <joint name="joint3" class="axis3" range="-1.1868238913561442 1.8325957145940461"/>
             <geom class="visual" type="box" pos="0.12 0.02 0" size="0.1 0.14 0.1"/>
             <geom class="visual" type="cylinder" fromto="0.12 0.16 0 0.12 0.3 0" size="0.055"
               material="dark_grey"/>
@@ -100,14 +117,14 @@
               <!-- Row 4: b4 = 0.620, a4 = 0, alpha4 = -pi/2. Origin: the wrist centre C. -->
               <body name="link5" gravcomp="1" pos="0 0 0.62" axisangle="1 0 0 -1.5707963267948966">
                 <inertial pos="0 0 0" mass="3" diaginertia="0.00649 0.00649 0.00454"/>
-                <joint name="joint5" class="axis_wrist" range="-2.2689280275926285 2.2689280275926285"/>
+                <joint name="joint5" class="axis5" range="-2.2689280275926285 2.2689280275926285"/>
                 <geom class="visual" type="cylinder" fromto="0 0 -0.052 0 0 0.052" size="0.05"/>
                 <geom class="collision" fromto="0 0 -0.03 0 0 0.03" size="0.05"/>
 
                 <!-- Row 5: b5 = 0, a5 = 0, alpha5 = +pi/2 (tool axis continues the forearm). -->
                 <body name="link6" gravcomp="1" axisangle="1 0 0 1.5707963267948966">
                   <inertial pos="0 0 0.095" mass="1" diaginertia="0.000581 0.000581 0.00101"/>
-                  <joint name="joint6" class="axis_wrist" range="-6.1086523819801535 6.1086523819801535"/>
+                  <joint name="joint6" class="axis6" range="-6.1086523819801535 6.1086523819801535"/>
                   <geom class="visual" type="cylinder" fromto="0 0 0.03 0 0 0.09" size="0.035"
                     material="steel"/>
                   <geom class="visual" type="cylinder" fromto="0 0 0.09 0 0 0.115" size="0.045"
@@ -138,10 +155,10 @@
   <actuator>
     <position name="joint1" joint="joint1" class="axis_big"/>
     <position name="joint2" joint="joint2" class="axis_big"/>
-    <position name="joint3" joint="joint3" class="axis_big"/>
+    <position name="joint3" joint="joint3" class="axis3"/>
     <position name="joint4" joint="joint4" class="axis_wrist"/>
-    <position name="joint5" joint="joint5" class="axis_wrist"/>
-    <position name="joint6" joint="joint6" class="axis_wrist"/>
+    <position name="joint5" joint="joint5" class="axis5"/>
+    <position name="joint6" joint="joint6" class="axis6"/>
   </actuator>
 
   <!-- What the simulation logs at every physics step (kr5sim.sim reads them by name). The forces

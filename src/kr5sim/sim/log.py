@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 
 from kr5sim.errors import InputError
 from kr5sim.files import StagedSet, check_folder, naming
+from kr5sim.geometry import make_pose, pose_to_kuka, quat_to_matrix, theta_to_kuka_axes
 from kr5sim.planning import CartesianPath
 
 Array = NDArray[np.float64]
@@ -40,6 +41,10 @@ class RunSummary(TypedDict):
     joint_speed_peak_ratio: float
     torque_peak_nm: list[float]
     torque_peak_ratio: float
+    torque_limit_nm: list[float]
+    torque_peak_ratio_per_joint: list[float]
+    torque_saturated: bool
+    torque_saturated_joints: list[int]
     infeasible_steps: int
     path: str
     planner: str
@@ -101,10 +106,11 @@ class SimLog:
         """The logged columns by name."""
         return {name: getattr(self, name) for name in LOG_FIELDS}
 
-    def write(self, target: str | Path) -> list[Path]:
+    def write(self, target: str | Path, kuka: bool = False) -> list[Path]:
         """Write `<target>.csv`, `<target>.npz` and `<target>.json` (the summary) as one set (see
-        `LogFiles`); a suffix .csv, .npz or .json on `target` is dropped first."""
-        with LogFiles(target) as files:
+        `LogFiles`, and for `kuka` its KUKA columns); a suffix .csv, .npz or .json on `target` is
+        dropped first."""
+        with LogFiles(target, kuka) as files:
             files.append(self.arrays())
             return files.finish(self)
 
@@ -117,13 +123,32 @@ def log_files(base: Path) -> list[Path]:
     return [base.with_name(base.name + suffix) for suffix in LOG_SUFFIXES]
 
 
-def csv_header() -> str:
-    """The CSV's column names: scalars by name, vectors as name0, name1, ..."""
+def csv_header(kuka: bool = False) -> str:
+    """The CSV's column names: scalars by name, vectors as name0, name1, ...; then `KUKA_COLUMNS`."""
     names = []
     for name in LOG_FIELDS:
         width = FIELD_WIDTHS[name]
         names += [name] if width == 1 else [f"{name}{i}" for i in range(width)]
-    return ",".join(names)
+    return ",".join(names + list(KUKA_COLUMNS if kuka else ()))
+
+
+# The KUKA view of each logged step, after the SI columns: the measured joints as axis values A1..A6
+# [deg] and the measured TCP (the `ee` site) as X, Y, Z [mm], A, B, C [deg] in the base frame.
+KUKA_COLUMNS = (
+    *(f"kuka_A{i}_deg" for i in range(1, 7)), "kuka_X_mm", "kuka_Y_mm", "kuka_Z_mm",
+    "kuka_A_deg", "kuka_B_deg", "kuka_C_deg",
+)  # fmt: skip
+
+
+def kuka_columns(columns: dict[str, Array]) -> tuple[Array, Array]:
+    """Axis values A1..A6 (n, 6) [deg] of the logged `q`, and the KUKA pose [X, Y, Z, A, B, C] (n, 6)
+    [mm, deg] of the logged `ee_pos`, `ee_quat`."""
+    q = np.asarray(columns["q"], dtype=np.float64).reshape(-1, 6)
+    pos = np.asarray(columns["ee_pos"], dtype=np.float64).reshape(-1, 3)
+    quat = np.asarray(columns["ee_quat"], dtype=np.float64).reshape(-1, 4)
+    if not len(q):
+        return np.empty((0, 6)), np.empty((0, 6))
+    return theta_to_kuka_axes(q), pose_to_kuka(make_pose(pos, quat_to_matrix(quat)))
 
 
 FIELD_WIDTHS = {
@@ -138,14 +163,16 @@ class LogFiles:
     temporary file; `finish` adds the NPZ and the summary and renames the three into place as a set.
 
     A run that stopped early is written as PATH.failed.csv, .npz, .json, beside (never over) a good
-    log. Leaving the context without `finish` (an error, an interrupt) leaves no file behind.
+    log. Leaving the context without `finish` (an error, an interrupt) leaves no file behind. With
+    `kuka`, the CSV has `KUKA_COLUMNS` after the others and the NPZ `kuka_axes_deg`, `kuka_pose_mm_deg`.
     """
 
-    def __init__(self, target: str | Path) -> None:
+    def __init__(self, target: str | Path, kuka: bool = False) -> None:
         self.base = check_log_target(target)
+        self.kuka = bool(kuka)
         self.staged = StagedSet(log_files(self.base))
         self.csv = self.staged.temps[0].open("w", encoding="utf-8")
-        self.csv.write(csv_header() + "\n")
+        self.csv.write(csv_header(self.kuka) + "\n")
 
     def __enter__(self) -> LogFiles:
         return self
@@ -161,9 +188,8 @@ class LogFiles:
         if not n:
             return
         with naming(self.staged.targets[0]):
-            table = np.hstack(
-                [np.asarray(columns[name], dtype=np.float64).reshape(n, -1) for name in LOG_FIELDS]
-            )
+            parts = [np.asarray(columns[name], dtype=np.float64).reshape(n, -1) for name in LOG_FIELDS]
+            table = np.hstack(parts + list(kuka_columns(columns) if self.kuka else ()))
             np.savetxt(self.csv, table, fmt="%.17g", delimiter=",")
             self.csv.flush()
 
@@ -174,6 +200,8 @@ class LogFiles:
         npz, summary = self.staged.temps[1], self.staged.temps[2]
         with naming(self.staged.targets[1]), npz.open("wb") as fh:
             columns: dict[str, Any] = {**log.arrays(), "summary": np.array(json.dumps(log.summary))}
+            if self.kuka:
+                columns["kuka_axes_deg"], columns["kuka_pose_mm_deg"] = kuka_columns(columns)
             np.savez(fh, allow_pickle=False, **columns)
         with naming(self.staged.targets[2]):
             summary.write_text(json.dumps(log.summary, indent=2) + "\n", encoding="utf-8")

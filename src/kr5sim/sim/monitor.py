@@ -2,7 +2,8 @@
 
 A run stops at the first physics step where the state is not finite, the end-effector is more than
 `MAX_ERROR_MM` off the path (diverged), a joint runs faster than `SPEED_TOLERANCE` times the KR5's
-maximum speed (infeasible), or MuJoCo raised a warning (it resets an unstable state).
+maximum speed (infeasible), or MuJoCo raised a warning (it resets an unstable state). A run whose
+drives saturate (a joint's torque reaching its limit) goes on, flagged in its summary.
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ Array = NDArray[np.float64]
 
 MAX_ERROR_MM = 100.0  # a run whose end-effector strays this far from the path has diverged
 SPEED_TOLERANCE = 1.1  # a joint faster than this times the KR5's maximum speed is infeasible
+# MuJoCo clamps each joint's actuator torque to its limit exactly: a peak this close to it saturated
+SATURATION_RATIO = 1.0 - 1e-9
 
 
 def check(
@@ -74,3 +77,9 @@ def _too_fast(t: Array, qvel: Array, max_speed: Array, tolerance: float) -> list
             " duration)",
         )
     ]
+
+
+def saturated_joints(peak_ratio: Array) -> NDArray[np.int_]:
+    """The joints (numbered 1-6) whose peak |torque| / limit (6,) reached the limit."""
+    out: NDArray[np.int_] = np.flatnonzero(np.asarray(peak_ratio) >= SATURATION_RATIO) + 1
+    return out

@@ -1,7 +1,10 @@
 """The plant: the MuJoCo scene of the KR5 (`models/scene.xml`, the tool offset applied to the `ee`
 site) with its position servos, set up for one servo mode.
 
-Servo gains come from the MJCF: kp = 30000 / 3000 N m/rad on A1-3 / A4-6, kv from dampratio 1. Only
+Servo gains: kp from the MJCF (30000 / 3000 N m/rad on joints 1-3 / 4-6); kv critical damping at the
+`home` keyframe, kv_i = 2 sqrt(kp_i M_ii(home)), M the joint-space inertia with the armature (the
+MJCF's dampratio = 1 is MuJoCo's at qpos0, inside the floor with the arm stretched). Each joint's drive
+limit is its `actuatorfrcrange`, on the servo plus gravity compensation together. Only
 `pd-ff-g` keeps MuJoCo's gravity compensation (`gravcomp` routed through the actuators); the other
 modes either leave gravity uncompensated (`pd`, `pd-ff`) or put it in the inverse-dynamics torque
 (`pd-id`). See `kr5sim.sim.control` for the modes' laws.
@@ -9,6 +12,7 @@ modes either leave gravity uncompensated (`pd`, `pd-ff`) or put it in the invers
 
 from __future__ import annotations
 
+import copy
 from functools import lru_cache
 
 import mujoco
@@ -44,12 +48,46 @@ def check_servo(servo: str) -> str:
     return servo
 
 
+def home_damping(model: mujoco.MjModel) -> Array:
+    """(6,) kv [N m s/rad] that damps each servo critically at the `home` keyframe with the other joints
+    held: 2 sqrt(kp_i M_ii(home)), M the joint-space inertia (armature included)."""
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+    mujoco.mj_forward(model, data)
+    diag, unit = np.empty(model.nv), np.zeros(model.nv)
+    column = np.empty(model.nv)
+    for i in range(model.nv):  # M e_i: mj_mulM's arguments are the same in every MuJoCo >= 3.3
+        unit[:] = 0.0
+        unit[i] = 1.0
+        mujoco.mj_mulM(model, data, column, unit)
+        diag[i] = column[i]
+    out: Array = 2.0 * np.sqrt(model.actuator_gainprm[:, 0] * diag[model.actuator_trnid[:, 0]])
+    return out
+
+
+_DAMPED: dict[int, tuple[mujoco.MjModel, mujoco.MjModel]] = {}  # id(model) -> (model, its copy)
+
+
+def damped_at_home(model: mujoco.MjModel) -> mujoco.MjModel:
+    """A copy of a compiled scene with kv = `home_damping` in its servos (made once per model)."""
+    hit = _DAMPED.get(id(model))
+    if hit is not None and hit[0] is model:
+        return hit[1]
+    damped = copy.copy(model)
+    damped.actuator_biasprm[:, 2] = -home_damping(model)  # position servo: bias = -kp q - kv qdot
+    if len(_DAMPED) >= 32:  # compiled_scene keeps 16 models; this keeps them alive while cached
+        _DAMPED.clear()
+    _DAMPED[id(model)] = (model, damped)
+    return damped
+
+
 class Plant:
     """The MuJoCo scene with its servos set up for one mode.
 
     Attributes:
         model, data: MuJoCo's model and data.
-        kp, kv: (6,) servo gains [N m/rad], [N m s/rad]; force_limit: (6,) [N m].
+        kp, kv: (6,) servo gains [N m/rad], [N m s/rad] (kv: critical damping at `home`);
+        force_limit: (6,) each joint's drive limit [N m] on its total actuator torque.
         sensor_pos, sensor_quat: slices of `sensordata` holding the `ee` site's position and quaternion;
         sensor_force: (6,) indices of the joints' actuator forces.
     """
@@ -57,10 +95,11 @@ class Plant:
     def __init__(self, tool_offset: float = 0.0, servo: str = DEFAULT_SERVO) -> None:
         self.servo = check_servo(servo)
         self.model = compiled_scene(float(tool_offset), servo == "pd-ff-g")
+        self.model = damped_at_home(self.model)
         self.data = mujoco.MjData(self.model)
         self.kp = self.model.actuator_gainprm[:, 0].copy()
         self.kv = -self.model.actuator_biasprm[:, 2].copy()
-        self.force_limit = np.abs(self.model.actuator_forcerange).max(axis=1)
+        self.force_limit = np.abs(self.model.jnt_actfrcrange).max(axis=1)
         self.spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
         adr = [self.model.sensor(n).adr[0] for n in SENSORS]
         self.sensor_pos = slice(adr[0], adr[0] + 3)

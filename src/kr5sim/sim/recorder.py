@@ -11,6 +11,7 @@ from numpy.typing import NDArray
 
 from kr5sim.planning import CartesianPath, Plan
 from kr5sim.sim.log import FIELD_WIDTHS, LOG_FIELDS, RunSummary, SimLog, first_of_tick
+from kr5sim.sim.monitor import saturated_joints
 from kr5sim.sim.plant import Plant
 
 Array = NDArray[np.float64]
@@ -89,6 +90,8 @@ class Recorder:
         rate, servo, interp = clock
         steps = max(self.steps, 1)
         speed_peak, force_peak = self.peaks["qdot"], self.peaks["force"]
+        ratio = force_peak / plant.force_limit
+        saturated = saturated_joints(ratio)
         sim_time = self.last.get("t", 0.0) + plant.timestep
         return {
             "pos_err_max_mm": self.peaks["pos_err_mm"],
@@ -101,7 +104,11 @@ class Recorder:
             "joint_speed_peak_deg_s": np.degrees(speed_peak).tolist(),
             "joint_speed_peak_ratio": float((speed_peak / planned.max_speed).max()),
             "torque_peak_nm": force_peak.tolist(),
-            "torque_peak_ratio": float((force_peak / plant.force_limit).max()),
+            "torque_peak_ratio": float(ratio.max()),
+            "torque_limit_nm": plant.force_limit.tolist(),
+            "torque_peak_ratio_per_joint": ratio.tolist(),
+            "torque_saturated": bool(saturated.size),
+            "torque_saturated_joints": saturated.tolist(),
             "infeasible_steps": int((~planned.feasible).sum()),
             "path": path.name,
             "planner": planned.planner,
