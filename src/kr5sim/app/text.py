@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from kr5sim.geometry import matrix_to_zyz
+from kr5sim.geometry import matrix_to_zyz, pose_to_kuka, theta_to_kuka_axes
 from kr5sim.kinematics import KR5, read_model_facts
 from kr5sim.planning import Plan
 from kr5sim.sim import RunSummary
@@ -49,6 +49,26 @@ def pose_text(pose: np.ndarray) -> str:
         f"ZYZ [rad]       phi={zyz[0]:+.6f} theta={zyz[1]:+.6f} psi={zyz[2]:+.6f}"
         f"   [deg] {deg[0]:+.3f} {deg[1]:+.3f} {deg[2]:+.3f}"
     )
+
+
+def kuka_pose_text(pose: np.ndarray) -> str:
+    """KUKA's X, Y, Z [mm] and A, B, C [deg] of a (4, 4) pose, one line."""
+    v = np.round(pose_to_kuka(pose), 6) + 0.0
+    v[3:] = np.where(v[3:] <= -180.0, v[3:] + 360.0, v[3:])  # -179.9999999 shows as +180.000
+    return (
+        f"KUKA pose [mm]    X={v[0]:+.3f}  Y={v[1]:+.3f}  Z={v[2]:+.3f}"
+        f"   A, B, C [deg] A={v[3]:+.3f} B={v[4]:+.3f} C={v[5]:+.3f}"
+    )
+
+
+def axes_text(theta: np.ndarray) -> str:
+    """KUKA axis values A1..A6 [deg] of DH angles theta (6,) [rad], with the angles themselves."""
+    axes = np.round(theta_to_kuka_axes(theta), 6) + 0.0
+    deg = np.round(np.rad2deg(theta), 6) + 0.0
+    return (
+        "axes A1..A6 [deg] " + " ".join(f"{v:g}" for v in axes)
+        + "   (DH theta1..6 [deg] " + " ".join(f"{v:g}" for v in deg) + ")"
+    )  # fmt: skip
 
 
 def model_summary(robot: KR5) -> str:
@@ -139,6 +159,10 @@ def run_text(s: RunSummary) -> str:
     how = f"{s['planner']}" + (f" ({s['criterion']})" if s["criterion"] else "")
     speeds = ", ".join(f"{v:.0f}" for v in s["joint_speed_peak_deg_s"])
     torques = ", ".join(f"{v:.0f}" for v in s["torque_peak_nm"])
+    ratios = ", ".join(f"{v:.2f}" for v in s["torque_peak_ratio_per_joint"])
+    limits = ", ".join(f"{v:g}" for v in s["torque_limit_nm"])
+    joints = ", ".join(str(j) for j in s["torque_saturated_joints"])
+    saturated = f"YES, joints {joints}: at their torque limits" if s["torque_saturated"] else "no"
     rows = [
         ("run", f"{s['path']} at {s['speed_m_s']:g} m/s ({s['path_duration_s']:.2f} s), {how}"),
         ("control", f"{s['rate_hz']:g} Hz, {s['interp']} interpolation, servo {s['servo']}"),
@@ -155,6 +179,8 @@ def run_text(s: RunSummary) -> str:
         ("planner's own error [mm]", f"max {s['planner_err_max_mm']:.3g}"),
         ("peak joint speeds [deg/s]", f"{speeds} ({s['joint_speed_peak_ratio']:.2f} x the KR5's maximum)"),
         ("peak torques [N m]", f"{torques} ({s['torque_peak_ratio']:.2f} x the force limits)"),
+        ("peak torque / limit", f"{ratios} (limits {limits} N m)"),
+        ("drives saturated", saturated),
         ("infeasible plan steps", str(s["infeasible_steps"])),
         (
             "simulated",
@@ -163,3 +189,14 @@ def run_text(s: RunSummary) -> str:
         ),
     ]
     return key_values(rows)
+
+
+def saturation_text(s: RunSummary) -> str:
+    """Why a run's torques were not what its servos commanded: the joints at their limits."""
+    listed = ", ".join(
+        f"joint {j} ({s['torque_limit_nm'][j - 1]:g} N m)" for j in s["torque_saturated_joints"]
+    )
+    return (
+        f"the drives saturated: {listed} reached the torque limit, so the servos did not apply what they"
+        " commanded; slow the path down (a lower speed or acceleration, a longer duration)"
+    )

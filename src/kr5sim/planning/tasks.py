@@ -6,6 +6,7 @@ A task file (see examples/ and the README's "Task files" section)::
     speed = 0.25               # Cartesian speed [m/s] for every move (default 0.25)
     accel = 1.0                # optional [m/s^2]: trapezoidal profile per move (default: constant speed)
     angles = "deg"             # unit of phi, theta, psi and sweep: "deg" (default) or "rad"
+    euler = "zyz"              # orientations as ZYZ phi, theta, psi (default) or "abc": KUKA's A, B, C
     start = "a"                # a name from [poses], or [x, y, z, phi, theta, psi]
 
     [poses]                    # x, y, z [m] and ZYZ Euler angles phi, theta, psi
@@ -23,6 +24,9 @@ A task file (see examples/ and the README's "Task files" section)::
     normal = [0, 0, 1]         # axis; counter-clockwise seen from its tip
     sweep = 360                # optional arc angle (default one full turn; negative: clockwise)
     orientation = [0, 0, 180]  # optional orientation at the end (slerped); default: kept
+
+With `euler = "abc"` every orientation in the file (poses, start, `to`, a circle's `orientation`) is
+KUKA's A, B, C [deg], R = Rz(A) Ry(B) Rx(C); positions stay metres. One convention per file.
 """
 
 from __future__ import annotations
@@ -35,7 +39,7 @@ from typing import Any
 import numpy as np
 
 from kr5sim.errors import InputError
-from kr5sim.geometry import make_pose, pose_from_vector, zyz_to_matrix
+from kr5sim.geometry import abc_to_matrix, make_pose, pose_from_vector, zyz_to_matrix
 from kr5sim.planning import path as paths
 from kr5sim.planning.path import CartesianPath, retime
 from kr5sim.planning.segments import Circle, Line, Segment
@@ -99,7 +103,8 @@ def load_path(spec: str, speed: float | None = None, accel: float | None = None)
     return path
 
 
-_TOP_KEYS = {"name", "speed", "accel", "angles", "start", "poses", "moves"}
+_TOP_KEYS = {"name", "speed", "accel", "angles", "euler", "start", "poses", "moves"}
+EULER = {"zyz": "ZYZ phi, theta, psi: R = Rz Ry Rz", "abc": "KUKA's A, B, C [deg]: R = Rz(A) Ry(B) Rx(C)"}
 _MOVE_KEYS = {
     "line": {"type", "to", "speed", "accel"},
     "circle": {"type", "center", "radius", "normal", "sweep", "orientation", "speed", "accel"},
@@ -161,7 +166,8 @@ def _numbers(value: Any, size: int, where: str) -> np.ndarray:
 
 
 class _Poses:
-    """A task's named poses and its angle unit: `of` turns a name or six numbers into a pose."""
+    """A task's named poses, its angle unit and its Euler convention (ZYZ or KUKA's ABC): `of` turns a
+    name or six numbers into a pose, `rotation` three angles into a rotation matrix."""
 
     def __init__(self, data: dict[str, Any], where: str) -> None:
         angles = data.get("angles", "deg")
@@ -169,14 +175,27 @@ class _Poses:
             raise InputError(f"{where}.angles: must be 'deg' or 'rad', got {angles!r}")
         self.degrees = angles == "deg"
         self.to_rad = np.pi / 180.0 if self.degrees else 1.0
+        euler = data.get("euler", "zyz")
+        if not isinstance(euler, str) or euler not in EULER:
+            known = "; ".join(f"{k!r} ({v})" for k, v in EULER.items())
+            raise InputError(f"{where}.euler: must be one of {known} for the whole file, got {_short(euler)}")
+        if euler == "abc" and not self.degrees:
+            raise InputError(
+                f"{where}.angles: KUKA's A, B, C are degrees: drop angles = 'rad' with euler = 'abc'"
+            )
+        self.abc = euler == "abc"
         names = data.get("poses", {})
         if not isinstance(names, dict):
             raise InputError(f"{where}.poses: must be a table of name = [x, y, z, phi, theta, psi]")
         self.named = {name: self._vector(value, f"{where}.poses.{name}") for name, value in names.items()}
 
+    def rotation(self, angles: np.ndarray) -> np.ndarray:
+        """(3, 3) of three angles in the file's unit and convention."""
+        return abc_to_matrix(angles) if self.abc else zyz_to_matrix(angles * self.to_rad)
+
     def _vector(self, value: Any, key: str) -> np.ndarray:
         vec = _numbers(value, 6, key)
-        return pose_from_vector(np.concatenate([vec[:3], vec[3:] * self.to_rad]))
+        return make_pose(vec[:3], self.rotation(vec[3:]))
 
     def of(self, value: Any, key: str) -> np.ndarray:
         if isinstance(value, str):
@@ -201,7 +220,7 @@ def _segment(move: dict[str, Any], key: str, current: np.ndarray, poses: _Poses)
             return Line(current, poses.of(move["to"], f"{key}.to")), m
         end_rot = None
         if m.has("orientation"):
-            end_rot = zyz_to_matrix(m.vector("orientation", 3) * poses.to_rad)
+            end_rot = poses.rotation(m.vector("orientation", 3))
         full_turn = 360.0 if poses.degrees else 2 * np.pi
         arc = Circle(
             m.vector("center", 3),

@@ -4,28 +4,32 @@ from __future__ import annotations
 
 import argparse
 import json
+import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from kr5sim.app import paper, report
-from kr5sim.app.cli import say
+from kr5sim.app.cli import kuka, say
 from kr5sim.app.export import check_plan_target, plan_json, write_plan
 from kr5sim.app.pipeline import run
 from kr5sim.app.progress import ProgressBar
-from kr5sim.app.text import format_table, model_summary, plan_text, pose_text, run_text
-from kr5sim.errors import InputError, RenderError, UnreachableError
+from kr5sim.app.text import (
+    format_table,
+    model_summary,
+    plan_text,
+    pose_text,
+    run_text,
+    saturation_text,
+)
+from kr5sim.errors import InputError, Kr5simWarning, RenderError, SimulationError, UnreachableError
 from kr5sim.files import check_folder
-from kr5sim.geometry import matrix_to_zyz, pose_from_vector
+from kr5sim.geometry import matrix_to_zyz, pose_to_kuka
 from kr5sim.kinematics import BRANCH_LABELS, KR5, IKResult
 from kr5sim.planning import load_path, plan, sample
-from kr5sim.sim import SPEED_TOLERANCE, check_log_target
+from kr5sim.sim import SPEED_TOLERANCE, SimLog, check_log_target
 from kr5sim.viz import DEFAULT_SIZE, Camera, check_request, parse_size, write_still, write_video
-
-
-def _q_start(args: argparse.Namespace) -> np.ndarray | None:
-    return None if args.q_start is None else np.radians(args.q_start)
 
 
 def _max_error(args: argparse.Namespace) -> float | None:
@@ -49,21 +53,18 @@ def cmd_info(args: argparse.Namespace) -> str:
 
 
 def cmd_fk(args: argparse.Namespace) -> str:
-    if len(args.q) != 6:
-        raise InputError(f"expected 6 joint angles Q1..Q6, got {len(args.q)}")
-    q = np.deg2rad(args.q) if args.deg else np.asarray(args.q, dtype=np.float64)
+    q = kuka.fk_angles(args)
     robot = KR5(tool_offset=args.tool)
     pose = robot.fk(q)
     if args.json:
-        return json.dumps(
-            {
-                "position": pose[:3, 3].tolist(),
-                "zyz": matrix_to_zyz(pose[:3, :3]).tolist(),
-                "matrix": pose.tolist(),
-            }
-        )
+        out: dict[str, Any] = {
+            "position": pose[:3, 3].tolist(),
+            "zyz": matrix_to_zyz(pose[:3, :3]).tolist(),
+            "matrix": pose.tolist(),
+        }
+        return json.dumps({**out, **kuka.fk_extras(q, pose)[1]} if args.kuka else out)
     warn = "" if robot.within_limits(q) else "\nnote: q is outside the joint limits"
-    return pose_text(pose) + warn
+    return (kuka.fk_extras(q, pose)[0] if args.kuka else "") + pose_text(pose) + warn
 
 
 def _singularity(res: IKResult) -> str | None:
@@ -85,13 +86,9 @@ def _number(x: float) -> float | None:
 
 
 def cmd_ik(args: argparse.Namespace) -> str:
-    if len(args.pose) != 6:
-        raise InputError(f"expected a pose X Y Z PHI THETA PSI (6 numbers), got {len(args.pose)}")
-    vec = np.asarray(args.pose, dtype=np.float64)
-    if args.deg:
-        vec[3:] = np.deg2rad(vec[3:])
+    pose = kuka.ik_pose(args)
     robot = KR5(tool_offset=args.tool)
-    res = robot.ik(pose_from_vector(vec))
+    res = robot.ik(pose)
     manip = robot.manipulability(np.where(res.exists[:, None], res.q, 0.0))
     branches: list[dict[str, Any]] = [
         {
@@ -105,22 +102,31 @@ def cmd_ik(args: argparse.Namespace) -> str:
         }
         for k in range(8)
     ]
+    if args.kuka:
+        for b, q in zip(branches, res.q, strict=True):
+            b["kuka_axes_deg"] = kuka.axes_or_null(q)
     singularity = _singularity(res)
     if args.json:
-        text = json.dumps({"branches": branches, "singularity": singularity}, allow_nan=False)
+        out: dict[str, Any] = {"branches": branches, "singularity": singularity}
+        if args.kuka:
+            out["kuka_pose_mm_deg"] = pose_to_kuka(pose).tolist()
+        text = json.dumps(out, allow_nan=False)
     else:
+        angles = "kuka_axes_deg" if args.kuka else "q"
+        scale = 1.0 if args.kuka else 180.0 / np.pi
         rows = [
             [
                 b["label"],
                 "yes" if b["within_limits"] else ("no" if b["exists"] else "-"),
-                " ".join(f"{v:8.3f}" for v in np.rad2deg(b["q"])) if b["exists"] else "does not exist",
+                " ".join(f"{v * scale:8.3f}" for v in b[angles]) if b["exists"] else "does not exist",
                 ",".join(map(str, b["violations"])) or "-",
                 f"{b['residual_m']:.1e}" if b["exists"] else "-",
                 f"{b['manipulability']:.4f}" if b["exists"] else "-",
             ]
             for b in branches
         ]
-        header = ["branch", "valid", "theta1..6 [deg]", "violates", "residual [m]", "manipulability"]
+        joints = "A1..A6 [deg]" if args.kuka else "theta1..6 [deg]"
+        header = ["branch", "valid", joints, "violates", "residual [m]", "manipulability"]
         text = format_table(header, rows) + f"\nsingularity: {singularity or 'none'}"
     if not res.within_limits.any():
         print(text)
@@ -134,14 +140,19 @@ def cmd_plan(args: argparse.Namespace) -> str:
     path = load_path(args.path, args.speed, args.accel)
     steps = args.steps if args.steps is not None or args.rate is not None else 100
     samples = sample(path, steps=steps, rate=args.rate)
+    robot = KR5(args.tool)
     result = plan(
-        KR5(args.tool), samples, args.planner, args.criterion, _q_start(args), max_error_mm=_max_error(args)
+        robot, samples, args.planner, args.criterion, kuka.q_start(args), max_error_mm=_max_error(args)
     )
-    if args.out is not None:
-        written = write_plan(result, args.out)
-        if not args.json:
-            return plan_text(result) + f"\nwrote {written}"
-    return plan_json(result) if args.json else plan_text(result)
+    wrote = "" if args.out is None else f"\nwrote {write_plan(result, args.out)}"
+    if not args.kuka:
+        return plan_json(result) if args.json else plan_text(result) + wrote
+    text, samples_kuka = kuka.plan_extras(result, robot)
+    if args.json:
+        out = json.loads(plan_json(result))
+        out["samples"].update(samples_kuka)
+        return json.dumps(out, allow_nan=False)
+    return f"{plan_text(result)}\n{text}{wrote}"
 
 
 def cmd_run(args: argparse.Namespace) -> str:
@@ -151,35 +162,52 @@ def cmd_run(args: argparse.Namespace) -> str:
         raise InputError("--video and --still draw every physics step: drop --decimation")
     check_request(size, args.video, args.still, camera, args.fps, gl=rendering)  # also when not rendering
     base = None if args.log is None else check_log_target(args.log)
+    kuka_base = base if args.kuka else None  # that log is written here, with the KUKA columns, at the end
     with ProgressBar("simulating") as bar:
-        log = run(
-            args.path,
-            args.planner,
-            args.criterion,
-            args.rate,
-            speed=args.speed,
-            duration=args.duration,
-            accel=args.accel,
-            interp=args.interp,
-            servo=args.servo,
-            tool_offset=args.tool,
-            q_start=_q_start(args),
-            max_error_mm=_max_error(args),
-            decimation=args.decimation,
-            settle=args.settle,
-            speed_tolerance=None if args.no_speed_check else SPEED_TOLERANCE,
-            log_path=args.log,
-            progress=bar,
-        )
+        try:
+            log = _simulate(args, args.log if kuka_base is None else None, bar)
+        except SimulationError as exc:
+            if kuka_base is None:
+                raise
+            raise kuka.with_log(exc, kuka_base) from None
+    if kuka_base is not None:
+        kuka.write_log(log, kuka_base)
     wrote = [f"{base}.csv, {base}.npz, {base}.json"] if base is not None else []
     if args.video:
         with ProgressBar("rendering") as bar:
             wrote.append(str(write_video(log, args.video, args.fps, size, camera, progress=bar)))
     if args.still:
         wrote.append(str(write_still(log, args.still, size, camera, args.fps)))
+    if log.summary["torque_saturated"]:
+        warnings.warn(saturation_text(log.summary), Kr5simWarning, stacklevel=2)
+    extras = kuka.run_extras(log) if args.kuka else ("", {})
     if args.json:
-        return json.dumps({"summary": log.summary}, allow_nan=False)
-    return run_text(log.summary) + "".join(f"\nwrote {w}" for w in wrote)
+        return json.dumps({"summary": log.summary, **extras[1]}, allow_nan=False)
+    text = run_text(log.summary) + (f"\n{extras[0]}" if args.kuka else "")
+    return text + "".join(f"\nwrote {w}" for w in wrote)
+
+
+def _simulate(args: argparse.Namespace, log_path: str | None, bar: ProgressBar) -> SimLog:
+    """`run` with the command's options, writing the log to `log_path` as it goes (None: no files)."""
+    return run(
+        args.path,
+        args.planner,
+        args.criterion,
+        args.rate,
+        speed=args.speed,
+        duration=args.duration,
+        accel=args.accel,
+        interp=args.interp,
+        servo=args.servo,
+        tool_offset=args.tool,
+        q_start=kuka.q_start(args),
+        max_error_mm=_max_error(args),
+        decimation=args.decimation,
+        settle=args.settle,
+        speed_tolerance=None if args.no_speed_check else SPEED_TOLERANCE,
+        log_path=log_path,
+        progress=bar,
+    )
 
 
 def cmd_paper(args: argparse.Namespace) -> str:

@@ -40,6 +40,16 @@ def _add_tool(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_kuka(p: argparse.ArgumentParser, what: str) -> None:
+    p.add_argument(
+        "--kuka",
+        action="store_true",
+        help=f"speak KUKA: {what}; joint angles as axis values A1..A6 [deg] (theta = -A1, -A2, 90 - A3,"
+        " -A4, -A5, -A6), poses as X, Y, Z [mm], A, B, C [deg] (R = Rz(A) Ry(B) Rx(C)) of the TCP in the"
+        " base frame; --json adds kuka_* keys (see the README)",
+    )
+
+
 def _add_path_planner(p: argparse.ArgumentParser, criterion: str) -> None:
     """--path, --planner and --criterion, shared by `plan` and `run`."""
     p.add_argument("--path", default="line", metavar="line|circle|FILE", help="the path (default line)")
@@ -74,8 +84,8 @@ def _add_q_start(p: argparse.ArgumentParser) -> None:
         nargs=6,
         type=finite_float,
         metavar="DEG",
-        help="the configuration the arm starts from, six joint angles [deg]: the first sample's branch is "
-        "the one nearest it (default: nearest the home pose; eq. 9 for --criterion manipulability)",
+        help="the configuration the arm starts from, theta1..6 [deg] (A1..A6 with --kuka): the first sample's"
+        " branch is the one nearest it (default: nearest home; eq. 9 for --criterion manipulability)",
     )
 
 
@@ -134,10 +144,11 @@ def _add_fk(sub: Any) -> None:
         fk,
         "q",
         "Q",
-        "six joint angles theta1..6 [rad]",
+        "six joint angles theta1..6 [rad] (with --kuka: axis values A1..A6 [deg])",
         "read the joint angles in degrees",
         'print {"position": [m], "zyz": [rad], "matrix": 4x4} as JSON',
     )
+    _add_kuka(fk, "read A1..A6, print the KUKA pose too")
 
 
 def _add_ik(sub: Any) -> None:
@@ -154,11 +165,12 @@ def _add_ik(sub: Any) -> None:
         ik,
         "pose",
         "V",
-        "X Y Z [m] PHI THETA PSI [rad]",
+        "X Y Z [m] PHI THETA PSI [rad] (with --kuka: X Y Z [mm] A B C [deg])",
         "read PHI THETA PSI in degrees (output stays SI)",
         'print {"branches": [{"label", "q" [rad], "exists", "within_limits", "violations", '
         '"residual_m", "manipulability"}], "singularity": str|null}',
     )
+    _add_kuka(ik, "read the pose as X Y Z A B C, list the branches as A1..A6")
 
 
 def _add_plan(sub: Any) -> None:
@@ -188,6 +200,7 @@ def _add_plan(sub: Any) -> None:
     _add_q_start(pl)
     _add_max_error(pl)
     pl.add_argument("--json", action="store_true", help='print {"summary": {...}, "samples": {...}} as JSON')
+    _add_kuka(pl, "--q-start in A1..A6, the start and end of the plan in KUKA's terms")
     pl.add_argument("--out", metavar="FILE", help="write the plan per sample to FILE (.csv, .json or .npz)")
 
 
@@ -234,6 +247,7 @@ def _add_run(sub: Any) -> None:
         help="do not stop when a joint exceeds 1.1x its maximum speed",
     )
     ru.add_argument("--json", action="store_true", help='print {"summary": {...}} as JSON')
+    _add_kuka(ru, "--q-start in A1..A6, the measured start and end, KUKA columns in --log's CSV")
     _add_render(ru)
 
 

@@ -1,0 +1,121 @@
+"""`--kuka`: KUKA's axis values A1..A6 [deg] and X, Y, Z [mm], A, B, C [deg] poses in and out of the
+commands, beside their SI output (the JSON keys `kuka_*`; existing keys are unchanged)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from kr5sim.app.text import axes_text, kuka_pose_text
+from kr5sim.errors import InputError, SimulationError
+from kr5sim.geometry import (
+    kuka_axes_to_theta,
+    make_pose,
+    pose_from_kuka,
+    pose_from_vector,
+    pose_to_kuka,
+    quat_to_matrix,
+    theta_to_kuka_axes,
+)
+from kr5sim.kinematics import KR5
+from kr5sim.planning import Plan
+from kr5sim.sim import SimLog
+
+
+def check_degrees(args: argparse.Namespace) -> None:
+    """--kuka's angles are degrees already: --deg with it is a mistake."""
+    if args.kuka and args.deg:
+        raise InputError("--kuka reads axis values and A, B, C in degrees already: drop --deg")
+
+
+def q_start(args: argparse.Namespace) -> np.ndarray | None:
+    """--q-start [rad]: theta1..6 [deg], or A1..A6 [deg] with --kuka."""
+    if args.q_start is None:
+        return None
+    return kuka_axes_to_theta(args.q_start) if args.kuka else np.radians(args.q_start)
+
+
+def fk_angles(args: argparse.Namespace) -> np.ndarray:
+    """`fk`'s six numbers as theta [rad]: radians, degrees (--deg) or axis values A1..A6 (--kuka)."""
+    check_degrees(args)
+    if len(args.q) != 6:
+        what = "axis values A1..A6" if args.kuka else "joint angles Q1..Q6"
+        raise InputError(f"expected 6 {what}, got {len(args.q)}")
+    if args.kuka:
+        return kuka_axes_to_theta(args.q)
+    return np.deg2rad(args.q) if args.deg else np.asarray(args.q, dtype=np.float64)
+
+
+def ik_pose(args: argparse.Namespace) -> np.ndarray:
+    """The (4, 4) pose `ik` is given: X Y Z PHI THETA PSI [m, rad or deg], or KUKA's X Y Z A B C."""
+    check_degrees(args)
+    if len(args.pose) != 6:
+        what = "X Y Z A B C" if args.kuka else "X Y Z PHI THETA PSI"
+        raise InputError(f"expected a pose {what} (6 numbers), got {len(args.pose)}")
+    vec = np.asarray(args.pose, dtype=np.float64)
+    if args.kuka:
+        return pose_from_kuka(vec)
+    if args.deg:
+        vec[3:] = np.deg2rad(vec[3:])
+    return pose_from_vector(vec)
+
+
+def axes_or_null(q: np.ndarray) -> list[float | None]:
+    """A1..A6 [deg] of theta (6,) [rad] for JSON; nulls where a branch does not exist (NaN)."""
+    if np.isnan(q).any():
+        return [None] * 6
+    return [float(v) for v in theta_to_kuka_axes(q)]
+
+
+def fk_extras(q: np.ndarray, pose: np.ndarray) -> tuple[str, dict[str, Any]]:
+    """`fk --kuka`'s lines before the SI ones, and its JSON keys."""
+    keys = {"kuka_axes_deg": theta_to_kuka_axes(q).tolist(), "kuka_pose_mm_deg": pose_to_kuka(pose).tolist()}
+    return f"{kuka_pose_text(pose)}\n{axes_text(q)}\n", keys
+
+
+def plan_extras(result: Plan, robot: KR5) -> tuple[str, dict[str, Any]]:
+    """`plan --kuka`: the start and end in KUKA's terms (text), and per sample the axis values and the
+    planned TCP's KUKA pose (FK of the planned joints) for the JSON's samples."""
+    tcp = robot.fk(result.q)
+    lines = [
+        f"start: {axes_text(result.q[0])}\n       {kuka_pose_text(tcp[0])}",
+        f"end:   {axes_text(result.q[-1])}\n       {kuka_pose_text(tcp[-1])}",
+    ]
+    samples = {
+        "kuka_axes_deg": theta_to_kuka_axes(result.q).tolist(),
+        "kuka_pose_mm_deg": pose_to_kuka(tcp).tolist(),
+    }
+    return "\n".join(lines), samples
+
+
+def run_extras(log: SimLog) -> tuple[str, dict[str, Any]]:
+    """`run --kuka`: the measured joints and TCP (the `ee` site) at the first and last logged step."""
+    ends = (0, len(log) - 1)
+    tcp = make_pose(log.ee_pos[list(ends)], quat_to_matrix(log.ee_quat[list(ends)]))
+    keys = {
+        "kuka_axes_start_deg": theta_to_kuka_axes(log.q[0]).tolist(),
+        "kuka_axes_final_deg": theta_to_kuka_axes(log.q[-1]).tolist(),
+        "kuka_pose_start_mm_deg": pose_to_kuka(tcp[0]).tolist(),
+        "kuka_pose_final_mm_deg": pose_to_kuka(tcp[1]).tolist(),
+    }
+    text = "\n".join(
+        [
+            f"measured start: {axes_text(log.q[0])}\n                {kuka_pose_text(tcp[0])}",
+            f"measured end:   {axes_text(log.q[-1])}\n                {kuka_pose_text(tcp[1])}",
+        ]
+    )
+    return text, keys
+
+
+def write_log(log: SimLog, base: Path) -> list[Path]:
+    """The run's log files with the KUKA columns (`kr5sim.sim.log.KUKA_COLUMNS`)."""
+    return log.write(base, kuka=True)
+
+
+def with_log(exc: SimulationError, base: Path) -> SimulationError:
+    """A run that stopped, its log so far written with the KUKA columns (as PATH.failed.*)."""
+    written = () if exc.log is None else tuple(write_log(exc.log, base))
+    return SimulationError(str(exc), exc.log, written)
