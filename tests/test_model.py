@@ -33,7 +33,7 @@ def test_limits_speeds_masses_match_design_note_and_mjcf() -> None:
     np.testing.assert_allclose(robot.joint_limits, np.deg2rad(DESIGN_LIMITS_DEG), atol=1e-12)
     np.testing.assert_array_equal(robot.joint_limits, model.jnt_range)
     assert not model.actuator_ctrllimited.any()  # feed-forward may lead a joint past its limit
-    np.testing.assert_array_equal(model.jnt_actfrcrange[:, 1], [1500, 1500, 1500, 200, 200, 200])
+    np.testing.assert_array_equal(model.jnt_actfrcrange[:, 1], [764, 764, 188, 31.4, 19.6, 11.8])
     np.testing.assert_allclose(robot.max_speed, np.deg2rad(DESIGN_SPEEDS_DEG_S), atol=1e-15)
     np.testing.assert_array_equal(robot.link_masses, DESIGN_MASSES)
     np.testing.assert_array_equal(robot.link_masses, model.body_mass[2:8])

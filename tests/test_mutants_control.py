@@ -56,7 +56,18 @@ def tick_dynamics(planned: Plan) -> np.ndarray:
 def reference_inputs(planned: Plan, t: np.ndarray, servo: str, interp: str) -> tuple[np.ndarray, ...]:
     """Tick, position command and servo input at physics times t, from the plan's targets."""
     model = mujoco.MjModel.from_xml_path(str(SCENE))
-    kp, kv = model.actuator_gainprm[:, 0], -model.actuator_biasprm[:, 2]
+    kp = model.actuator_gainprm[:, 0]
+    data = mujoco.MjData(model)  # kv: critical damping at the home keyframe, M_ii from mj_inverse
+    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+    diag = np.empty(model.nv)
+    for i in range(model.nv):  # M e_i = qfrc_inverse(qacc = e_i) - qfrc_inverse(0) at rest
+        data.qacc[:] = 0.0
+        mujoco.mj_inverse(model, data)
+        rest = data.qfrc_inverse[i]
+        data.qacc[i] = 1.0
+        mujoco.mj_inverse(model, data)
+        diag[i] = data.qfrc_inverse[i] - rest
+    kv = 2.0 * np.sqrt(kp * diag)
     ticks, q = planned.samples.t, planned.q
     tau = tick_dynamics(planned) if servo == "pd-id" else np.zeros_like(q)
     last = len(ticks) - 1

@@ -163,4 +163,6 @@ def test_a_run_with_the_torch_simulates_and_draws_its_tcp() -> None:
     scene = Scene(log, fps=10)
     site = scene.model.site("ee").id
     scene.set_frame(len(scene) - 1)
-    assert np.abs(scene.data.site_xpos[site] - robot.fk(log.q[-1])[:3, 3]).max() < 1e-6  # a placed site: mm off
+    assert (
+        np.abs(scene.data.site_xpos[site] - robot.fk(log.q[-1])[:3, 3]).max() < 1e-6
+    )  # a placed site: mm off

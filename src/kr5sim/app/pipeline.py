@@ -17,7 +17,16 @@ from kr5sim.kinematics import KR5
 from kr5sim.planning import BUILTIN, MAX_ERROR_MM, CartesianPath, lasting, load_path, plan, retime, sample
 from kr5sim.sim import DEFAULT_SERVO, SimLog, simulate
 
-SIMULATE_OPTIONS = {"decimation", "settle", "speed_tolerance", "log_path", "progress", "log_budget_mb"}
+SIMULATE_OPTIONS = {
+    "decimation",
+    "settle",
+    "speed_tolerance",
+    "log_path",
+    "progress",
+    "log_budget_mb",
+    "payload",
+    "believed_payload",
+}
 DEFAULT_ACCEL = 1.0  # [m/s^2] the built-in paths' profile in `run` (a LIN move's ramp); 0: constant speed
 
 
@@ -52,7 +61,8 @@ def run(
         q_start: the configuration the arm starts from [rad] (see `kr5sim.plan`).
         max_error_mm: [mm] how far off the path is too far, for the plan's own error and for the
             simulated end-effector alike; None: never stop for it.
-        options: go to `simulate` (decimation, settle, speed_tolerance, log_path, progress, log_budget_mb).
+        options: go to `simulate` (decimation, settle, speed_tolerance, log_path, progress, log_budget_mb,
+            payload, believed_payload).
     """
     unknown = sorted(set(options) - SIMULATE_OPTIONS)
     if unknown:

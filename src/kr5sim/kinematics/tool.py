@@ -3,7 +3,7 @@
 Frames. DH frame 6 sits at the wrist centre C (b6 = 0) with z along axis 6: it is the paper's
 end-effector frame and the MJCF's `ee` site frame. KUKA's flange frame sits `FLANGE_OFFSET` further
 along axis 6 with x out of the flange: flange x = frame-6 z, flange y = -frame-6 y, flange z = frame-6 x
-(REP-199; see ../shared/design/kr5-arc.md). A tool is given the KUKA way, as the transform from the
+(REP-199; models/README.md has the KUKA conventions). A tool is given the KUKA way, as the transform from the
 flange frame to the TCP (TOOL_DATA), or as the paper's shorthand b6: the TCP b6 along axis 6 from C,
 with frame 6's axes. `Tool.frame6` is the TCP in frame 6, what the kinematics use.
 """

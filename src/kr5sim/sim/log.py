@@ -62,6 +62,9 @@ class RunSummary(TypedDict):
     stopped: str | None
     mujoco_warnings: list[str]
     tool_offset_m: float
+    tool: dict[str, Any] | None  # `Tool.summary()`: name, b6_m, frame6, flange
+    payload: dict[str, Any] | None  # `Payload.summary()`: name, mass_kg, com_mm, inertia_kg_m2
+    believed_payload: dict[str, Any] | None  # what the controller's model carries
     decimation: int
 
 

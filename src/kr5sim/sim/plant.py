@@ -19,8 +19,10 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from kr5sim.checks import instance
 from kr5sim.errors import InputError
-from kr5sim.kinematics import load_mjmodel
+from kr5sim.kinematics import Tool, load_mjmodel, offset_tool
+from kr5sim.sim.payload import KNOWN, Payload, check_belief, compile_scene, weight_share
 
 Array = NDArray[np.float64]
 
@@ -30,15 +32,34 @@ SENSORS = ("ee_pos", "ee_quat", *(f"force{i}" for i in range(1, 7)))
 
 
 @lru_cache(maxsize=16)
-def compiled_scene(tool_offset: float, gravcomp: bool) -> mujoco.MjModel:
-    """The compiled scene for a tool offset b6 [m], with or without MuJoCo's gravity compensation.
+def compiled_scene(
+    tool_offset: float | tuple[float, ...],
+    gravcomp: bool,
+    payload: Payload | None = None,
+    payload_gravcomp: float = 1.0,
+) -> mujoco.MjModel:
+    """The compiled scene for a tool offset b6 [m] or a tool (its `frame6`'s 16 numbers, row by row),
+    with or without MuJoCo's gravity compensation, with `payload` on the flange (`payload_gravcomp`:
+    the share of its weight the compensation carries).
 
     Compiling takes ~20 ms, so runs share it; nothing changes the model after this.
     """
-    model = load_mjmodel(tool_offset=tool_offset)
+    if payload is not None:
+        frame6 = np.reshape(tool_offset, (4, 4)) if isinstance(tool_offset, tuple) else _axial(tool_offset)
+        model = compile_scene(frame6, payload, payload_gravcomp)
+    elif isinstance(tool_offset, tuple):
+        model = load_mjmodel(tool=np.reshape(tool_offset, (4, 4)))
+    else:
+        model = load_mjmodel(tool_offset=tool_offset)
     if not gravcomp:
         model.body_gravcomp[:] = 0.0
     return model
+
+
+def _axial(b6: float) -> Array:
+    frame6 = np.eye(4)
+    frame6[2, 3] = b6
+    return frame6
 
 
 def check_servo(servo: str) -> str:
@@ -65,19 +86,21 @@ def home_damping(model: mujoco.MjModel) -> Array:
     return out
 
 
-_DAMPED: dict[int, tuple[mujoco.MjModel, mujoco.MjModel]] = {}  # id(model) -> (model, its copy)
+_DAMPED: dict[tuple[int, int], tuple[mujoco.MjModel, mujoco.MjModel, mujoco.MjModel]] = {}
 
 
-def damped_at_home(model: mujoco.MjModel) -> mujoco.MjModel:
-    """A copy of a compiled scene with kv = `home_damping` in its servos (made once per model)."""
-    hit = _DAMPED.get(id(model))
-    if hit is not None and hit[0] is model:
-        return hit[1]
+def damped_at_home(model: mujoco.MjModel, tuned_on: mujoco.MjModel | None = None) -> mujoco.MjModel:
+    """A copy of a compiled scene with kv = `home_damping` of `tuned_on` (default: the scene itself:
+    the controller's model, which may carry another payload) in its servos (made once per pair)."""
+    reference = model if tuned_on is None else tuned_on
+    hit = _DAMPED.get((id(model), id(reference)))
+    if hit is not None and hit[0] is model and hit[1] is reference:
+        return hit[2]
     damped = copy.copy(model)
-    damped.actuator_biasprm[:, 2] = -home_damping(model)  # position servo: bias = -kp q - kv qdot
+    damped.actuator_biasprm[:, 2] = -home_damping(reference)  # position servo: bias = -kp q - kv qdot
     if len(_DAMPED) >= 32:  # compiled_scene keeps 16 models; this keeps them alive while cached
         _DAMPED.clear()
-    _DAMPED[id(model)] = (model, damped)
+    _DAMPED[(id(model), id(reference))] = (model, reference, damped)
     return damped
 
 
@@ -90,13 +113,32 @@ class Plant:
         force_limit: (6,) each joint's drive limit [N m] on its total actuator torque.
         sensor_pos, sensor_quat: slices of `sensordata` holding the `ee` site's position and quaternion;
         sensor_force: (6,) indices of the joints' actuator forces.
+        tool: the `Tool` whose TCP the `ee` site is; payload: the load the arm carries; believed: the
+            load its controller's model carries (inverse dynamics, gravity compensation, kv).
     """
 
-    def __init__(self, tool_offset: float = 0.0, servo: str = DEFAULT_SERVO) -> None:
+    def __init__(
+        self,
+        tool_offset: float = 0.0,
+        servo: str = DEFAULT_SERVO,
+        tool: Tool | None = None,
+        payload: Payload | None = None,
+        believed_payload: Payload | str | None = KNOWN,
+    ) -> None:
         self.servo = check_servo(servo)
-        self.model = compiled_scene(float(tool_offset), servo == "pd-ff-g")
-        self.model = damped_at_home(self.model)
+        self.tool = offset_tool(tool_offset) if tool is None else tool  # the `ee` site is its TCP
+        key = float(self.tool.frame6[2, 3]) if self.tool.axial else tuple(self.tool.frame6.ravel().tolist())
+        self.payload = (
+            instance(payload, Payload, "payload", "from kr5sim.sim.make_payload") if payload else None
+        )
+        self.believed = check_belief(believed_payload, self.payload)
+        gravcomp = servo == "pd-ff-g"
+        truth = compiled_scene(key, gravcomp, self.payload, weight_share(self.payload, self.believed))
+        belief = truth if self.believed == self.payload else compiled_scene(key, gravcomp, self.believed)
+        self.model = damped_at_home(truth, belief)
         self.data = mujoco.MjData(self.model)
+        self.controller = self.model if belief is truth else belief  # its inverse dynamics
+        self._controller_data = self.data if belief is truth else mujoco.MjData(belief)
         self.kp = self.model.actuator_gainprm[:, 0].copy()
         self.kv = -self.model.actuator_biasprm[:, 2].copy()
         self.force_limit = np.abs(self.model.jnt_actfrcrange).max(axis=1)
@@ -123,13 +165,13 @@ class Plant:
 
     def inverse_dynamics(self, q: Array, qdot: Array, qacc: Array) -> Array:
         """Joint torques (n, 6) [N m] that give accelerations qacc at (q, qdot), all (n, 6): inertia,
-        Coriolis, gravity and joint damping (MuJoCo's mj_inverse). Uses this plant's MjData: call
-        `reset` afterwards."""
-        scratch = self.data
+        Coriolis, gravity and joint damping (MuJoCo's mj_inverse) of the controller's model (the believed
+        payload). Uses this plant's MjData: call `reset` afterwards."""
+        scratch = self._controller_data
         out = np.empty_like(q)
         for k in range(len(q)):
             scratch.qpos[:], scratch.qvel[:], scratch.qacc[:] = q[k], qdot[k], qacc[k]
-            mujoco.mj_inverse(self.model, scratch)
+            mujoco.mj_inverse(self.controller, scratch)
             out[k] = scratch.qfrc_inverse
         return out
 

@@ -126,5 +126,8 @@ class Recorder:
             "stopped": problem,
             "mujoco_warnings": plant.warnings(),
             "tool_offset_m": planned.tool_offset,
+            "tool": None if planned.tool is None else planned.tool.summary(),
+            "payload": None if plant.payload is None else plant.payload.summary(),
+            "believed_payload": None if plant.believed is None else plant.believed.summary(),
             "decimation": self.decimation,
         }

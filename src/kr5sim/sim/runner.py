@@ -31,6 +31,7 @@ from kr5sim.planning import CartesianPath, Plan
 from kr5sim.sim import monitor
 from kr5sim.sim.control import ControlLaw, check_interp
 from kr5sim.sim.log import ROW_BYTES, LogFiles, SimLog, check_log_target
+from kr5sim.sim.payload import KNOWN, Payload
 from kr5sim.sim.plant import DEFAULT_SERVO, Plant
 from kr5sim.sim.recorder import Recorder
 
@@ -56,6 +57,8 @@ def simulate(
     log_path: str | Path | None = None,
     progress: Progress | None = None,
     log_budget_mb: float = LOG_BUDGET_MB,
+    payload: Payload | None = None,
+    believed_payload: Payload | str | None = KNOWN,
 ) -> SimLog:
     """Simulate a plan made on `sample(path, rate=...)`; returns the log (and writes it if asked).
 
@@ -67,6 +70,9 @@ def simulate(
             run that stops early writes `<log_path>.failed.*` instead.
         progress: called with the fraction simulated after each chunk.
         log_budget_mb: [MB] refuse a run whose kept log would take more memory than this.
+        payload: a load on the flange (`make_payload`), in the simulated arm.
+        believed_payload: what the controller's model carries: `KNOWN` (the payload), None (no load,
+            the payload unknown) or another Payload (a wrong one).
     Raises:
         SimulationError: the state stopped being finite, the end-effector strayed more than
             `max_error_mm` from the path, a joint ran faster than `speed_tolerance` times its
@@ -81,17 +87,11 @@ def simulate(
         )
     _check_args(interp, decimation, settle, max_error_mm, speed_tolerance, log_budget_mb)
     log_base = None if log_path is None else check_log_target(log_path)
-    plant = Plant(planned.tool_offset, servo, tool=planned.tool)
+    plant = Plant(planned.tool_offset, servo, planned.tool, payload, believed_payload)
     path, rate = _clock(planned, plant.timestep)
     nstep = math.ceil((planned.samples.t[-1] + settle) / plant.timestep - 1e-9)
     _check_budget(nstep, decimation, plant.timestep, log_budget_mb)
-    if not planned.feasible.all():
-        warnings.warn(
-            f"{int((~planned.feasible).sum())} planned steps need more than the KR5's joint speeds "
-            "(see the plan's speed_ratio)",
-            Kr5simWarning,
-            stacklevel=2,
-        )
+    _warn_if_infeasible(planned)
     law = ControlLaw(plant, planned.q, planned.samples.t, interp)
     recorder = Recorder(nstep, decimation, planned.pos_error)
     with ExitStack() as stack:
@@ -105,6 +105,17 @@ def simulate(
     if problem:
         raise SimulationError(problem, log, written)
     return log
+
+
+def _warn_if_infeasible(planned: Plan) -> None:
+    """A Kr5simWarning (for `simulate`'s caller) where the plan asks more than the joints' speeds."""
+    if not planned.feasible.all():
+        warnings.warn(
+            f"{int((~planned.feasible).sum())} planned steps need more than the KR5's joint speeds "
+            "(see the plan's speed_ratio)",
+            Kr5simWarning,
+            stacklevel=3,
+        )
 
 
 def _clock(planned: Plan, dt: float) -> tuple[CartesianPath, float]:

@@ -1,0 +1,147 @@
+"""Payloads on the flange (KUKA LOAD_DATA): what the simulated arm carries and what its controller
+believes it carries.
+
+A payload is a rigid body fixed to link 6: its mass [kg], its centre of mass in KUKA's flange frame
+[m] and its principal moments of inertia about that point along the flange axes [kg m^2]. The
+plant's MuJoCo model carries the real payload; the controller's model (the inverse dynamics of
+`pd-id`, the gravity compensation of `pd-ff-g`) carries the believed one: the same (known), none
+(unknown) or another (wrong).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import mujoco
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from kr5sim.checks import real
+from kr5sim.errors import InputError, ModelError
+from kr5sim.geometry import as_array
+from kr5sim.kinematics import EE_SITE, FLANGE_IN_FRAME6, scene_xml
+
+Array = NDArray[np.float64]
+
+RATED_KG = 5.0  # the KR5 arc's rated payload (KUKA's data sheet)
+KNOWN = "known"  # the controller believes the real payload
+PAYLOAD_BODY = "payload"
+_SPHERE_RADIUS = 0.05  # [m] the default inertia: a solid sphere of this radius
+
+
+@dataclass(frozen=True)
+class Payload:
+    """A load fixed to the flange: mass [kg], centre of mass in the flange frame (3,) [m], principal
+    moments of inertia about it along the flange axes (3,) [kg m^2]."""
+
+    mass: float
+    com: tuple[float, float, float]
+    inertia: tuple[float, float, float]
+    name: str = "payload"
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-ready, in KUKA's units: mass_kg, com_mm, inertia_kg_m2, name."""
+        return {
+            "name": self.name,
+            "mass_kg": self.mass,
+            "com_mm": [1e3 * c for c in self.com],
+            "inertia_kg_m2": list(self.inertia),
+        }
+
+
+def make_payload(
+    mass_kg: float,
+    com_mm: ArrayLike = (0.0, 0.0, 0.0),
+    inertia_kg_m2: ArrayLike | None = None,
+    name: str = "payload",
+) -> Payload:
+    """A `Payload` from LOAD_DATA's numbers: M [kg], the centre of mass X, Y, Z [mm] in the flange
+    frame and JX, JY, JZ [kg m^2] (default: a solid 50 mm-radius sphere of that mass)."""
+    mass = real(mass_kg, "mass_kg", positive=True)
+    if mass > RATED_KG:
+        raise InputError(
+            f"{mass:g} kg is over the KR5 arc's rated payload of {RATED_KG:g} kg: the arm is not rated to"
+            " carry it",
+            arg="mass_kg",
+        )
+    com = as_array(com_mm, (3,), "payload centre of mass [mm]")
+    if com.ndim != 1 or np.linalg.norm(com) > 1000.0:
+        raise InputError(
+            f"the centre of mass must be one point within 1000 mm of the flange, got {com.tolist()}",
+            arg="com_mm",
+        )
+    if inertia_kg_m2 is None:
+        inertia = np.full(3, 0.4 * mass * _SPHERE_RADIUS**2)
+    else:
+        inertia = as_array(inertia_kg_m2, (3,), "payload inertia [kg m^2]")
+    if inertia.ndim != 1 or (inertia < 0).any() or (2.0 * inertia.max() > inertia.sum() + 1e-12):
+        raise InputError(
+            f"principal moments of inertia must be >= 0, each at most the sum of the other two, got"
+            f" {inertia.tolist()}",
+            arg="inertia_kg_m2",
+        )
+    c = tuple(float(x) / 1e3 for x in com)
+    j = tuple(float(x) for x in inertia)
+    return Payload(mass, (c[0], c[1], c[2]), (j[0], j[1], j[2]), str(name))
+
+
+def compile_scene(
+    tool_frame6: Array | None, payload: Payload | None, gravcomp: float = 1.0
+) -> mujoco.MjModel:
+    """The scene with the `ee` site at the TCP (`Tool.frame6`, None: frame 6 itself) and `payload` fixed
+    to link 6; `gravcomp`: the share of the payload's weight MuJoCo's gravity compensation carries."""
+    spec = mujoco.MjSpec.from_file(str(scene_xml()))
+    if tool_frame6 is not None:
+        site = spec.site(EE_SITE)
+        site.pos = tool_frame6[:3, 3].tolist()
+        site.quat = _quat(tool_frame6[:3, :3]).tolist()
+    if payload is not None:
+        at = FLANGE_IN_FRAME6[:3, 3] + FLANGE_IN_FRAME6[:3, :3] @ np.array(payload.com)
+        spec.body("link6").add_body(
+            name=PAYLOAD_BODY,
+            pos=at.tolist(),
+            quat=_quat(FLANGE_IN_FRAME6[:3, :3]).tolist(),
+            mass=payload.mass,
+            ipos=[0.0, 0.0, 0.0],
+            inertia=list(payload.inertia),
+            explicitinertial=True,
+            gravcomp=float(gravcomp),
+        )
+    try:
+        return spec.compile()
+    except ValueError as exc:  # MuJoCo's compile errors
+        raise ModelError(
+            f"cannot compile the scene with {payload}: {' '.join(str(exc).split())[:200]}"
+        ) from None
+
+
+def _quat(rot: Array) -> Array:
+    quat = np.empty(4)
+    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(rot, dtype=np.float64).ravel())
+    return quat
+
+
+def check_belief(believed: Payload | str | None, real_load: Payload | None) -> Payload | None:
+    """What the controller believes the load is: `KNOWN` (the real one), None (no load) or a Payload."""
+    if isinstance(believed, str):
+        if believed != KNOWN:
+            raise InputError(
+                f"must be {KNOWN!r} (the real payload), None (no load) or a Payload, got {believed!r}",
+                arg="believed_payload",
+            )
+        return real_load
+    if believed is not None and not isinstance(believed, Payload):
+        raise InputError(
+            f"must be a Payload, None or {KNOWN!r}, got {type(believed).__name__}", arg="believed_payload"
+        )
+    return believed
+
+
+def weight_share(real_load: Payload | None, believed: Payload | None) -> float:
+    """The share of the real payload's weight a controller believing `believed` compensates: the
+    mass ratio (exact where both centres of mass coincide)."""
+    if real_load is None or believed is None:
+        return 0.0
+    return believed.mass / real_load.mass if math.isfinite(believed.mass / real_load.mass) else 0.0

@@ -1,0 +1,68 @@
+"""Payloads: the plant carries the real load, the controller's model the believed one. A known load
+tracks as well as none, an unknown one leaves the offset a position servo without integral action
+must leave (the load's gravity torque over kp), a wrong one part of it."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from kr5sim import InputError, run
+from kr5sim.sim import Plant, make_payload
+
+LOAD = make_payload(5.0, [100.0, 0.0, 0.0], [0.01, 0.012, 0.012], name="5 kg, 100 mm out")
+
+
+def gravity(model: mujoco.MjModel, q: np.ndarray) -> np.ndarray:
+    """Joint torques [N m] that hold q at rest in `model`."""
+    data = mujoco.MjData(model)
+    data.qpos[:] = q
+    mujoco.mj_inverse(model, data)
+    return data.qfrc_inverse.copy()
+
+
+def test_a_payload_adds_exactly_its_mass_at_the_flange() -> None:
+    bare, loaded = Plant(), Plant(payload=LOAD)
+    assert loaded.model.body_mass.sum() - bare.model.body_mass.sum() == pytest.approx(5.0, abs=1e-12)
+    assert loaded.model.nbody == bare.model.nbody + 1
+    unknown = Plant(payload=LOAD, believed_payload=None)
+    assert unknown.model.body_mass.sum() == loaded.model.body_mass.sum()  # the arm carries it
+    assert unknown.controller.body_mass.sum() == bare.model.body_mass.sum()  # its controller does not
+
+
+@pytest.mark.parametrize("path", ["line", "circle"])
+def test_known_tracks_like_none_unknown_leaves_the_gravity_offset(path: str) -> None:
+    """Measured on 2026-12-15 (pd-id, the paper's paths): none 0.185 / 0.18 mm, known 0.18 / 0.19 mm,
+    unknown 1.75 / 2.24 mm (max), and a final offset of 1.26 / 2.18 mm that never decays."""
+    none, known = run(path), run(path, payload=LOAD)
+    unknown = run(path, payload=LOAD, believed_payload=None)
+    wrong = run(path, payload=LOAD, believed_payload=make_payload(2.5, [100.0, 0.0, 0.0]))
+    err = {
+        k: log.summary["pos_err_max_mm"]
+        for k, log in [("none", none), ("known", known), ("unknown", unknown), ("wrong", wrong)]
+    }
+    assert err["known"] < 1.25 * err["none"] < 0.3
+    assert err["unknown"] > 5.0 * err["known"]
+    assert err["known"] < err["wrong"] < err["unknown"]
+    assert known.summary["pos_err_final_mm"] < 0.01 < 0.5 < unknown.summary["pos_err_final_mm"]
+    # the unknown load's final offset is its gravity torque over the servo stiffness, joint by joint
+    plant = Plant(payload=LOAD)
+    q_end = unknown.q[-1]
+    load_torque = gravity(plant.model, q_end) - gravity(Plant().model, q_end)
+    commanded = run(path).q[-1]  # the same plan: the arm comes to rest at its last target
+    np.testing.assert_allclose(commanded - q_end, load_torque / plant.kp, rtol=0.05, atol=2e-6)
+    assert unknown.summary["payload"]["mass_kg"] == 5.0 and unknown.summary["believed_payload"] is None
+
+
+def test_payload_refusals() -> None:
+    with pytest.raises(InputError, match="rated payload of 5 kg"):
+        make_payload(6.0)
+    with pytest.raises(InputError, match="at most the sum of the other two"):
+        make_payload(1.0, inertia_kg_m2=[1.0, 0.1, 0.1])
+    with pytest.raises(InputError, match="within 1000 mm"):
+        make_payload(1.0, com_mm=[2000.0, 0.0, 0.0])
+    with pytest.raises(InputError, match="believed_payload"):
+        Plant(payload=LOAD, believed_payload="perhaps")
+    with pytest.raises(InputError, match="payload"):
+        Plant(payload=5.0)  # type: ignore[arg-type]
