@@ -55,3 +55,18 @@ def test_benchmark_scripts_import() -> None:
                     assert hasattr(module, alias.name) or importlib.util.find_spec(
                         f"{node.module}.{alias.name}"
                     ), f"{script.name}: {node.module}.{alias.name}"
+
+
+def test_arc_weld_example_welds_its_seam(tmp_path: Path) -> None:
+    """examples/arc_weld.py: the seam in its BASE frame with the torch; the known load tracks to a
+    tenth of a millimetre, the unknown one does not; a still of the weld."""
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    done = subprocess.run(
+        [sys.executable, str(EXAMPLES / "arc_weld.py"), str(tmp_path)],
+        capture_output=True, text=True, env=env, timeout=120,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    known, unknown = (line for line in done.stdout.splitlines() if line.startswith("torch load"))
+    err = [float(line.split("max ")[1].split(" mm")[0]) for line in (known, unknown)]
+    assert err[0] < 0.2 < 1.0 < err[1]
+    assert iio.imread(tmp_path / "arc_weld.png").shape == (270, 480, 3)

@@ -166,3 +166,46 @@ def test_a_run_with_the_torch_simulates_and_draws_its_tcp() -> None:
     assert (
         np.abs(scene.data.site_xpos[site] - robot.fk(log.q[-1])[:3, 3]).max() < 1e-6
     )  # a placed site: mm off
+
+
+def test_a_task_in_a_base_frame_is_its_world_twin_and_names_its_tool(tmp_path) -> None:
+    """The example seam in its BASE frame samples the same poses as the seam written in the robot's
+    frame; the file's tool reaches `run`; the command line takes --tool NAME and the payload flags."""
+    import json
+
+    from kr5sim import load_path, run
+    from kr5sim.app.cli import main
+    from kr5sim.geometry import abc_to_matrix, make_pose
+
+    seam = load_path("examples/arc_weld.toml")
+    base = make_pose([0.80, -0.30, 0.40], abc_to_matrix([30.0, 0.0, 0.0]))
+    twin = tmp_path / "twin.toml"
+    p = [
+        base @ make_pose(xyz, abc_to_matrix([0.0, 90.0, 0.0]))
+        for xyz in ([0, 0, 0], [0.25, 0, 0], [0.35, 0.3, 0])
+    ]
+    centre = base[:3, :3] @ [0.25, 0.10, 0.0] + base[:3, 3]
+    normal = base[:3, :3] @ [0.0, 0.0, 1.0]
+
+    def six(t):
+        from kr5sim.geometry import matrix_to_abc
+
+        return [*t[:3, 3].tolist(), *np.asarray(matrix_to_abc(t[:3, :3])).tolist()]
+
+    twin.write_text(
+        f'speed = 0.05\naccel = 0.5\neuler = "abc"\nstart = {six(p[0])}\n'
+        f'[[moves]]\ntype = "line"\nto = {six(p[1])}\n'
+        f'[[moves]]\ntype = "circle"\ncenter = {centre.tolist()}\nradius = 0.1\n'
+        f"normal = {normal.tolist()}\nsweep = 90\n"
+        f'[[moves]]\ntype = "line"\nto = {six(p[2])}\n',
+        encoding="utf-8",
+    )
+    a, b = sample(seam, steps=60).pose, sample(load_path(str(twin)), steps=60).pose
+    assert np.abs(a - b).max() < 1e-9
+    assert seam.tool == "torch" and run("examples/arc_weld.toml").summary["tool"]["name"] == "torch"
+    assert main(["fk", "0", "90", "0", "0", "0", "0", "--deg", "--tool", "torch", "--json"]) == 0
+    assert main(["run", "--payload", "4", "--payload-com", "100", "0", "0", "--believed-payload", "none",
+                 "--json", "--log", str(tmp_path / "L")]) == 0  # fmt: skip
+    summary = json.loads((tmp_path / "L.json").read_text())
+    assert summary["payload"]["mass_kg"] == 4.0 and summary["believed_payload"] is None
+    assert main(["run", "--payload", "7"]) == 2 and main(["fk", *"000000", "--tool", "spanner"]) == 2

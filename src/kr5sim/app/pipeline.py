@@ -77,6 +77,8 @@ def run(
     else:
         cartesian = retime(base, speed, accel)
     samples = sample(cartesian, rate=rate)
+    if tool is None and not tool_offset:
+        tool = base.tool  # a task file's tool
     robot = KR5(tool_offset, tool=tool)
     planned = plan(robot, samples, planner, criterion, q_start, max_error_mm=max_error_mm)
     limit = np.inf if max_error_mm is None else max_error_mm

@@ -107,7 +107,7 @@ def model_summary(robot: KR5) -> str:
             "KUKA KR5 Arc (standard DH: T_i = Rz(theta_i) Tz(b_i) Tx(a_i) Rx(alpha_i))",
             table,
             f"base mass {robot.base_mass:.1f} kg, total {total:.1f} kg (estimates), "
-            f"tool offset b6 = {robot.tool_offset:.3f} m, physics timestep {facts.timestep * 1e3:g} ms",
+            f"{_tool_line(robot)}, physics timestep {facts.timestep * 1e3:g} ms",
             "",
             "home pose, theta [deg] = " + " ".join(f"{v:g}" for v in np.rad2deg(home).round(6)),
             pose_text(robot.fk(home)),
@@ -152,6 +152,15 @@ def plan_text(plan: Plan) -> str:
             + (" ..." if outside.size > 10 else "")
         )
     return "\n".join(lines)
+
+
+def _tool_line(robot: KR5) -> str:
+    """The tool in a phrase: b6 for the shorthand, else its name and TCP in the flange frame."""
+    if robot.tool.axial:
+        return f"tool offset b6 = {robot.tool_offset:.3f} m"
+    flange = robot.tool.flange
+    xyz = ", ".join(f"{1e3 * v:.1f}" for v in flange[:3, 3])
+    return f"tool {robot.tool.name!r}: TCP at ({xyz}) mm in the flange frame"
 
 
 def run_text(s: RunSummary) -> str:

@@ -46,12 +46,15 @@ class CartesianPath:
         accels: (n_segments,) acceleration limit [m/s^2] (a trapezoid per segment, from rest to
             rest), or None for the constant-speed profile.
         name: shown in reports.
+        tool: the tool a task file names for it (a library name or a TOML file; `kr5sim.run` and the
+            command line use it unless told another), or None.
     """
 
     segments: tuple[Segment, ...]
     speeds: Array
     accels: Array | None = None
     name: str = "path"
+    tool: str | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.segments, tuple | list) or not self.segments:

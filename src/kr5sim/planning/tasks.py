@@ -27,10 +27,15 @@ A task file (see examples/ and the README's "Task files" section)::
 
 With `euler = "abc"` every orientation in the file (poses, start, `to`, a circle's `orientation`) is
 KUKA's A, B, C [deg], R = Rz(A) Ry(B) Rx(C); positions stay metres. One convention per file.
+
+    base = [1.0, 0.2, 0.5, 90, 0, 0]  # optional: a workpiece frame (KUKA BASE_DATA) the file's poses,
+                                      # circle centres, normals and orientations are given in
+    tool = "torch"                    # optional: the tool (models/tools.toml name or a TOML file)
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
 from pathlib import Path
@@ -98,12 +103,14 @@ def load_path(spec: str, speed: float | None = None, accel: float | None = None)
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise InputError(f"{file}: not valid TOML: {exc}") from None
     path = parse_task(data, where=str(file))
+    if path.tool is not None and path.tool.endswith(".toml") and not Path(path.tool).is_absolute():
+        path = dataclasses.replace(path, tool=str(file.parent / path.tool))  # beside the task file
     if speed is not None or accel is not None:
         path = retime(path, speed, accel)
     return path
 
 
-_TOP_KEYS = {"name", "speed", "accel", "angles", "euler", "start", "poses", "moves"}
+_TOP_KEYS = {"name", "speed", "accel", "angles", "euler", "start", "poses", "moves", "base", "tool"}
 EULER = {"zyz": "ZYZ phi, theta, psi: R = Rz Ry Rz", "abc": "KUKA's A, B, C [deg]: R = Rz(A) Ry(B) Rx(C)"}
 _MOVE_KEYS = {
     "line": {"type", "to", "speed", "accel"},
@@ -184,18 +191,36 @@ class _Poses:
                 f"{where}.angles: KUKA's A, B, C are degrees: drop angles = 'rad' with euler = 'abc'"
             )
         self.abc = euler == "abc"
+        self.base = np.eye(4)  # the frame the file's poses are given in (KUKA BASE_DATA)
+        if "base" in data:
+            self.base = self._vector(data["base"], f"{where}.base")
         names = data.get("poses", {})
         if not isinstance(names, dict):
             raise InputError(f"{where}.poses: must be a table of name = [x, y, z, phi, theta, psi]")
         self.named = {name: self._vector(value, f"{where}.poses.{name}") for name, value in names.items()}
 
     def rotation(self, angles: np.ndarray) -> np.ndarray:
-        """(3, 3) of three angles in the file's unit and convention."""
+        """(3, 3) in the robot's base frame of three angles in the file's unit, convention and base."""
+        out: np.ndarray = self.base[:3, :3] @ self._local(angles)
+        return out
+
+    def point(self, xyz: np.ndarray) -> np.ndarray:
+        """A position given in the file's base frame, in the robot's [m]."""
+        out: np.ndarray = self.base[:3, :3] @ xyz + self.base[:3, 3]
+        return out
+
+    def direction(self, v: np.ndarray) -> np.ndarray:
+        """A direction given in the file's base frame, in the robot's."""
+        out: np.ndarray = self.base[:3, :3] @ v
+        return out
+
+    def _local(self, angles: np.ndarray) -> np.ndarray:
         return abc_to_matrix(angles) if self.abc else zyz_to_matrix(angles * self.to_rad)
 
     def _vector(self, value: Any, key: str) -> np.ndarray:
         vec = _numbers(value, 6, key)
-        return make_pose(vec[:3], self.rotation(vec[3:]))
+        out: np.ndarray = self.base @ make_pose(vec[:3], self._local(vec[3:]))
+        return out
 
     def of(self, value: Any, key: str) -> np.ndarray:
         if isinstance(value, str):
@@ -223,9 +248,9 @@ def _segment(move: dict[str, Any], key: str, current: np.ndarray, poses: _Poses)
             end_rot = poses.rotation(m.vector("orientation", 3))
         full_turn = 360.0 if poses.degrees else 2 * np.pi
         arc = Circle(
-            m.vector("center", 3),
+            poses.point(m.vector("center", 3)),
             m.number("radius", positive=True),
-            m.vector("normal", 3),
+            poses.direction(m.vector("normal", 3)),
             current,
             m.number("sweep", full_turn) * poses.to_rad,
             end_rot,
@@ -262,4 +287,7 @@ def parse_task(data: dict[str, Any], where: str = "task") -> CartesianPath:
     if not isinstance(name, str):
         raise InputError(f"{where}.name: must be a string, got {name!r}")
     accel_arr = None if accels[0] is None else np.array(accels, dtype=np.float64)
-    return CartesianPath(tuple(segments), np.array(speeds), accel_arr, name)
+    tool = data.get("tool")
+    if tool is not None and (not isinstance(tool, str) or not tool.strip()):
+        raise InputError(f"{where}.tool: must be a tool's name or a TOML file, got {_short(tool)}")
+    return CartesianPath(tuple(segments), np.array(speeds), accel_arr, name, tool)

@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from kr5sim.checks import instance, real
 from kr5sim.errors import InputError
-from kr5sim.kinematics import EE_SITE, check_tool_offset, load_mjmodel, scene_xml
+from kr5sim.kinematics import EE_SITE, FLANGE_IN_FRAME6, check_tool_offset, load_mjmodel, scene_xml
 from kr5sim.planning import CartesianPath, Line
 from kr5sim.sim import SimLog
 
@@ -37,6 +37,8 @@ ARC_SEGMENTS = 96  # segments per full turn of a circle (a line is one segment)
 PATH_RADIUS = 0.002  # [m] the desired path's thickness
 TRAIL_RADIUS = 0.004  # [m] the trail's
 PATH_RGBA = (0.15, 0.45, 1.0, 1.0)
+TOOL_RADIUS = 0.012  # [m] the rod drawn from the flange to a tool's TCP
+TOOL_RGBA = (0.75, 0.75, 0.78, 1.0)
 TARGET_RGBA = (1.0, 1.0, 1.0, 1.0)
 TARGET_HALF = 0.12  # [m] half-length of the target crosshair's arms
 MIN_FPS, MAX_FPS = 1.0, 240.0
@@ -171,7 +173,7 @@ class Scene:
         self.steps = np.clip(np.searchsorted(log.t, self.times + 1e-9, side="right") - 1, 0, len(log.t) - 1)
         self.log = log
         spec = mujoco.MjSpec.from_file(str(scene_xml()))
-        _place_tcp(spec.site(EE_SITE), log.summary)
+        _place_tcp(spec, log.summary)
         spec.visual.quality.offsamples = 0  # 2.5x faster than 2x multisampling in software
         spec.visual.quality.numslices, spec.visual.quality.numstacks = 12, 6  # capsules: fewer triangles
         world = spec.worldbody
@@ -225,14 +227,18 @@ class Scene:
         return len(self.times)
 
 
-def _place_tcp(site: Any, summary: Any) -> None:
-    """Put the `ee` site spec at the run's TCP: the summary's tool (frame 6 to TCP), else its b6."""
-    tool = summary.get("tool")
+def _place_tcp(spec: Any, summary: Any) -> None:
+    """Put the `ee` site at the run's TCP (the summary's tool, frame 6 to TCP, else its b6); a tool off
+    the flange is drawn as a rod from the flange face to its TCP."""
+    site, tool = spec.site(EE_SITE), summary.get("tool")
     if isinstance(tool, dict) and tool.get("frame6") is not None:
         frame6 = np.array(tool["frame6"], dtype=np.float64)
         quat = np.empty(4)
         mujoco.mju_mat2Quat(quat, np.ascontiguousarray(frame6[:3, :3]).ravel())
         site.pos, site.quat = frame6[:3, 3].tolist(), quat.tolist()
+        if tool.get("b6_m") is None:
+            face = FLANGE_IN_FRAME6[:3, 3]
+            _capsule(spec.body("link6"), face, frame6[:3, 3], TOOL_RADIUS, TOOL_RGBA, "tool_rod")
     else:
         site.pos = [0.0, 0.0, check_tool_offset(float(summary["tool_offset_m"]))]
 

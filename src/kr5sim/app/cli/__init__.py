@@ -35,6 +35,11 @@ FLAGS = {
     "speed": "--speed",
     "still": "--still",
     "tool_offset": "--tool",
+    "tool": "--tool",
+    "mass_kg": "--payload",
+    "com_mm": "--payload-com",
+    "inertia_kg_m2": "--payload-inertia",
+    "believed_payload": "--believed-payload",
     "video": "--video",
 }
 

@@ -12,6 +12,7 @@ import numpy as np
 
 from kr5sim.app import paper, report
 from kr5sim.app.cli import kuka, say
+from kr5sim.app.cli.tooling import payload_kwargs, tool_kwargs
 from kr5sim.app.export import check_plan_target, plan_json, write_plan
 from kr5sim.app.pipeline import run
 from kr5sim.app.progress import ProgressBar
@@ -37,7 +38,7 @@ def _max_error(args: argparse.Namespace) -> float | None:
 
 
 def cmd_info(args: argparse.Namespace) -> str:
-    robot = KR5(tool_offset=args.tool)
+    robot = KR5(**tool_kwargs(args))
     if not args.json:
         return model_summary(robot)
     facts = {
@@ -54,7 +55,7 @@ def cmd_info(args: argparse.Namespace) -> str:
 
 def cmd_fk(args: argparse.Namespace) -> str:
     q = kuka.fk_angles(args)
-    robot = KR5(tool_offset=args.tool)
+    robot = KR5(**tool_kwargs(args))
     pose = robot.fk(q)
     if args.json:
         out: dict[str, Any] = {
@@ -87,7 +88,7 @@ def _number(x: float) -> float | None:
 
 def cmd_ik(args: argparse.Namespace) -> str:
     pose = kuka.ik_pose(args)
-    robot = KR5(tool_offset=args.tool)
+    robot = KR5(**tool_kwargs(args))
     res = robot.ik(pose)
     manip = robot.manipulability(np.where(res.exists[:, None], res.q, 0.0))
     branches: list[dict[str, Any]] = [
@@ -140,7 +141,7 @@ def cmd_plan(args: argparse.Namespace) -> str:
     path = load_path(args.path, args.speed, args.accel)
     steps = args.steps if args.steps is not None or args.rate is not None else 100
     samples = sample(path, steps=steps, rate=args.rate)
-    robot = KR5(args.tool)
+    robot = KR5(**tool_kwargs(args, path))
     result = plan(
         robot, samples, args.planner, args.criterion, kuka.q_start(args), max_error_mm=_max_error(args)
     )
@@ -199,7 +200,8 @@ def _simulate(args: argparse.Namespace, log_path: str | None, bar: ProgressBar) 
         accel=args.accel,
         interp=args.interp,
         servo=args.servo,
-        tool_offset=args.tool,
+        **tool_kwargs(args),
+        **payload_kwargs(args),
         q_start=kuka.q_start(args),
         max_error_mm=_max_error(args),
         decimation=args.decimation,

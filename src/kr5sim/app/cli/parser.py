@@ -6,6 +6,7 @@ import argparse
 import math
 from typing import Any, NoReturn
 
+from kr5sim.app.cli.tooling import add_payload, add_tool
 from kr5sim.kinematics import CRITERIA
 from kr5sim.planning import MAX_ERROR_MM, PLANNERS
 from kr5sim.sim import DEFAULT_SERVO, INTERPOLATIONS, SERVOS, SETTLE_S
@@ -27,17 +28,6 @@ def finite_float(text: str) -> float:
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"not a finite number: {text!r}")
     return value
-
-
-def _add_tool(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--tool",
-        type=finite_float,
-        default=0.0,
-        metavar="B6",
-        help="tool offset b6 beyond the wrist centre along axis 6 [m] (default 0, the paper's "
-        "point C; 0.115 is the KR5 flange)",
-    )
 
 
 def _add_kuka(p: argparse.ArgumentParser, what: str) -> None:
@@ -95,7 +85,7 @@ def _add_six_numbers(
     """The six positional numbers of `fk` and `ik` with their --deg, --tool and --json flags."""
     p.add_argument(dest, nargs="+", type=finite_float, metavar=metavar, help=what)
     p.add_argument("--deg", action="store_true", help=deg_help)
-    _add_tool(p)
+    add_tool(p)
     p.add_argument("--json", action="store_true", help=json_help)
 
 
@@ -129,7 +119,7 @@ def _add_info(sub: Any) -> None:
         description="Print the KR5 Arc's DH table, joint limits, maximum speeds and link masses "
         "(all read from models/kr5_arc.xml) and the end-effector pose at the home keyframe.",
     )
-    _add_tool(info)
+    add_tool(info)
     info.add_argument("--json", action="store_true", help="print the facts as JSON (SI units)")
 
 
@@ -196,7 +186,7 @@ def _add_plan(sub: Any) -> None:
         metavar="M_S2",
         help="trapezoidal profile with this acceleration [m/s^2] (default: the task's, else constant speed)",
     )
-    _add_tool(pl)
+    add_tool(pl)
     _add_q_start(pl)
     _add_max_error(pl)
     pl.add_argument("--json", action="store_true", help='print {"summary": {...}, "samples": {...}} as JSON')
@@ -233,7 +223,8 @@ def _add_run(sub: Any) -> None:
         "--interp", default="linear", choices=INTERPOLATIONS, help="between ticks (default linear)"
     )
     ru.add_argument("--servo", default=DEFAULT_SERVO, choices=SERVOS, help=f"default {DEFAULT_SERVO}")
-    _add_tool(ru)
+    add_tool(ru)
+    add_payload(ru)
     _add_q_start(ru)
     _add_max_error(ru)
     ru.add_argument("--log", metavar="PATH", help="write PATH.csv, PATH.npz and PATH.json (summary)")

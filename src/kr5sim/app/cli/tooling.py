@@ -1,0 +1,95 @@
+"""The command line's tool and payload options: `--tool B6|NAME|FILE`, `--payload KG` and friends."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from typing import Any
+
+from kr5sim.errors import InputError
+from kr5sim.kinematics import tool_names
+from kr5sim.planning import CartesianPath
+from kr5sim.sim import KNOWN, make_payload
+
+
+def tool_spec(text: str) -> float | str:
+    """--tool's value: a number is the b6 shorthand [m]; anything else a tool's name or TOML file."""
+    try:
+        value = float(text)
+    except ValueError:
+        return text
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"not a finite number: {text!r}")
+    return value
+
+
+def add_tool(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--tool",
+        type=tool_spec,
+        default=None,
+        metavar="B6|NAME|FILE",
+        help="the tool: a number is b6, the TCP's offset beyond the wrist centre along axis 6 [m] (0.115"
+        f" is the flange point); a name from models/tools.toml ({', '.join(tool_names())}); or a TOML"
+        " file with a [tool] table. Default: a task file's `tool`, else b6 = 0, the paper's point C",
+    )
+
+
+def add_payload(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--payload", type=float, default=None, metavar="KG", help="a load on the flange [kg], at most 5"
+    )
+    p.add_argument(
+        "--payload-com",
+        type=float,
+        nargs=3,
+        default=(0.0, 0.0, 0.0),
+        metavar=("X", "Y", "Z"),
+        help="its centre of mass in KUKA's flange frame [mm] (default 0 0 0)",
+    )
+    p.add_argument(
+        "--payload-inertia",
+        type=float,
+        nargs=3,
+        default=None,
+        metavar=("JX", "JY", "JZ"),
+        help="its principal moments about the centre of mass, flange axes [kg m^2] (default: a 50 mm sphere)",
+    )
+    p.add_argument(
+        "--believed-payload",
+        default=KNOWN,
+        metavar="known|none|KG",
+        help="what the controller's model carries: the payload (known, the default), none, or KG at the"
+        " same centre of mass",
+    )
+
+
+def tool_kwargs(args: argparse.Namespace, path: CartesianPath | None = None) -> dict[str, Any]:
+    """`KR5`'s tool arguments from --tool (default: the task file's tool, else b6 = 0)."""
+    if isinstance(args.tool, float):
+        return {"tool_offset": args.tool}
+    if args.tool is not None:
+        return {"tool": args.tool}
+    return {"tool": path.tool} if path is not None and path.tool is not None else {}
+
+
+def payload_kwargs(args: argparse.Namespace) -> dict[str, Any]:
+    """`run`'s payload and believed_payload from --payload, --payload-com, --payload-inertia and
+    --believed-payload."""
+    if args.payload is None:
+        if args.believed_payload != KNOWN:
+            raise InputError("give the --payload it is a belief about", arg="believed_payload")
+        return {}
+    real = make_payload(args.payload, args.payload_com, args.payload_inertia, name=f"{args.payload:g} kg")
+    if args.believed_payload == KNOWN:
+        return {"payload": real}
+    if args.believed_payload == "none":
+        return {"payload": real, "believed_payload": None}
+    try:
+        mass = float(args.believed_payload)
+    except ValueError:
+        raise InputError(
+            "must be 'known', 'none' or a mass [kg]", arg="believed_payload", value=args.believed_payload
+        ) from None
+    believed = make_payload(mass, args.payload_com, None, name=f"{mass:g} kg (believed)")
+    return {"payload": real, "believed_payload": believed}
