@@ -280,3 +280,24 @@ def test_task_file_euler_mistakes_are_refused(tmp_path: Path, change: str, messa
     path.write_text(change + "\n" + ZYZ_TASK)
     with pytest.raises(InputError, match=message):
         load_path(str(path))
+
+
+def test_plan_and_run_files_speak_kuka_too(tmp_path) -> None:
+    """`plan --kuka --out` adds A1..A6 and the desired TCP's X Y Z A B C; `run --kuka --log` streams its
+    KUKA columns, also into the log of a run that stops."""
+    from kr5sim import KR5
+    from kr5sim.app.cli import main
+    from kr5sim.geometry import pose_to_kuka, theta_to_kuka_axes
+
+    out = tmp_path / "p.csv"
+    assert main(["plan", "--kuka", "--out", str(out)]) == 0
+    rows = list(csv.DictReader(out.open()))
+    q = np.array([[float(r[f"q{i}_rad"]) for i in range(1, 7)] for r in rows])
+    axes = np.array([[float(r[f"A{i}_deg"]) for i in range(1, 7)] for r in rows])
+    np.testing.assert_allclose(axes, theta_to_kuka_axes(q), atol=1e-9)
+    xyz = np.array([[float(r[k]) for k in ("X_mm", "Y_mm", "Z_mm")] for r in rows])
+    np.testing.assert_allclose(xyz, pose_to_kuka(KR5().fk(q))[:, :3], atol=1e-6)
+    assert main(["run", "--kuka", "--log", str(tmp_path / "L")]) == 0
+    assert "kuka_A1_deg" in (tmp_path / "L.csv").read_text().splitlines()[0]
+    code = main(["run", "--kuka", "--speed", "3", "--accel", "0", "--log", str(tmp_path / "F")])
+    assert code == 2 and "kuka_C_deg" in (tmp_path / "F.failed.csv").read_text().splitlines()[0]

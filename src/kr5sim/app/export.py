@@ -14,6 +14,7 @@ import numpy as np
 from kr5sim.checks import instance
 from kr5sim.errors import InputError
 from kr5sim.files import atomic_path, check_folder, write_text
+from kr5sim.geometry import pose_to_kuka, theta_to_kuka_axes
 from kr5sim.planning import Plan
 
 FORMATS = (".csv", ".json", ".npz")
@@ -23,11 +24,19 @@ CSV_COLUMNS = (
     + ["branch", "singular", "branch_change", "within_limits", "speed_ratio", "feasible"]
     + ["pos_err_mm", "ori_err_deg"]
 )
+KUKA_COLUMNS = [f"A{i}_deg" for i in range(1, 7)] + ["X_mm", "Y_mm", "Z_mm", "A_deg", "B_deg", "C_deg"]
 
 
-def plan_records(plan: Plan) -> dict[str, list[Any]]:
-    """Per-sample columns as lists (SI units, errors in mm and deg)."""
-    return {
+def plan_records(plan: Plan, kuka: bool = False) -> dict[str, list[Any]]:
+    """Per-sample columns as lists (SI units, errors in mm and deg); with `kuka` also the targets as
+    KUKA axis values A1..A6 [deg] and the desired TCP pose as X, Y, Z [mm], A, B, C [deg]."""
+    extra = {}
+    if kuka:
+        extra = {
+            "kuka_axes_deg": theta_to_kuka_axes(plan.q).tolist(),
+            "kuka_desired_pose_mm_deg": pose_to_kuka(plan.samples.pose).tolist(),
+        }
+    return extra | {
         "t_s": plan.samples.t.tolist(),
         "s_m": plan.samples.s.tolist(),
         "position_m": plan.samples.pose[:, :3, 3].tolist(),
@@ -44,9 +53,19 @@ def plan_records(plan: Plan) -> dict[str, list[Any]]:
     }
 
 
-def plan_json(plan: Plan) -> str:
-    """{"summary": {...}, "samples": {column: [...]}} as JSON text."""
-    return json.dumps({"summary": plan.summary(), "samples": plan_records(plan)}, allow_nan=False)
+def plan_kuka_arrays(plan: Plan, kuka: bool) -> dict[str, Any]:
+    """The .npz's KUKA arrays (`kuka_axes_deg` (N, 6), `kuka_desired_pose_mm_deg` (N, 6)), or none."""
+    if not kuka:
+        return {}
+    return {
+        "kuka_axes_deg": theta_to_kuka_axes(plan.q),
+        "kuka_desired_pose_mm_deg": pose_to_kuka(plan.samples.pose),
+    }
+
+
+def plan_json(plan: Plan, kuka: bool = False) -> str:
+    """{"summary": {...}, "samples": {column: [...]}} as JSON text (`kuka`: see `plan_records`)."""
+    return json.dumps({"summary": plan.summary(), "samples": plan_records(plan, kuka)}, allow_nan=False)
 
 
 def check_plan_target(target: str | Path) -> Path:
@@ -69,18 +88,19 @@ def check_plan_target(target: str | Path) -> Path:
     return target
 
 
-def write_plan(plan: Plan, target: str | Path) -> Path:
-    """Write the plan to `target`; the format follows the suffix (.csv, .json or .npz)."""
+def write_plan(plan: Plan, target: str | Path, kuka: bool = False) -> Path:
+    """Write the plan to `target`; the format follows the suffix (.csv, .json or .npz). `kuka` adds the
+    KUKA columns (A1..A6 [deg]; the desired TCP's X, Y, Z [mm], A, B, C [deg]) after the others."""
     instance(plan, Plan, "plan", "from kr5sim.plan")
     target = check_plan_target(target)
     suffix = target.suffix.lower()
     if suffix == ".json":
-        return write_text(target, plan_json(plan) + "\n")
+        return write_text(target, plan_json(plan, kuka) + "\n")
     if suffix == ".csv":
         buf = io.StringIO()
         writer = csv.writer(buf, lineterminator="\n")
-        writer.writerow(CSV_COLUMNS)
-        rec = plan_records(plan)
+        writer.writerow(CSV_COLUMNS + (KUKA_COLUMNS if kuka else []))
+        rec = plan_records(plan, kuka)
         for k in range(len(plan.q)):
             writer.writerow(
                 [
@@ -97,6 +117,7 @@ def write_plan(plan: Plan, target: str | Path) -> Path:
                     int(rec["feasible"][k]),
                     rec["pos_err_mm"][k],
                     rec["ori_err_deg"][k],
+                    *((*rec["kuka_axes_deg"][k], *rec["kuka_desired_pose_mm_deg"][k]) if kuka else ()),
                 ]
             )
         return write_text(target, buf.getvalue())
@@ -118,5 +139,6 @@ def write_plan(plan: Plan, target: str | Path) -> Path:
             pos_error_m=plan.pos_error,
             ori_error_rad=plan.ori_error,
             summary=json.dumps(plan.summary()),
+            **plan_kuka_arrays(plan, kuka),
         )
     return target

@@ -26,6 +26,7 @@ SIMULATE_OPTIONS = {
     "log_budget_mb",
     "payload",
     "believed_payload",
+    "log_kuka",
 }
 DEFAULT_ACCEL = 1.0  # [m/s^2] the built-in paths' profile in `run` (a LIN move's ramp); 0: constant speed
 

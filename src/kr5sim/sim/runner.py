@@ -59,6 +59,7 @@ def simulate(
     log_budget_mb: float = LOG_BUDGET_MB,
     payload: Payload | None = None,
     believed_payload: Payload | str | None = KNOWN,
+    log_kuka: bool = False,
 ) -> SimLog:
     """Simulate a plan made on `sample(path, rate=...)`; returns the log (and writes it if asked).
 
@@ -73,6 +74,7 @@ def simulate(
         payload: a load on the flange (`make_payload`), in the simulated arm.
         believed_payload: what the controller's model carries: `KNOWN` (the payload), None (no load,
             the payload unknown) or another Payload (a wrong one).
+        log_kuka: the log files get KUKA's columns too (A1..A6 [deg], the TCP's X Y Z [mm] A B C [deg]).
     Raises:
         SimulationError: the state stopped being finite, the end-effector strayed more than
             `max_error_mm` from the path, a joint ran faster than `speed_tolerance` times its
@@ -81,11 +83,7 @@ def simulate(
     """
     tic = time.perf_counter()
     instance(planned, Plan, "planned", "from kr5sim.plan")
-    if progress is not None and not callable(progress):
-        raise InputError(
-            f"must be a function of the fraction done, or None, got {progress!r}", arg="progress"
-        )
-    _check_args(interp, decimation, settle, max_error_mm, speed_tolerance, log_budget_mb)
+    _check_args(interp, decimation, settle, max_error_mm, speed_tolerance, log_budget_mb, progress)
     log_base = None if log_path is None else check_log_target(log_path)
     plant = Plant(planned.tool_offset, servo, planned.tool, payload, believed_payload)
     path, rate = _clock(planned, plant.timestep)
@@ -95,7 +93,7 @@ def simulate(
     law = ControlLaw(plant, planned.q, planned.samples.t, interp)
     recorder = Recorder(nstep, decimation, planned.pos_error)
     with ExitStack() as stack:
-        files = None if log_base is None else stack.enter_context(LogFiles(log_base))
+        files = None if log_base is None else stack.enter_context(LogFiles(log_base, bool(log_kuka)))
         limits = (max_error_mm, speed_tolerance)
         problem = _roll_out(plant, law, path, planned, recorder, files, limits, progress)
         wall = time.perf_counter() - tic
@@ -151,7 +149,12 @@ def _check_args(
     max_error_mm: float,
     speed_tolerance: float | None,
     log_budget_mb: float,
+    progress: Progress | None = None,
 ) -> None:
+    if progress is not None and not callable(progress):
+        raise InputError(
+            f"must be a function of the fraction done, or None, got {progress!r}", arg="progress"
+        )
     check_interp(interp)
     if isinstance(decimation, bool) or not isinstance(decimation, int) or decimation < 1:
         raise InputError(f"must be a whole number >= 1, got {decimation!r}", arg="decimation")

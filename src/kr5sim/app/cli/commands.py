@@ -24,7 +24,7 @@ from kr5sim.app.text import (
     run_text,
     saturation_text,
 )
-from kr5sim.errors import InputError, Kr5simWarning, RenderError, SimulationError, UnreachableError
+from kr5sim.errors import InputError, Kr5simWarning, RenderError, UnreachableError
 from kr5sim.files import check_folder
 from kr5sim.geometry import matrix_to_zyz, pose_to_kuka
 from kr5sim.kinematics import BRANCH_LABELS, KR5, IKResult
@@ -145,7 +145,7 @@ def cmd_plan(args: argparse.Namespace) -> str:
     result = plan(
         robot, samples, args.planner, args.criterion, kuka.q_start(args), max_error_mm=_max_error(args)
     )
-    wrote = "" if args.out is None else f"\nwrote {write_plan(result, args.out)}"
+    wrote = "" if args.out is None else f"\nwrote {write_plan(result, args.out, kuka=args.kuka)}"
     if not args.kuka:
         return plan_json(result) if args.json else plan_text(result) + wrote
     text, samples_kuka = kuka.plan_extras(result, robot)
@@ -163,16 +163,8 @@ def cmd_run(args: argparse.Namespace) -> str:
         raise InputError("--video and --still draw every physics step: drop --decimation")
     check_request(size, args.video, args.still, camera, args.fps, gl=rendering)  # also when not rendering
     base = None if args.log is None else check_log_target(args.log)
-    kuka_base = base if args.kuka else None  # that log is written here, with the KUKA columns, at the end
     with ProgressBar("simulating") as bar:
-        try:
-            log = _simulate(args, args.log if kuka_base is None else None, bar)
-        except SimulationError as exc:
-            if kuka_base is None:
-                raise
-            raise kuka.with_log(exc, kuka_base) from None
-    if kuka_base is not None:
-        kuka.write_log(log, kuka_base)
+        log = _simulate(args, args.log, bar)
     wrote = [f"{base}.csv, {base}.npz, {base}.json"] if base is not None else []
     if args.video:
         with ProgressBar("rendering") as bar:
@@ -189,7 +181,8 @@ def cmd_run(args: argparse.Namespace) -> str:
 
 
 def _simulate(args: argparse.Namespace, log_path: str | None, bar: ProgressBar) -> SimLog:
-    """`run` with the command's options, writing the log to `log_path` as it goes (None: no files)."""
+    """`run` with the command's options, writing the log to `log_path` as it goes (None: no files;
+    with --kuka, the KUKA columns too)."""
     return run(
         args.path,
         args.planner,
@@ -208,6 +201,7 @@ def _simulate(args: argparse.Namespace, log_path: str | None, bar: ProgressBar) 
         settle=args.settle,
         speed_tolerance=None if args.no_speed_check else SPEED_TOLERANCE,
         log_path=log_path,
+        log_kuka=args.kuka,
         progress=bar,
     )
 

@@ -4,13 +4,12 @@ commands, beside their SI output (the JSON keys `kuka_*`; existing keys are unch
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from kr5sim.app.text import axes_text, kuka_pose_text
-from kr5sim.errors import InputError, SimulationError
+from kr5sim.errors import InputError
 from kr5sim.geometry import (
     kuka_axes_to_theta,
     make_pose,
@@ -108,14 +107,3 @@ def run_extras(log: SimLog) -> tuple[str, dict[str, Any]]:
         ]
     )
     return text, keys
-
-
-def write_log(log: SimLog, base: Path) -> list[Path]:
-    """The run's log files with the KUKA columns (`kr5sim.sim.log.KUKA_COLUMNS`)."""
-    return log.write(base, kuka=True)
-
-
-def with_log(exc: SimulationError, base: Path) -> SimulationError:
-    """A run that stopped, its log so far written with the KUKA columns (as PATH.failed.*)."""
-    written = () if exc.log is None else tuple(write_log(exc.log, base))
-    return SimulationError(str(exc), exc.log, written)
