@@ -83,11 +83,15 @@ def solve_one(
     pose: Sequence[Sequence[float]], g: Geometry, q_ref: Sequence[float] | None, check: bool
 ) -> IKResult:
     """All eight branches of one pose (4, 4) [m] (nested floats): `IKResult` with batch shape ()."""
-    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rot = _frame6_rotation(pose, g)
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = _frame6_rotation(pose, g)
     px, py, pz = pose[0][3], pose[1][3], pose[2][3]
     ref = (0.0,) * 6 if q_ref is None else tuple(q_ref)
     lx, ly, lz = g.lever
-    cx, cy, cz = (p - lx * r[0] - ly * r[1] - lz * r[2] for p, r in zip((px, py, pz), rot, strict=True))
+    cx, cy, cz = (  # C = p - R6 lever
+        px - lx * r00 - ly * r01 - lz * r02,
+        py - lx * r10 - ly * r11 - lz * r12,
+        pz - lx * r20 - ly * r21 - lz * r22,
+    )
     radius = math.hypot(cx, cy)
     th1_front = ref[0] if radius < EXACT_TOL else math.atan2(cy, cx)
     y_arm = cz - g.b1
@@ -154,9 +158,9 @@ def _in_limits(
 
 def _frame6_rotation(pose: Sequence[Sequence[float]], g: Geometry) -> tuple[tuple[float, float, float], ...]:
     """The rows of frame 6's target rotation, R R_tool^T, from the TCP pose's rows."""
-    rows = tuple((float(row[0]), float(row[1]), float(row[2])) for row in pose[:3])
+    rows = pose[0][:3], pose[1][:3], pose[2][:3]
     if g.tool_rot is None:
-        return rows
+        return rows  # type: ignore[return-value]
     return tuple(tuple(r[0] * t[0] + r[1] * t[1] + r[2] * t[2] for t in g.tool_rot) for r in rows)  # type: ignore[misc]
 
 
