@@ -12,7 +12,7 @@ from kr5sim.sim import make_payload
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else "renders/example")
 seam = kr5sim.load_path(str(Path(__file__).with_name("arc_weld.toml")))  # base frame, tool = "torch"
-torch = make_payload(3.5, com_mm=[150.0, 0.0, 40.0], inertia_kg_m2=[0.01, 0.03, 0.03], name="torch")
+torch = make_payload(**seam.payload, name="torch")  # the task file's load: 3.5 kg, 150 mm out
 
 robot = kr5sim.KR5(tool=seam.tool)
 planned = kr5sim.plan(robot, kr5sim.sample(seam, rate=25), "analytic")

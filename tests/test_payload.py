@@ -66,3 +66,36 @@ def test_payload_refusals() -> None:
         Plant(payload=LOAD, believed_payload="perhaps")
     with pytest.raises(InputError, match="payload"):
         Plant(payload=5.0)  # type: ignore[arg-type]
+
+
+def test_a_task_files_payload_is_simulated_unless_told_otherwise(tmp_path) -> None:
+    """The arc-weld task carries its torch's 3.5 kg: `run` simulates it; --believed-payload none makes
+    it unknown to the controller; a payload table with a bad key names it."""
+    from kr5sim import load_path
+    from kr5sim.app.cli import main
+
+    seam = load_path("examples/arc_weld.toml")
+    assert seam.payload == {"mass_kg": 3.5, "com_mm": [150.0, 0.0, 40.0], "inertia_kg_m2": [0.01, 0.03, 0.03]}
+    known = run("examples/arc_weld.toml")
+    assert known.summary["payload"]["mass_kg"] == 3.5 and known.summary["believed_payload"]["mass_kg"] == 3.5
+    unknown = run("examples/arc_weld.toml", believed_payload=None)
+    assert unknown.summary["pos_err_max_mm"] > 5 * known.summary["pos_err_max_mm"]
+    assert (
+        main(
+            [
+                "run",
+                "--path",
+                "examples/arc_weld.toml",
+                "--believed-payload",
+                "none",
+                "--log",
+                str(tmp_path / "L"),
+            ]
+        )
+        == 0
+    )
+    bad = tmp_path / "bad.toml"
+    text = open("examples/arc_weld.toml", encoding="utf-8").read().replace("mass_kg = 3.5", "mass = 3.5")
+    bad.write_text(text, encoding="utf-8")
+    with pytest.raises(InputError, match=r"bad.toml.payload: unknown key 'mass'"):
+        load_path(str(bad))

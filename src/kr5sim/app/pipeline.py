@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike
 from kr5sim.errors import InputError
 from kr5sim.kinematics import KR5
 from kr5sim.planning import BUILTIN, MAX_ERROR_MM, CartesianPath, lasting, load_path, plan, retime, sample
-from kr5sim.sim import DEFAULT_SERVO, SimLog, simulate
+from kr5sim.sim import DEFAULT_SERVO, SimLog, make_payload, simulate
 
 SIMULATE_OPTIONS = {
     "decimation",
@@ -80,6 +80,8 @@ def run(
     samples = sample(cartesian, rate=rate)
     if tool is None and not tool_offset:
         tool = base.tool  # a task file's tool
+    if "payload" not in options and base.payload is not None:  # and its load
+        options["payload"] = make_payload(**base.payload, name=f"{base.name}'s payload")
     robot = KR5(tool_offset, tool=tool)
     planned = plan(robot, samples, planner, criterion, q_start, max_error_mm=max_error_mm)
     limit = np.inf if max_error_mm is None else max_error_mm

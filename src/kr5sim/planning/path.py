@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -48,6 +49,8 @@ class CartesianPath:
         name: shown in reports.
         tool: the tool a task file names for it (a library name or a TOML file; `kr5sim.run` and the
             command line use it unless told another), or None.
+        payload: the load a task file puts on the flange, {"mass_kg", "com_mm", "inertia_kg_m2"}
+            (`kr5sim.run` simulates it unless given another), or None.
     """
 
     segments: tuple[Segment, ...]
@@ -55,6 +58,7 @@ class CartesianPath:
     accels: Array | None = None
     name: str = "path"
     tool: str | None = None
+    payload: dict[str, Any] | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.segments, tuple | list) or not self.segments:

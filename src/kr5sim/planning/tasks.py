@@ -48,6 +48,7 @@ from kr5sim.geometry import abc_to_matrix, make_pose, pose_from_vector, zyz_to_m
 from kr5sim.planning import path as paths
 from kr5sim.planning.path import CartesianPath, retime
 from kr5sim.planning.segments import Circle, Line, Segment
+from kr5sim.planning.toml_reader import Reader, numbers, short
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -110,66 +111,25 @@ def load_path(spec: str, speed: float | None = None, accel: float | None = None)
     return path
 
 
-_TOP_KEYS = {"name", "speed", "accel", "angles", "euler", "start", "poses", "moves", "base", "tool"}
+_TOP_KEYS = {
+    "name",
+    "speed",
+    "accel",
+    "angles",
+    "euler",
+    "start",
+    "poses",
+    "moves",
+    "base",
+    "tool",
+    "payload",
+}
+_PAYLOAD_KEYS = {"mass_kg", "com_mm", "inertia_kg_m2"}
 EULER = {"zyz": "ZYZ phi, theta, psi: R = Rz Ry Rz", "abc": "KUKA's A, B, C [deg]: R = Rz(A) Ry(B) Rx(C)"}
 _MOVE_KEYS = {
     "line": {"type", "to", "speed", "accel"},
     "circle": {"type", "center", "radius", "normal", "sweep", "orientation", "speed", "accel"},
 }
-
-
-class _Reader:
-    """Typed access to one TOML table, with errors that name the file and the key."""
-
-    def __init__(self, table: dict[str, Any], where: str, known: set[str]) -> None:
-        self.table, self.where = table, where
-        unknown = sorted(set(table) - known)
-        if unknown:
-            raise InputError(f"{where}: unknown key {unknown[0]!r} (known keys: {', '.join(sorted(known))})")
-
-    def has(self, key: str) -> bool:
-        return key in self.table
-
-    def number(self, key: str, default: float | None = None, positive: bool = False) -> float:
-        if key not in self.table:
-            if default is None:
-                raise InputError(f"{self.where}: missing key {key!r}")
-            return default
-        value = self.table[key]
-        number = _float(value)
-        if number is None:
-            raise InputError(f"{self.where}.{key}: must be a number, got {_short(value)} (finite, in range)")
-        if positive and number <= 0:
-            raise InputError(f"{self.where}.{key}: must be > 0, got {value!r}")
-        return number
-
-    def vector(self, key: str, size: int) -> np.ndarray:
-        if key not in self.table:
-            raise InputError(f"{self.where}: missing key {key!r}")
-        return _numbers(self.table[key], size, f"{self.where}.{key}")
-
-
-def _float(value: Any) -> float | None:
-    """A TOML number as a finite float, or None (bools, strings, NaN, inf, integers beyond float)."""
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        return None
-    try:
-        number = float(value)
-    except OverflowError:
-        return None
-    return number if np.isfinite(number) else None
-
-
-def _short(value: Any) -> str:
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
-
-
-def _numbers(value: Any, size: int, where: str) -> np.ndarray:
-    numbers = [_float(v) for v in value] if isinstance(value, list) else []
-    if len(numbers) != size or any(v is None for v in numbers):
-        raise InputError(f"{where}: must be a list of {size} numbers, got {_short(value)} (finite, in range)")
-    return np.array(numbers, dtype=np.float64)
 
 
 class _Poses:
@@ -185,7 +145,7 @@ class _Poses:
         euler = data.get("euler", "zyz")
         if not isinstance(euler, str) or euler not in EULER:
             known = "; ".join(f"{k!r} ({v})" for k, v in EULER.items())
-            raise InputError(f"{where}.euler: must be one of {known} for the whole file, got {_short(euler)}")
+            raise InputError(f"{where}.euler: must be one of {known} for the whole file, got {short(euler)}")
         if euler == "abc" and not self.degrees:
             raise InputError(
                 f"{where}.angles: KUKA's A, B, C are degrees: drop angles = 'rad' with euler = 'abc'"
@@ -218,7 +178,7 @@ class _Poses:
         return abc_to_matrix(angles) if self.abc else zyz_to_matrix(angles * self.to_rad)
 
     def _vector(self, value: Any, key: str) -> np.ndarray:
-        vec = _numbers(value, 6, key)
+        vec = numbers(value, 6, key)
         out: np.ndarray = self.base @ make_pose(vec[:3], self._local(vec[3:]))
         return out
 
@@ -231,13 +191,13 @@ class _Poses:
         return self._vector(value, key)
 
 
-def _segment(move: dict[str, Any], key: str, current: np.ndarray, poses: _Poses) -> tuple[Segment, _Reader]:
+def _segment(move: dict[str, Any], key: str, current: np.ndarray, poses: _Poses) -> tuple[Segment, Reader]:
     """The line or circle a [[moves]] table describes, starting at the pose `current`."""
     kind = move.get("type")
     if not isinstance(kind, str) or kind not in _MOVE_KEYS:
-        _Reader(move, key, set().union(*_MOVE_KEYS.values()))  # a misspelt key first ('tpye')
+        Reader(move, key, set().union(*_MOVE_KEYS.values()))  # a misspelt key first ('tpye')
         raise InputError(f"{key}.type: must be 'line' or 'circle', got {kind!r}")
-    m = _Reader(move, key, _MOVE_KEYS[kind])
+    m = Reader(move, key, _MOVE_KEYS[kind])
     try:
         if kind == "line":
             if not m.has("to"):
@@ -263,7 +223,7 @@ def _segment(move: dict[str, Any], key: str, current: np.ndarray, poses: _Poses)
 
 def parse_task(data: dict[str, Any], where: str = "task") -> CartesianPath:
     """Build the `CartesianPath` a parsed TOML task describes; errors name the offending key."""
-    top = _Reader(data, where, _TOP_KEYS)
+    top = Reader(data, where, _TOP_KEYS)
     poses = _Poses(data, where)
     speed = top.number("speed", DEFAULT_SPEED, positive=True)
     accel = top.number("accel", positive=True) if top.has("accel") else None
@@ -289,5 +249,22 @@ def parse_task(data: dict[str, Any], where: str = "task") -> CartesianPath:
     accel_arr = None if accels[0] is None else np.array(accels, dtype=np.float64)
     tool = data.get("tool")
     if tool is not None and (not isinstance(tool, str) or not tool.strip()):
-        raise InputError(f"{where}.tool: must be a tool's name or a TOML file, got {_short(tool)}")
-    return CartesianPath(tuple(segments), np.array(speeds), accel_arr, name, tool)
+        raise InputError(f"{where}.tool: must be a tool's name or a TOML file, got {short(tool)}")
+    return CartesianPath(tuple(segments), np.array(speeds), accel_arr, name, tool, _payload(data, where))
+
+
+def _payload(data: dict[str, Any], where: str) -> dict[str, Any] | None:
+    """The task's `payload` table (mass_kg, and optionally com_mm and inertia_kg_m2), its numbers
+    checked here and its physics when it is simulated."""
+    if "payload" not in data:
+        return None
+    table = data["payload"]
+    key = f"{where}.payload"
+    if not isinstance(table, dict):
+        raise InputError(f"{key}: must be a table with mass_kg (and com_mm = [x, y, z], inertia_kg_m2)")
+    reader = Reader(table, key, _PAYLOAD_KEYS)  # a misspelt key first
+    out: dict[str, Any] = {"mass_kg": reader.number("mass_kg", positive=True)}
+    for name in ("com_mm", "inertia_kg_m2"):
+        if reader.has(name):
+            out[name] = reader.vector(name, 3).tolist()
+    return out

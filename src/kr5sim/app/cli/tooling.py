@@ -75,16 +75,16 @@ def tool_kwargs(args: argparse.Namespace, path: CartesianPath | None = None) -> 
 
 def payload_kwargs(args: argparse.Namespace) -> dict[str, Any]:
     """`run`'s payload and believed_payload from --payload, --payload-com, --payload-inertia and
-    --believed-payload."""
-    if args.payload is None:
-        if args.believed_payload != KNOWN:
-            raise InputError("give the --payload it is a belief about", arg="believed_payload")
-        return {}
-    real = make_payload(args.payload, args.payload_com, args.payload_inertia, name=f"{args.payload:g} kg")
+    --believed-payload (no --payload: the task file's, if it has one)."""
+    out: dict[str, Any] = {}
+    if args.payload is not None:
+        out["payload"] = make_payload(
+            args.payload, args.payload_com, args.payload_inertia, name=f"{args.payload:g} kg"
+        )
     if args.believed_payload == KNOWN:
-        return {"payload": real}
+        return out
     if args.believed_payload == "none":
-        return {"payload": real, "believed_payload": None}
+        return {**out, "believed_payload": None}
     try:
         mass = float(args.believed_payload)
     except ValueError:
@@ -92,4 +92,4 @@ def payload_kwargs(args: argparse.Namespace) -> dict[str, Any]:
             "must be 'known', 'none' or a mass [kg]", arg="believed_payload", value=args.believed_payload
         ) from None
     believed = make_payload(mass, args.payload_com, None, name=f"{mass:g} kg (believed)")
-    return {"payload": real, "believed_payload": believed}
+    return {**out, "believed_payload": believed}
