@@ -99,3 +99,31 @@ def test_a_task_files_payload_is_simulated_unless_told_otherwise(tmp_path) -> No
     bad.write_text(text, encoding="utf-8")
     with pytest.raises(InputError, match=r"bad.toml.payload: unknown key 'mass'"):
         load_path(str(bad))
+
+
+def test_review_cases_of_payloads_and_tools(tmp_path) -> None:
+    """A believed mass sits at the real load's centre of mass (the right mass is a known load); a load
+    the wrist drives could not hold is refused; a task file's bad load names the task; --payload-com
+    alone is refused; --tool 0 overrides a task file's tool, and a task file may give b6."""
+    from kr5sim.app.cli import main
+    from kr5sim.app.pipeline import run as run_task
+
+    task = "examples/arc_weld.toml"
+    known, same = run_task(task), run_task(task, believed_payload=3.5)
+    assert abs(same.summary["pos_err_max_mm"] - known.summary["pos_err_max_mm"]) < 1e-9
+    with pytest.raises(InputError, match=r"joint 5 with 25\.2 N m, over its drive limit of 19\.6"):
+        Plant(payload=make_payload(5.0, [0.0, 0.0, -500.0]))
+    heavy = tmp_path / "heavy.toml"
+    heavy.write_text(
+        open(task, encoding="utf-8").read().replace("mass_kg = 3.5", "mass_kg = 6"), encoding="utf-8"
+    )
+    with pytest.raises(InputError, match="task 'arc-weld seam', payload: 6 kg is over") as err:
+        run_task(str(heavy))
+    assert err.value.arg is None  # not blamed on --payload
+    assert main(["run", "--payload-com", "100", "0", "0"]) == 2
+    assert run_task(task, tool_offset=0.0, accel=1.0, speed=0.05).summary["tool"]["b6_m"] == 0.0
+    b6 = tmp_path / "b6.toml"
+    b6.write_text(
+        "tool = 0.115\n" + open("examples/paper_line.toml", encoding="utf-8").read(), encoding="utf-8"
+    )
+    assert run_task(str(b6)).summary["tool"]["b6_m"] == 0.115

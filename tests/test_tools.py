@@ -181,7 +181,7 @@ def test_a_task_in_a_base_frame_is_its_world_twin_and_names_its_tool(tmp_path) -
     base = make_pose([0.80, -0.30, 0.40], abc_to_matrix([30.0, 0.0, 0.0]))
     twin = tmp_path / "twin.toml"
     p = [
-        base @ make_pose(xyz, abc_to_matrix([0.0, 90.0, 0.0]))
+        base @ make_pose(xyz, abc_to_matrix([0.0, 60.0, 0.0]))
         for xyz in ([0, 0, 0], [0.25, 0, 0], [0.35, 0.3, 0])
     ]
     centre = base[:3, :3] @ [0.25, 0.10, 0.0] + base[:3, 3]

@@ -7,7 +7,8 @@ the paper's built-in paths with a trapezoidal profile at `DEFAULT_ACCEL` unless 
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Callable
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -15,7 +16,9 @@ from numpy.typing import ArrayLike
 from kr5sim.errors import InputError
 from kr5sim.kinematics import KR5
 from kr5sim.planning import BUILTIN, MAX_ERROR_MM, CartesianPath, lasting, load_path, plan, retime, sample
-from kr5sim.sim import DEFAULT_SERVO, SimLog, make_payload, simulate
+from kr5sim.sim import DEFAULT_SERVO, Payload, SimLog, make_payload, simulate
+
+T = TypeVar("T")
 
 SIMULATE_OPTIONS = {
     "decimation",
@@ -31,6 +34,48 @@ SIMULATE_OPTIONS = {
 DEFAULT_ACCEL = 1.0  # [m/s^2] the built-in paths' profile in `run` (a LIN move's ramp); 0: constant speed
 
 
+def _in_file(task: str, key: str, make: Callable[[], T]) -> T:
+    """`make()`, its InputError said of the task file's key (not of an argument the user did not give)."""
+    try:
+        return make()
+    except InputError as exc:
+        raise InputError(f"task {task!r}, {key}: {exc.message}") from None
+
+
+def believed_at(mass_kg: float, real: Payload | None) -> Payload:
+    """A believed load of `mass_kg` at the real load's centre of mass (its inertia scaled by the mass)."""
+    try:
+        if real is None:
+            return make_payload(mass_kg, name=f"{mass_kg:g} kg (believed)")
+        scale = float(mass_kg) / real.mass
+        return make_payload(
+            mass_kg,
+            [1e3 * c for c in real.com],
+            [scale * j for j in real.inertia],
+            name=f"{mass_kg:g} kg (believed)",
+        )
+    except InputError as exc:
+        raise InputError(exc.message, arg="believed_payload", value=mass_kg) from None
+
+
+def _robot_and_load(
+    base: CartesianPath, tool: Any, tool_offset: float | None, options: dict[str, Any]
+) -> KR5:
+    """The robot with the tool asked for (else the task file's), and the task file's load put into
+    `options` unless one is given; a believed mass goes to the load's centre of mass."""
+    if tool is None and tool_offset is None and base.tool is not None:
+        robot = _in_file(base.name, "tool", lambda: KR5(tool=base.tool))
+    else:
+        robot = KR5(tool_offset or 0.0, tool=tool)
+    load = base.payload
+    if "payload" not in options and load is not None:
+        options["payload"] = _in_file(base.name, "payload", lambda: make_payload(**load, name=base.name))
+    believed = options.get("believed_payload")
+    if isinstance(believed, int | float) and not isinstance(believed, bool):
+        options["believed_payload"] = believed_at(believed, options.get("payload"))
+    return robot
+
+
 def run(
     path: str | CartesianPath = "line",
     planner: str = "analytic",
@@ -41,7 +86,7 @@ def run(
     accel: float | None = None,
     interp: str = "linear",
     servo: str = DEFAULT_SERVO,
-    tool_offset: float = 0.0,
+    tool_offset: float | None = None,
     q_start: ArrayLike | None = None,
     max_error_mm: float | None = MAX_ERROR_MM,
     tool: Any = None,
@@ -56,7 +101,8 @@ def run(
             long (for a constant profile exactly; a trapezoid adds speed / accel).
         accel: [m/s^2] trapezoidal profile; 0 is the constant speed; None keeps a task file's or
             `CartesianPath`'s profile and gives the built-in paths `DEFAULT_ACCEL`.
-        tool_offset: b6 [m] for the planner's kinematics and the simulated `ee` site alike.
+        tool_offset: b6 [m] for the planner's kinematics and the simulated `ee` site alike (None: the
+            task file's tool, else 0).
         tool: a tool instead (a library name, a TOML file, a `Tool` or a flange-to-TCP (4, 4); see
             `KR5`): the planner's TCP and the simulated `ee` site.
         q_start: the configuration the arm starts from [rad] (see `kr5sim.plan`).
@@ -78,11 +124,7 @@ def run(
     else:
         cartesian = retime(base, speed, accel)
     samples = sample(cartesian, rate=rate)
-    if tool is None and not tool_offset:
-        tool = base.tool  # a task file's tool
-    if "payload" not in options and base.payload is not None:  # and its load
-        options["payload"] = make_payload(**base.payload, name=f"{base.name}'s payload")
-    robot = KR5(tool_offset, tool=tool)
+    robot = _robot_and_load(base, tool, tool_offset, options)
     planned = plan(robot, samples, planner, criterion, q_start, max_error_mm=max_error_mm)
     limit = np.inf if max_error_mm is None else max_error_mm
     return simulate(planned, servo, interp, max_error_mm=limit, **options)

@@ -161,6 +161,10 @@ def get_tool(tool: Tool | str | ArrayLike | None = None, tool_offset: float = 0.
         return tool
     if isinstance(tool, str | Path):
         name = str(tool)
+        try:
+            return offset_tool(float(name))  # "0.115": the b6 shorthand, as a task file may give it
+        except ValueError:
+            pass
         library = _library()
         if name in library:
             return _from_table(name, library[name], LIBRARY)

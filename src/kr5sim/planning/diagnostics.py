@@ -7,7 +7,7 @@ steps flagged, never hidden) and the planner's own kinematic error, FK of its ta
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TypedDict
+from typing import Any, TypedDict
 
 import numpy as np
 from numpy.typing import NDArray
@@ -41,7 +41,7 @@ class PlanSummary(TypedDict):
     speed_ratio_max: float
     time_s: float
     tool_offset_m: float
-    tool: str | None  # the tool's name
+    tool: dict[str, Any] | None  # `Tool.summary()`: name, b6_m, frame6, flange
     start_branch: str
 
 
@@ -115,7 +115,7 @@ class Plan:
             "speed_ratio_max": float(self.speed_ratio.max()),
             "time_s": self.elapsed_s,
             "tool_offset_m": self.tool_offset,
-            "tool": self.tool.name if self.tool is not None else None,
+            "tool": self.tool.summary() if self.tool is not None else None,
             "start_branch": self.labels[0],
         }
 

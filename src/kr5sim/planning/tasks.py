@@ -48,7 +48,7 @@ from kr5sim.geometry import abc_to_matrix, make_pose, pose_from_vector, zyz_to_m
 from kr5sim.planning import path as paths
 from kr5sim.planning.path import CartesianPath, retime
 from kr5sim.planning.segments import Circle, Line, Segment
-from kr5sim.planning.toml_reader import Reader, numbers, short
+from kr5sim.planning.toml_reader import Reader, finite_float, numbers, short
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -248,8 +248,10 @@ def parse_task(data: dict[str, Any], where: str = "task") -> CartesianPath:
         raise InputError(f"{where}.name: must be a string, got {name!r}")
     accel_arr = None if accels[0] is None else np.array(accels, dtype=np.float64)
     tool = data.get("tool")
-    if tool is not None and (not isinstance(tool, str) or not tool.strip()):
-        raise InputError(f"{where}.tool: must be a tool's name or a TOML file, got {short(tool)}")
+    if finite_float(tool) is not None:  # the b6 shorthand [m], as --tool takes it
+        tool = str(finite_float(tool))
+    elif tool is not None and (not isinstance(tool, str) or not tool.strip()):
+        raise InputError(f"{where}.tool: must be a tool's name, a TOML file or b6 [m], got {short(tool)}")
     return CartesianPath(tuple(segments), np.array(speeds), accel_arr, name, tool, _payload(data, where))
 
 

@@ -123,6 +123,26 @@ def _quat(rot: Array) -> Array:
     return quat
 
 
+GRAVITY = 9.81  # [m/s^2]
+
+
+def check_wrist_moment(payload: Payload, limits: Array) -> None:
+    """InputError where the payload's static moment could exceed a wrist drive's limit `limits` (6,)
+    [N m]: about axes 4 and 5 (through the wrist centre) up to m g |c|, about axis 6 up to m g times c's
+    distance from it, c the centre of mass from the wrist centre. A load diagram's check, worst pose."""
+    c = FLANGE_IN_FRAME6[:3, 3] + FLANGE_IN_FRAME6[:3, :3] @ np.array(payload.com)
+    moments = GRAVITY * payload.mass * np.array([np.linalg.norm(c)] * 2 + [math.hypot(c[0], c[1])])
+    over = np.flatnonzero(moments > limits[3:])
+    if over.size:
+        j = int(over[0])
+        raise InputError(
+            f"{payload.mass:g} kg with its centre of mass {1e3 * np.linalg.norm(c):.0f} mm from the wrist"
+            f" centre can load joint {j + 4} with {moments[j]:.1f} N m, over its drive limit of"
+            f" {limits[3 + j]:g} N m: bring the centre of mass closer to the flange or lighten the load",
+            arg="payload",
+        )
+
+
 def check_belief(believed: Payload | str | None, real_load: Payload | None) -> Payload | None:
     """What the controller believes the load is: `KNOWN` (the real one), None (no load) or a Payload."""
     if isinstance(believed, str):

@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 from kr5sim.checks import instance
 from kr5sim.errors import InputError
 from kr5sim.kinematics import Tool, load_mjmodel, offset_tool
-from kr5sim.sim.payload import KNOWN, Payload, check_belief, compile_scene, weight_share
+from kr5sim.sim.payload import KNOWN, Payload, check_belief, check_wrist_moment, compile_scene, weight_share
 
 Array = NDArray[np.float64]
 
@@ -132,6 +132,8 @@ class Plant:
             instance(payload, Payload, "payload", "from kr5sim.sim.make_payload") if payload else None
         )
         self.believed = check_belief(believed_payload, self.payload)
+        if self.payload is not None:
+            check_wrist_moment(self.payload, np.abs(compiled_scene(0.0, False).jnt_actfrcrange).max(axis=1))
         gravcomp = servo == "pd-ff-g"
         truth = compiled_scene(key, gravcomp, self.payload, weight_share(self.payload, self.believed))
         belief = truth if self.believed == self.payload else compiled_scene(key, gravcomp, self.believed)

@@ -40,6 +40,7 @@ FLAGS = {
     "com_mm": "--payload-com",
     "inertia_kg_m2": "--payload-inertia",
     "believed_payload": "--believed-payload",
+    "payload": "--payload",
     "video": "--video",
 }
 

@@ -49,6 +49,7 @@ def cmd_info(args: argparse.Namespace) -> str:
         "base_mass": robot.base_mass,
         "home": robot.home.tolist(),
         "home_pose": robot.fk(robot.home).tolist(),
+        "tool": robot.tool.summary(),
     }
     return json.dumps(facts)
 

@@ -75,12 +75,15 @@ def tool_kwargs(args: argparse.Namespace, path: CartesianPath | None = None) -> 
 
 def payload_kwargs(args: argparse.Namespace) -> dict[str, Any]:
     """`run`'s payload and believed_payload from --payload, --payload-com, --payload-inertia and
-    --believed-payload (no --payload: the task file's, if it has one)."""
+    --believed-payload (no --payload: the task file's, if it has one; a believed mass sits at the
+    real load's centre of mass)."""
     out: dict[str, Any] = {}
     if args.payload is not None:
         out["payload"] = make_payload(
             args.payload, args.payload_com, args.payload_inertia, name=f"{args.payload:g} kg"
         )
+    elif tuple(args.payload_com) != (0.0, 0.0, 0.0) or args.payload_inertia is not None:
+        raise InputError("--payload-com and --payload-inertia describe a --payload: give its mass too")
     if args.believed_payload == KNOWN:
         return out
     if args.believed_payload == "none":
@@ -91,5 +94,4 @@ def payload_kwargs(args: argparse.Namespace) -> dict[str, Any]:
         raise InputError(
             "must be 'known', 'none' or a mass [kg]", arg="believed_payload", value=args.believed_payload
         ) from None
-    believed = make_payload(mass, args.payload_com, None, name=f"{mass:g} kg (believed)")
-    return {**out, "believed_payload": believed}
+    return {**out, "believed_payload": mass}  # placed by `run` at the real load's centre of mass
