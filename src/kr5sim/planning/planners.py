@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from kr5sim.checks import instance, real, text
-from kr5sim.errors import InputError, PlanningError
+from kr5sim.errors import InputError, PlanningError, UnreachableError
 from kr5sim.geometry import as_array
 from kr5sim.kinematics import KR5, check_criterion
 from kr5sim.planning.diagnostics import Plan, finish
@@ -52,18 +52,32 @@ def plan(
     text(planner, "planner", PLANNERS)
     if max_error_mm is not None:
         max_error_mm = real(max_error_mm, "max_error_mm", positive=True)
-    if planner == "analytic":
-        _check_options(planner, plan_analytic, options)
-        result = plan_analytic(robot, samples, criterion, q_start, **options)
-    elif planner in PLANNERS:
-        start = start_configuration(robot, samples, criterion, q_start)
-        run = {"jacobian": plan_jacobian, "pinv": plan_pinv, "clik": plan_clik}[planner]
-        _check_options(planner, run, options)
-        result = run(robot, samples, start, **options)
-    else:
-        raise InputError(f"unknown planner {planner!r}; choose one of {', '.join(PLANNERS)}", arg="planner")
+    try:
+        if planner == "analytic":
+            _check_options(planner, plan_analytic, options)
+            result = plan_analytic(robot, samples, criterion, q_start, **options)
+        else:
+            start = start_configuration(robot, samples, criterion, q_start)
+            run = {"jacobian": plan_jacobian, "pinv": plan_pinv, "clik": plan_clik}[planner]
+            _check_options(planner, run, options)
+            result = run(robot, samples, start, **options)
+    except UnreachableError as exc:
+        if robot.tool.axial:
+            raise
+        hint = f"; the path's poses are those of tool {robot.tool.name!r}'s TCP, with its axes"
+        raise UnreachableError(exc.reason + hint, exc.index, exc.pose, _pose_text(exc)) from None
     _check_error(result, max_error_mm)
     return result
+
+
+def _pose_text(exc: UnreachableError) -> str:
+    """The pose part of an UnreachableError's message."""
+    message = str(exc)
+    return (
+        message[message.index("(") + 1 : message.index(") is unreachable")]
+        if ") is unreachable" in message
+        else ""
+    )
 
 
 def _check_error(result: Plan, max_error_mm: float | None) -> None:
