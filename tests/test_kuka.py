@@ -301,3 +301,17 @@ def test_plan_and_run_files_speak_kuka_too(tmp_path) -> None:
     assert "kuka_A1_deg" in (tmp_path / "L.csv").read_text().splitlines()[0]
     code = main(["run", "--kuka", "--speed", "3", "--accel", "0", "--log", str(tmp_path / "F")])
     assert code == 2 and "kuka_C_deg" in (tmp_path / "F.failed.csv").read_text().splitlines()[0]
+
+
+def test_kuka_q_start_is_checked_in_kukas_ranges(capsys) -> None:
+    """`--kuka --q-start` outside A's range names the A value and A's range; DH errors say theta."""
+    from kr5sim.app.cli import main
+
+    assert main(["plan", "--kuka", "--q-start", "0", "-90", "90", "0", "0", "0"]) == 0
+    capsys.readouterr()
+    assert main(["plan", "--kuka", "--q-start", "0", "90", "0", "0", "0", "0"]) == 2
+    assert "--q-start: A2 is at 90.00 deg, outside its range -180 .. 65 deg" in capsys.readouterr().err
+    assert main(["plan", "--q-start", "0", "183", "0", "0", "0", "0"]) == 2
+    assert (
+        "--q-start: theta2 (DH) is at 183.00 deg, outside its range -65 .. 180 deg" in capsys.readouterr().err
+    )

@@ -63,7 +63,9 @@ def test_plan_cli_exits_2_off_the_path_and_0_with_allow_error(
 def test_a_start_outside_the_limits_is_named() -> None:
     """q_start with A1 at 1000 deg is refused as such, not as an unreachable path sample."""
     q = np.radians([1000.0, 90, 0, 0, 0, 0])
-    with pytest.raises(InputError, match=r"joint A1 is at 1000.00 deg, outside its range -155 .. 155") as err:
+    with pytest.raises(
+        InputError, match=r"theta1 \(DH\) is at 1000.00 deg, outside its range -155 .. 155"
+    ) as err:
         plan(KR5(), sample(load_path("line"), steps=10), "analytic", q_start=q)
     assert err.value.arg == "q_start"
 
@@ -122,7 +124,7 @@ def test_a_12_ms_cycle_typed_as_a_number_tracks_like_the_exact_one() -> None:
         (["paper", "--out", ""], "--out: give a folder name"),
         (["run", "--fps", "0.001", "--still", "s.png"], "--fps: must be 1 to 240 frames per second"),
         (["run", "--video", "v.mp4/x.mp4"], "is not a folder"),
-        (["run", "--q-start", "1000", "0", "0", "0", "0", "0"], "--q-start: joint A1 is at 1000.00 deg"),
+        (["run", "--q-start", "1000", "0", "0", "0", "0", "0"], "--q-start: theta1 (DH) is at 1000.00 deg"),
     ],
 )
 def test_bad_options_are_refused_before_anything_runs(

@@ -215,7 +215,7 @@ class KR5:
         if outside.size:
             j = int(outside[0])
             raise InputError(
-                f"joint A{j + 1} is at {np.degrees(arr[j]):.2f} deg, outside its range"
+                f"theta{j + 1} (DH) is at {np.degrees(arr[j]):.2f} deg, outside its range"
                 f" {np.degrees(lo[j]):.0f} .. {np.degrees(hi[j]):.0f} deg",
                 arg=name,
             )
