@@ -177,7 +177,7 @@ def test_monitor_passes_a_calm_chunk_and_names_the_first_bad_step() -> None:
     row, message = monitor.check(T, qpos, fast, err, [], MAX_SPEED) or (None, "")
     assert row == 4
     assert message.startswith(
-        "infeasible: joint A3 moves at 342 deg/s at t = 0.008 s, 1.50x the KR5's maximum"
+        "infeasible: joint 3 moves at 342 deg/s at t = 0.008 s, 1.50x the KR5's maximum"
     )
     assert message.endswith(" 228 deg/s; slow the path down (a lower speed or a longer duration)")
     off = err.copy()

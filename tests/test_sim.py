@@ -106,7 +106,7 @@ def test_infeasible_run_stops_and_keeps_its_log(tmp_path: Path) -> None:
     joint, and the log up to there is written; the plan's too-fast steps were warned of first."""
     with (
         pytest.warns(Kr5simWarning, match=r"^\d+ planned steps need more than the KR5's joint speeds"),
-        pytest.raises(SimulationError, match=r"infeasible: joint A[1-3] moves at \d+ deg/s") as err,
+        pytest.raises(SimulationError, match=r"infeasible: joint [1-3] moves at \d+ deg/s") as err,
     ):
         run("circle", speed=4.0, accel=5.0, rate=50, log_path=tmp_path / "fast")
     log = err.value.log
@@ -161,7 +161,7 @@ def test_run_cli_default_json_and_errors(tmp_path: Path, capsys: pytest.CaptureF
     log = tmp_path / "fast"
     code = main(["run", "--path", "circle", "--speed", "4", "--accel", "5", "--log", str(log)])
     err = capsys.readouterr().err
-    assert code == 2 and re.search(r"infeasible: joint A[1-3] moves at", err) and "log so far" in err
+    assert code == 2 and re.search(r"infeasible: joint [1-3] moves at", err) and "log so far" in err
     assert sorted(p.name for p in tmp_path.iterdir()) == [f"fast.failed.{x}" for x in ("csv", "json", "npz")]
     assert main(["run", "--servo", "stiff"]) == 2
     assert "invalid choice: 'stiff'" in capsys.readouterr().err

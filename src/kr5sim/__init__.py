@@ -127,7 +127,7 @@ _EXPORTS = {
 }
 
 
-_SUBPACKAGES = ("app", "checks", "files", "geometry", "kinematics", "planning", "sim", "viz")
+_SUBPACKAGES = ("app", "checks", "files", "geometry", "kinematics", "planning", "sim", "testing", "viz")
 
 
 __getattr__ = loader("kr5sim", globals(), _EXPORTS, _SUBPACKAGES)

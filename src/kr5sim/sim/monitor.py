@@ -71,7 +71,7 @@ def _too_fast(t: Array, qvel: Array, max_speed: Array, tolerance: float) -> list
     return [
         (
             k,
-            f"infeasible: joint A{joint + 1} moves at {np.degrees(abs(qvel[k, joint])):.0f} deg/s"
+            f"infeasible: joint {joint + 1} moves at {np.degrees(abs(qvel[k, joint])):.0f} deg/s"
             f" at t = {t[k]:.3f} s, {ratio[k, joint]:.2f}x the KR5's maximum"
             f" {np.degrees(max_speed[joint]):.0f} deg/s; slow the path down (a lower speed or a longer"
             " duration)",
