@@ -80,7 +80,7 @@ class KR5:
         self.home = _read_only(facts.home)
         self.weights = _read_only(mass_weights(facts.link_masses))  # eq. 8, joints 1-3
         check_kr5_structure(self.a, self.b, self.alpha)
-        frame6 = None if self.tool.axial else self.tool.frame6
+        frame6 = self._tool_frame6 = None if self.tool.axial else self.tool.frame6  # None: the b6 shorthand
         self._geometry = ik_one.geometry(
             self.a.tolist(),
             self.b.tolist(),
@@ -202,8 +202,7 @@ class KR5:
                 t[0].tolist(), self._geometry, None if ref is None else ref.ravel().tolist(), check
             )
             return IKResult(**{f.name: getattr(one, f.name)[None] for f in dataclasses.fields(one)})
-        frame6 = None if self.tool.axial else self.tool.frame6
-        return ik_batch.solve(t, self.a, self.b, self.alpha, self.joint_limits, ref, check, frame6)
+        return ik_batch.solve(t, self.a, self.b, self.alpha, self.joint_limits, ref, check, self._tool_frame6)
 
     def check_configuration(self, q: ArrayLike, name: str = "q") -> Array:
         """One configuration q (6,) [rad] inside the joint limits, else InputError naming the joint."""

@@ -129,13 +129,13 @@ class Plant:
         self.tool = offset_tool(tool_offset) if tool is None else tool  # the `ee` site is its TCP
         key = float(self.tool.frame6[2, 3]) if self.tool.axial else tuple(self.tool.frame6.ravel().tolist())
         self.payload = (
-            instance(payload, Payload, "payload", "from kr5sim.sim.make_payload") if payload else None
+            None if payload is None else instance(payload, Payload, "payload", "from kr5sim.sim.make_payload")
         )
         self.believed = check_belief(believed_payload, self.payload)
-        if self.payload is not None:
-            check_wrist_moment(self.payload, np.abs(compiled_scene(0.0, False).jnt_actfrcrange).max(axis=1))
         gravcomp = servo == "pd-ff-g"
         truth = compiled_scene(key, gravcomp, self.payload, weight_share(self.payload, self.believed))
+        if self.payload is not None:  # the drives' limits are the scene's
+            check_wrist_moment(self.payload, np.abs(truth.jnt_actfrcrange).max(axis=1))
         belief = truth if self.believed == self.payload else compiled_scene(key, gravcomp, self.believed)
         self.model = damped_at_home(truth, belief)
         self.data = mujoco.MjData(self.model)
