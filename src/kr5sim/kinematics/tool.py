@@ -10,7 +10,6 @@ with frame 6's axes. `Tool.frame6` is the TCP in frame 6, what the kinematics us
 
 from __future__ import annotations
 
-import math
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,6 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from kr5sim.errors import InputError
 from kr5sim.geometry.arrays import as_array, check_rotation
+from kr5sim.geometry.kuka import abc_to_matrix
 from kr5sim.kinematics.model import MAX_TOOL_OFFSET, check_tool_offset, models_dir
 
 if sys.version_info >= (3, 11):
@@ -121,28 +121,13 @@ def flange_tool(flange_to_tcp: ArrayLike, name: str = "custom") -> Tool:
 def kuka_tool(xyz_mm: ArrayLike, abc_deg: ArrayLike, name: str = "custom") -> Tool:
     """A tool from KUKA TOOL_DATA: X, Y, Z [mm] and A, B, C [deg] (R = Rz(A) Ry(B) Rx(C)), flange frame."""
     xyz = as_array(xyz_mm, (3,), "tool X, Y, Z [mm]")
-    abc = np.radians(as_array(abc_deg, (3,), "tool A, B, C [deg]"))
+    abc = as_array(abc_deg, (3,), "tool A, B, C [deg]")
     if xyz.ndim != 1 or abc.ndim != 1:
         raise InputError("a tool has one X, Y, Z and one A, B, C", arg="tool")
     t = np.eye(4)
-    t[:3, :3] = _rz(abc[0]) @ _ry(abc[1]) @ _rx(abc[2])
+    t[:3, :3] = abc_to_matrix(abc)
     t[:3, 3] = xyz / 1000.0
     return flange_tool(t, name)
-
-
-def _rz(a: float) -> Array:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def _ry(a: float) -> Array:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-
-
-def _rx(a: float) -> Array:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
 
 
 def tool_names() -> list[str]:
