@@ -30,7 +30,7 @@ from kr5sim.app.paper import PAPER_TABLE3, PAPER_TABLE4
 from kr5sim.geometry import equivalent_in_limits
 from kr5sim.kinematics.selection import deviation_cost, pick
 from kr5sim.planning import paper_circle, paper_line, sample, start_configuration
-from kr5sim.planning.jacobian import _increments, plan_jacobian
+from kr5sim.planning.jacobian import plan_jacobian, pose_increments
 
 
 def best_of(fn, repeat):
@@ -66,7 +66,7 @@ def follow_step_by_step(robot, poses, criterion):
 
 def jacobian_numpy(robot, samples, q0):
     """Baseline: eq. 14 with the batched Jacobian and numpy's 6x6 solve at every step."""
-    dx = _increments(samples)
+    dx = pose_increments(samples.pose)
     q = [q0]
     for k in range(len(dx)):
         q.append(q[-1] + np.linalg.solve(robot.jacobian(q[-1]), dx[k]))

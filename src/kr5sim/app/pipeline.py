@@ -16,7 +16,7 @@ from numpy.typing import ArrayLike
 from kr5sim.errors import InputError
 from kr5sim.kinematics import KR5
 from kr5sim.planning import BUILTIN, MAX_ERROR_MM, CartesianPath, lasting, load_path, plan, retime, sample
-from kr5sim.sim import DEFAULT_SERVO, Payload, SimLog, make_payload, simulate
+from kr5sim.sim import Payload, SimLog, make_payload, simulate
 
 T = TypeVar("T")
 
@@ -30,6 +30,10 @@ SIMULATE_OPTIONS = {
     "payload",
     "believed_payload",
     "log_kuka",
+    "controller",
+    "controller_options",
+    "plant",
+    "tick_budget_s",
 }
 DEFAULT_ACCEL = 1.0  # [m/s^2] the built-in paths' profile in `run` (a LIN move's ramp); 0: constant speed
 
@@ -85,7 +89,7 @@ def run(
     duration: float | None = None,
     accel: float | None = None,
     interp: str = "linear",
-    servo: str = DEFAULT_SERVO,
+    servo: str | None = None,
     tool_offset: float | None = None,
     q_start: ArrayLike | None = None,
     max_error_mm: float | None = MAX_ERROR_MM,
@@ -108,8 +112,9 @@ def run(
         q_start: the configuration the arm starts from [rad] (see `kr5sim.plan`).
         max_error_mm: [mm] how far off the path is too far, for the plan's own error and for the
             simulated end-effector alike; None: never stop for it.
+        servo: the servo mode (None: the plant's, else `DEFAULT_SERVO`).
         options: go to `simulate` (decimation, settle, speed_tolerance, log_path, progress, log_budget_mb,
-            payload, believed_payload).
+            payload, believed_payload, log_kuka, controller, controller_options, plant, tick_budget_s).
     """
     unknown = sorted(set(options) - SIMULATE_OPTIONS)
     if unknown:

@@ -166,6 +166,9 @@ def _tool_line(robot: KR5) -> str:
 def run_text(s: RunSummary) -> str:
     """A short terminal summary of a run."""
     how = f"{s['planner']}" + (f" ({s['criterion']})" if s["criterion"] else "")
+    loop, plant = s["controller"], s["plant"]["name"]
+    if loop != "precomputed":
+        how = f"controller {loop} in the loop (started by {how})"
     speeds = ", ".join(f"{v:.0f}" for v in s["joint_speed_peak_deg_s"])
     torques = ", ".join(f"{v:.0f}" for v in s["torque_peak_nm"])
     ratios = ", ".join(f"{v:.2f}" for v in s["torque_peak_ratio_per_joint"])
@@ -174,7 +177,7 @@ def run_text(s: RunSummary) -> str:
     saturated = f"YES, joints {joints}: at their torque limits" if s["torque_saturated"] else "no"
     rows = [
         ("run", f"{s['path']} at {s['speed_m_s']:g} m/s ({s['path_duration_s']:.2f} s), {how}"),
-        ("control", f"{s['rate_hz']:g} Hz, {s['interp']} interpolation, servo {s['servo']}"),
+        ("control", f"{s['rate_hz']:g} Hz, {s['interp']} interpolation, servo {s['servo']}, plant {plant}"),
         (
             "position error [mm]",
             f"max {s['pos_err_max_mm']:.3f}, rms {s['pos_err_rms_mm']:.3f},"
@@ -185,7 +188,10 @@ def run_text(s: RunSummary) -> str:
             f"max {s['ori_err_max_deg']:.3f}, rms {s['ori_err_rms_deg']:.3f},"
             f" final {s['ori_err_final_deg']:.4f}",
         ),
-        ("planner's own error [mm]", f"max {s['planner_err_max_mm']:.3g}"),
+        (
+            "targets' own error [mm]" if loop != "precomputed" else "planner's own error [mm]",
+            f"max {s['planner_err_max_mm']:.3g}",
+        ),
         ("peak joint speeds [deg/s]", f"{speeds} ({s['joint_speed_peak_ratio']:.2f} x the KR5's maximum)"),
         ("peak torques [N m]", f"{torques} ({s['torque_peak_ratio']:.2f} x the force limits)"),
         ("peak torque / limit", f"{ratios} (limits {limits} N m)"),

@@ -6,6 +6,7 @@ paths from TOML files and builds the paper's two.
 """
 
 from kr5sim.planning.diagnostics import Plan, PlanSummary
+from kr5sim.planning.jacobian import CLIK_ITERATIONS, clik_solve, dls_step, pose_increments
 from kr5sim.planning.path import CartesianPath, Path, circle, lasting, line, retime
 from kr5sim.planning.planners import MAX_ERROR_MM, PLANNERS, plan, start_configuration
 from kr5sim.planning.sampling import Samples, sample
@@ -14,6 +15,7 @@ from kr5sim.planning.tasks import BUILTIN, load_path, paper_circle, paper_line, 
 
 __all__ = [
     "BUILTIN",
+    "CLIK_ITERATIONS",
     "MAX_ERROR_MM",
     "PLANNERS",
     "CartesianPath",
@@ -25,6 +27,8 @@ __all__ = [
     "Samples",
     "Segment",
     "circle",
+    "clik_solve",
+    "dls_step",
     "lasting",
     "line",
     "load_path",
@@ -32,6 +36,7 @@ __all__ = [
     "paper_line",
     "parse_task",
     "plan",
+    "pose_increments",
     "retime",
     "sample",
     "start_configuration",

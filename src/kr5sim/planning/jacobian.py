@@ -30,6 +30,7 @@ from kr5sim.planning.diagnostics import Plan, finish
 from kr5sim.planning.sampling import Samples
 
 Array = NDArray[np.float64]
+Columns = Sequence[Sequence[float]]  # a pose's columns x, y, z, p as float triples
 
 MAX_STEP = math.pi  # [rad] an open-loop step larger than this on any joint means J is (near) singular
 NULL_GAIN = 1.0  # [rad/m] pinv's null-space step: joint travel toward mid-range per metre of path
@@ -39,11 +40,12 @@ CLIK_ITERATIONS = 3  # clik: corrections per sample (fewer when the error is alr
 CLIK_TOL = 1e-12  # [m and rad]
 
 
-def _increments(samples: Samples) -> Array:
-    """Desired pose increments dx_k (N - 1, 6): [rotation vector of R_k R_(k-1)^T; p_k - p_(k-1)]."""
-    rot = samples.pose[:, :3, :3]
+def pose_increments(poses: Array) -> Array:
+    """Eq. 14's desired pose increments dx_k (N - 1, 6) between poses (N, 4, 4): [rotation vector of
+    R_k R_(k-1)^T [rad]; p_k - p_(k-1) [m]]."""
+    rot = poses[:, :3, :3]
     angular = matrix_to_rotvec(rot[1:] @ np.swapaxes(rot[:-1], -1, -2))
-    linear = np.diff(samples.pose[:, :3, 3], axis=0)
+    linear = np.diff(poses[:, :3, 3], axis=0)
     return np.concatenate([angular, linear], axis=-1)
 
 
@@ -64,7 +66,7 @@ def plan_jacobian(robot: KR5, samples: Samples, q_start: ArrayLike) -> Plan:
     """
     tic = time.perf_counter()
     q = [as_array(q_start, (6,), "q_start").tolist()]
-    dx = _increments(samples).tolist()
+    dx = pose_increments(samples.pose).tolist()
     for k in range(1, len(samples)):
         prev = q[-1]
         dq = robot.solve_jacobian_one(prev, dx[k - 1])
@@ -94,7 +96,7 @@ def plan_pinv(
     lo, hi = robot.joint_limits[:, 0], robot.joint_limits[:, 1]
     mid, half = (lo + hi) / 2, (hi - lo) / 2
     tic = time.perf_counter()
-    dx = _increments(samples)
+    dx = pose_increments(samples.pose)
     q = np.empty((len(samples), 6))
     q[0] = as_array(q_start, (6,), "q_start")
     for k in range(1, len(samples)):
@@ -114,30 +116,36 @@ def plan_pinv(
 
 
 def plan_clik(robot: KR5, samples: Samples, q_start: ArrayLike, iterations: int = CLIK_ITERATIONS) -> Plan:
-    """Closed-loop IK with damped least squares; `iterations` corrections per sample (>= 1).
-
-    In plain floats: FK, pose error and, where a bound proves sigma_min(J) >= DLS_SIGMA (no damping),
-    dq = J^-1 e by the wrist partition; elsewhere numpy's SVD sets the damping (`dls_step`).
-    """
+    """Closed-loop IK with damped least squares; `iterations` corrections per sample (>= 1), each
+    sample's starting from the last (`clik_solve`)."""
     if isinstance(iterations, bool) or not isinstance(iterations, int) or iterations < 1:
         raise InputError(f"clik iterations must be a whole number >= 1, got {iterations!r}")
     q = [as_array(q_start, (6,), "q_start").tolist()]
     tic = time.perf_counter()
     targets = np.swapaxes(samples.pose[:, :3], 1, 2).tolist()  # each sample's columns x, y, z, p
     for k in range(1, len(samples)):
-        qk = q[-1]
-        for _ in range(iterations):
-            fk = robot.wrist_fk_one(qk)
-            err = _pose_error_floats(targets[k], fk[0])
-            if all(abs(e) < CLIK_TOL for e in err):  # NaN keeps correcting, as max(|e|) < tol would
-                break
-            dq = robot.wrist_solve_one(fk, err, DLS_SIGMA)
-            if dq is None:  # sigma_min(J) may be below DLS_SIGMA: damp by the SVD
-                dq = dls_step(robot.pose_and_jacobian_one(qk)[1], np.array(err)).tolist()
-            qk = list(map(operator.add, qk, dq))
-        q.append(qk)
+        q.append(clik_solve(robot, q[-1], targets[k], iterations))
     elapsed = time.perf_counter() - tic
     return finish(robot, "clik", None, samples, np.array(q), elapsed)
+
+
+def clik_solve(robot: KR5, q: list[float], target: Columns, iterations: int = CLIK_ITERATIONS) -> list[float]:
+    """Up to `iterations` damped least-squares corrections of q (6,) [rad] toward the pose whose columns
+    x, y, z, p are `target` (fewer once the error is below CLIK_TOL).
+
+    In plain floats: FK, pose error and, where a bound proves sigma_min(J) >= DLS_SIGMA (no damping),
+    dq = J^-1 e by the wrist partition; elsewhere numpy's SVD sets the damping (`dls_step`).
+    """
+    for _ in range(iterations):
+        fk = robot.wrist_fk_one(q)
+        err = _pose_error_floats(target, fk[0])
+        if all(abs(e) < CLIK_TOL for e in err):  # NaN keeps correcting, as max(|e|) < tol would
+            break
+        dq = robot.wrist_solve_one(fk, err, DLS_SIGMA)
+        if dq is None:  # sigma_min(J) may be below DLS_SIGMA: damp by the SVD
+            dq = dls_step(robot.pose_and_jacobian_one(q)[1], np.array(err)).tolist()
+        q = list(map(operator.add, q, dq))
+    return q
 
 
 def dls_step(jac: Array, err: Array) -> Array:
@@ -147,9 +155,6 @@ def dls_step(jac: Array, err: Array) -> Array:
     lam2 = 0.0 if smallest >= DLS_SIGMA else (1.0 - (smallest / DLS_SIGMA) ** 2) * DLS_LAMBDA**2
     step: Array = vt.T @ ((sigma / (sigma**2 + lam2)) * (u.T @ err))
     return step
-
-
-Columns = Sequence[Sequence[float]]  # a pose's columns x, y, z, p as float triples
 
 
 def _pose_error_floats(desired: Columns, actual: Columns) -> list[float]:

@@ -154,6 +154,13 @@ class CartesianPath:
         poses, _, _, _ = self.evaluate(s)
         return poses
 
+    def twists_at(self, t: Array) -> Array:
+        """The desired twists (n, 6) at times t (n,) [s]: [angular rad/s; linear m/s], base frame."""
+        s, speed = self.timing(t)
+        _, tangent, rate, _ = self.evaluate(s)
+        out: Array = np.concatenate([rate, tangent], axis=1) * speed[:, None]
+        return out
+
 
 Path = CartesianPath  # the name before 0.2, kept for scripts that use it
 

@@ -1,33 +1,62 @@
-"""The MuJoCo simulation: plant (scene and servos) -> control (targets to servo inputs) -> runner
-(rollout in chunks, checked by the monitor, kept by the recorder) -> log (per-step arrays, summary,
-files written as the run goes)."""
+"""The MuJoCo simulation: plant (scene and servos; plant_options: how it differs from the controller's
+model) -> control (targets to servo inputs) -> engines (the plan through MuJoCo's rollout, or a
+controller in the loop: controllers, closed_loop) -> runner (chunks checked by the monitor, kept by
+the recorder) -> log (per-step arrays, summary, files written as the run goes)."""
 
+from kr5sim.sim.closed_loop import TICK_BUDGET_S
 from kr5sim.sim.control import INTERPOLATIONS
+from kr5sim.sim.controllers import (
+    CONTROLLERS,
+    Analytic,
+    Clik,
+    Command,
+    Controller,
+    Jacobian,
+    Replay,
+    ResolvedRate,
+    Tick,
+)
+from kr5sim.sim.load_controller import load_controller
 from kr5sim.sim.log import LOG_FIELDS, RunSummary, SimLog, check_log_target
 from kr5sim.sim.monitor import MAX_ERROR_MM, SPEED_TOLERANCE
 from kr5sim.sim.payload import KNOWN, RATED_KG, Payload, make_payload
 from kr5sim.sim.plant import DEFAULT_SERVO, SERVOS, Plant, Servo, compiled_scene
+from kr5sim.sim.plant_options import PRESETS, PlantOptions, load_plant
 from kr5sim.sim.runner import LOG_BUDGET_MB, RATE_RANGE, SETTLE_S, simulate
 
 __all__ = [
+    "CONTROLLERS",
     "DEFAULT_SERVO",
     "INTERPOLATIONS",
     "KNOWN",
     "LOG_BUDGET_MB",
     "LOG_FIELDS",
     "MAX_ERROR_MM",
+    "PRESETS",
     "RATED_KG",
     "RATE_RANGE",
     "SERVOS",
     "SETTLE_S",
     "SPEED_TOLERANCE",
+    "TICK_BUDGET_S",
+    "Analytic",
+    "Clik",
+    "Command",
+    "Controller",
+    "Jacobian",
     "Payload",
     "Plant",
+    "PlantOptions",
+    "Replay",
+    "ResolvedRate",
     "RunSummary",
     "Servo",
     "SimLog",
+    "Tick",
     "check_log_target",
     "compiled_scene",
+    "load_controller",
+    "load_plant",
     "make_payload",
     "simulate",
 ]

@@ -31,6 +31,7 @@ from kr5sim.sim.plant import Plant
 Array = NDArray[np.float64]
 
 INTERPOLATIONS = ("hold", "linear")
+TORQUE_FEED_FORWARD = ("pd-id", "cascade")  # the servo modes that feed the inverse dynamics forward
 
 
 def check_interp(interp: str) -> str:
@@ -81,8 +82,7 @@ def tick_derivatives(plan_q: Array, ticks: Array) -> tuple[Array, Array]:
 
 
 def tick_torques(plant: Plant, plan_q: Array, ticks: Array) -> Array:
-    """`pd-id`'s inverse-dynamics torque [N m] of the planned motion at each tick, (K, 6); uses the
-    plant's MjData (reset the plant afterwards)."""
+    """`pd-id`'s inverse-dynamics torque [N m] of the planned motion at each tick, (K, 6)."""
     if len(plan_q) == 1:  # nothing moves: hold the pose against gravity
         qdot = qacc = np.zeros_like(plan_q)
     else:
@@ -93,25 +93,38 @@ def tick_torques(plant: Plant, plan_q: Array, ticks: Array) -> Array:
 class ControlLaw:
     """The servo inputs of a plan under a plant's servo mode, at any physics times.
 
-    `pd-id`'s tick torques are computed once, at construction (reset the plant afterwards); `inputs(t)`
+    `pd-id`'s tick torques are computed once, at construction; `inputs(t)`
     then costs only interpolation, so a run asks for its inputs chunk by chunk.
     """
 
     def __init__(self, plant: Plant, plan_q: Array, ticks: Array, interp: str) -> None:
         self.plant, self.plan_q, self.ticks, self.interp = plant, plan_q, ticks, check_interp(interp)
-        self.tick_torque = tick_torques(plant, plan_q, ticks) if plant.servo == "pd-id" else None
+        feeds = plant.servo in TORQUE_FEED_FORWARD
+        self.tick_torque = tick_torques(plant, plan_q, ticks) if feeds else None
 
     def inputs(self, t: Array) -> tuple[Array, Array, NDArray[np.int_]]:
         """Position command [rad], servo input (ctrl) and tick index at physics times t (n,) [s]."""
         dt = self.plant.timestep
         q_cmd, qd_cmd, tick = commands(self.plan_q, self.ticks, t, self.interp, dt)
-        if self.plant.servo == "pd":
-            return q_cmd, q_cmd, tick
-        ctrl = q_cmd + (self.plant.kv / self.plant.kp) * qd_cmd  # velocity feed-forward through the input
-        if self.tick_torque is not None:
-            tau, _, _ = commands(self.tick_torque, self.ticks, t, self.interp, dt)
-            ctrl = ctrl + tau / self.plant.kp
-        return q_cmd, ctrl, tick
+        tau = (
+            None
+            if self.tick_torque is None
+            else commands(self.tick_torque, self.ticks, t, self.interp, dt)[0]
+        )
+        return q_cmd, servo_ctrl(self.plant, q_cmd, qd_cmd, tau), tick
+
+
+def servo_ctrl(plant: Plant, q_cmd: Array, qd_cmd: Array, tau: Array | None) -> Array:
+    """The servo input (ctrl) for position commands q_cmd [rad], velocity feed-forward qd_cmd [rad/s]
+    and torque feed-forward tau [N m] (used by `pd-id` and `cascade`), rows of 6, under the plant's
+    servo mode: the feed-forward goes through the position servo's input, ctrl = q_cmd + (kv / kp)
+    qd_cmd + tau / kp, so the drive limits still apply."""
+    if plant.servo == "pd":
+        return q_cmd
+    ctrl: Array = q_cmd + (plant.kv / plant.kp) * qd_cmd
+    if tau is not None and plant.servo in TORQUE_FEED_FORWARD:
+        ctrl = ctrl + tau / plant.kp
+    return ctrl
 
 
 def servo_inputs(

@@ -49,6 +49,7 @@ class RunSummary(TypedDict):
     path: str
     planner: str
     criterion: str | None
+    controller: str  # `precomputed` (the plan's targets) or the controller in the loop
     rate_hz: float
     interp: str
     servo: str
@@ -65,6 +66,7 @@ class RunSummary(TypedDict):
     tool: dict[str, Any] | None  # `Tool.summary()`: name, b6_m, frame6, flange
     payload: dict[str, Any] | None  # `Payload.summary()`: name, mass_kg, com_mm, inertia_kg_m2
     believed_payload: dict[str, Any] | None  # what the controller's model carries
+    plant: dict[str, Any]  # `PlantOptions.summary()`: how the simulated arm differs from the model
     decimation: int
 
 

@@ -7,7 +7,12 @@ MJCF's dampratio = 1 is MuJoCo's at qpos0, inside the floor with the arm stretch
 limit is its `actuatorfrcrange`, on the servo plus gravity compensation together. Only
 `pd-ff-g` keeps MuJoCo's gravity compensation (`gravcomp` routed through the actuators); the other
 modes either leave gravity uncompensated (`pd`, `pd-ff`) or put it in the inverse-dynamics torque
-(`pd-id`). See `kr5sim.sim.control` for the modes' laws.
+(`pd-id`, `cascade`). See `kr5sim.sim.control` for the modes' laws (`cascade`'s integrator:
+`kr5sim.sim.closed_loop`).
+
+The plant's options (`PlantOptions`) make the simulated arm differ from the controller's model: the
+truth gets joint friction, the controller's model (inverse dynamics, gravity compensation's share,
+kv) the mass error; the payload's belief is `believed_payload`.
 """
 
 from __future__ import annotations
@@ -23,10 +28,11 @@ from kr5sim.checks import instance
 from kr5sim.errors import InputError
 from kr5sim.kinematics import Tool, load_mjmodel, offset_tool
 from kr5sim.sim.payload import KNOWN, Payload, check_belief, check_wrist_moment, compile_scene, weight_share
+from kr5sim.sim.plant_options import PlantOptions, arm_bodies
 
 Array = NDArray[np.float64]
 
-SERVOS = ("pd", "pd-ff", "pd-ff-g", "pd-id")
+SERVOS = ("pd", "pd-ff", "pd-ff-g", "pd-id", "cascade")
 DEFAULT_SERVO = "pd-id"
 SENSORS = ("ee_pos", "ee_quat", *(f"force{i}" for i in range(1, 7)))
 
@@ -104,6 +110,29 @@ def damped_at_home(model: mujoco.MjModel, tuned_on: mujoco.MjModel | None = None
     return damped
 
 
+_VARIED: dict[tuple[int, PlantOptions, str], tuple[mujoco.MjModel, mujoco.MjModel]] = {}
+
+
+def _varied(model: mujoco.MjModel, options: PlantOptions, which: str) -> mujoco.MjModel:
+    """The compiled scene as the plant's options make it (made once per scene and options): the
+    `truth` with friction, the `belief` with the mass error; `pd-ff-g`'s truth compensates the
+    believed link weights (body_gravcomp scaled by the mass factors)."""
+    hit = _VARIED.get((id(model), options, which))
+    if hit is not None and hit[0] is model:
+        return hit[1]
+    if which == "belief":
+        varied = options.apply_belief(model)
+    else:
+        varied = options.apply_truth(model)
+        if which == "truth-gravcomp" and options.mass_error:
+            varied = copy.copy(varied) if varied is model else varied
+            varied.body_gravcomp[arm_bodies(varied)] *= options.mass_factors()
+    if len(_VARIED) >= 32:
+        _VARIED.clear()
+    _VARIED[(id(model), options, which)] = (model, varied)
+    return varied
+
+
 class Plant:
     """The MuJoCo scene with its servos set up for one mode.
 
@@ -124,8 +153,10 @@ class Plant:
         tool: Tool | None = None,
         payload: Payload | None = None,
         believed_payload: Payload | str | None = KNOWN,
+        options: PlantOptions | None = None,
     ) -> None:
         self.servo = check_servo(servo)
+        self.options = PlantOptions() if options is None else instance(options, PlantOptions, "plant")
         self.tool = offset_tool(tool_offset) if tool is None else tool  # the `ee` site is its TCP
         key = float(self.tool.frame6[2, 3]) if self.tool.axial else tuple(self.tool.frame6.ravel().tolist())
         self.payload = (
@@ -133,14 +164,16 @@ class Plant:
         )
         self.believed = check_belief(believed_payload, self.payload)
         gravcomp = servo == "pd-ff-g"
-        truth = compiled_scene(key, gravcomp, self.payload, weight_share(self.payload, self.believed))
+        nominal = compiled_scene(key, gravcomp, self.payload, weight_share(self.payload, self.believed))
         if self.payload is not None:  # the drives' limits are the scene's
-            check_wrist_moment(self.payload, np.abs(truth.jnt_actfrcrange).max(axis=1))
-        belief = truth if self.believed == self.payload else compiled_scene(key, gravcomp, self.believed)
+            check_wrist_moment(self.payload, np.abs(nominal.jnt_actfrcrange).max(axis=1))
+        belief = nominal if self.believed == self.payload else compiled_scene(key, gravcomp, self.believed)
+        belief = _varied(belief, self.options, "belief")
+        truth = _varied(nominal, self.options, "truth-gravcomp" if gravcomp else "truth")
         self.model = damped_at_home(truth, belief)
         self.data = mujoco.MjData(self.model)
         self.controller = self.model if belief is truth else belief  # its inverse dynamics
-        self._controller_data = self.data if belief is truth else mujoco.MjData(belief)
+        self._controller_data = mujoco.MjData(self.controller)
         self.kp = self.model.actuator_gainprm[:, 0].copy()
         self.kv = -self.model.actuator_biasprm[:, 2].copy()
         self.force_limit = np.abs(self.model.jnt_actfrcrange).max(axis=1)
@@ -168,7 +201,7 @@ class Plant:
     def inverse_dynamics(self, q: Array, qdot: Array, qacc: Array) -> Array:
         """Joint torques (n, 6) [N m] that give accelerations qacc at (q, qdot), all (n, 6): inertia,
         Coriolis, gravity and joint damping (MuJoCo's mj_inverse) of the controller's model (the believed
-        payload). Uses this plant's MjData: call `reset` afterwards."""
+        payload), in its own MjData (the simulation's is untouched)."""
         scratch = self._controller_data
         out = np.empty_like(q)
         for k in range(len(q)):

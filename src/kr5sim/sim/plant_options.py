@@ -241,7 +241,7 @@ SOURCES: dict[str, str] = {
     "command_delay_steps": "Assumed: one 2 ms physics step; KUKA's own cycle is longer (IPO 12 ms on the"
     " KR C2, 4 ms on the KR C4; RSI 4 or 12 ms), so this understates it.",
     "mass_error": "Assumed: +-10 % per link (the model's link masses are themselves estimates, see"
-    " models/README.md); issue 14's cited review reports 8-15x the tracking error for a 10 % mass error.",
+    " models/README.md), within the 5-15 % that identified and CAD masses of such arms commonly differ by.",
     "servo": "Industrial drives close cascaded position, velocity and current loops (Ellis, Control"
     " System Design Guide, 2004).",
 }

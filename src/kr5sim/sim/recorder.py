@@ -22,8 +22,9 @@ class Recorder:
 
     Args:
         nstep: physics steps the run will take at most; decimation: keep every n-th.
-        planner_pos_error: (K,) the plan's own position error per tick [m]: logged at the first kept
-            step of each tick (NaN elsewhere).
+        planner_pos_error: (K,) the position error of each tick's target [m] (the plan's own, or a
+            controller's, filled as it answers): logged at the first kept step of each tick (NaN
+            elsewhere).
     """
 
     def __init__(self, nstep: int, decimation: int, planner_pos_error: Array) -> None:
@@ -82,12 +83,14 @@ class Recorder:
         plant: Plant,
         planned: Plan,
         path: CartesianPath,
-        clock: tuple[float, str, str],
+        clock: tuple[float, str, str, str],
         wall: float,
         problem: str | None,
     ) -> RunSummary:
-        """Headline numbers of the steps seen: errors, peaks against the KR5's limits, speed of the run."""
-        rate, servo, interp = clock
+        """Headline numbers of the steps seen: errors, peaks against the KR5's limits, speed of the run.
+        `clock`: the control rate [Hz], the servo mode, the interpolation and the controller's name."""
+        rate, servo, interp, controller = clock
+        asked = self.planner_pos_error[np.isfinite(self.planner_pos_error)]
         steps = max(self.steps, 1)
         speed_peak, force_peak = self.peaks["qdot"], self.peaks["force"]
         ratio = force_peak / plant.force_limit
@@ -100,7 +103,7 @@ class Recorder:
             "ori_err_max_deg": self.peaks["ori_err_deg"],
             "ori_err_rms_deg": float(np.sqrt(self.sums["ori_err_deg"] / steps)),
             "ori_err_final_deg": self.last.get("ori_err_deg", 0.0),
-            "planner_err_max_mm": float(planned.pos_error.max() * 1e3),
+            "planner_err_max_mm": float(asked.max() * 1e3) if asked.size else 0.0,
             "joint_speed_peak_deg_s": np.degrees(speed_peak).tolist(),
             "joint_speed_peak_ratio": float((speed_peak / planned.max_speed).max()),
             "torque_peak_nm": force_peak.tolist(),
@@ -113,6 +116,7 @@ class Recorder:
             "path": path.name,
             "planner": planned.planner,
             "criterion": planned.criterion,
+            "controller": controller,
             "rate_hz": rate,
             "interp": interp,
             "servo": servo,
@@ -129,5 +133,6 @@ class Recorder:
             "tool": None if planned.tool is None else planned.tool.summary(),
             "payload": None if plant.payload is None else plant.payload.summary(),
             "believed_payload": None if plant.believed is None else plant.believed.summary(),
+            "plant": plant.options.summary(),
             "decimation": self.decimation,
         }

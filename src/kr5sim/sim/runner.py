@@ -19,9 +19,9 @@ import warnings
 from collections.abc import Callable
 from contextlib import ExitStack
 from pathlib import Path
+from typing import Any
 
 import numpy as np
-from mujoco import rollout
 from numpy.typing import NDArray
 
 from kr5sim.checks import instance, real
@@ -29,10 +29,14 @@ from kr5sim.errors import InputError, Kr5simWarning, SimulationError
 from kr5sim.geometry import matrix_to_quat, quat_angle
 from kr5sim.planning import CartesianPath, Plan
 from kr5sim.sim import monitor
-from kr5sim.sim.control import ControlLaw, check_interp
+from kr5sim.sim.closed_loop import TICK_BUDGET_S
+from kr5sim.sim.control import check_interp
+from kr5sim.sim.controllers import Controller
+from kr5sim.sim.engines import Chunks, engine
 from kr5sim.sim.log import ROW_BYTES, LogFiles, SimLog, check_log_target
 from kr5sim.sim.payload import KNOWN, Payload
 from kr5sim.sim.plant import DEFAULT_SERVO, Plant
+from kr5sim.sim.plant_options import PlantOptions, load_plant
 from kr5sim.sim.recorder import Recorder
 
 Array = NDArray[np.float64]
@@ -48,7 +52,7 @@ Progress = Callable[[float], None]  # told the fraction done, 0..1
 
 def simulate(
     planned: Plan,
-    servo: str = DEFAULT_SERVO,
+    servo: str | None = None,
     interp: str = "linear",
     decimation: int = 1,
     settle: float = SETTLE_S,
@@ -60,11 +64,15 @@ def simulate(
     payload: Payload | None = None,
     believed_payload: Payload | str | None = KNOWN,
     log_kuka: bool = False,
+    controller: str | Controller | None = None,
+    controller_options: dict[str, Any] | None = None,
+    plant: str | Path | PlantOptions | None = None,
+    tick_budget_s: float = TICK_BUDGET_S,
 ) -> SimLog:
     """Simulate a plan made on `sample(path, rate=...)`; returns the log (and writes it if asked).
 
     Args:
-        servo: one of `SERVOS`; interp: `hold` or `linear` between ticks.
+        servo: one of `SERVOS` (None: the plant's, else `DEFAULT_SERVO`); interp: `hold` or `linear`.
         decimation: log every n-th physics step; settle: [s] simulated after the path's end.
         max_error_mm, speed_tolerance: the monitor's limits (see `kr5sim.sim.monitor`).
         log_path: write `<log_path>.csv`, `.npz` and `.json` as one set, streamed as the run goes; a
@@ -75,29 +83,39 @@ def simulate(
         believed_payload: what the controller's model carries: `KNOWN` (the payload), None (no load,
             the payload unknown) or another Payload (a wrong one).
         log_kuka: the log files get KUKA's columns too (A1..A6 [deg], the TCP's X Y Z [mm] A B C [deg]).
+        controller: None or `precomputed` (the plan's targets, through MuJoCo's C rollout), a built-in's
+            name (`kr5sim.sim.CONTROLLERS`), `MODULE:ATTR` or a callable (`kr5sim.sim.controllers`),
+            asked at every tick on the measured state; controller_options: its keyword options.
+        plant: how the simulated arm differs from the controller's model: `ideal` (default),
+            `realistic`, a TOML file or `PlantOptions` (`kr5sim.sim.plant_options`).
+        tick_budget_s: [s] the wall time a controller may take for one tick.
     Raises:
         SimulationError: the state stopped being finite, the end-effector strayed more than
             `max_error_mm` from the path, a joint ran faster than `speed_tolerance` times its
-            maximum speed (None: no check), or MuJoCo raised a warning. The log until then is on the
-            exception (and written, with `log_path`).
+            maximum speed (None: no check), MuJoCo raised a warning, or the controller failed (raised,
+            answered NaN or the wrong shape, overran its budget). The log until then is on the exception
+            (and written, with `log_path`).
     """
     tic = time.perf_counter()
     instance(planned, Plan, "planned", "from kr5sim.plan")
     _check_args(interp, decimation, settle, max_error_mm, speed_tolerance, log_budget_mb, progress)
     log_base = None if log_path is None else check_log_target(log_path)
-    plant = Plant(planned.tool_offset, servo, planned.tool, payload, believed_payload)
-    path, rate = _clock(planned, plant.timestep)
-    nstep = math.ceil((planned.samples.t[-1] + settle) / plant.timestep - 1e-9)
-    _check_budget(nstep, decimation, plant.timestep, log_budget_mb)
+    options = load_plant(plant)
+    servo = servo or options.servo or DEFAULT_SERVO
+    arm = Plant(planned.tool_offset, servo, planned.tool, payload, believed_payload, options)
+    path, rate = _clock(planned, arm.timestep)
+    nstep = math.ceil((planned.samples.t[-1] + settle) / arm.timestep - 1e-9)
+    _check_budget(nstep, decimation, arm.timestep, log_budget_mb)
     _warn_if_infeasible(planned)
-    law = ControlLaw(plant, planned.q, planned.samples.t, interp)
-    recorder = Recorder(nstep, decimation, planned.pos_error)
+    chunk = max(1, round(CHUNK_S / arm.timestep))
+    name, chunks, target_error = engine(arm, planned, interp, controller, controller_options, tick_budget_s)
+    recorder = Recorder(nstep, decimation, target_error)
     with ExitStack() as stack:
         files = None if log_base is None else stack.enter_context(LogFiles(log_base, bool(log_kuka)))
         limits = (max_error_mm, speed_tolerance)
-        problem = _roll_out(plant, law, path, planned, recorder, files, limits, progress)
+        problem = _roll_out(arm, chunks(nstep, chunk), path, planned, recorder, files, limits, progress)
         wall = time.perf_counter() - tic
-        summary = recorder.summary(plant, planned, path, (rate, servo, interp), wall, problem)
+        summary = recorder.summary(arm, planned, path, (rate, servo, interp, name), wall, problem)
         log = recorder.log(summary, path)
         written = () if files is None else tuple(files.finish(log))
     if problem:
@@ -184,7 +202,7 @@ def _check_budget(nstep: int, decimation: int, dt: float, budget_mb: float) -> N
 
 def _roll_out(
     plant: Plant,
-    law: ControlLaw,
+    chunks: Chunks,
     path: CartesianPath,
     planned: Plan,
     recorder: Recorder,
@@ -192,57 +210,43 @@ def _roll_out(
     limits: tuple[float, float | None],
     progress: Progress | None,
 ) -> str | None:
-    """Simulate chunk by chunk into the recorder (and the log files); returns why the run stopped,
-    or None. A run that goes wrong ends at its first bad step."""
-    nstep, dt = recorder.nstep, plant.timestep
-    state = plant.reset(planned.q[0])  # after the control law: its inverse dynamics use the same MjData
-    chunk = max(1, round(CHUNK_S / dt))
-    for start in range(0, nstep, chunk):
-        t: Array = np.arange(start, min(start + chunk, nstep), dtype=np.float64) * dt
-        q_cmd, ctrl, tick = law.inputs(t)
-        qpos, qvel = np.empty((len(t), 6)), np.empty((len(t), 6))
-        qpos[0], qvel[0] = state[1:7], state[7:13]
-        states, sens = rollout.rollout(plant.model, plant.data, state, ctrl[None])
-        qpos[1:], qvel[1:] = states[0, :-1, 1:7], states[0, :-1, 7:13]
-        state = states[0, -1]
-        columns = _columns(plant, t, tick, q_cmd, ctrl, qpos, qvel, sens[0], path.poses_at(t))
-        found = monitor.check(
-            t, qpos, qvel, columns["pos_err_mm"], plant.warnings(), planned.max_speed, *limits
-        )
-        end = len(t) if found is None else found[0] + 1  # the log ends at the first bad step ...
-        while end and not (np.isfinite(qpos[end - 1]).all() and np.isfinite(qvel[end - 1]).all()):
-            end -= 1  # ... or, if that is not finite, at the last finite one
-        kept = recorder.add({name: value[:end] for name, value in columns.items()})
-        if files is not None:
-            files.append(kept)
-        if found is not None:
-            return found[1]
+    """Check and keep the engine's chunks in the recorder (and the log files); returns why the run
+    stopped, or None. A run that goes wrong ends at its first bad step."""
+    nstep = recorder.nstep
+    for chunk, stopped in chunks:
+        t, qpos, qvel = chunk["t"], chunk["q"], chunk["qdot"]
+        if len(t):
+            columns = _columns(plant, chunk, path.poses_at(t))
+            found = monitor.check(
+                t, qpos, qvel, columns["pos_err_mm"], plant.warnings(), planned.max_speed, *limits
+            )
+            end = len(t) if found is None else found[0] + 1  # the log ends at the first bad step ...
+            while end and not (np.isfinite(qpos[end - 1]).all() and np.isfinite(qvel[end - 1]).all()):
+                end -= 1  # ... or, if that is not finite, at the last finite one
+            kept = recorder.add({name: value[:end] for name, value in columns.items()})
+            if files is not None:
+                files.append(kept)
+            if found is not None:
+                return found[1]
+        if stopped:
+            return stopped
         if progress:
-            progress((start + len(t)) / nstep)
+            progress(recorder.steps / nstep)
     return None
 
 
-def _columns(
-    plant: Plant,
-    t: Array,
-    tick: NDArray[np.int_],
-    q_cmd: Array,
-    ctrl: Array,
-    qpos: Array,
-    qvel: Array,
-    sensors: Array,
-    desired: Array,
-) -> dict[str, Array]:
+def _columns(plant: Plant, chunk: dict[str, NDArray[Any]], desired: Array) -> dict[str, Array]:
     """A chunk's log columns (`LOG_FIELDS` but the planner's error, which the recorder adds)."""
     desired_quat = matrix_to_quat(desired[:, :3, :3])
+    sensors = chunk["sensors"]
     ee_pos, ee_quat = sensors[:, plant.sensor_pos], sensors[:, plant.sensor_quat]
     return {
-        "t": t,
-        "tick": tick,
-        "q_cmd": q_cmd,
-        "ctrl": ctrl,
-        "q": qpos,
-        "qdot": qvel,
+        "t": chunk["t"],
+        "tick": chunk["tick"],
+        "q_cmd": chunk["q_cmd"],
+        "ctrl": chunk["ctrl"],
+        "q": chunk["q"],
+        "qdot": chunk["qdot"],
         "force": sensors[:, plant.sensor_force],
         "ee_pos": ee_pos,
         "ee_quat": ee_quat,

@@ -19,6 +19,10 @@ from kr5sim.errors import InputError, Kr5simError, Kr5simWarning, PlanningError,
 # the Python API's argument names and the flags that set them
 FLAGS = {
     "camera": "--camera",
+    "controller": "--controller",
+    "controller_options": "--controller-option",
+    "plant": "--plant",
+    "tick_budget_s": "--tick-budget",
     "decimation": "--decimation",
     "duration": "--duration",
     "fps": "--fps",

@@ -12,6 +12,7 @@ import numpy as np
 
 from kr5sim.app import paper, report
 from kr5sim.app.cli import kuka, say
+from kr5sim.app.cli.loop import loop_kwargs
 from kr5sim.app.cli.tooling import payload_kwargs, tool_kwargs
 from kr5sim.app.export import check_plan_target, plan_json, write_plan
 from kr5sim.app.pipeline import run
@@ -194,6 +195,7 @@ def _simulate(args: argparse.Namespace, log_path: str | None, bar: ProgressBar) 
         accel=args.accel,
         interp=args.interp,
         servo=args.servo,
+        **loop_kwargs(args),
         **tool_kwargs(args),
         **payload_kwargs(args),
         q_start=kuka.q_start(args),

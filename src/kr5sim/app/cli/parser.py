@@ -6,6 +6,7 @@ import argparse
 import math
 from typing import Any, NoReturn
 
+from kr5sim.app.cli.loop import add_loop
 from kr5sim.app.cli.tooling import add_payload, add_tool
 from kr5sim.kinematics import CRITERIA
 from kr5sim.planning import MAX_ERROR_MM, PLANNERS
@@ -222,7 +223,10 @@ def _add_run(sub: Any) -> None:
     ru.add_argument(
         "--interp", default="linear", choices=INTERPOLATIONS, help="between ticks (default linear)"
     )
-    ru.add_argument("--servo", default=DEFAULT_SERVO, choices=SERVOS, help=f"default {DEFAULT_SERVO}")
+    ru.add_argument(
+        "--servo", default=None, choices=SERVOS, help=f"default: the --plant's, else {DEFAULT_SERVO}"
+    )
+    add_loop(ru)
     add_tool(ru)
     add_payload(ru)
     _add_q_start(ru)

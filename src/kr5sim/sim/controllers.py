@@ -1,0 +1,195 @@
+"""Controllers in the loop: at each control tick a controller sees the measured joint state and the
+path's desired pose and twist, and returns the joint target (`kr5sim.sim.closed_loop` runs them).
+
+The clock is the plan's: ticks t_k at the control rate, the last at the path's end. With `linear`
+interpolation the controller, measuring at t_k, aims at the next tick's pose x(t_(k+1)) and the
+command ramps from its previous target to the new one over [t_k, t_(k+1)] (one tick ahead, as a
+precomputed run); before the first tick it is asked once for x(t_0). With `hold` it aims at x(t_k)
+and the target is held until the next tick.
+
+A controller is any callable `controller(tick: Tick) -> Command | (6,) array`; a `reset()` method,
+if it has one, is called before each run. The built-ins (`CONTROLLERS`):
+
+- `analytic`: the closed-form IK of x(t_target), the branch chosen by a selection criterion against
+  the previous *target* (`against="command"`, default) or the measured angles (`"measured"`). The
+  commanded state is the default: the IK is exact, so the measurement adds nothing to it but noise
+  and lag, and a branch picked against a noisy state could differ from the planner's near a tie.
+- `jacobian`: the paper's eq. 14 as it is, open loop: q_k = q_(k-1) + J(q_(k-1))^-1 dx_k, q_(k-1) the
+  previous target and dx_k the desired pose increment (`kr5sim.planning.pose_increments`).
+- `resolved-rate`: eq. 14 plus a gain on the measured pose error (resolved-rate control):
+  q_k = q_(k-1) + J(q_(k-1))^-1 (dx_k + gain e), e = x(t) (-) FK(q_measured) at the measurement time
+  t, as [rotation vector; position difference]; `gain` (0..1, per tick) 0 is `jacobian`.
+- `clik`: the clik planner's law from the measured state: up to `iterations` damped least-squares
+  corrections from q_measured toward x(t_target) (`kr5sim.planning.clik_solve`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from kr5sim.checks import real, text
+from kr5sim.errors import InputError
+from kr5sim.geometry import pose_error
+from kr5sim.kinematics import KR5, check_criterion
+from kr5sim.planning import CLIK_ITERATIONS, Plan, clik_solve
+from kr5sim.sim.control import tick_derivatives
+
+Array = NDArray[np.float64]
+
+CONTROLLERS = ("precomputed", "analytic", "jacobian", "resolved-rate", "clik")
+RESOLVED_RATE_GAIN = 0.5  # per tick: half the measured pose error is corrected at each tick
+
+
+@dataclass(frozen=True)
+class Tick:
+    """What a controller sees at one control tick (SI units; poses (4, 4) of the TCP in the base frame).
+
+    Attributes:
+        k: the tick whose target is asked for; t: [s] the measurement's time; t_target: [s] the
+            time the target is for (t_k's next tick with `linear`, t_k itself with `hold`).
+        q, qdot: (6,) the measured joint angles [rad] and speeds [rad/s] (delayed and noisy as the
+            plant's options say).
+        desired, twist: the desired pose at t_target and its twist (6,) [angular rad/s; linear m/s].
+        desired_now: the desired pose at the measurement's time t.
+        increment: (6,) eq. 14's dx from the previous target's desired pose to `desired`.
+        previous: (6,) the previous target [rad] (the start configuration at the first tick).
+        dt: [s] t_target minus the previous target's time (0 at the first).
+        robot: the controller's kinematics (the run's tool); inverse_dynamics: torques (n, 6) [N m]
+            of the controller's model for q, qdot, qacc (n, 6).
+    """
+
+    k: int
+    t: float
+    t_target: float
+    q: Array
+    qdot: Array
+    desired: Array
+    twist: Array
+    desired_now: Array
+    increment: Array
+    previous: Array
+    dt: float
+    robot: KR5
+    inverse_dynamics: Callable[[Array, Array, Array], Array] = field(repr=False)
+
+
+@dataclass(frozen=True)
+class Command:
+    """A controller's answer: the joint target q (6,) [rad], and optionally the velocity feed-forward
+    qdot (6,) [rad/s] over the tick (default: (q - previous) / dt) and the torque feed-forward tau (6,)
+    [N m] at the target (default: the controller's model's inverse dynamics), used by the servo modes
+    that feed them forward."""
+
+    q: Array
+    qdot: Array | None = None
+    tau: Array | None = None
+
+
+class Controller(Protocol):
+    def __call__(self, tick: Tick) -> Command | Array: ...
+
+
+class Replay:
+    """The plan's own targets, ignoring the measurement: with it a closed-loop run is the precomputed
+    one (same velocity and inverse-dynamics feed-forward, tick by tick)."""
+
+    name = "replay"
+
+    def __init__(self, planned: Plan, hold: bool) -> None:
+        self.q, self.t, self.hold = planned.q, planned.samples.t, hold
+        self.tau: Array | None = None
+
+    def reset(self) -> None:
+        self.tau = None
+
+    def __call__(self, tick: Tick) -> Command:
+        if self.tau is None:
+            if len(self.q) == 1:
+                zero = np.zeros_like(self.q)
+                self.tau = tick.inverse_dynamics(self.q, zero, zero)
+            else:
+                self.tau = tick.inverse_dynamics(self.q, *tick_derivatives(self.q, self.t))
+        k, last = tick.k, len(self.q) - 1
+        qdot = None
+        if self.hold:  # the precomputed hold feeds the velocity toward the next tick forward
+            span = self.t[k + 1] - self.t[k] if k < last else math.inf
+            qdot = (self.q[min(k + 1, last)] - self.q[k]) / span
+        return Command(self.q[k], qdot, self.tau[k])
+
+
+class Analytic:
+    """Online closed-form IK (see the module); `criterion` one of `kr5sim.kinematics.CRITERIA`."""
+
+    name = "analytic"
+
+    def __init__(self, criterion: str = "first3", against: str = "command") -> None:
+        self.criterion = check_criterion(criterion)
+        self.against = text(against, "against", ("command", "measured"))
+
+    def __call__(self, tick: Tick) -> Array:
+        reference = tick.previous if self.against == "command" else tick.q
+        criterion = "all" if self.criterion == "manipulability" else self.criterion
+        q: Array = tick.robot.follow(tick.desired[None], reference, criterion).q[0]
+        return q
+
+
+class ResolvedRate:
+    """Eq. 14 on the previous target plus `gain` times the measured pose error (see the module)."""
+
+    name = "resolved-rate"
+
+    def __init__(self, gain: float = RESOLVED_RATE_GAIN) -> None:
+        self.gain = real(gain, "gain")
+        if not 0.0 <= self.gain <= 1.0:
+            raise InputError(f"resolved-rate gain must be 0 to 1 (per tick), got {gain!r}", arg="gain")
+
+    def __call__(self, tick: Tick) -> Array:
+        dx = tick.increment
+        if self.gain:
+            dx = dx + self.gain * pose_error(tick.desired_now, tick.robot.fk(tick.q))
+        previous = tick.previous.tolist()
+        dq = tick.robot.solve_jacobian_one(previous, dx.tolist())
+        if dq is None:
+            raise ValueError(f"the Jacobian at the previous target {np.round(previous, 4)} rad is singular")
+        target: Array = tick.previous + np.array(dq)
+        return target
+
+
+class Jacobian(ResolvedRate):
+    """The paper's eq. 14, open loop (resolved-rate with no gain)."""
+
+    name = "jacobian"
+
+    def __init__(self) -> None:
+        super().__init__(gain=0.0)
+
+
+class Clik:
+    """The clik law from the measured angles toward x(t_target), up to `iterations` corrections."""
+
+    name = "clik"
+
+    def __init__(self, iterations: int = CLIK_ITERATIONS) -> None:
+        if isinstance(iterations, bool) or not isinstance(iterations, int) or iterations < 1:
+            raise InputError(
+                f"clik iterations must be a whole number >= 1, got {iterations!r}", arg="iterations"
+            )
+        self.iterations = iterations
+
+    def __call__(self, tick: Tick) -> Array:
+        target = tick.desired[:3].T.tolist()  # its columns x, y, z, p
+        return np.array(clik_solve(tick.robot, tick.q.tolist(), target, self.iterations))
+
+
+BUILT_IN: dict[str, Callable[..., Any]] = {
+    "analytic": Analytic,
+    "jacobian": Jacobian,
+    "resolved-rate": ResolvedRate,
+    "clik": Clik,
+}

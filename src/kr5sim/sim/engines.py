@@ -1,0 +1,79 @@
+"""The two engines of a run, each a source of chunks of physics steps: the precomputed plan through
+MuJoCo's C rollout (the fast path), or a controller in the loop (`kr5sim.sim.closed_loop`), which also
+runs a precomputed plan on the `cascade` servo (its integrator needs the state at every step).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from typing import Any
+
+import numpy as np
+from mujoco import rollout
+from numpy.typing import NDArray
+
+from kr5sim.checks import real
+from kr5sim.errors import InputError
+from kr5sim.planning import Plan
+from kr5sim.sim.closed_loop import ClosedLoop
+from kr5sim.sim.control import ControlLaw
+from kr5sim.sim.controllers import Controller, Replay
+from kr5sim.sim.load_controller import load_controller
+from kr5sim.sim.plant import Plant
+
+Array = NDArray[np.float64]
+Chunks = Iterator[tuple[dict[str, NDArray[Any]], str | None]]  # runs of steps, and why the run stops there
+
+
+def engine(
+    plant: Plant,
+    planned: Plan,
+    interp: str,
+    controller: str | Controller | None,
+    options: dict[str, Any] | None,
+    budget_s: float,
+) -> tuple[str, Callable[[int, int], Chunks], Array]:
+    """The controller's name, its run's chunks (a function of the step count and the chunk size) and
+    its targets' position error per tick [m] (filled as the run goes)."""
+    real(budget_s, "tick_budget_s", positive=True)
+    if controller is None or controller == "precomputed":
+        if options:
+            raise InputError("the precomputed controller takes no options", arg="controller_options")
+        if plant.servo != "cascade":  # the fast path: MuJoCo's C rollout of the whole plan
+            law = ControlLaw(plant, planned.q, planned.samples.t, interp)
+            return "precomputed", lambda n, c: _precomputed(plant, law, planned.q[0], n, c), planned.pos_error
+        controller, name = Replay(planned, hold=interp == "hold"), "precomputed"
+    else:
+        controller, name = load_controller(controller, **(options or {}))
+    loop = ClosedLoop(plant, controller, name, planned, interp, budget_s)
+    target_error = np.full(len(planned.samples), np.nan)
+
+    def chunks(nstep: int, chunk: int) -> Chunks:
+        for columns, problem in loop.chunks(nstep, chunk):
+            target_error[:] = loop.target_error
+            yield columns, problem
+
+    return name, chunks, target_error
+
+
+def _precomputed(plant: Plant, law: ControlLaw, q0: Array, nstep: int, chunk: int) -> Chunks:
+    """The plan's inputs through MuJoCo's C rollout, a chunk at a time (the servo input delayed by the
+    plant's `command_delay_steps`, the drives holding the first input before)."""
+    dt, delay = plant.timestep, plant.options.command_delay_steps
+    state = plant.reset(q0)
+    held: Array | None = None
+    for start in range(0, nstep, chunk):
+        t: Array = np.arange(start, min(start + chunk, nstep), dtype=np.float64) * dt
+        q_cmd, ctrl, tick = law.inputs(t)
+        if delay:
+            held = np.repeat(ctrl[:1], delay, axis=0) if held is None else held
+            ctrl, held = np.vstack([held, ctrl])[: len(t)], np.vstack([held, ctrl])[len(t) :][-delay:]
+        qpos, qvel = np.empty((len(t), 6)), np.empty((len(t), 6))
+        qpos[0], qvel[0] = state[1:7], state[7:13]
+        states, sens = rollout.rollout(plant.model, plant.data, state, ctrl[None])
+        qpos[1:], qvel[1:] = states[0, :-1, 1:7], states[0, :-1, 7:13]
+        state = states[0, -1]
+        yield (
+            {"t": t, "tick": tick, "q_cmd": q_cmd, "ctrl": ctrl, "q": qpos, "qdot": qvel, "sensors": sens[0]},
+            None,
+        )

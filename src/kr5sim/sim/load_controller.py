@@ -1,0 +1,103 @@
+"""Controllers by name: a built-in (`kr5sim.sim.controllers.CONTROLLERS`) or a user's `MODULE:ATTR`,
+the module importable from the working directory or given as a file path (`path/to/file.py:ATTR`).
+
+ATTR is a class (instantiated with the keyword options), a function (called with the tick and the
+keyword options) or a callable object (no options).
+"""
+
+from __future__ import annotations
+
+import functools
+import importlib
+import importlib.util
+import inspect
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+from kr5sim.errors import InputError
+from kr5sim.sim.controllers import BUILT_IN, CONTROLLERS, Controller
+
+
+def load_controller(spec: str | Controller, **options: Any) -> tuple[Controller, str]:
+    """The controller `spec` names (or is) with its keyword options, and its name for messages."""
+    if not isinstance(spec, str):
+        if not callable(spec):
+            raise InputError(f"must be a controller's name or a callable, got {spec!r}", arg="controller")
+        name = getattr(spec, "name", None) or _name_of(spec)
+        return _configured(spec, options, name), name
+    if spec in BUILT_IN:
+        return _configured(BUILT_IN[spec], options, spec), spec
+    if ":" not in spec:
+        raise InputError(
+            f"unknown controller {spec!r}; choose one of {', '.join(CONTROLLERS)}, or MODULE:ATTR"
+            " (a module importable from the working directory, or path/to/file.py:ATTR)",
+            arg="controller",
+        )
+    module_name, _, attr = spec.rpartition(":")
+    module = _import(module_name, spec)
+    if not attr or not hasattr(module, attr):
+        raise InputError(f"controller {spec!r}: {module_name} has no attribute {attr!r}", arg="controller")
+    return _configured(getattr(module, attr), options, spec), spec
+
+
+def _name_of(obj: Any) -> str:
+    return getattr(obj, "__qualname__", None) or type(obj).__qualname__
+
+
+def _import(module_name: str, spec: str) -> Any:
+    """The module of a `MODULE:ATTR` spec, from a file path or from the working directory."""
+    try:
+        if module_name.endswith(".py") or os.sep in module_name or "/" in module_name:
+            file = Path(module_name)
+            if not file.is_file():
+                raise InputError(f"controller {spec!r}: no file {file}", arg="controller")
+            found = importlib.util.spec_from_file_location(f"kr5sim_user_{file.stem}", file)
+            if found is None or found.loader is None:
+                raise InputError(f"controller {spec!r}: {file} is not a Python module", arg="controller")
+            module = importlib.util.module_from_spec(found)
+            found.loader.exec_module(module)
+            return module
+        sys.path.insert(0, os.getcwd())
+        try:
+            return importlib.import_module(module_name)
+        finally:
+            sys.path.remove(os.getcwd())
+    except InputError:
+        raise
+    except Exception as exc:  # the user's module failed to import: say which and why
+        raise InputError(
+            f"controller {spec!r}: importing {module_name} failed: {type(exc).__name__}: {exc}",
+            arg="controller",
+        ) from exc
+
+
+def _configured(target: Any, options: dict[str, Any], name: str) -> Controller:
+    """A class instantiated with the options, a function with them bound, a callable object as is."""
+    if not callable(target):
+        raise InputError(f"controller {name!r} is not callable (a class or a function)", arg="controller")
+    if inspect.isclass(target):
+        try:
+            made = target(**options)
+        except InputError:
+            raise
+        except TypeError as exc:
+            raise InputError(
+                f"controller {name!r} does not take these options: {exc}", arg="controller"
+            ) from exc
+        if not callable(made):
+            raise InputError(
+                f"controller {name!r}: its instances are not callable (no __call__)", arg="controller"
+            )
+        return made
+    if options:
+        if not inspect.isfunction(target):
+            raise InputError(f"controller {name!r} is an object: it takes no options", arg="controller")
+        unknown = set(options) - set(inspect.signature(target).parameters)
+        if unknown and not any(
+            p.kind == p.VAR_KEYWORD for p in inspect.signature(target).parameters.values()
+        ):
+            raise InputError(f"controller {name!r} takes no option {sorted(unknown)[0]!r}", arg="controller")
+        return functools.partial(target, **options)
+    return target  # type: ignore[no-any-return]
