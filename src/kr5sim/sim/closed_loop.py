@@ -61,14 +61,9 @@ class ClosedLoop:
     ) -> None:
         self.plant, self.controller, self.name, self.interp = plant, controller, name, interp
         self.budget = tick_budget_s
-        samples = planned.samples
-        self.ticks, self.desired = samples.t, samples.pose
-        assert samples.path is not None
-        self.twist = samples.path.twists_at(samples.t)
-        self.increments = np.vstack([np.zeros((1, 6)), pose_increments(samples.pose)])
-        k = len(self.ticks)
-        self.targets, self.qdot_ff, self.tau = np.full((k, 6), np.nan), np.zeros((k, 6)), np.zeros((k, 6))
-        self.joint_speed = np.zeros((k, 6))  # [rad/s] J^-1 twist at each target (default torques)
+        self.samples = planned.samples
+        self.planned_ticks = len(self.samples)
+        self._clock(len(self.samples))
         self.q0, self.robot = (
             planned.q[0].copy(),
             KR5(tool=planned.tool) if planned.tool else KR5(planned.tool_offset),
@@ -82,12 +77,27 @@ class ClosedLoop:
         self.ki = INTEGRAL_SHARE * plant.kp  # [N m/rad]: ki z = kv w_i z, w_i = INTEGRAL_SHARE kp / kv
         self.windup = WINDUP * plant.force_limit
 
+    def _clock(self, count: int) -> None:
+        """The plan's ticks, then more at the control rate through the settle time (`count` in all):
+        the controller keeps controlling after the path's end, its desired pose the last, at rest."""
+        samples, extra = self.samples, max(0, count - len(self.samples))
+        assert samples.path is not None and samples.rate is not None
+        after = samples.t[-1] + np.arange(1, extra + 1) / samples.rate
+        self.ticks = np.concatenate([samples.t, after])
+        self.desired = np.concatenate([samples.pose, np.repeat(samples.pose[-1:], extra, axis=0)])
+        self.twist = np.vstack([samples.path.twists_at(samples.t), np.zeros((extra, 6))])
+        self.increments = np.vstack([np.zeros((1, 6)), pose_increments(self.desired)])
+        self.targets = np.full((count, 6), np.nan)
+        self.qdot_ff, self.tau = np.zeros((count, 6)), np.zeros((count, 6))
+        self.joint_speed = np.zeros((count, 6))  # [rad/s] J^-1 twist at each target (default torques)
+
     @property
     def target_error(self) -> Array:
         """(K,) the position error [m] of each target's FK against its desired pose (NaN: not asked)."""
-        reached = self.robot.fk(np.nan_to_num(self.targets))[:, :3, 3]
-        err: Array = np.linalg.norm(reached - self.desired[:, :3, 3], axis=1)
-        return np.where(np.isnan(self.targets).any(axis=1), np.nan, err)
+        k = self.planned_ticks
+        reached = self.robot.fk(np.nan_to_num(self.targets[:k]))[:, :3, 3]
+        err: Array = np.linalg.norm(reached - self.desired[:k, :3, 3], axis=1)
+        return np.where(np.isnan(self.targets[:k]).any(axis=1), np.nan, err)
 
     def chunks(self, nstep: int, chunk: int) -> Iterator[tuple[dict[str, NDArray[Any]], str | None]]:
         """Runs of steps: arrays t, tick, q_cmd, ctrl, q, qdot, sensors, and why the run stops (or None)."""
@@ -96,6 +106,9 @@ class ClosedLoop:
             self.controller.reset()
         plant.reset(self.q0)
         t_all = np.arange(nstep, dtype=np.float64) * dt
+        self._clock(
+            len(self.samples) + max(0, math.ceil((t_all[-1] - self.samples.t[-1]) * self.samples.rate))
+        )
         tick_of = np.clip(
             np.searchsorted(self.ticks, t_all + 0.5 * dt, side="right") - 1, 0, len(self.ticks) - 1
         )
@@ -109,7 +122,8 @@ class ClosedLoop:
             except ControllerFailure as exc:
                 yield _stack(rows), str(exc)
                 return
-            rows += self._step(t_all[start:end], tick_of[start:end], q_cmd, qd_cmd, tau)
+            logged_tick = np.minimum(tick_of[start:end], self.planned_ticks - 1)  # the plan's tick in force
+            rows += self._step(t_all[start:end], logged_tick, q_cmd, qd_cmd, tau)
             start = end
             if len(rows) >= chunk or start >= nstep:
                 yield _stack(rows), None
@@ -178,7 +192,7 @@ class ClosedLoop:
         """The controller's model's inverse dynamics at target j: the joint speed the desired twist asks
         for there, J(q)^-1 twist, and its change since the last target as the acceleration; the last
         target, held after the path's end, at rest."""
-        if j == len(self.ticks) - 1:
+        if j >= self.planned_ticks - 1:
             rest = np.zeros((1, 6))
             held: Array = self.plant.inverse_dynamics(q[None], rest, rest)[0]
             return held

@@ -115,7 +115,8 @@ class Replay:
                 self.tau = tick.inverse_dynamics(self.q, zero, zero)
             else:
                 self.tau = tick.inverse_dynamics(self.q, *tick_derivatives(self.q, self.t))
-        k, last = tick.k, len(self.q) - 1
+        last = len(self.q) - 1
+        k = min(tick.k, last)  # after the path's end: the last target, held
         qdot = None
         if self.hold:  # the precomputed hold feeds the velocity toward the next tick forward
             span = self.t[k + 1] - self.t[k] if k < last else math.inf
