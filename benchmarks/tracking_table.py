@@ -1,17 +1,65 @@
 """The README's tracking-error table: both planner families x 10/25/50 Hz x hold/linear, both paper paths.
 
 Run:  .venv/bin/python benchmarks/tracking_table.py [--speed 0.25] [--accel 1.0] [--servo pd-id]
+      .venv/bin/python benchmarks/tracking_table.py --testbed [--speed 0.25]
 
 Every cell is one `kr5sim.run` (planner jacobian = eq. 14 open loop, analytic = first3), printed
 as max / rms end-effector position error [mm] over the whole run, as a Markdown table. A second table
 compares the servo modes on both paper paths at 25 Hz with linear interpolation; a third the paper's
-constant speed.
+constant speed. `--testbed` prints instead every planner and controller on the ideal and the
+realistic plant, and what each of the realistic plant's assumptions does alone.
 """
 
 import argparse
+from dataclasses import fields, replace
+from pathlib import Path
 
 from kr5sim import run
-from kr5sim.sim import DEFAULT_SERVO, SERVOS
+from kr5sim.sim import DEFAULT_SERVO, PRESETS, SERVOS, PlantOptions
+
+ROOT = Path(__file__).resolve().parents[1]
+RUNS = [  # (row label, planner, controller, options)
+    *[(f"`--planner {p}`", p, "precomputed", {}) for p in ("analytic", "jacobian", "pinv", "clik")],
+    *[(f"`--controller {c}`", "analytic", c, {}) for c in ("analytic", "jacobian", "resolved-rate", "clik")],
+    ("`examples/dls_controller.py`", "analytic", f"{ROOT}/examples/dls_controller.py:DampedLeastSquares", {}),
+]
+
+
+def cell(s):
+    return f"{s['pos_err_max_mm']:.2f} / {s['pos_err_rms_mm']:.2f} / {s['pos_err_final_mm']:.2f}"
+
+
+def testbed(speed):
+    """Planners and controllers x ideal / realistic plant x both paths, at 10 and 25 Hz; then the
+    realistic plant's assumptions one at a time."""
+    for rate in (10, 25):
+        print(f"\n{rate} Hz, linear, {speed} m/s with 1 m/s^2 ramps; max / rms / final position error [mm]\n")
+        print("| planner or controller | line, ideal | line, realistic | circle, ideal | circle, realistic |")
+        print("|---|---|---|---|---|")
+        for label, planner, controller, options in RUNS:
+            cells = []
+            for path in ("line", "circle"):
+                for plant in ("ideal", "realistic"):
+                    try:
+                        s = run(path, planner, rate=rate, speed=speed, controller=controller, plant=plant,
+                                controller_options=options).summary  # fmt: skip
+                        cells.append(cell(s))
+                    except Exception as exc:  # a planner that cannot follow: say why in the cell
+                        cells.append(f"stops: {type(exc).__name__}")
+            print(f"| {label} | " + " | ".join(cells) + " |")
+    real, ideal = PRESETS["realistic"], PlantOptions()
+    print(f"\nthe realistic plant's assumptions alone (line, 25 Hz, {speed} m/s; max / rms / final [mm])\n")
+    print("| plant | `--planner analytic` | `--controller resolved-rate` |\n|---|---|---|")
+    changed = [f.name for f in fields(PlantOptions) if f.name not in ("name", "seed")
+               and getattr(real, f.name) != getattr(ideal, f.name)]  # fmt: skip
+    for name in ["ideal", *changed, "realistic"]:
+        if name in ("ideal", "realistic"):
+            plant = PRESETS[name]
+        else:
+            plant = replace(ideal, name=name, **{name: getattr(real, name)})
+        cells = [cell(run("line", rate=25, speed=speed, controller=c, plant=plant).summary)
+                 for c in ("precomputed", "resolved-rate")]  # fmt: skip
+        print(f"| {name} | " + " | ".join(cells) + " |")
 
 
 def main():
@@ -19,7 +67,10 @@ def main():
     parser.add_argument("--speed", type=float, default=0.25)
     parser.add_argument("--accel", type=float, default=1.0)
     parser.add_argument("--servo", default=DEFAULT_SERVO, choices=SERVOS)
+    parser.add_argument("--testbed", action="store_true", help="planners and controllers x plants")
     args = parser.parse_args()
+    if args.testbed:
+        return testbed(args.speed)
     rates = (10, 25, 50)
     header = "| path | planner | " + " | ".join(f"{r} Hz hold | {r} Hz linear" for r in rates) + " |"
     print(f"servo {args.servo}, {args.speed} m/s, {args.accel} m/s^2 ramps; max / rms position error [mm]\n")

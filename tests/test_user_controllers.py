@@ -210,22 +210,12 @@ def test_class_controller_with_an_option_it_does_not_take() -> None:
     clean_failure(done, spec, "speed")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="load_controller._configured turns only TypeError into InputError: a ValueError from the "
-    "user's class (its own option check) escapes the CLI as a traceback, exit 1",
-)
 def test_class_controller_refusing_an_option_value(bad_dir: Path) -> None:
     """A class's own check of an option's value (ValueError) is a clean error naming it."""
     done = kr5sim_run(bad_dir, "--controller", "bad.py:Strict", "--controller-option", "limit=-1")
     clean_failure(done, "bad.py:Strict", "limit must be positive")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="load_controller._import runs a file's module without putting it in sys.modules first: a "
-    "dataclass under `from __future__ import annotations` fails to import (it works as MODULE:ATTR)",
-)
 def test_dataclass_controller_by_file_path(tmp_path: Path) -> None:
     (tmp_path / "dc.py").write_text(
         "from __future__ import annotations\nfrom dataclasses import dataclass\n\n\n@dataclass\n"
@@ -263,11 +253,6 @@ def test_a_failing_controller_stops_the_run_at_its_tick(
     clean_failure(done, "tick 5", f"controller {spec!r}", reason)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="closed_loop._vector converts with np.asarray(value, dtype=float64): numeric strings are "
-    "parsed and complex numbers lose their imaginary part (ComplexWarning), both accepted",
-)
 @pytest.mark.parametrize("answer", [["0.1"] * 6, np.zeros(6) + 1j], ids=["strings", "complex"])
 def test_an_answer_that_is_not_real_numbers_is_refused(line_plan: kr5sim.Plan, answer: Any) -> None:
     with pytest.raises(SimulationError, match="at tick 2 "):

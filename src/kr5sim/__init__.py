@@ -72,16 +72,18 @@ if TYPE_CHECKING:
         plan,
         sample,
     )
-    from kr5sim.sim import Plant, RunSummary, SimLog, simulate
+    from kr5sim.sim import CONTROLLERS, Command, Plant, PlantOptions, RunSummary, SimLog, Tick, simulate
     from kr5sim.viz import Camera, write_still, write_video
 
 _EXPORTS = {
     "BRANCH_LABELS": "kr5sim.kinematics",
     "BranchPath": "kr5sim.kinematics",
+    "CONTROLLERS": "kr5sim.sim",
     "CRITERIA": "kr5sim.kinematics",
     "Camera": "kr5sim.viz",
     "CartesianPath": "kr5sim.planning",
     "Circle": "kr5sim.planning",
+    "Command": "kr5sim.sim",
     "IKResult": "kr5sim.kinematics",
     "KR5": "kr5sim.kinematics",
     "Line": "kr5sim.planning",
@@ -90,9 +92,11 @@ _EXPORTS = {
     "Plan": "kr5sim.planning",
     "PlanSummary": "kr5sim.planning",
     "Plant": "kr5sim.sim",
+    "PlantOptions": "kr5sim.sim",
     "RunSummary": "kr5sim.sim",
     "Samples": "kr5sim.planning",
     "SimLog": "kr5sim.sim",
+    "Tick": "kr5sim.sim",
     "Tool": "kr5sim.kinematics",
     "get_tool": "kr5sim.kinematics",
     "tool_names": "kr5sim.kinematics",
@@ -141,6 +145,7 @@ __version__ = "0.2.0"
 
 __all__ = [
     "BRANCH_LABELS",
+    "CONTROLLERS",
     "CRITERIA",
     "KR5",
     "PLANNERS",
@@ -148,6 +153,7 @@ __all__ = [
     "Camera",
     "CartesianPath",
     "Circle",
+    "Command",
     "IKResult",
     "InputError",
     "Kr5simError",
@@ -159,11 +165,13 @@ __all__ = [
     "PlanSummary",
     "PlanningError",
     "Plant",
+    "PlantOptions",
     "RenderError",
     "RunSummary",
     "Samples",
     "SimLog",
     "SimulationError",
+    "Tick",
     "Tool",
     "UnreachableError",
     "abc_to_matrix",

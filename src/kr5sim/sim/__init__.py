@@ -3,7 +3,6 @@ model) -> control (targets to servo inputs) -> engines (the plan through MuJoCo'
 controller in the loop: controllers, closed_loop) -> runner (chunks checked by the monitor, kept by
 the recorder) -> log (per-step arrays, summary, files written as the run goes)."""
 
-from kr5sim.sim.closed_loop import TICK_BUDGET_S
 from kr5sim.sim.control import INTERPOLATIONS
 from kr5sim.sim.controllers import (
     CONTROLLERS,
@@ -16,6 +15,7 @@ from kr5sim.sim.controllers import (
     ResolvedRate,
     Tick,
 )
+from kr5sim.sim.guard import TICK_BUDGET_S
 from kr5sim.sim.load_controller import load_controller
 from kr5sim.sim.log import LOG_FIELDS, RunSummary, SimLog, check_log_target
 from kr5sim.sim.monitor import MAX_ERROR_MM, SPEED_TOLERANCE

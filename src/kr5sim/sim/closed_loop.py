@@ -15,9 +15,6 @@ the run at that tick, naming the controller and the reason.
 from __future__ import annotations
 
 import math
-import signal
-import threading
-import time
 from collections import deque
 from collections.abc import Iterator
 from typing import Any
@@ -29,22 +26,14 @@ from numpy.typing import NDArray
 from kr5sim.kinematics import KR5
 from kr5sim.planning import Plan, pose_increments
 from kr5sim.sim.control import TORQUE_FEED_FORWARD, commands, servo_ctrl
-from kr5sim.sim.controllers import Command, Controller, Tick
+from kr5sim.sim.controllers import Controller, Tick
+from kr5sim.sim.guard import ControllerFailure, ask
 from kr5sim.sim.plant import Plant
 
 Array = NDArray[np.float64]
 
-TICK_BUDGET_S = 1.0  # [s] of wall time a controller may take for one tick
 WINDUP = 0.5  # the cascade integrator's torque stays within this share of each drive limit
 INTEGRAL_SHARE = 0.25  # the cascade's integrator corner: this share of its position loop's kp / kv
-
-
-class ControllerFailure(Exception):
-    """A controller's answer (or its absence) that stops the run; the message names the tick."""
-
-
-class _Overtime(BaseException):
-    pass
 
 
 class ClosedLoop:
@@ -176,7 +165,7 @@ class ClosedLoop:
             self.desired[k_now].copy(), self.increments[j].copy(), previous.copy(), dt, self.robot,
             self.plant.inverse_dynamics,
         )  # fmt: skip
-        answer = self._call(tick)
+        answer = ask(self.controller, tick, self.name, self.budget)
         self.targets[j] = answer.q
         self._given_qdot = answer.qdot is not None
         if answer.qdot is not None:
@@ -205,31 +194,6 @@ class ClosedLoop:
         )
         torque: Array = self.plant.inverse_dynamics(q[None], self.joint_speed[j][None], qacc[None])[0]
         return torque
-
-    def _call(self, tick: Tick) -> Command:
-        """The controller's answer as a checked Command, or ControllerFailure saying what went wrong."""
-        where = f"controller {self.name!r} at tick {tick.k} (t = {tick.t:.3f} s)"
-        tic = time.perf_counter()
-        try:
-            with _deadline(self.budget):
-                answer = self.controller(tick)
-        except _Overtime:
-            raise ControllerFailure(f"{where}: took longer than {self.budget:g} s (tick_budget_s)") from None
-        except Exception as exc:
-            raise ControllerFailure(f"{where}: raised {type(exc).__name__}: {exc}") from exc
-        elapsed = time.perf_counter() - tic
-        if elapsed > self.budget:
-            raise ControllerFailure(
-                f"{where}: took {elapsed:.3g} s, over the {self.budget:g} s budget (tick_budget_s)"
-            )
-        command = answer if isinstance(answer, Command) else Command(answer)
-        return Command(
-            _vector(command.q, "joint target q [rad]", where),
-            None
-            if command.qdot is None
-            else _vector(command.qdot, "velocity feed-forward qdot [rad/s]", where),
-            None if command.tau is None else _vector(command.tau, "torque feed-forward tau [N m]", where),
-        )
 
     def _step(
         self, t: Array, tick: NDArray[np.int_], q_cmd: Array, qd_cmd: Array, tau: Array | None
@@ -268,38 +232,3 @@ def _stack(rows: list[tuple[Any, ...]]) -> dict[str, NDArray[Any]]:
                 "sensors": np.empty((0, 0))}  # fmt: skip
     columns = [np.array(column) for column in zip(*rows, strict=True)]
     return dict(zip(names, columns, strict=True))
-
-
-def _vector(value: Any, what: str, where: str) -> Array:
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ControllerFailure(f"{where}: returned {value!r}, not six numbers ({what})") from None
-    if arr.shape != (6,):
-        raise ControllerFailure(f"{where}: returned shape {arr.shape}, not (6,) ({what})")
-    if not np.isfinite(arr).all():
-        raise ControllerFailure(f"{where}: returned NaN or inf in its {what}: {arr.tolist()}")
-    return arr
-
-
-class _deadline:
-    """Interrupt the block after `seconds` of wall time (SIGALRM, in the main thread; elsewhere the
-    time is only checked after the call)."""
-
-    def __init__(self, seconds: float) -> None:
-        self.seconds = seconds
-        self.armed = hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread()
-
-    def __enter__(self) -> None:
-        if self.armed and math.isfinite(self.seconds):
-            self.previous = signal.signal(signal.SIGALRM, self._fire)
-            signal.setitimer(signal.ITIMER_REAL, self.seconds)
-
-    def __exit__(self, *exc: object) -> None:
-        if self.armed and math.isfinite(self.seconds):
-            signal.setitimer(signal.ITIMER_REAL, 0.0)
-            signal.signal(signal.SIGALRM, self.previous)
-
-    @staticmethod
-    def _fire(_signum: int, _frame: object) -> None:
-        raise _Overtime

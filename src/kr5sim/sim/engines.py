@@ -32,34 +32,35 @@ def engine(
     controller: str | Controller | None,
     options: dict[str, Any] | None,
     budget_s: float,
-) -> tuple[str, Callable[[int, int], Chunks], Array]:
-    """The controller's name, its run's chunks (a function of the step count and the chunk size) and
-    its targets' position error per tick [m] (filled as the run goes)."""
+) -> tuple[str, Callable[[int, float], Chunks], Array]:
+    """The controller's name, its run's chunks (a function of the step count and the chunks' length
+    [s]) and its targets' position error per tick [m] (filled as the run goes)."""
     real(budget_s, "tick_budget_s", positive=True)
     if controller is None or controller == "precomputed":
         if options:
             raise InputError("the precomputed controller takes no options", arg="controller_options")
         if plant.servo != "cascade":  # the fast path: MuJoCo's C rollout of the whole plan
             law = ControlLaw(plant, planned.q, planned.samples.t, interp)
-            return "precomputed", lambda n, c: _precomputed(plant, law, planned.q[0], n, c), planned.pos_error
+            return "precomputed", lambda n, s: _precomputed(plant, law, planned.q[0], n, s), planned.pos_error
         controller, name = Replay(planned, hold=interp == "hold"), "precomputed"
     else:
         controller, name = load_controller(controller, **(options or {}))
     loop = ClosedLoop(plant, controller, name, planned, interp, budget_s)
     target_error = np.full(len(planned.samples), np.nan)
 
-    def chunks(nstep: int, chunk: int) -> Chunks:
-        for columns, problem in loop.chunks(nstep, chunk):
+    def chunks(nstep: int, seconds: float) -> Chunks:
+        for columns, problem in loop.chunks(nstep, max(1, round(seconds / plant.timestep))):
             target_error[:] = loop.target_error
             yield columns, problem
 
     return name, chunks, target_error
 
 
-def _precomputed(plant: Plant, law: ControlLaw, q0: Array, nstep: int, chunk: int) -> Chunks:
-    """The plan's inputs through MuJoCo's C rollout, a chunk at a time (the servo input delayed by the
-    plant's `command_delay_steps`, the drives holding the first input before)."""
+def _precomputed(plant: Plant, law: ControlLaw, q0: Array, nstep: int, seconds: float) -> Chunks:
+    """The plan's inputs through MuJoCo's C rollout, `seconds` at a time (the servo input delayed by
+    the plant's `command_delay_steps`, the drives holding the first input before)."""
     dt, delay = plant.timestep, plant.options.command_delay_steps
+    chunk = max(1, round(seconds / dt))
     state = plant.reset(q0)
     held: Array | None = None
     for start in range(0, nstep, chunk):

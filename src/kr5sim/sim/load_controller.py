@@ -57,7 +57,12 @@ def _import(module_name: str, spec: str) -> Any:
             if found is None or found.loader is None:
                 raise InputError(f"controller {spec!r}: {file} is not a Python module", arg="controller")
             module = importlib.util.module_from_spec(found)
-            found.loader.exec_module(module)
+            sys.modules[found.name] = module  # a dataclass looks its module up there while it is made
+            try:
+                found.loader.exec_module(module)
+            except BaseException:
+                del sys.modules[found.name]
+                raise
             return module
         sys.path.insert(0, os.getcwd())
         try:
@@ -85,6 +90,10 @@ def _configured(target: Any, options: dict[str, Any], name: str) -> Controller:
         except TypeError as exc:
             raise InputError(
                 f"controller {name!r} does not take these options: {exc}", arg="controller"
+            ) from exc
+        except Exception as exc:  # its own check of an option's value
+            raise InputError(
+                f"controller {name!r} refused its options: {type(exc).__name__}: {exc}", arg="controller"
             ) from exc
         if not callable(made):
             raise InputError(

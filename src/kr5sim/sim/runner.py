@@ -29,10 +29,10 @@ from kr5sim.errors import InputError, Kr5simWarning, SimulationError
 from kr5sim.geometry import matrix_to_quat, quat_angle
 from kr5sim.planning import CartesianPath, Plan
 from kr5sim.sim import monitor
-from kr5sim.sim.closed_loop import TICK_BUDGET_S
 from kr5sim.sim.control import check_interp
 from kr5sim.sim.controllers import Controller
 from kr5sim.sim.engines import Chunks, engine
+from kr5sim.sim.guard import TICK_BUDGET_S
 from kr5sim.sim.log import ROW_BYTES, LogFiles, SimLog, check_log_target
 from kr5sim.sim.payload import KNOWN, Payload
 from kr5sim.sim.plant import DEFAULT_SERVO, Plant
@@ -75,52 +75,55 @@ def simulate(
         servo: one of `SERVOS` (None: the plant's, else `DEFAULT_SERVO`); interp: `hold` or `linear`.
         decimation: log every n-th physics step; settle: [s] simulated after the path's end.
         max_error_mm, speed_tolerance: the monitor's limits (see `kr5sim.sim.monitor`).
-        log_path: write `<log_path>.csv`, `.npz` and `.json` as one set, streamed as the run goes; a
-            run that stops early writes `<log_path>.failed.*` instead.
-        progress: called with the fraction simulated after each chunk.
-        log_budget_mb: [MB] refuse a run whose kept log would take more memory than this.
-        payload: a load on the flange (`make_payload`), in the simulated arm.
-        believed_payload: what the controller's model carries: `KNOWN` (the payload), None (no load,
-            the payload unknown) or another Payload (a wrong one).
-        log_kuka: the log files get KUKA's columns too (A1..A6 [deg], the TCP's X Y Z [mm] A B C [deg]).
-        controller: None or `precomputed` (the plan's targets, through MuJoCo's C rollout), a built-in's
-            name (`kr5sim.sim.CONTROLLERS`), `MODULE:ATTR` or a callable (`kr5sim.sim.controllers`),
-            asked at every tick on the measured state; controller_options: its keyword options.
-        plant: how the simulated arm differs from the controller's model: `ideal` (default),
-            `realistic`, a TOML file or `PlantOptions` (`kr5sim.sim.plant_options`).
-        tick_budget_s: [s] the wall time a controller may take for one tick.
+        log_path: write `<log_path>.csv`, `.npz`, `.json`, streamed (`.failed.*` if the run stops early).
+        progress: called with the fraction done; log_budget_mb: [MB] the most the kept log may take.
+        payload, believed_payload: a load on the flange (`make_payload`), and the controller model's
+            (`KNOWN`, None: unknown, or another); log_kuka: KUKA's columns in the log files too.
+        controller: `precomputed` (None: the plan's targets through MuJoCo's C rollout), a name in
+            `CONTROLLERS`, `MODULE:ATTR` or a callable (`kr5sim.sim.controllers`), with controller_options.
+        plant: `ideal` (None), `realistic`, a TOML file or `PlantOptions`; tick_budget_s: [s] per tick.
     Raises:
-        SimulationError: the state stopped being finite, the end-effector strayed more than
-            `max_error_mm` from the path, a joint ran faster than `speed_tolerance` times its
-            maximum speed (None: no check), MuJoCo raised a warning, or the controller failed (raised,
-            answered NaN or the wrong shape, overran its budget). The log until then is on the exception
-            (and written, with `log_path`).
+        SimulationError: the state not finite, the end-effector beyond `max_error_mm`, a joint faster
+            than `speed_tolerance` times its maximum, a MuJoCo warning, or the controller failed; the
+            log until then is on the exception (and written, with `log_path`).
     """
     tic = time.perf_counter()
     instance(planned, Plan, "planned", "from kr5sim.plan")
     _check_args(interp, decimation, settle, max_error_mm, speed_tolerance, log_budget_mb, progress)
     log_base = None if log_path is None else check_log_target(log_path)
-    options = load_plant(plant)
-    servo = servo or options.servo or DEFAULT_SERVO
-    arm = Plant(planned.tool_offset, servo, planned.tool, payload, believed_payload, options)
+    arm = _plant(planned, servo, payload, believed_payload, plant)
     path, rate = _clock(planned, arm.timestep)
     nstep = math.ceil((planned.samples.t[-1] + settle) / arm.timestep - 1e-9)
     _check_budget(nstep, decimation, arm.timestep, log_budget_mb)
-    _warn_if_infeasible(planned)
-    chunk = max(1, round(CHUNK_S / arm.timestep))
+    _warn_if_infeasible(planned)  # a Kr5simWarning where the plan is faster than the joints
     name, chunks, target_error = engine(arm, planned, interp, controller, controller_options, tick_budget_s)
     recorder = Recorder(nstep, decimation, target_error)
     with ExitStack() as stack:
         files = None if log_base is None else stack.enter_context(LogFiles(log_base, bool(log_kuka)))
         limits = (max_error_mm, speed_tolerance)
-        problem = _roll_out(arm, chunks(nstep, chunk), path, planned, recorder, files, limits, progress)
+        problem = _roll_out(arm, chunks(nstep, CHUNK_S), path, planned, recorder, files, limits, progress)
         wall = time.perf_counter() - tic
-        summary = recorder.summary(arm, planned, path, (rate, servo, interp, name), wall, problem)
+        summary = recorder.summary(arm, planned, path, (rate, arm.servo, interp, name), wall, problem)
         log = recorder.log(summary, path)
         written = () if files is None else tuple(files.finish(log))
     if problem:
         raise SimulationError(problem, log, written)
     return log
+
+
+def _plant(
+    planned: Plan,
+    servo: str | None,
+    payload: Payload | None,
+    believed: Payload | str | None,
+    plant: str | Path | PlantOptions | None,
+) -> Plant:
+    """The simulated arm for the plan's tool: the plant's options, the servo (None: the plant's, else
+    `DEFAULT_SERVO`), the payload and what the controller believes of it."""
+    options = load_plant(plant)
+    return Plant(
+        planned.tool_offset, servo or options.servo or DEFAULT_SERVO, planned.tool, payload, believed, options
+    )
 
 
 def _warn_if_infeasible(planned: Plan) -> None:
