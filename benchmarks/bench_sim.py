@@ -7,7 +7,10 @@ the paper's line at 0.25 m/s against a bare loop `d.ctrl[:] = ctrl[j]; mujoco.mj
 same scene with the same commands (computed beforehand, untimed), the same number of steps, in the
 same process, one thread. Planning is timed apart; the runner's time includes computing its commands
 (inverse dynamics), the desired poses and the log. Prints the
-ratio (target <= 1.5x) and the runner's realtime factor (target >= 100).
+ratio (target <= 1.5x) and the runner's realtime factor (target >= 100). Then the closed loop: the
+same plan replayed by a controller in the loop (`Replay`, mj_step by step; its states equal the
+rollout's), and the `resolved-rate` controller on the ideal and the realistic plant, against the
+runner's time (no target: the closed loop is the general path, the rollout the fast one).
 """
 
 import os
@@ -23,7 +26,7 @@ import numpy as np
 
 from kr5sim import KR5
 from kr5sim.planning import paper_line, plan, sample
-from kr5sim.sim import DEFAULT_SERVO, Plant, simulate
+from kr5sim.sim import DEFAULT_SERVO, Plant, Replay, simulate
 from kr5sim.sim.control import servo_inputs
 
 
@@ -74,6 +77,21 @@ def main():
         f" (target >= 100: {'met' if sim_time / t_run >= 100 else 'MISSED'})"
     )
     print(f"max tracking error of the timed run: {np.max(log.pos_err_mm):.3f} mm")
+    loops = {
+        "closed loop, Replay (the same run)": {"controller": Replay(planned, hold=False)},
+        "closed loop, resolved-rate": {"controller": "resolved-rate"},
+        "closed loop, resolved-rate, realistic plant": {"controller": "resolved-rate", "plant": "realistic"},
+    }
+    for label, options in loops.items():
+        best = min(_timed(lambda: simulate(planned, **options)) for _ in range(args.repeat))  # noqa: B023
+        print(f"{label + ':':46s} {best * 1e3:8.2f} ms  ({best / t_run:.2f}x the runner,"
+              f" {sim_time / best:.0f}x realtime)")  # fmt: skip
+
+
+def _timed(job):
+    tic = time.perf_counter()
+    job()
+    return time.perf_counter() - tic
 
 
 if __name__ == "__main__":

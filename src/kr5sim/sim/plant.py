@@ -18,6 +18,7 @@ kv) the mass error; the payload's belief is `believed_payload`.
 from __future__ import annotations
 
 import copy
+import threading
 from functools import lru_cache
 
 import mujoco
@@ -133,6 +134,21 @@ def _varied(model: mujoco.MjModel, options: PlantOptions, which: str) -> mujoco.
     return varied
 
 
+_SCRATCH: dict[tuple[int, int], tuple[mujoco.MjModel, mujoco.MjData]] = {}
+
+
+def _scratch(model: mujoco.MjModel) -> mujoco.MjData:
+    """An MjData for a model's inverse dynamics, apart from any simulation's, one per model and thread
+    (allocating one takes about 1 ms, a tenth of a short run)."""
+    key = (id(model), threading.get_ident())
+    hit = _SCRATCH.get(key)
+    if hit is None or hit[0] is not model:
+        if len(_SCRATCH) >= 32:
+            _SCRATCH.clear()
+        hit = _SCRATCH[key] = (model, mujoco.MjData(model))
+    return hit[1]
+
+
 class Plant:
     """The MuJoCo scene with its servos set up for one mode.
 
@@ -173,7 +189,6 @@ class Plant:
         self.model = damped_at_home(truth, belief)
         self.data = mujoco.MjData(self.model)
         self.controller = self.model if belief is truth else belief  # its inverse dynamics
-        self._controller_data = mujoco.MjData(self.controller)
         self.kp = self.model.actuator_gainprm[:, 0].copy()
         self.kv = -self.model.actuator_biasprm[:, 2].copy()
         self.force_limit = np.abs(self.model.jnt_actfrcrange).max(axis=1)
@@ -202,7 +217,7 @@ class Plant:
         """Joint torques (n, 6) [N m] that give accelerations qacc at (q, qdot), all (n, 6): inertia,
         Coriolis, gravity and joint damping (MuJoCo's mj_inverse) of the controller's model (the believed
         payload), in its own MjData (the simulation's is untouched)."""
-        scratch = self._controller_data
+        scratch = _scratch(self.controller)
         out = np.empty_like(q)
         for k in range(len(q)):
             scratch.qpos[:], scratch.qvel[:], scratch.qacc[:] = q[k], qdot[k], qacc[k]
