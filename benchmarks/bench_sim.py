@@ -78,7 +78,7 @@ def main():
     )
     print(f"max tracking error of the timed run: {np.max(log.pos_err_mm):.3f} mm")
     loops = {
-        "closed loop, Replay (the same run)": {"controller": Replay(planned, hold=False)},
+        "closed loop, Replay (the same run)": {"controller": Replay(planned)},
         "closed loop, resolved-rate": {"controller": "resolved-rate"},
         "closed loop, resolved-rate, realistic plant": {"controller": "resolved-rate", "plant": "realistic"},
     }

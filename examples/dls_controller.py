@@ -4,7 +4,8 @@ null space, compared with the built-in `resolved-rate` and `jacobian` controller
 At each tick k, with J = J(q_prev) the geometric Jacobian (6, 6) [angular; linear] at the previous
 target q_prev [rad]:
 
-    e  = x_d(t) (-) FK(q_meas)       measured pose error [rad; m] (`kr5sim.geometry.pose_error`)
+    e  = x_d(t_m) (-) FK(q_meas)     measured pose error [rad; m] (`kr5sim.geometry.pose_error`), x_d(t_m)
+                                     the path's pose when the state was measured
     v  = dx_k + gain e               dx_k the desired pose increment [rad; m]; gain per tick (0..1)
     J# = J^T (J J^T + damping^2 I)^-1   damping in J's units (m/rad linear rows, rad/rad angular)
                                         keeps dq bounded near singularities
@@ -40,7 +41,7 @@ class DampedLeastSquares:
 
     def __call__(self, tick: Tick) -> np.ndarray:
         robot, q_prev = tick.robot, tick.previous
-        v = tick.increment + self.gain * pose_error(tick.desired_now, robot.fk(tick.q))
+        v = tick.increment + self.gain * pose_error(tick.desired_measured, robot.fk(tick.q))
         jac = robot.jacobian(q_prev)
         j_sharp = jac.T @ np.linalg.inv(jac @ jac.T + self.damping**2 * np.eye(6))
         lo, hi = robot.joint_limits[:, 0], robot.joint_limits[:, 1]

@@ -4,13 +4,17 @@ precomputed rollout, each built-in's law, the measurement and delays, the cascad
 from __future__ import annotations
 
 import functools
+import math
+import signal
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 
 from kr5sim import KR5
-from kr5sim.errors import InputError
+from kr5sim.app.cli import main
+from kr5sim.errors import InputError, SimulationError
 from kr5sim.planning import Plan, paper_circle, paper_line, plan, retime, sample
 from kr5sim.sim import PRESETS, PlantOptions, Replay, Tick, simulate
 
@@ -35,7 +39,7 @@ def test_a_controller_that_ignores_the_measurement_is_the_precomputed_run(servo:
     """The plan replayed tick by tick through mj_step equals MuJoCo's C rollout of it, bit for bit."""
     p = planned()
     fast = simulate(p, servo, interp)
-    stepped = simulate(p, servo, interp, controller=Replay(p, hold=interp == "hold"))
+    stepped = simulate(p, servo, interp, controller=Replay(p))
     for field in ("q", "qdot", "ctrl", "q_cmd", "force", "ee_pos"):
         np.testing.assert_array_equal(getattr(stepped, field), getattr(fast, field), err_msg=field)
     assert stepped.summary["controller"] == "replay"
@@ -48,7 +52,7 @@ def test_the_replay_is_the_rollout_on_a_plant_with_friction_and_a_command_delay(
     p = planned()
     options = PlantOptions(name="rough", coulomb_nm=PRESETS["realistic"].coulomb_nm, command_delay_steps=3)
     fast = simulate(p, plant=options)
-    stepped = simulate(p, plant=options, controller=Replay(p, hold=False))
+    stepped = simulate(p, plant=options, controller=Replay(p))
     np.testing.assert_allclose(stepped.q, fast.q, rtol=0, atol=1e-12)
     assert fast.summary["plant"]["name"] == "rough"
 
@@ -119,7 +123,7 @@ class Recording:
     """Replays the plan and keeps every tick it was shown."""
 
     def __init__(self, p: Plan) -> None:
-        self.replay, self.ticks = Replay(p, hold=False), []
+        self.replay, self.ticks = Replay(p), []
 
     def __call__(self, tick: Tick) -> Any:
         self.ticks.append(tick)
@@ -136,7 +140,10 @@ def test_the_controller_sees_the_clock_the_path_and_the_state_delayed() -> None:
     tick = ticks[k + 1]  # measured at tick k's time, aiming at tick k + 1's pose
     assert tick.t == pytest.approx(p.samples.t[k]) and tick.t_target == pytest.approx(p.samples.t[k + 1])
     np.testing.assert_array_equal(tick.desired, p.samples.pose[k + 1])
-    np.testing.assert_array_equal(tick.desired_now, p.samples.pose[k])
+    np.testing.assert_array_equal(
+        tick.desired_measured, p.samples.path.poses_at(np.array([tick.t_measured]))[0]
+    )
+    assert tick.t_measured == pytest.approx(tick.t - 3 * 0.002)
     np.testing.assert_array_equal(tick.previous, p.q[k])
     step = int(np.argmin(np.abs(log.t - tick.t)))
     np.testing.assert_array_equal(tick.q, log.q[step - 3])  # three physics steps old
@@ -147,6 +154,13 @@ def test_the_controller_sees_the_clock_the_path_and_the_state_delayed() -> None:
     np.testing.assert_allclose(tick.twist[3:], (b[:3, 3] - a[:3, 3]) / (2 * h), atol=1e-8)
     # after the path's end the controller keeps ticking, desired: the last pose at rest
     assert ticks[-1].t > p.samples.t[-1] and not ticks[-1].twist.any()
+
+
+def test_resolved_rate_under_hold_takes_out_part_of_the_holds_lag() -> None:
+    p = planned("line", 10.0)
+    open_loop = simulate(p, interp="hold").summary["pos_err_max_mm"]
+    closed = simulate(p, interp="hold", controller="resolved-rate").summary["pos_err_max_mm"]
+    assert closed < 0.8 * open_loop
 
 
 def test_measurement_noise_is_seeded() -> None:
@@ -169,7 +183,18 @@ def test_the_integral_servo_removes_the_static_offset_proportional_servos_leave(
     assert final["cascade"] < 1e-3
 
 
-def test_the_integral_servo_removes_the_offset_friction_gives_a_proportional_servo() -> None:
+def test_the_integral_servo_removes_the_static_offset_friction_leaves_pd_ff_g() -> None:
+    """At rest after the line, Coulomb friction holds pd-ff-g's joints short of their targets (the
+    servo's torque below the friction's); the cascade's integrator pushes through."""
+    p = planned()
+    friction = PlantOptions(name="friction", coulomb_nm=PRESETS["realistic"].coulomb_nm)
+    final = {servo: simulate(p, servo, plant=friction, settle=2.0).summary["pos_err_final_mm"] for servo in
+             ("pd-ff-g", "cascade")}  # fmt: skip
+    assert final["pd-ff-g"] > 0.3
+    assert final["cascade"] < 0.2 * final["pd-ff-g"]
+
+
+def test_the_integral_servo_removes_the_lag_friction_gives_a_proportional_servo() -> None:
     """Coulomb friction, unknown to the controller, holds a proportional servo F_c / kp behind its
     command all along the line's constant-speed middle; the cascade's integrator takes it out."""
     p = planned()
@@ -190,3 +215,64 @@ def test_the_plant_comes_from_its_servo_unless_the_run_names_one() -> None:
     assert simulate(p, "pd-id", plant="realistic", settle=0.1).summary["servo"] == "pd-id"
     with pytest.raises(InputError, match="no such file"):
         simulate(p, plant="nonexistent.toml")
+
+
+def test_the_analytic_controller_takes_the_plans_criterion_and_the_summary_records_it() -> None:
+    p = plan(ROBOT, sample(retime(paper_line(), None, 1.0), rate=25), "analytic", "all")
+    summary = simulate(p, controller="analytic").summary
+    assert summary["controller_options"] == {"criterion": "all"}
+    chosen = simulate(p, controller="resolved-rate", controller_options={"gain": 0.25}).summary
+    assert chosen["controller_options"] == {"gain": 0.25}
+
+
+class RaisesInReset:
+    def reset(self) -> None:
+        raise RuntimeError("no hardware")
+
+    def __call__(self, tick: Tick) -> Any:
+        return tick.previous
+
+
+def test_a_reset_that_raises_stops_the_run_cleanly() -> None:
+    with pytest.raises(SimulationError, match=r"before tick 0: reset\(\) raised RuntimeError: no hardware"):
+        simulate(planned(), controller=RaisesInReset())
+
+
+def test_an_interval_timer_the_caller_set_is_left_alone() -> None:
+    """A test runner's or a user's SIGALRM timer keeps running through a closed-loop run."""
+    fired = []
+    previous = signal.signal(signal.SIGALRM, lambda *_: fired.append(True))
+    try:
+        signal.setitimer(signal.ITIMER_REAL, 30.0)
+        simulate(planned(), controller="analytic", settle=0.1)
+        remaining = signal.getitimer(signal.ITIMER_REAL)[0]
+        assert 25.0 < remaining < 30.0 and not fired
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+def test_a_plant_file_with_an_unknown_servo_is_blamed_on_the_plant(tmp_path: Path) -> None:
+    file = tmp_path / "turbo.toml"
+    file.write_text('servo = "turbo"\n', encoding="utf-8")
+    with pytest.raises(InputError, match="plant 'turbo' asks for servo 'turbo'") as caught:
+        simulate(planned(), plant=file)
+    assert caught.value.arg == "plant"
+
+
+def test_a_controller_file_imports_its_siblings(tmp_path: Path) -> None:
+    folder = tmp_path / "ctl"
+    folder.mkdir()
+    (folder / "helpers_for_kr5.py").write_text(
+        "def same(tick):\n    return tick.previous\n", encoding="utf-8"
+    )
+    (folder / "mine.py").write_text("from helpers_for_kr5 import same\n", encoding="utf-8")
+    log = simulate(planned(), controller=f"{folder / 'mine.py'}:same", settle=0.0, max_error_mm=math.inf)
+    assert log.summary["controller"].endswith("mine.py:same")
+
+
+def test_a_controller_option_given_twice_is_refused(capsys: pytest.CaptureFixture[str]) -> None:
+    code = main(["run", "--controller", "resolved-rate", "--controller-option", "gain=0.2",
+                 "--controller-option", "gain=0.4"])  # fmt: skip
+    assert code == 2
+    assert "--controller-option: option 'gain' is given twice" in capsys.readouterr().err

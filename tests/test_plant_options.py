@@ -13,16 +13,8 @@ import pytest
 
 from kr5sim import InputError
 from kr5sim.kinematics import load_mjmodel, read_model_facts
-from kr5sim.sim.plant_options import (
-    ARM_JOINTS,
-    PER_JOINT,
-    PRESETS,
-    SOURCES,
-    PlantOptions,
-    arm_bodies,
-    arm_dofs,
-    load_plant,
-)
+from kr5sim.sim.plant_options import ARM_JOINTS, PER_JOINT, PlantOptions, arm_bodies, arm_dofs
+from kr5sim.sim.plant_presets import PRESETS, SOURCES, load_plant
 
 REALISTIC = PRESETS["realistic"]
 

@@ -163,7 +163,8 @@ def test_example_controller_null_space_pushes_away_from_the_limits(dls: Any) -> 
     robot = kr5sim.KR5()
     q = np.deg2rad([140.0, 150.0, 90.0, 300.0, 120.0, -300.0])  # near the upper limits (A6 the lower)
     pose = robot.fk(q)
-    tick = Tick(3, 0.3, 0.4, q, np.zeros(6), pose, np.zeros(6), pose, np.zeros(6), q, 0.1, robot, None)  # type: ignore[arg-type]
+    zero = np.zeros(6)
+    tick = Tick(3, 0.3, 0.3, 0.4, q, zero, pose, zero, pose, zero, q, 0.1, False, robot, None)  # type: ignore[arg-type]
     step = dls.DampedLeastSquares(damping=0.3, limit_gain=0.5)(tick) - q
     lo, hi = robot.joint_limits.T
     descent = -(q - (lo + hi) / 2) / ((hi - lo) / 2) ** 2  # the joint-limit cost's descent direction

@@ -25,9 +25,9 @@ from numpy.typing import NDArray
 
 from kr5sim.kinematics import KR5
 from kr5sim.planning import Plan, pose_increments
-from kr5sim.sim.control import TORQUE_FEED_FORWARD, commands, servo_ctrl
-from kr5sim.sim.controllers import Controller, Tick
-from kr5sim.sim.guard import ControllerFailure, ask
+from kr5sim.sim.control import TORQUE_FEED_FORWARD, commands, servo_ctrl, tick_index
+from kr5sim.sim.controllers import Command, Controller, Tick
+from kr5sim.sim.guard import ControllerFailure, ask, reset
 from kr5sim.sim.plant import Plant
 
 Array = NDArray[np.float64]
@@ -53,10 +53,9 @@ class ClosedLoop:
         self.samples = planned.samples
         self.planned_ticks = len(self.samples)
         self._clock(len(self.samples))
-        self.q0, self.robot = (
-            planned.q[0].copy(),
-            KR5(tool=planned.tool) if planned.tool else KR5(planned.tool_offset),
-        )
+        self.q0 = planned.q[0].copy()
+        self.robot = KR5(tool=planned.tool) if planned.tool else KR5(planned.tool_offset)
+        self.its_robot = KR5(tool=planned.tool) if planned.tool else KR5(planned.tool_offset)  # its own
         self.options = plant.options
         self.rng = self.options.measurement_rng()
         self.delay = self.options.measurement_delay_steps
@@ -91,16 +90,17 @@ class ClosedLoop:
     def chunks(self, nstep: int, chunk: int) -> Iterator[tuple[dict[str, NDArray[Any]], str | None]]:
         """Runs of steps: arrays t, tick, q_cmd, ctrl, q, qdot, sensors, and why the run stops (or None)."""
         plant, dt = self.plant, self.plant.timestep
-        if hasattr(self.controller, "reset"):
-            self.controller.reset()
+        try:
+            reset(self.controller, self.name)
+        except ControllerFailure as exc:
+            yield _stack([]), str(exc)
+            return
         plant.reset(self.q0)
         t_all = np.arange(nstep, dtype=np.float64) * dt
         self._clock(
             len(self.samples) + max(0, math.ceil((t_all[-1] - self.samples.t[-1]) * self.samples.rate))
         )
-        tick_of = np.clip(
-            np.searchsorted(self.ticks, t_all + 0.5 * dt, side="right") - 1, 0, len(self.ticks) - 1
-        )
+        tick_of = tick_index(self.ticks, t_all, dt)
         rows: list[tuple[Any, ...]] = []
         start = 0
         while start < nstep:
@@ -152,48 +152,43 @@ class ClosedLoop:
 
     def _ask(self, j: int) -> None:
         """Tick j's target from the controller, checked, with its feed-forward."""
-        data = self.plant.data
-        now = float(data.time)
+        now, dt = float(self.plant.data.time), self.plant.timestep
         q, qdot = self._measured()
-        k_now = int(
-            np.clip(np.searchsorted(self.ticks, now + 0.5 * self.plant.timestep, side="right") - 1, 0, j)
-        )
+        measured_at = max(0.0, now - self.delay * dt)
+        assert self.samples.path is not None
+        then = self.samples.path.poses_at(np.array([measured_at]))[0]
         previous = self.q0 if j == 0 else self.targets[j - 1]
-        dt = 0.0 if j == 0 else float(self.ticks[j] - self.ticks[j - 1])
+        span = 0.0 if j == 0 else float(self.ticks[j] - self.ticks[j - 1])
         tick = Tick(
-            j, now, float(self.ticks[j]), q, qdot, self.desired[j].copy(), self.twist[j].copy(),
-            self.desired[k_now].copy(), self.increments[j].copy(), previous.copy(), dt, self.robot,
-            self.plant.inverse_dynamics,
+            j, now, measured_at, float(self.ticks[j]), q, qdot, self.desired[j].copy(), self.twist[j].copy(),
+            then, self.increments[j].copy(), previous.copy(), span, self.interp == "hold",
+            self.its_robot, self.plant.inverse_dynamics,
         )  # fmt: skip
         answer = ask(self.controller, tick, self.name, self.budget)
         self.targets[j] = answer.q
+        self._feed_forward(j, answer, previous, span)
+
+    def _feed_forward(self, j: int, answer: Command, previous: Array, span: float) -> None:
+        """Target j's velocity and torque feed-forward: the controller's, else by default the ramp's
+        velocity ((q - previous) / span) under `linear` and the path's joint speed J(q)^-1 twist under
+        `hold`; the torque of the controller's model's inverse dynamics at q with that joint speed and
+        its change since the last target (the last target, held after the path's end, at rest)."""
+        final = j >= self.planned_ticks - 1
+        speed = None if final else self.robot.solve_jacobian_one(answer.q.tolist(), self.twist[j].tolist())
+        ramp = (answer.q - previous) / span if j else np.zeros(6)
+        self.joint_speed[j] = 0.0 if final else (ramp if speed is None else speed)  # singular: the ramp
         self._given_qdot = answer.qdot is not None
         if answer.qdot is not None:
             self.qdot_ff[j] = answer.qdot
-        elif j:
-            self.qdot_ff[j] = (answer.q - previous) / dt
+        else:
+            self.qdot_ff[j] = self.joint_speed[j] if self.interp == "hold" else ramp
         if answer.tau is not None:
             self.tau[j] = answer.tau
         elif self.plant.servo in TORQUE_FEED_FORWARD:
-            self.tau[j] = self._default_torque(j, answer.q)
-
-    def _default_torque(self, j: int, q: Array) -> Array:
-        """The controller's model's inverse dynamics at target j: the joint speed the desired twist asks
-        for there, J(q)^-1 twist, and its change since the last target as the acceleration; the last
-        target, held after the path's end, at rest."""
-        if j >= self.planned_ticks - 1:
-            rest = np.zeros((1, 6))
-            held: Array = self.plant.inverse_dynamics(q[None], rest, rest)[0]
-            return held
-        speed = self.robot.solve_jacobian_one(q.tolist(), self.twist[j].tolist())
-        self.joint_speed[j] = self.qdot_ff[j] if speed is None else speed  # singular: the ramp's
-        qacc = (
-            (self.joint_speed[j] - self.joint_speed[j - 1]) / (self.ticks[j] - self.ticks[j - 1])
-            if j
-            else 0 * q
-        )
-        torque: Array = self.plant.inverse_dynamics(q[None], self.joint_speed[j][None], qacc[None])[0]
-        return torque
+            qacc = np.zeros(6) if final or not j else (self.joint_speed[j] - self.joint_speed[j - 1]) / span
+            self.tau[j] = self.plant.inverse_dynamics(answer.q[None], self.joint_speed[j][None], qacc[None])[
+                0
+            ]
 
     def _step(
         self, t: Array, tick: NDArray[np.int_], q_cmd: Array, qd_cmd: Array, tau: Array | None

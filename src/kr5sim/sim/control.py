@@ -54,8 +54,7 @@ def commands(
     as 1/0.012 Hz); without it, at the first step at or after it (to 1 ns).
     """
     last = len(plan_q) - 1
-    early = 1e-9 if dt is None else 0.5 * dt
-    tick = np.clip(np.searchsorted(ticks, t + early, side="right") - 1, 0, last)
+    tick = tick_index(ticks, t, dt)
     nxt = np.minimum(tick + 1, last)
     span = np.where(nxt > tick, ticks[nxt] - ticks[tick], np.inf)[:, None]
     step = plan_q[nxt] - plan_q[tick]
@@ -65,6 +64,14 @@ def commands(
     else:
         q_cmd = plan_q[tick].copy()
     return q_cmd, step / span, tick
+
+
+def tick_index(ticks: Array, t: Array, dt: float | None = None) -> NDArray[np.int_]:
+    """The tick in force at each time t (n,) [s]: the last of `ticks` (K,) [s] at or before t, each tick
+    taking effect at the physics step nearest its time (dt [s]; None: at or after it, to 1 ns)."""
+    early = 1e-9 if dt is None else 0.5 * dt
+    found: NDArray[np.int_] = np.clip(np.searchsorted(ticks, t + early, side="right") - 1, 0, len(ticks) - 1)
+    return found
 
 
 def tick_derivatives(plan_q: Array, ticks: Array) -> tuple[Array, Array]:

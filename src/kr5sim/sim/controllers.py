@@ -17,8 +17,10 @@ if it has one, is called before each run. The built-ins (`CONTROLLERS`):
 - `jacobian`: the paper's eq. 14 as it is, open loop: q_k = q_(k-1) + J(q_(k-1))^-1 dx_k, q_(k-1) the
   previous target and dx_k the desired pose increment (`kr5sim.planning.pose_increments`).
 - `resolved-rate`: eq. 14 plus a gain on the measured pose error (resolved-rate control):
-  q_k = q_(k-1) + J(q_(k-1))^-1 (dx_k + gain e), e = x(t) (-) FK(q_measured) at the measurement time
-  t, as [rotation vector; position difference]; `gain` (0..1, per tick) 0 is `jacobian`.
+  q_k = q_(k-1) + J(q_(k-1))^-1 (dx_k + gain e), e = x(t_m) (-) FK(q_measured) as [rotation vector;
+  position difference], x(t_m) the path's pose when the state was measured (`Tick.desired_measured`);
+  `gain` (0..1, per tick) 0 is `jacobian`. Under `hold` the feedback also takes out part of the hold's
+  half-tick lag, running the commands ahead of the path.
 - `clik`: the clik planner's law from the measured state: up to `iterations` damped least-squares
   corrections from q_measured toward x(t_target) (`kr5sim.planning.clik_solve`).
 """
@@ -51,30 +53,33 @@ class Tick:
     """What a controller sees at one control tick (SI units; poses (4, 4) of the TCP in the base frame).
 
     Attributes:
-        k: the tick whose target is asked for; t: [s] the measurement's time; t_target: [s] the
-            time the target is for (t_k's next tick with `linear`, t_k itself with `hold`).
-        q, qdot: (6,) the measured joint angles [rad] and speeds [rad/s] (delayed and noisy as the
-            plant's options say).
+        k: the tick whose target is asked for; t: [s] the tick's time (now); t_measured: [s] the time
+            the measured state is from (t less the plant's measurement delay); t_target: [s] the time
+            the target is for (the next tick's with `linear`, t itself with `hold`).
+        q, qdot: (6,) the measured joint angles [rad] and speeds [rad/s] at t_measured (noisy and
+            quantised as the plant's options say).
         desired, twist: the desired pose at t_target and its twist (6,) [angular rad/s; linear m/s].
-        desired_now: the desired pose at the measurement's time t.
+        desired_measured: the path's desired pose at t_measured (the measured error's reference).
         increment: (6,) eq. 14's dx from the previous target's desired pose to `desired`.
         previous: (6,) the previous target [rad] (the start configuration at the first tick).
-        dt: [s] t_target minus the previous target's time (0 at the first).
-        robot: the controller's kinematics (the run's tool); inverse_dynamics: torques (n, 6) [N m]
-            of the controller's model for q, qdot, qacc (n, 6).
+        dt: [s] t_target minus the previous target's time (0 at the first); hold: the interpolation.
+        robot: the controller's own kinematics (the run's tool); inverse_dynamics: torques (n, 6)
+            [N m] of the controller's model for q, qdot, qacc (n, 6).
     """
 
     k: int
     t: float
+    t_measured: float
     t_target: float
     q: Array
     qdot: Array
     desired: Array
     twist: Array
-    desired_now: Array
+    desired_measured: Array
     increment: Array
     previous: Array
     dt: float
+    hold: bool
     robot: KR5
     inverse_dynamics: Callable[[Array, Array, Array], Array] = field(repr=False)
 
@@ -82,9 +87,10 @@ class Tick:
 @dataclass(frozen=True)
 class Command:
     """A controller's answer: the joint target q (6,) [rad], and optionally the velocity feed-forward
-    qdot (6,) [rad/s] over the tick (default: (q - previous) / dt) and the torque feed-forward tau (6,)
-    [N m] at the target (default: the controller's model's inverse dynamics), used by the servo modes
-    that feed them forward."""
+    qdot (6,) [rad/s] over the tick (default: the ramp's (q - previous) / dt with `linear`, the path's
+    joint speed J(q)^-1 twist with `hold`) and the torque feed-forward tau (6,) [N m] at the target
+    (default: the controller's model's inverse dynamics), used by the servo modes that feed them
+    forward."""
 
     q: Array
     qdot: Array | None = None
@@ -101,8 +107,8 @@ class Replay:
 
     name = "replay"
 
-    def __init__(self, planned: Plan, hold: bool) -> None:
-        self.q, self.t, self.hold = planned.q, planned.samples.t, hold
+    def __init__(self, planned: Plan) -> None:
+        self.q, self.t = planned.q, planned.samples.t
         self.tau: Array | None = None
 
     def reset(self) -> None:
@@ -118,7 +124,7 @@ class Replay:
         last = len(self.q) - 1
         k = min(tick.k, last)  # after the path's end: the last target, held
         qdot = None
-        if self.hold:  # the precomputed hold feeds the velocity toward the next tick forward
+        if tick.hold:  # the precomputed hold feeds the velocity toward the next tick forward
             span = self.t[k + 1] - self.t[k] if k < last else math.inf
             qdot = (self.q[min(k + 1, last)] - self.q[k]) / span
         return Command(self.q[k], qdot, self.tau[k])
@@ -153,7 +159,7 @@ class ResolvedRate:
     def __call__(self, tick: Tick) -> Array:
         dx = tick.increment
         if self.gain:
-            dx = dx + self.gain * pose_error(tick.desired_now, tick.robot.fk(tick.q))
+            dx = dx + self.gain * pose_error(tick.desired_measured, tick.robot.fk(tick.q))
         previous = tick.previous.tolist()
         dq = tick.robot.solve_jacobian_one(previous, dx.tolist())
         if dq is None:

@@ -32,19 +32,27 @@ def engine(
     controller: str | Controller | None,
     options: dict[str, Any] | None,
     budget_s: float,
-) -> tuple[str, Callable[[int, float], Chunks], Array]:
-    """The controller's name, its run's chunks (a function of the step count and the chunks' length
-    [s]) and its targets' position error per tick [m] (filled as the run goes)."""
+) -> tuple[str, dict[str, Any], Callable[[int, float], Chunks], Array]:
+    """The controller's name and options, its run's chunks (a function of the step count and the
+    chunks' length [s]) and its targets' position error per tick [m] (filled as the run goes). The
+    `analytic` controller takes the plan's criterion unless its options name one."""
     real(budget_s, "tick_budget_s", positive=True)
     if controller is None or controller == "precomputed":
         if options:
             raise InputError("the precomputed controller takes no options", arg="controller_options")
         if plant.servo != "cascade":  # the fast path: MuJoCo's C rollout of the whole plan
             law = ControlLaw(plant, planned.q, planned.samples.t, interp)
-            return "precomputed", lambda n, s: _precomputed(plant, law, planned.q[0], n, s), planned.pos_error
-        controller, name = Replay(planned, hold=interp == "hold"), "precomputed"
+
+            def rolled(nstep: int, seconds: float) -> Chunks:
+                return _precomputed(plant, law, planned.q[0], nstep, seconds)
+
+            return "precomputed", {}, rolled, planned.pos_error
+        controller, name = Replay(planned), "precomputed"
     else:
-        controller, name = load_controller(controller, **(options or {}))
+        options = dict(options or {})
+        if controller == "analytic" and planned.criterion and "criterion" not in options:
+            options["criterion"] = planned.criterion
+        controller, name = load_controller(controller, **options)
     loop = ClosedLoop(plant, controller, name, planned, interp, budget_s)
     target_error = np.full(len(planned.samples), np.nan)
 
@@ -53,7 +61,7 @@ def engine(
             target_error[:] = loop.target_error
             yield columns, problem
 
-    return name, chunks, target_error
+    return name, dict(options or {}), chunks, target_error
 
 
 def _precomputed(plant: Plant, law: ControlLaw, q0: Array, nstep: int, seconds: float) -> Chunks:

@@ -5,6 +5,7 @@ controller, the tick and the reason."""
 from __future__ import annotations
 
 import math
+import reprlib
 import signal
 import threading
 import time
@@ -26,6 +27,18 @@ class ControllerFailure(Exception):
 
 class _Overtime(BaseException):
     pass
+
+
+def reset(controller: Controller, name: str) -> None:
+    """The controller's `reset()`, if it has one, before a run; ControllerFailure if it raises."""
+    if not callable(getattr(controller, "reset", None)):
+        return
+    try:
+        controller.reset()  # type: ignore[attr-defined]
+    except Exception as exc:
+        raise ControllerFailure(
+            f"controller {name!r} before tick 0: reset() raised {type(exc).__name__}: {exc}"
+        ) from exc
 
 
 def ask(controller: Controller, tick: Tick, name: str, budget: float) -> Command:
@@ -61,21 +74,28 @@ def _vector(value: Any, what: str, where: str) -> Array:
             raise TypeError
         arr = raw.astype(np.float64)
     except (TypeError, ValueError):
-        raise ControllerFailure(f"{where}: returned {value!r}, not six numbers ({what})") from None
+        raise ControllerFailure(
+            f"{where}: returned {reprlib.repr(value)}, not six numbers ({what})"
+        ) from None
     if arr.shape != (6,):
         raise ControllerFailure(f"{where}: returned shape {arr.shape}, not (6,) ({what})")
     if not np.isfinite(arr).all():
-        raise ControllerFailure(f"{where}: returned NaN or inf in its {what}: {arr.tolist()}")
+        raise ControllerFailure(f"{where}: returned NaN or inf in its {what}: {reprlib.repr(arr.tolist())}")
     return arr
 
 
 class _deadline:
-    """Interrupt the block after `seconds` of wall time (SIGALRM, in the main thread; elsewhere the
-    time is only checked after the call)."""
+    """Interrupt the block after `seconds` of wall time (SIGALRM), in the main thread and when no other
+    real-time interval timer is set (a test runner's timeout, a user's watchdog: they are left alone);
+    otherwise the time is only checked after the call, and a controller that hangs hangs the run."""
 
     def __init__(self, seconds: float) -> None:
         self.seconds = seconds
-        self.armed = hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread()
+        self.armed = (
+            hasattr(signal, "setitimer")
+            and threading.current_thread() is threading.main_thread()
+            and signal.getitimer(signal.ITIMER_REAL)[0] == 0.0
+        )
 
     def __enter__(self) -> None:
         if self.armed and math.isfinite(self.seconds):

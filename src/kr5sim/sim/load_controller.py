@@ -8,6 +8,7 @@ keyword options) or a callable object (no options).
 from __future__ import annotations
 
 import functools
+import hashlib
 import importlib
 import importlib.util
 import inspect
@@ -53,16 +54,20 @@ def _import(module_name: str, spec: str) -> Any:
             file = Path(module_name)
             if not file.is_file():
                 raise InputError(f"controller {spec!r}: no file {file}", arg="controller")
-            found = importlib.util.spec_from_file_location(f"kr5sim_user_{file.stem}", file)
+            unique = hashlib.sha1(str(file.resolve()).encode()).hexdigest()[:12]  # one module per file
+            found = importlib.util.spec_from_file_location(f"kr5sim_user_{file.stem}_{unique}", file)
             if found is None or found.loader is None:
                 raise InputError(f"controller {spec!r}: {file} is not a Python module", arg="controller")
             module = importlib.util.module_from_spec(found)
             sys.modules[found.name] = module  # a dataclass looks its module up there while it is made
+            sys.path.insert(0, str(file.resolve().parent))  # its siblings import as from its folder
             try:
                 found.loader.exec_module(module)
             except BaseException:
                 del sys.modules[found.name]
                 raise
+            finally:
+                sys.path.remove(str(file.resolve().parent))
             return module
         sys.path.insert(0, os.getcwd())
         try:

@@ -50,6 +50,7 @@ class RunSummary(TypedDict):
     planner: str
     criterion: str | None
     controller: str  # `precomputed` (the plan's targets) or the controller in the loop
+    controller_options: dict[str, Any]  # its keyword options (the analytic one's criterion included)
     rate_hz: float
     interp: str
     servo: str

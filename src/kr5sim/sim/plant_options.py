@@ -3,20 +3,16 @@
 The true model (`apply_truth`) gets joint friction the controller does not know of; the controller's
 model (`apply_belief`) gets link masses and inertias off by a seeded factor each; the reported state
 (`measure`) is quantised and noisy, and the runner delays it and the servo input by whole physics
-steps. `PRESETS` holds the ideal plant and a realistic one, whose assumptions `SOURCES` gives;
-`load_plant` reads either or a TOML file.
+steps. `kr5sim.sim.plant_presets` holds the ideal plant and a realistic one, with the sources of
+its assumptions, and reads plant files.
 """
 
 from __future__ import annotations
 
 import copy
 import dataclasses
-import math
-import os
-import sys
 from dataclasses import dataclass
 from numbers import Real
-from pathlib import Path
 from typing import Any
 
 import mujoco
@@ -25,11 +21,6 @@ from numpy.typing import ArrayLike, NDArray
 
 from kr5sim.checks import real, whole
 from kr5sim.errors import InputError
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib  # type: ignore[import-not-found,no-redef,unused-ignore]
 
 Array = NDArray[np.float64]
 
@@ -44,6 +35,8 @@ PER_JOINT = {  # field -> unit, for the messages
     "velocity_noise_rad_s": "rad/s",
 }
 _ZEROS = (0.0,) * 6
+FRICTION_SOLREF = 2.0  # [physics steps] the friction constraint's time constant: MuJoCo's stiffest stable
+FRICTION_SOLIMP = (0.99, 0.999, 0.001, 0.5, 2.0)  # its impedance: near-rigid, so a held joint sticks
 
 
 @dataclass(frozen=True)
@@ -109,12 +102,18 @@ class PlantOptions:
 
     def apply_truth(self, model: mujoco.MjModel) -> mujoco.MjModel:
         """A copy of `model` with Coulomb friction as the arm dofs' frictionloss [N m] and viscous
-        friction added to their damping [N m s/rad]; `model` itself when there is none."""
+        friction added to their damping [N m s/rad]; `model` itself when there is none.
+
+        The friction constraint is made stiff (`FRICTION_SOLREF` steps, `FRICTION_SOLIMP`) so that a
+        joint held below its Coulomb torque sticks: with MuJoCo's defaults (0.02 s, 0.9-0.95) it
+        creeps, and a proportional servo's offset decays to nothing within seconds."""
         if not any(self.coulomb_nm) and not any(self.viscous_nm_s_rad):
             return model
         truth = copy.copy(model)
         dofs = arm_dofs(model)
         truth.dof_frictionloss[dofs] = self.coulomb_nm
+        truth.dof_solref[dofs] = (FRICTION_SOLREF * model.opt.timestep, 1.0)
+        truth.dof_solimp[dofs] = FRICTION_SOLIMP
         truth.dof_damping[dofs] += np.array(self.viscous_nm_s_rad)
         return truth
 
@@ -187,10 +186,6 @@ def _short(value: Any) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
-def _choices() -> str:
-    return ", ".join(repr(name) for name in PRESETS)
-
-
 def arm_dofs(model: mujoco.MjModel) -> NDArray[np.intp]:
     """(6,) the dof indices of joints 1-6 in `model`."""
     return np.array([model.joint(name).dofadr[0] for name in ARM_JOINTS], dtype=np.intp)
@@ -199,99 +194,3 @@ def arm_dofs(model: mujoco.MjModel) -> NDArray[np.intp]:
 def arm_bodies(model: mujoco.MjModel) -> NDArray[np.intp]:
     """(6,) the ids of the bodies joints 1-6 move (links 1-6)."""
     return np.array([model.joint(name).bodyid[0] for name in ARM_JOINTS], dtype=np.intp)
-
-
-# The realistic preset's numbers. Drive limits (models/kr5_arc.xml) 764, 764, 188, 31.4, 19.6, 11.8 N m
-# and rated speeds 154, 154, 228, 343, 384, 721 deg/s; tests/test_plant_options.py checks the ratios.
-_STEP_S = 0.002  # [s] the MJCF's physics step (a test checks it)
-_COUNT_RAD = 2.0 * math.pi / (2**14 * 100)  # 14 bits per motor turn through a 100:1 gear: 3.8e-6 rad
-_NOISE_RAD = 0.5 * _COUNT_RAD
-_VELOCITY_RAD_S = math.sqrt(2.0 * (_COUNT_RAD**2 / 12.0 + _NOISE_RAD**2)) / _STEP_S  # 1.6e-3 rad/s
-
-PRESETS: dict[str, PlantOptions] = {
-    "ideal": PlantOptions(),
-    "realistic": PlantOptions(
-        name="realistic",
-        coulomb_nm=(23.0, 23.0, 5.6, 0.94, 0.59, 0.35),
-        viscous_nm_s_rad=(5.7, 5.7, 0.95, 0.10, 0.059, 0.019),
-        encoder_resolution_rad=(_COUNT_RAD,) * 6,
-        encoder_noise_rad=(_NOISE_RAD,) * 6,
-        velocity_noise_rad_s=(_VELOCITY_RAD_S,) * 6,
-        measurement_delay_steps=1,
-        command_delay_steps=1,
-        mass_error=0.1,
-        servo="cascade",
-    ),
-}
-
-SOURCES: dict[str, str] = {
-    "coulomb_nm": "Assumed: 3 % of each joint's drive limit. Identified industrial joints show Coulomb"
-    " friction of a few percent of rated torque, varying with load and temperature (Bittencourt &"
-    " Gunnarsson 2012, ABB robots; Swevers, Verdonck & De Schutter 2007).",
-    "viscous_nm_s_rad": "Assumed: 2 % of the drive limit at the joint's rated speed, on top of the MJCF's"
-    " damping of 2 N m s/rad (viscous friction model: Armstrong-Helouvry, Dupont & Canudas de Wit 1994).",
-    "encoder_resolution_rad": "Assumed: 2^14 counts per motor turn (a resolver read by a 10-16 bit"
-    " resolver-to-digital converter, such as Analog Devices' AD2S1210) through a 100:1 gear: 3.8e-6 rad.",
-    "encoder_noise_rad": "Assumed: half a count of jitter, below the quantisation step.",
-    "velocity_noise_rad_s": "Speed by differencing the angle over one 2 ms step: sd = sqrt(2 (count^2/12"
-    " + noise^2)) / 2 ms = 1.6e-3 rad/s (quantisation as uniform noise; Franklin, Powell & Workman,"
-    " Digital Control of Dynamic Systems, 1998).",
-    "measurement_delay_steps": "Assumed: one 2 ms physics step, the shortest delay this plant can"
-    " express; a drive's feedback path to its position loop is a sample or less.",
-    "command_delay_steps": "Assumed: one 2 ms physics step; KUKA's own cycle is longer (IPO 12 ms on the"
-    " KR C2, 4 ms on the KR C4; RSI 4 or 12 ms), so this understates it.",
-    "mass_error": "Assumed: +-10 % per link (the model's link masses are themselves estimates, see"
-    " models/README.md), within the 5-15 % that identified and CAD masses of such arms commonly differ by.",
-    "servo": "Industrial drives close cascaded position, velocity and current loops (Ellis, Control"
-    " System Design Guide, 2004).",
-}
-
-
-def load_plant(spec: PlantOptions | str | os.PathLike[str] | None) -> PlantOptions:
-    """The plant options of `spec`: None or a preset's name (`PRESETS`), a `PlantOptions`, or a TOML
-    file (a name ending in .toml, or an existing file) whose keys are the fields plus `base`."""
-    if spec is None:
-        return PRESETS["ideal"]
-    if isinstance(spec, PlantOptions):
-        return spec
-    if not isinstance(spec, str | os.PathLike):
-        raise InputError(f"must be {_choices()} or a PlantOptions, got {type(spec).__name__}", arg="plant")
-    text = os.fspath(spec)
-    if isinstance(spec, str) and text in PRESETS:
-        return PRESETS[text]
-    file = Path(text)
-    try:
-        exists, is_dir = file.exists(), file.is_dir()
-    except OSError:  # a name too long, say
-        exists, is_dir = False, False
-    if is_dir:
-        raise InputError("is a folder: give a TOML file or a preset's name", arg="plant", value=text)
-    if not exists:
-        kind = "no such file" if text.endswith(".toml") else "not a preset nor a file"
-        raise InputError(f"{kind}: give {_choices()} or an existing TOML file", arg="plant", value=text)
-    return _read_file(file)
-
-
-def _read_file(file: Path) -> PlantOptions:
-    """The options a TOML file gives: its `base` preset (default ideal) with its keys over it."""
-    try:
-        data = tomllib.loads(file.read_text(encoding="utf-8-sig"))  # -sig: a BOM is not TOML's
-    except OSError as exc:
-        raise InputError(f"{file}: cannot read it ({exc.strerror or exc})", arg="plant") from None
-    except RecursionError:
-        raise InputError(f"{file}: nested too deeply to be a plant file", arg="plant") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"{file}: not valid TOML: {exc}", arg="plant") from None
-    fields = [f.name for f in dataclasses.fields(PlantOptions)]
-    known = ["base", *fields]
-    for key in data:
-        if key not in known:
-            raise InputError(f"{file}: unknown key {key!r} (known keys: {', '.join(known)})", arg="plant")
-    base = data.pop("base", "ideal")
-    if not isinstance(base, str) or base not in PRESETS:
-        raise InputError(f"{file}: base: must be one of {_choices()}, got {_short(base)}", arg="plant")
-    data.setdefault("name", file.stem)
-    try:
-        return dataclasses.replace(PRESETS[base], **data)
-    except InputError as exc:
-        raise InputError(f"{file}: {exc.arg}: {exc.message}", arg="plant") from None

@@ -4,6 +4,7 @@ step), which take the same memory however long the run, and every `decimation`-t
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -83,13 +84,14 @@ class Recorder:
         plant: Plant,
         planned: Plan,
         path: CartesianPath,
-        clock: tuple[float, str, str, str],
+        setup: tuple[float, str, str, str, dict[str, Any]],
         wall: float,
         problem: str | None,
     ) -> RunSummary:
         """Headline numbers of the steps seen: errors, peaks against the KR5's limits, speed of the run.
-        `clock`: the control rate [Hz], the servo mode, the interpolation and the controller's name."""
-        rate, servo, interp, controller = clock
+        `setup`: the control rate [Hz], the servo mode, the interpolation, the controller's name and
+        its options."""
+        rate, servo, interp, controller, options = setup
         asked = self.planner_pos_error[np.isfinite(self.planner_pos_error)]
         steps = max(self.steps, 1)
         speed_peak, force_peak = self.peaks["qdot"], self.peaks["force"]
@@ -117,6 +119,7 @@ class Recorder:
             "planner": planned.planner,
             "criterion": planned.criterion,
             "controller": controller,
+            "controller_options": {key: _plain(value) for key, value in options.items()},
             "rate_hz": rate,
             "interp": interp,
             "servo": servo,
@@ -136,3 +139,16 @@ class Recorder:
             "plant": plant.options.summary(),
             "decimation": self.decimation,
         }
+
+
+def _plain(value: Any) -> Any:
+    """An option's value as JSON takes it: numbers, text, booleans and lists as they are, else its repr."""
+    if (
+        value is None
+        or isinstance(value, bool | int | str)
+        or (isinstance(value, float) and math.isfinite(value))
+    ):
+        return value
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    return repr(value)

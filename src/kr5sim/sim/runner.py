@@ -35,8 +35,9 @@ from kr5sim.sim.engines import Chunks, engine
 from kr5sim.sim.guard import TICK_BUDGET_S
 from kr5sim.sim.log import ROW_BYTES, LogFiles, SimLog, check_log_target
 from kr5sim.sim.payload import KNOWN, Payload
-from kr5sim.sim.plant import DEFAULT_SERVO, Plant
-from kr5sim.sim.plant_options import PlantOptions, load_plant
+from kr5sim.sim.plant import DEFAULT_SERVO, SERVOS, Plant
+from kr5sim.sim.plant_options import PlantOptions
+from kr5sim.sim.plant_presets import load_plant
 from kr5sim.sim.recorder import Recorder
 
 Array = NDArray[np.float64]
@@ -88,22 +89,23 @@ def simulate(
             log until then is on the exception (and written, with `log_path`).
     """
     tic = time.perf_counter()
-    instance(planned, Plan, "planned", "from kr5sim.plan")
-    _check_args(interp, decimation, settle, max_error_mm, speed_tolerance, log_budget_mb, progress)
+    _check_args(planned, interp, decimation, settle, max_error_mm, speed_tolerance, log_budget_mb, progress)
     log_base = None if log_path is None else check_log_target(log_path)
     arm = _plant(planned, servo, payload, believed_payload, plant)
     path, rate = _clock(planned, arm.timestep)
     nstep = math.ceil((planned.samples.t[-1] + settle) / arm.timestep - 1e-9)
     _check_budget(nstep, decimation, arm.timestep, log_budget_mb)
     _warn_if_infeasible(planned)  # a Kr5simWarning where the plan is faster than the joints
-    name, chunks, target_error = engine(arm, planned, interp, controller, controller_options, tick_budget_s)
+    name, chosen, chunks, target_error = engine(
+        arm, planned, interp, controller, controller_options, tick_budget_s
+    )
     recorder = Recorder(nstep, decimation, target_error)
     with ExitStack() as stack:
         files = None if log_base is None else stack.enter_context(LogFiles(log_base, bool(log_kuka)))
         limits = (max_error_mm, speed_tolerance)
         problem = _roll_out(arm, chunks(nstep, CHUNK_S), path, planned, recorder, files, limits, progress)
         wall = time.perf_counter() - tic
-        summary = recorder.summary(arm, planned, path, (rate, arm.servo, interp, name), wall, problem)
+        summary = recorder.summary(arm, planned, path, (rate, arm.servo, interp, name, chosen), wall, problem)
         log = recorder.log(summary, path)
         written = () if files is None else tuple(files.finish(log))
     if problem:
@@ -121,6 +123,11 @@ def _plant(
     """The simulated arm for the plan's tool: the plant's options, the servo (None: the plant's, else
     `DEFAULT_SERVO`), the payload and what the controller believes of it."""
     options = load_plant(plant)
+    if options.servo is not None and options.servo not in SERVOS:
+        raise InputError(
+            f"plant {options.name!r} asks for servo {options.servo!r}; choose one of {', '.join(SERVOS)}",
+            arg="plant",
+        )
     return Plant(
         planned.tool_offset, servo or options.servo or DEFAULT_SERVO, planned.tool, payload, believed, options
     )
@@ -164,6 +171,7 @@ def _clock(planned: Plan, dt: float) -> tuple[CartesianPath, float]:
 
 
 def _check_args(
+    planned: Plan,
     interp: str,
     decimation: int,
     settle: float,
@@ -172,6 +180,7 @@ def _check_args(
     log_budget_mb: float,
     progress: Progress | None = None,
 ) -> None:
+    instance(planned, Plan, "planned", "from kr5sim.plan")
     if progress is not None and not callable(progress):
         raise InputError(
             f"must be a function of the fraction done, or None, got {progress!r}", arg="progress"

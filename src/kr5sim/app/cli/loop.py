@@ -7,6 +7,7 @@ import argparse
 import ast
 from typing import Any
 
+from kr5sim.errors import InputError
 from kr5sim.sim import CONTROLLERS, PRESETS, TICK_BUDGET_S
 
 
@@ -57,6 +58,10 @@ def add_loop(p: argparse.ArgumentParser) -> None:
 
 def loop_kwargs(args: argparse.Namespace) -> dict[str, Any]:
     """`run`'s controller, controller_options, plant and tick_budget_s from the flags."""
+    keys = [key for key, _ in args.controller_option]
+    repeated = sorted({key for key in keys if keys.count(key) > 1})
+    if repeated:
+        raise InputError(f"option {repeated[0]!r} is given twice: give each once", arg="controller_options")
     return {
         "controller": args.controller,
         "controller_options": dict(args.controller_option),
