@@ -200,7 +200,9 @@ def _add_run(sub: Any) -> None:
         "run",
         help="simulate a path in MuJoCo: planner targets at a control rate drive the servos",
         description="Plan a path at a control rate and simulate the KR5 in MuJoCo: position servos "
-        "follow the planner's joint targets (held or interpolated between ticks); print the "
+        "follow the planner's joint targets (held or interpolated between ticks), or a controller's "
+        "in the loop on the measured state (--controller), on the ideal or a realistic plant (--plant); "
+        "print the "
         "end-effector's tracking error against the path, peak joint speeds and torques against the "
         "KR5's limits, and the realtime factor. With no options: the paper's line, analytic first3, "
         "25 Hz, 0.25 m/s with a 1 m/s^2 trapezoidal profile, linear interpolation, servo pd-id. Exit "
