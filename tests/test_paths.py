@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from kr5sim import InputError, pose_from_vector, rotation_angle, zyz_to_matrix
 from kr5sim.geometry import make_pose, matrix_to_rotvec
-from kr5sim.planning import Line, Path, circle, line, paper_circle, paper_line, sample
+from kr5sim.planning import Line, Path, circle, line, paper_circle, paper_line, retime, sample
 from kr5sim.planning.tasks import PAPER_LINE
 
 RZ_PI = np.diag([-1.0, -1.0, 1.0])
@@ -225,3 +227,29 @@ def test_bad_speed_accel_and_sampling_arguments_are_refused() -> None:
         sample(path, steps=10, rate=100.0)
     with pytest.raises(InputError, match="rate: must be > 0"):
         sample(path, rate=0.0)
+
+
+def test_a_schedule_replaces_the_profile_and_keeps_the_geometry() -> None:
+    """A table of s(t) from a constant-acceleration ramp is followed exactly at its knots and to
+    Hermite accuracy between them; the poses still come from the segments."""
+    from kr5sim.planning.path import Schedule
+
+    base = paper_line()
+    t = np.linspace(0.0, 2.0, 201)
+    a = base.length / 2.0  # s = a t^2 / 2 up to t = 1, then decelerating: a triangle to rest
+    s = np.where(t <= 1.0, 0.5 * a * t**2, base.length - 0.5 * a * (2.0 - t) ** 2)
+    sdot = np.where(t <= 1.0, a * t, a * (2.0 - t))
+    timed = dataclasses.replace(base, schedule=Schedule(t, s, sdot))
+    assert timed.duration == 2.0
+    probe = np.array([0.0, 0.37, 1.0, 1.55, 2.0, 2.5])
+    got_s, got_v = timed.timing(probe)
+    want = np.where(
+        probe <= 1.0, 0.5 * a * probe**2, base.length - 0.5 * a * (2.0 - np.minimum(probe, 2.0)) ** 2
+    )
+    np.testing.assert_allclose(got_s, want, atol=1e-9)
+    assert got_v[-1] == 0.0
+    np.testing.assert_allclose(timed.time_at(got_s[:5]), probe[:5], atol=1e-9)
+    np.testing.assert_allclose(timed.poses_at(probe), base.evaluate(got_s)[0], atol=0)
+    assert retime(timed, 0.3).schedule is None
+    with pytest.raises(InputError, match="schedule"):
+        Schedule(t[::-1], s, sdot)

@@ -2,7 +2,10 @@
 
 A path is parameterised by the distance s its tool point travels [m]; `timing(t)` turns time into s
 with the profile, `evaluate(s)` gives poses and their derivatives per metre. `retime` and `lasting`
-give the same geometry at another speed.
+give the same geometry at another speed. A `timed` segment (a PTP move, `kr5sim.planning.ptp`) keeps
+its own time: its parameter is the time in it [s], and the profile does not apply to it. A
+`Schedule` (a time-optimal re-timing, `kr5sim.planning.retiming`) replaces the profile for the whole
+path with a table of s(t).
 """
 
 from __future__ import annotations
@@ -22,6 +25,49 @@ from kr5sim.planning import profiles
 from kr5sim.planning.segments import ON_CIRCLE_TOL, Circle, Line, Segment
 
 Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """A path's timing as a table: times t (m,) [s] from 0, distances s (m,) [m] from 0 to the path's
+    length, path speeds sdot (m,) [m/s] >= 0, interpolated by cubic Hermite polynomials."""
+
+    t: Array
+    s: Array
+    sdot: Array
+
+    def __post_init__(self) -> None:
+        arrays = [np.asarray(v, dtype=np.float64) for v in (self.t, self.s, self.sdot)]
+        if len({a.shape for a in arrays}) != 1 or arrays[0].ndim != 1 or len(arrays[0]) < 2:
+            raise InputError("a schedule needs t, s and sdot of one length >= 2", arg="schedule")
+        t, s, sdot = arrays
+        if not all(np.isfinite(a).all() for a in arrays) or t[0] != 0.0 or s[0] != 0.0:
+            raise InputError("a schedule's t and s start at 0 and are finite", arg="schedule")
+        if (np.diff(t) <= 0).any() or (np.diff(s) < 0).any() or (sdot < 0).any():
+            raise InputError("a schedule's t must increase, s must not decrease, sdot >= 0", arg="schedule")
+        for name, value in zip(("t", "s", "sdot"), arrays, strict=True):
+            object.__setattr__(self, name, value)
+
+    def at(self, t: Array) -> tuple[Array, Array]:
+        """Distance s [m] and speed ds/dt [m/s] at times t (n,) [s] inside the table."""
+        k = np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, len(self.t) - 2)
+        h = self.t[k + 1] - self.t[k]
+        u = (t - self.t[k]) / h
+        s0, s1, d0, d1 = self.s[k], self.s[k + 1], self.sdot[k] * h, self.sdot[k + 1] * h
+        s = (2 * u**3 - 3 * u**2 + 1) * s0 + (u**3 - 2 * u**2 + u) * d0 + (3 * u**2 - 2 * u**3) * s1
+        s = s + (u**3 - u**2) * d1
+        ds = ((6 * u**2 - 6 * u) * (s0 - s1) + (3 * u**2 - 4 * u + 1) * d0 + (3 * u**2 - 2 * u) * d1) / h
+        return np.clip(s, self.s[0], self.s[-1]), np.maximum(ds, 0.0)
+
+    def time_at(self, s: Array) -> Array:
+        """The time [s] the table reaches distance s (n,) [m] (Newton on the Hermite pieces)."""
+        k = np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, len(self.s) - 2)
+        span = np.where(self.s[k + 1] > self.s[k], self.s[k + 1] - self.s[k], 1.0)
+        t = self.t[k] + np.clip((s - self.s[k]) / span, 0.0, 1.0) * (self.t[k + 1] - self.t[k])
+        for _ in range(8):
+            value, speed = self.at(t)
+            t = np.clip(t - (value - s) / np.maximum(speed, 1e-12), self.t[k], self.t[k + 1])
+        return t
 
 
 def _per_segment(values: ArrayLike, n: int, name: str) -> Array:
@@ -51,6 +97,8 @@ class CartesianPath:
             command line use it unless told another), or None.
         payload: the load a task file puts on the flange, {"mass_kg", "com_mm", "inertia_kg_m2"}
             (`kr5sim.run` simulates it unless given another), or None.
+        schedule: a table of s(t) that replaces the profile (`kr5sim.planning.retiming.feasible`),
+            or None.
     """
 
     segments: tuple[Segment, ...]
@@ -59,12 +107,13 @@ class CartesianPath:
     name: str = "path"
     tool: str | None = None
     payload: dict[str, Any] | None = None
+    schedule: Schedule | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.segments, tuple | list) or not self.segments:
             raise InputError("a path needs a tuple of at least one line or circle", arg="segments")
-        if not all(isinstance(seg, Line | Circle) for seg in self.segments):
-            raise InputError("a path's segments must be Line or Circle objects", arg="segments")
+        if not all(isinstance(seg, Line | Circle) or getattr(seg, "timed", False) for seg in self.segments):
+            raise InputError("a path's segments must be Line, Circle or PTP objects", arg="segments")
         object.__setattr__(self, "segments", tuple(self.segments))
         if not isinstance(self.name, str):
             raise InputError(f"must be text, got {self.name!r}", arg="name")
@@ -97,17 +146,27 @@ class CartesianPath:
 
     @property
     def length(self) -> float:
-        """Total distance travelled [m]."""
+        """Total distance travelled [m] (a timed segment, a PTP move, counts its duration [s])."""
         return float(self.lengths.sum())
 
     @property
+    def timed(self) -> NDArray[np.bool_]:
+        """(n_segments,) which segments keep their own time (PTP moves)."""
+        return np.array([bool(getattr(seg, "timed", False)) for seg in self.segments])
+
+    @property
     def durations(self) -> Array:
-        """(n_segments,) time to travel each segment under the profile [s]."""
-        return profiles.durations(self.lengths, self.speeds, self.accels)
+        """(n_segments,) time to travel each segment under the profile (or the schedule) [s]."""
+        if self.schedule is not None:
+            return np.diff(self.schedule.time_at(np.concatenate([[0.0], np.cumsum(self.lengths)])))
+        out = profiles.durations(self.lengths, self.speeds, self.accels)
+        return np.where(self.timed, self.lengths, out)
 
     @property
     def duration(self) -> float:
         """Total travel time [s]."""
+        if self.schedule is not None:
+            return float(self.schedule.t[-1])
         return float(self.durations.sum())
 
     def timing(self, t: Array) -> tuple[Array, Array]:
@@ -116,19 +175,29 @@ class CartesianPath:
         t = np.asarray(t, dtype=np.float64)
         moving = (t >= 0.0) & (t <= self.duration)
         clipped = np.clip(t, 0.0, self.duration)
+        if self.schedule is not None:
+            s, speed = self.schedule.at(clipped)
+            return s, np.where(moving, speed, 0.0)
         starts = np.concatenate([[0.0], np.cumsum(self.durations)[:-1]])
         seg = np.clip(np.searchsorted(starts, clipped, side="right") - 1, 0, len(self.segments) - 1)
         offset = np.concatenate([[0.0], np.cumsum(self.lengths)[:-1]])[seg]
-        s, speed = profiles.distance_at(clipped - starts[seg], *self._per_sample(seg))
+        tau = clipped - starts[seg]
+        s, speed = profiles.distance_at(tau, *self._per_sample(seg))
+        own = self.timed[seg]  # a PTP move: its parameter is its time
+        s, speed = np.where(own, tau, s), np.where(own, 1.0, speed)
         return offset + s, np.where(moving, speed, 0.0)
 
     def time_at(self, s: Array) -> Array:
         """Inverse of `timing`: the time [s] the profile reaches distance s (n,) [m]."""
         s = np.clip(s, 0.0, self.length)
+        if self.schedule is not None:
+            return self.schedule.time_at(s)
         offsets = np.concatenate([[0.0], np.cumsum(self.lengths)])
         seg = np.clip(np.searchsorted(offsets, s, side="right") - 1, 0, len(self.segments) - 1)
         start = np.concatenate([[0.0], np.cumsum(self.durations)[:-1]])[seg]
-        out: Array = start + profiles.time_at(s - offsets[seg], *self._per_sample(seg))
+        sigma = s - offsets[seg]
+        inside = np.where(self.timed[seg], sigma, profiles.time_at(sigma, *self._per_sample(seg)))
+        out: Array = start + inside
         return out
 
     def _per_sample(self, seg: NDArray[np.int_]) -> tuple[Array, Array, Array | None]:
@@ -172,12 +241,16 @@ def retime(path: CartesianPath, speed: float | None = None, accel: float | None 
     speeds = path.speeds if speed is None else np.full(n, real(speed, "speed"))
     accel = None if accel is None else real(accel, "accel")
     accels = path.accels if accel is None else (None if accel == 0 else np.full(n, accel))
-    return dataclasses.replace(path, speeds=speeds, accels=accels)
+    return dataclasses.replace(path, speeds=speeds, accels=accels, schedule=None)
 
 
 def lasting(path: CartesianPath, duration: float) -> CartesianPath:
     """`path` at the one speed that makes it take `duration` [s] under its profile (see
     `profiles.speed_for_duration`)."""
+    if path.timed.any():
+        raise InputError(
+            "a duration applies to paths of lines and circles only: this one has PTP moves", arg="duration"
+        )
     fitted = retime(path, profiles.speed_for_duration(path.length, path.accels, duration))
     if abs(fitted.duration - duration) > 1e-6:  # a segment too short to reach that speed
         raise InputError(
