@@ -7,7 +7,7 @@ paths from TOML files and builds the paper's two.
 
 from kr5sim.planning.diagnostics import Plan, PlanSummary
 from kr5sim.planning.jacobian import CLIK_ITERATIONS, clik_solve, dls_step, pose_increments
-from kr5sim.planning.path import CartesianPath, Path, circle, lasting, line, retime
+from kr5sim.planning.path import CartesianPath, Path, Schedule, circle, lasting, line, retime
 from kr5sim.planning.planners import MAX_ERROR_MM, PLANNERS, plan, start_configuration
 from kr5sim.planning.sampling import Samples, sample
 from kr5sim.planning.segments import Circle, Line, Segment
@@ -25,6 +25,7 @@ __all__ = [
     "Plan",
     "PlanSummary",
     "Samples",
+    "Schedule",
     "Segment",
     "circle",
     "clik_solve",
