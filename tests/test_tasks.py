@@ -204,3 +204,28 @@ def test_load_path_errors(tmp_path: FilePath) -> None:
     bad.write_text(LINE_THEN_CIRCLE_TOML.replace("radius", "radious"), encoding="utf-8")
     with pytest.raises(InputError, match=r"bad\.toml\.moves\[1\]: unknown key 'radious'"):
         load_path(str(bad))
+
+
+def test_obstacles_are_read_in_the_files_base_frame() -> None:
+    from kr5sim.planning import parse_task
+
+    task = {
+        "start": [0.9, -0.3, 0.9, 0, 0, 180],
+        "moves": [{"type": "line", "to": [0.9, -0.3, 0.75, 0, 0, 180]}],
+        "base": [1.0, 0.0, 0.0, 90, 0, 0],
+        "obstacles": {"fixture": {"shape": "box", "size": [0.1, 0.2, 0.3], "pose": [0.5, 0, 0.3, 0, 0, 0]}},
+    }
+    (fixture,) = parse_task(task).obstacles
+    assert fixture["name"] == "fixture" and fixture["shape"] == "box" and fixture["size"] == [0.1, 0.2, 0.3]
+    np.testing.assert_allclose(
+        np.array(fixture["pose"])[:3, 3], [1.0, 0.5, 0.3], atol=1e-12
+    )  # base turned 90 deg
+    for bad, message in [
+        ({"shape": "cone", "size": [1], "pose": [0] * 6}, "shape: must be one of box, cylinder, sphere"),
+        ({"shape": "sphere", "size": [0.1, 0.2], "pose": [0] * 6}, "size: must be a list of 1 numbers"),
+        ({"shape": "cylinder", "size": [0.1, -0.2], "pose": [0] * 6}, "size: must be > 0"),
+        ({"shape": "box", "size": [0.1, 0.1, 0.1]}, "missing key 'pose'"),
+        ({"shape": "box", "size": [0.1, 0.1, 0.1], "pose": [0] * 6, "colour": "red"}, "colour"),
+    ]:
+        with pytest.raises(InputError, match=message):
+            parse_task({**task, "obstacles": {"x": bad}})

@@ -99,6 +99,9 @@ class CartesianPath:
             (`kr5sim.run` simulates it unless given another), or None.
         schedule: a table of s(t) that replaces the profile (`kr5sim.planning.retiming.feasible`),
             or None.
+        obstacles: the task's obstacles, each {"name", "shape" (box, cylinder, sphere), "size" [m],
+            "pose" (4 x 4 in the base frame, as lists)}: checked by `kr5sim.sim.CollisionChecker`,
+            compiled into the simulated scene and drawn in videos.
     """
 
     segments: tuple[Segment, ...]
@@ -108,6 +111,7 @@ class CartesianPath:
     tool: str | None = None
     payload: dict[str, Any] | None = None
     schedule: Schedule | None = None
+    obstacles: tuple[dict[str, Any], ...] = ()
 
     def __post_init__(self) -> None:
         if not isinstance(self.segments, tuple | list) or not self.segments:

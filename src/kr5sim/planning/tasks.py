@@ -123,7 +123,9 @@ _TOP_KEYS = {
     "base",
     "tool",
     "payload",
+    "obstacles",
 }
+SHAPES = {"box": 3, "cylinder": 2, "sphere": 1}  # shape -> sizes: half sizes; radius, half height; radius
 _PAYLOAD_KEYS = {"mass_kg", "com_mm", "inertia_kg_m2"}
 EULER = {"zyz": "ZYZ phi, theta, psi: R = Rz Ry Rz", "abc": "KUKA's A, B, C [deg]: R = Rz(A) Ry(B) Rx(C)"}
 _MOVE_KEYS = {
@@ -252,7 +254,33 @@ def parse_task(data: dict[str, Any], where: str = "task") -> CartesianPath:
         tool = str(finite_float(tool))
     elif tool is not None and (not isinstance(tool, str) or not tool.strip()):
         raise InputError(f"{where}.tool: must be a tool's name, a TOML file or b6 [m], got {short(tool)}")
-    return CartesianPath(tuple(segments), np.array(speeds), accel_arr, name, tool, _payload(data, where))
+    obstacles = _obstacles(data, where, poses)
+    return CartesianPath(
+        tuple(segments), np.array(speeds), accel_arr, name, tool, _payload(data, where), obstacles=obstacles
+    )
+
+
+def _obstacles(data: dict[str, Any], where: str, poses: _Poses) -> tuple[dict[str, Any], ...]:
+    """The task's [obstacles.NAME] tables: shape, size [m] and pose (in the file's base frame and
+    convention), as dicts with the pose in the robot's base frame."""
+    tables = data.get("obstacles", {})
+    if not isinstance(tables, dict) or not all(isinstance(t, dict) for t in tables.values()):
+        raise InputError(f"{where}.obstacles: must be tables [obstacles.NAME] with shape, size and pose")
+    out = []
+    for name, table in tables.items():
+        key = f"{where}.obstacles.{name}"
+        reader = Reader(table, key, {"shape", "size", "pose"})
+        shape = table.get("shape")
+        if shape not in SHAPES:
+            raise InputError(f"{key}.shape: must be one of {', '.join(SHAPES)}, got {short(shape)}")
+        size = reader.vector("size", SHAPES[shape])
+        if not (size > 0).all():
+            raise InputError(f"{key}.size: must be > 0 m, got {size.tolist()}")
+        if not reader.has("pose"):
+            raise InputError(f"{key}: missing key 'pose' (a pose name or [x, y, z, phi, theta, psi])")
+        pose = poses.of(table["pose"], f"{key}.pose")
+        out.append({"name": str(name), "shape": shape, "size": size.tolist(), "pose": pose.tolist()})
+    return tuple(out)
 
 
 def _payload(data: dict[str, Any], where: str) -> dict[str, Any] | None:
