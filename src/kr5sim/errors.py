@@ -40,11 +40,11 @@ class UnreachableError(Kr5simError):
     Attributes:
         reason: why, in words (outside the reachable shell, or which joints leave their limits).
         index: the path sample's index, or None for a single pose.
-        pose: the (4, 4) pose, if known.
+        pose: the (4, 4) pose, if known; pose_text: the pose in words, as the message gives it.
     """
 
     def __init__(self, reason: str, index: int | None = None, pose: Any = None, pose_text: str = "") -> None:
-        self.reason, self.index, self.pose = reason, index, pose
+        self.reason, self.index, self.pose, self.pose_text = reason, index, pose, pose_text
         where = "pose" if index is None else f"path sample {index}"
         if pose_text:
             where += f" ({pose_text})"

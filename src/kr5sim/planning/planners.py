@@ -22,6 +22,7 @@ from kr5sim.checks import instance, real, text
 from kr5sim.errors import InputError, PlanningError, UnreachableError
 from kr5sim.geometry import as_array
 from kr5sim.kinematics import KR5, check_criterion
+from kr5sim.planning import moves
 from kr5sim.planning.diagnostics import Plan, finish
 from kr5sim.planning.jacobian import plan_clik, plan_jacobian, plan_pinv
 from kr5sim.planning.sampling import Samples
@@ -53,31 +54,41 @@ def plan(
     if max_error_mm is not None:
         max_error_mm = real(max_error_mm, "max_error_mm", positive=True)
     try:
-        if planner == "analytic":
-            _check_options(planner, plan_analytic, options)
-            result = plan_analytic(robot, samples, criterion, q_start, **options)
+        if samples.path is not None and samples.path.timed.any():  # PTP moves among the lines
+            tic = time.perf_counter()
+
+            def cartesian(run: Samples, start: Array | None) -> Array:
+                return _dispatch(robot, run, planner, criterion, start, options).q
+
+            q = moves.joint_targets(samples, cartesian, q_start)
+            result = finish(robot, planner, criterion, samples, q, time.perf_counter() - tic)
         else:
-            start = start_configuration(robot, samples, criterion, q_start)
-            run = {"jacobian": plan_jacobian, "pinv": plan_pinv, "clik": plan_clik}[planner]
-            _check_options(planner, run, options)
-            result = run(robot, samples, start, **options)
+            result = _dispatch(robot, samples, planner, criterion, q_start, options)
     except UnreachableError as exc:
         if robot.tool.axial:
             raise
         hint = f"; the path's poses are those of tool {robot.tool.name!r}'s TCP, with its axes"
-        raise UnreachableError(exc.reason + hint, exc.index, exc.pose, _pose_text(exc)) from None
+        raise UnreachableError(exc.reason + hint, exc.index, exc.pose, exc.pose_text) from None
     _check_error(result, max_error_mm)
     return result
 
 
-def _pose_text(exc: UnreachableError) -> str:
-    """The pose part of an UnreachableError's message."""
-    message = str(exc)
-    return (
-        message[message.index("(") + 1 : message.index(") is unreachable")]
-        if ") is unreachable" in message
-        else ""
-    )
+def _dispatch(
+    robot: KR5,
+    samples: Samples,
+    planner: str,
+    criterion: str,
+    q_start: ArrayLike | None,
+    options: dict[str, Any],
+) -> Plan:
+    """One planner on samples of lines and circles."""
+    if planner == "analytic":
+        _check_options(planner, plan_analytic, options)
+        return plan_analytic(robot, samples, criterion, q_start, **options)
+    start = start_configuration(robot, samples, criterion, q_start)
+    run = {"jacobian": plan_jacobian, "pinv": plan_pinv, "clik": plan_clik}[planner]
+    _check_options(planner, run, options)
+    return run(robot, samples, start, **options)
 
 
 def _check_error(result: Plan, max_error_mm: float | None) -> None:
