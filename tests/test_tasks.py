@@ -136,8 +136,8 @@ def test_task_accel_applies_to_every_move() -> None:
         ([(("moves", 0, "to"), [1.1, 0, 0.9, 0, 0])], r"^task\.moves\[0\]\.to: must be a list of 6 numbers"),
         ([(("poses", "a"), [1.1, -0.3, 0.9, 0, "0", 180])], r"^task\.poses\.a: must be a list of 6 numbers"),
         ([(("moves", 1, "center"), [0.8, 0])], r"^task\.moves\[1\]\.center: must be a list of 3 numbers"),
-        ([(("moves", 0, "type"), "arc")], r"^task\.moves\[0\]\.type: must be 'line' or 'circle', got 'arc'"),
-        ([(("moves", 0, "type"), ...)], r"^task\.moves\[0\]\.type: must be 'line' or 'circle', got None"),
+        ([(("moves", 0, "type"), "arc")], r"^task\.moves\[0\]\.type: must be 'line', 'circle' or 'ptp', got 'arc'"),
+        ([(("moves", 0, "type"), ...)], r"^task\.moves\[0\]\.type: must be 'line', 'circle' or 'ptp', got None"),
         ([(("angles",), "grad")], r"^task\.angles: must be 'deg' or 'rad'"),
         ([(("moves",), [])], r"^task: needs at least one \[\[moves\]\]"),
         ([(("moves", 1, "accel"), 1.0)], r"^task: give accel for every move or for none"),
@@ -155,7 +155,7 @@ def test_bad_task_names_the_key(edits: list[tuple[tuple[str | int, ...], Any]], 
 @pytest.mark.parametrize("kind", [["line"], {"kind": "line"}])
 def test_unhashable_move_type_is_an_input_error(kind: object) -> None:
     """type = ["line"] (an array, or an inline table) is refused with InputError, not a TypeError."""
-    with pytest.raises(InputError, match=r"moves\[0\]\.type: must be 'line' or 'circle'"):
+    with pytest.raises(InputError, match=r"moves\[0\]\.type: must be 'line', 'circle' or 'ptp'"):
         parse_task(changed(LINE_THEN_CIRCLE, (("moves", 0, "type"), kind)))
 
 

@@ -6,11 +6,13 @@ planner, starting from the configuration the previous run ended in.
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from kr5sim.errors import PlanningError, UnreachableError
+from kr5sim.errors import InputError, PlanningError, UnreachableError
+from kr5sim.kinematics import KR5
 from kr5sim.planning.sampling import Samples
 
 Array = NDArray[np.float64]
@@ -85,3 +87,67 @@ def _check_continuity(previous: Array | None, first: Array, segment: int, index:
             " criterion the task was read with (load_path's criterion)",
             index,
         )
+
+
+FOLLOW_SAMPLES = 200  # samples along a line or circle when carrying the configuration to a PTP move
+
+
+class Chain:
+    """The arm's configuration along a task as it is read, for its PTP moves: the start configuration
+    (`criterion` from `q_start`, as the planners take it), carried along the lines and circles by the
+    closed-form IK's branch following, then each PTP move's goal."""
+
+    def __init__(
+        self,
+        robot: KR5 | None,
+        tool: str | None,
+        criterion: str,
+        q_start: ArrayLike | None,
+        start: Array,
+        override: float | None,
+    ) -> None:
+        self._robot, self.tool, self.criterion = robot, tool, criterion
+        self.q_start, self.start, self.override = q_start, start, override
+        self.q: Array | None = None
+        self.pending: list[Any] = []
+
+    @property
+    def robot(self) -> KR5:
+        """The kinematics: the robot given, else a KR5 with the task's tool (made on first use)."""
+        if self._robot is None:
+            self._robot = KR5(tool=self.tool) if self.tool is not None else KR5()
+        return self._robot
+
+    def along(self, segment: Any) -> None:
+        """A line or circle the arm travels next."""
+        self.pending.append(segment)
+
+    def configuration(self) -> Array:
+        """The configuration [rad] at the end of what was read so far."""
+        if self.q is None:
+            start = None if self.q_start is None else np.asarray(self.q_start, dtype=np.float64)
+            self.q = self.robot.follow(self.start[None], start, self.criterion).q[0]
+        later = "all" if self.criterion == "manipulability" else self.criterion
+        for segment in self.pending:
+            poses = segment.evaluate(np.linspace(0.0, segment.length, FOLLOW_SAMPLES))[0]
+            self.q = self.robot.follow(poses, self.q, later).q[-1]
+        self.pending = []
+        assert self.q is not None
+        return self.q
+
+    def ptp(self, goal: Array | None, pose: Array | None, branch: str, percent: float | None) -> Any:
+        """The PTP segment from here to joint angles `goal` [rad], or to `pose` on `branch`, at the
+        override `percent` [%] (this chain's, if it was given one, wins; default 100)."""
+        from kr5sim.planning.ptp import ptp, ptp_to_pose  # ruckig, the PTP generator, on first use
+
+        chosen = self.override if self.override is not None else (100.0 if percent is None else percent)
+        if not 0 < chosen <= 100:
+            raise InputError(f"override must be a percentage in (0, 100], got {chosen:g}", arg="override")
+        start = self.configuration()
+        if goal is not None:
+            move = ptp(self.robot, start, goal, chosen / 100.0)
+        else:
+            assert pose is not None
+            move = ptp_to_pose(self.robot, start, pose, branch, chosen / 100.0)
+        self.q = move.trajectory.q_goal
+        return move

@@ -42,13 +42,17 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from kr5sim.errors import InputError
-from kr5sim.geometry import abc_to_matrix, make_pose, pose_from_vector, zyz_to_matrix
+from kr5sim.geometry import make_pose, pose_from_vector
+from kr5sim.kinematics import KR5
 from kr5sim.planning import path as paths
+from kr5sim.planning.moves import Chain
 from kr5sim.planning.path import CartesianPath, retime
-from kr5sim.planning.segments import Circle, Line, Segment
-from kr5sim.planning.toml_reader import Reader, finite_float, numbers, short
+from kr5sim.planning.segments import Segment
+from kr5sim.planning.task_moves import Poses, ptp_move, segment_of
+from kr5sim.planning.toml_reader import Reader, finite_float, short
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -124,109 +128,29 @@ _TOP_KEYS = {
     "tool",
     "payload",
     "obstacles",
+    "override",
 }
 SHAPES = {"box": 3, "cylinder": 2, "sphere": 1}  # shape -> sizes: half sizes; radius, half height; radius
 _PAYLOAD_KEYS = {"mass_kg", "com_mm", "inertia_kg_m2"}
-EULER = {"zyz": "ZYZ phi, theta, psi: R = Rz Ry Rz", "abc": "KUKA's A, B, C [deg]: R = Rz(A) Ry(B) Rx(C)"}
-_MOVE_KEYS = {
-    "line": {"type", "to", "speed", "accel"},
-    "circle": {"type", "center", "radius", "normal", "sweep", "orientation", "speed", "accel"},
-}
 
 
-class _Poses:
-    """A task's named poses, its angle unit and its Euler convention (ZYZ or KUKA's ABC): `of` turns a
-    name or six numbers into a pose, `rotation` three angles into a rotation matrix."""
+def parse_task(
+    data: dict[str, Any],
+    where: str = "task",
+    robot: KR5 | None = None,
+    criterion: str = "all",
+    q_start: ArrayLike | None = None,
+    override: float | None = None,
+) -> CartesianPath:
+    """Build the `CartesianPath` a parsed TOML task describes; errors name the offending key.
 
-    def __init__(self, data: dict[str, Any], where: str) -> None:
-        angles = data.get("angles", "deg")
-        if angles not in ("deg", "rad"):
-            raise InputError(f"{where}.angles: must be 'deg' or 'rad', got {angles!r}")
-        self.degrees = angles == "deg"
-        self.to_rad = np.pi / 180.0 if self.degrees else 1.0
-        euler = data.get("euler", "zyz")
-        if not isinstance(euler, str) or euler not in EULER:
-            known = "; ".join(f"{k!r} ({v})" for k, v in EULER.items())
-            raise InputError(f"{where}.euler: must be one of {known} for the whole file, got {short(euler)}")
-        if euler == "abc" and not self.degrees:
-            raise InputError(
-                f"{where}.angles: KUKA's A, B, C are degrees: drop angles = 'rad' with euler = 'abc'"
-            )
-        self.abc = euler == "abc"
-        self.base = np.eye(4)  # the frame the file's poses are given in (KUKA BASE_DATA)
-        if "base" in data:
-            self.base = self._vector(data["base"], f"{where}.base")
-        names = data.get("poses", {})
-        if not isinstance(names, dict):
-            raise InputError(f"{where}.poses: must be a table of name = [x, y, z, phi, theta, psi]")
-        self.named = {name: self._vector(value, f"{where}.poses.{name}") for name, value in names.items()}
-
-    def rotation(self, angles: np.ndarray) -> np.ndarray:
-        """(3, 3) in the robot's base frame of three angles in the file's unit, convention and base."""
-        out: np.ndarray = self.base[:3, :3] @ self._local(angles)
-        return out
-
-    def point(self, xyz: np.ndarray) -> np.ndarray:
-        """A position given in the file's base frame, in the robot's [m]."""
-        out: np.ndarray = self.base[:3, :3] @ xyz + self.base[:3, 3]
-        return out
-
-    def direction(self, v: np.ndarray) -> np.ndarray:
-        """A direction given in the file's base frame, in the robot's."""
-        out: np.ndarray = self.base[:3, :3] @ v
-        return out
-
-    def _local(self, angles: np.ndarray) -> np.ndarray:
-        return abc_to_matrix(angles) if self.abc else zyz_to_matrix(angles * self.to_rad)
-
-    def _vector(self, value: Any, key: str) -> np.ndarray:
-        vec = numbers(value, 6, key)
-        out: np.ndarray = self.base @ make_pose(vec[:3], self._local(vec[3:]))
-        return out
-
-    def of(self, value: Any, key: str) -> np.ndarray:
-        if isinstance(value, str):
-            if value not in self.named:
-                known = ", ".join(self.named) or "none defined"
-                raise InputError(f"{key}: no pose named {value!r} in [poses] ({known})")
-            return self.named[value]
-        return self._vector(value, key)
-
-
-def _segment(move: dict[str, Any], key: str, current: np.ndarray, poses: _Poses) -> tuple[Segment, Reader]:
-    """The line or circle a [[moves]] table describes, starting at the pose `current`."""
-    kind = move.get("type")
-    if not isinstance(kind, str) or kind not in _MOVE_KEYS:
-        Reader(move, key, set().union(*_MOVE_KEYS.values()))  # a misspelt key first ('tpye')
-        raise InputError(f"{key}.type: must be 'line' or 'circle', got {kind!r}")
-    m = Reader(move, key, _MOVE_KEYS[kind])
-    try:
-        if kind == "line":
-            if not m.has("to"):
-                raise InputError(f"{key}: missing key 'to' (a pose name or six numbers)")
-            return Line(current, poses.of(move["to"], f"{key}.to")), m
-        end_rot = None
-        if m.has("orientation"):
-            end_rot = poses.rotation(m.vector("orientation", 3))
-        full_turn = 360.0 if poses.degrees else 2 * np.pi
-        arc = Circle(
-            poses.point(m.vector("center", 3)),
-            m.number("radius", positive=True),
-            poses.direction(m.vector("normal", 3)),
-            current,
-            m.number("sweep", full_turn) * poses.to_rad,
-            end_rot,
-        )
-        return arc, m
-    except InputError as exc:
-        message = str(exc)
-        raise InputError(message if message.startswith(key) else f"{key}: {message}") from None
-
-
-def parse_task(data: dict[str, Any], where: str = "task") -> CartesianPath:
-    """Build the `CartesianPath` a parsed TOML task describes; errors name the offending key."""
+    PTP moves are resolved here, from the configuration the arm has at their start: the start
+    configuration (`criterion` from `q_start`, as the planners take it) carried along the lines and
+    circles before them by the closed-form IK's branch following. `robot` (default: `KR5` with the
+    task's tool) gives the kinematics; `override` [%] replaces the task's PTP override.
+    """
     top = Reader(data, where, _TOP_KEYS)
-    poses = _Poses(data, where)
+    poses = Poses(data, where)
     speed = top.number("speed", DEFAULT_SPEED, positive=True)
     accel = top.number("accel", positive=True) if top.has("accel") else None
     if "start" not in data:
@@ -235,10 +159,20 @@ def parse_task(data: dict[str, Any], where: str = "task") -> CartesianPath:
     moves = data.get("moves")
     if not isinstance(moves, list) or not moves or not all(isinstance(m, dict) for m in moves):
         raise InputError(f"{where}: needs at least one [[moves]] table (type = 'line' or 'circle')")
+    tool = _tool(data, where)
+    chain = Chain(robot, tool, criterion, q_start, current, override)
     segments: list[Segment] = []
     speeds, accels = [], []
     for k, move in enumerate(moves):
-        segment, m = _segment(move, f"{where}.moves[{k}]", current, poses)
+        key = f"{where}.moves[{k}]"
+        if move.get("type") == "ptp":
+            segments.append(ptp_move(chain, move, key, poses, top))
+            speeds.append(speed)
+            accels.append(accel)
+            current = make_pose(segments[-1].end[:3, 3], segments[-1].end[:3, :3])
+            continue
+        segment, m = segment_of(move, key, current, poses)
+        chain.along(segment)
         segments.append(segment)
         speeds.append(m.number("speed", speed, positive=True))
         accels.append(m.number("accel", positive=True) if m.has("accel") else accel)
@@ -249,18 +183,23 @@ def parse_task(data: dict[str, Any], where: str = "task") -> CartesianPath:
     if not isinstance(name, str):
         raise InputError(f"{where}.name: must be a string, got {name!r}")
     accel_arr = None if accels[0] is None else np.array(accels, dtype=np.float64)
-    tool = data.get("tool")
-    if finite_float(tool) is not None:  # the b6 shorthand [m], as --tool takes it
-        tool = str(finite_float(tool))
-    elif tool is not None and (not isinstance(tool, str) or not tool.strip()):
-        raise InputError(f"{where}.tool: must be a tool's name, a TOML file or b6 [m], got {short(tool)}")
     obstacles = _obstacles(data, where, poses)
     return CartesianPath(
         tuple(segments), np.array(speeds), accel_arr, name, tool, _payload(data, where), obstacles=obstacles
     )
 
 
-def _obstacles(data: dict[str, Any], where: str, poses: _Poses) -> tuple[dict[str, Any], ...]:
+def _tool(data: dict[str, Any], where: str) -> str | None:
+    """The task's `tool`: a name, a TOML file, or b6 [m] as text (the shorthand --tool takes)."""
+    tool = data.get("tool")
+    if finite_float(tool) is not None:
+        return str(finite_float(tool))
+    if tool is not None and (not isinstance(tool, str) or not tool.strip()):
+        raise InputError(f"{where}.tool: must be a tool's name, a TOML file or b6 [m], got {short(tool)}")
+    return tool
+
+
+def _obstacles(data: dict[str, Any], where: str, poses: Poses) -> tuple[dict[str, Any], ...]:
     """The task's [obstacles.NAME] tables: shape, size [m] and pose (in the file's base frame and
     convention), as dicts with the pose in the robot's base frame."""
     tables = data.get("obstacles", {})
