@@ -1,21 +1,29 @@
-"""How well the MJCF's collision capsules (class "collision") cover the arm's visual geometry (class
-"visual": boxes and cylinders), and what the collision check costs.
+"""How well the MJCF's collision geoms (class "collision": boxes, cylinders, capsules) cover the arm's
+visual geometry (class "visual": boxes and cylinders), and what the collision check costs.
 
 Run:  .venv/bin/python benchmarks/collision_coverage.py [--configs 20000] [--seed 0]
 
-Per link, in the link's own frame (a link is rigid: its own capsules cover its own visual geometry
-the same way in every configuration):
+A collision checker must be conservative: each link's collision geoms must hold its visual geoms.
+Per link, in the link's own frame (a link is rigid: its own collision geoms cover its own visual
+geometry the same way in every configuration):
   skin     share of points sampled uniformly on the visual geoms' surfaces inside the link's own
-           collision geom(s) (a convex capsule holding a convex geom's surface holds its volume)
+           collision geom(s) (a convex collision geom holding a convex geom's surface holds its volume)
   volume   share of the visual geoms' volume inside them (Monte Carlo)
-  worst    how far outside its capsules the worst uncovered surface point is [mm]
+  worst    the largest signed distance of a surface point to the link's collision geoms [mm]:
+           > 0 how far outside the worst uncovered point is, <= 0 every point is inside, at least
+           this deep (the shapes' margin over the visual geoms)
   any      share of surface points inside any link's collision geom, over the random configurations
-           (a neighbour's capsule may cover what a link's own misses)
+           (a neighbour's collision geom may cover what a link's own misses)
   ratio    collision volume / visual volume (both unions, Monte Carlo): how conservative
   empty    share of the collision volume holding no visual geometry
-Then, on random configurations inside the joint limits (seeded), the capsule check (CollisionChecker)
-against the same check on the visual geoms (mj_geomDistance between every visual geom of the same
-body pairs and the floor): how often they disagree. Last, the checker's cost per sample.
+  total    the same over the whole arm (volumes summed over the links)
+Then, on random configurations inside the joint limits (seeded), the collision-geom check
+(CollisionChecker) against the same check on the visual geoms (mj_geomDistance between every visual
+geom of the same body pairs, and the floor), per body pair: how often they disagree. "visual only"
+(the visual geometry collides, the checker misses it) must be 0 for a conservative checker; "collision
+only" is the checker's false alarms, the price of its margin. Then the checker's clearance at the
+`home` keyframe and along the paper's line and circle (analytic planner, 100 steps), and last its
+cost per sample.
 """
 
 import argparse
@@ -24,10 +32,16 @@ import time
 import mujoco
 import numpy as np
 
+from kr5sim import KR5, plan, sample
 from kr5sim.geometry import make_pose
+from kr5sim.planning import paper_circle, paper_line
 from kr5sim.sim.collisions import CollisionChecker, Obstacle, checked_pairs, collision_scene
 
-BOX, CYLINDER, CAPSULE = (int(t) for t in (mujoco.mjtGeom.mjGEOM_BOX, mujoco.mjtGeom.mjGEOM_CYLINDER, 3))
+_G = mujoco.mjtGeom
+BOX, CYLINDER, CAPSULE, SPHERE = (
+    int(t) for t in (_G.mjGEOM_BOX, _G.mjGEOM_CYLINDER, _G.mjGEOM_CAPSULE, _G.mjGEOM_SPHERE)
+)
+HOME = np.deg2rad([0.0, 90.0, 0.0, 0.0, 0.0, 0.0])
 SURFACE_POINTS = 4000  # per link
 ON = 1e-9  # [m] a point this close to a collision geom's surface is on it (covered)
 VOLUME_POINTS = 400_000  # per link, in the box around its geoms
@@ -65,7 +79,9 @@ def area(kind, size):
 
 
 def signed_distance(kind, size, pts):
-    """Signed distance [m] of points (n, 3) in a geom's frame to a box, cylinder or capsule."""
+    """Signed distance [m] of points (n, 3) in a geom's frame to a box, cylinder, capsule or sphere."""
+    if kind == SPHERE:
+        return np.linalg.norm(pts, axis=1) - size[0]
     if kind == CAPSULE:
         axis = np.clip(pts[:, 2], -size[1], size[1])
         return np.linalg.norm(pts - np.column_stack([0 * axis, 0 * axis, axis]), axis=1) - size[0]
@@ -104,7 +120,8 @@ def union_distance(model, geoms, pts):
 
 
 def link_coverage(model, visual, collision, rng):
-    """skin and volume coverage, worst uncovered [m], collision / visual volume, empty share; skin points."""
+    """skin and volume coverage, worst signed distance [m], collision and visual volumes [m^3], empty
+    share; skin points."""
     areas = np.array([area(model.geom_type[g], model.geom_size[g]) for g in visual])
     counts = rng.multinomial(SURFACE_POINTS, areas / areas.sum())
     skin = np.vstack(
@@ -125,8 +142,9 @@ def link_coverage(model, visual, collision, rng):
     return (
         float((outside <= ON).mean()),
         float((in_vis & in_col).sum() / in_vis.sum()),
-        float(max(outside.max(), 0.0)),
-        col_vol / vis_vol,
+        float(outside.max()),
+        col_vol,
+        vis_vol,
         float((in_col & ~in_vis).sum() / in_col.sum()),
         skin,
     )
@@ -156,32 +174,56 @@ def covered_by_any(model, body, skin, qs):
     return float(np.mean(shares))
 
 
-def visual_pairs(model):
-    """For each checked capsule pair, the visual geom pairs of the same two bodies (the floor as is)."""
+def body_pairs(model, names):
+    """The checked geom pairs grouped by body pair: {"link3/link1": (column indices, visual geom pairs)}
+    (the floor stands for itself on the visual side)."""
     groups = link_geoms(model)
     by_body = {model.body(name).id: vis for name, (vis, _) in groups.items()}
-    out = []
-    for g1, g2 in checked_pairs(model):
+    out = {}
+    for j, (g1, g2) in enumerate(checked_pairs(model)):
         b1, b2 = model.geom_bodyid[g1], model.geom_bodyid[g2]
-        side1 = by_body[b1]
         side2 = [g2] if b2 == 0 else by_body[b2]
-        out.append([(a, b) for a in side1 for b in side2])
+        cols, _ = out.setdefault(names[j], ([], [(a, b) for a in by_body[b1] for b in side2]))
+        cols.append(j)
     return out
 
 
 def disagreement(model, qs):
-    """Per checked pair: configurations where capsules collide, visual geoms collide, both."""
+    """Per checked body pair: (configurations) collision geoms collide, visual geoms collide."""
     checker = CollisionChecker()
-    caps = checker.check(qs).distances < 0
-    pairs = visual_pairs(model)
+    hit = checker.check(qs).distances < 0
+    pairs = body_pairs(model, checker.pairs)
     data = mujoco.MjData(model)
+    caps = np.column_stack([hit[:, cols].any(axis=1) for cols, _ in pairs.values()])
     vis = np.zeros_like(caps)
     for k, q in enumerate(qs):
         data.qpos[:] = q
         mujoco.mj_kinematics(model, data)
-        for j, group in enumerate(pairs):
+        for j, (_, group) in enumerate(pairs.values()):
             vis[k, j] = any(mujoco.mj_geomDistance(model, data, a, b, 0.05, None) < 0 for a, b in group)
-    return checker.pairs, caps, vis
+    return list(pairs), caps, vis
+
+
+def clearances(shown=4):
+    """The checker's clearance [m] at home and along the paper's line and circle (analytic planner,
+    100 steps, distances up to 2 m): per case (name, samples, [(body pair, its smallest distance over
+    the samples)] for the `shown` closest body pairs and the closest floor pair of the forearm and
+    wrist (links 3-6): link1's and link2's axis-2 housings keep fixed heights)."""
+    checker = CollisionChecker(distmax=2.0)
+    robot = KR5()
+    names = np.array(checker.pairs)
+    cases = [("home", HOME[None])]
+    cases += [
+        (f.__name__, plan(robot, sample(f(), steps=100), "analytic").q) for f in (paper_line, paper_circle)
+    ]
+    rows = []
+    for name, q in cases:
+        least = checker.check(q).distances.min(axis=0)
+        by_pair = {n: float(least[names == n].min()) for n in dict.fromkeys(checker.pairs)}
+        ranked = sorted(by_pair.items(), key=lambda item: item[1])
+        floor = next(item for item in ranked if item[0].endswith("/floor") and item[0][4] in "3456")
+        rows.append((name, len(q), [*ranked[:shown], *([floor] if floor not in ranked[:shown] else [])]))
+    return rows
 
 
 def cost(qs):
@@ -212,17 +254,29 @@ def main():
     qs = rng.uniform(model.jnt_range[:, 0], model.jnt_range[:, 1], (args.configs, 6))
 
     print(f"{'link':6} {'skin':>7} {'volume':>7} {'worst mm':>9} {'any':>7} {'ratio':>6} {'empty':>6}")
+    col_total = vis_total = empty_total = 0.0
     for name, (visual, collision) in link_geoms(model).items():
-        skin_share, vol_share, worst, ratio, empty, skin = link_coverage(model, visual, collision, rng)
+        skin_share, vol_share, worst, col_vol, vis_vol, empty, skin = link_coverage(
+            model, visual, collision, rng
+        )
         anyone = covered_by_any(model, model.body(name).id, skin, qs[:200])
+        ratio = col_vol / vis_vol
         row = f"{skin_share:7.1%} {vol_share:7.1%} {1e3 * worst:9.1f} {anyone:7.1%} {ratio:6.2f} {empty:6.1%}"
-        print(f"{name:6} {row}")
+        print(f"{name:6} {row} ({len(collision)} collision geoms)")
+        col_total, vis_total, empty_total = (
+            col_total + col_vol,
+            vis_total + vis_vol,
+            empty_total + empty * col_vol,
+        )
+    print(
+        f"{'total':6} {'':7} {'':7} {'':9} {'':7} {col_total / vis_total:6.2f} {empty_total / col_total:6.1%}"
+    )
 
     start = time.perf_counter()
     names, caps, vis = disagreement(model, qs)
     took = time.perf_counter() - start
-    print(f"\n{args.configs} random configurations ({took:.1f} s): capsules vs visual geoms, per pair")
-    print(f"{'pair':18} {'both':>6} {'caps only':>10} {'visual only':>12}")
+    print(f"\n{args.configs} random configurations ({took:.1f} s): collision vs visual geoms, per body pair")
+    print(f"{'pair':14} {'both':>6} {'collision only':>15} {'visual only':>12}")
     for j, name in enumerate(names):
         both, c_only, v_only = (
             (caps[:, j] & vis[:, j]).sum(),
@@ -230,15 +284,20 @@ def main():
             (~caps[:, j] & vis[:, j]).sum(),
         )
         if both or c_only or v_only:
-            print(f"{name:18} {both:6d} {c_only:10d} {v_only:12d}")
+            print(f"{name:14} {both:6d} {c_only:15d} {v_only:12d}")
     floor = np.array(["floor" in n for n in names])
     for what, cols in (("self", ~floor), ("floor", floor), ("all", np.ones_like(floor))):
         c, v = caps[:, cols].any(axis=1), vis[:, cols].any(axis=1)
         print(
-            f"{what:5}: capsules collide {c.mean():6.2%}, visual {v.mean():6.2%},"
-            f" disagree {(c != v).mean():6.2%} (capsules only {(c & ~v).mean():.2%},"
-            f" visual only {(~c & v).mean():.2%})"
+            f"{what:5}: collision geoms collide {c.mean():6.2%}, visual {v.mean():6.2%},"
+            f" disagree {(c != v).mean():6.2%} (collision only {(c & ~v).mean():.2%},"
+            f" visual only {(~c & v).mean():.2%}; false alarms {(c & ~v).sum() / max(c.sum(), 1):.1%}"
+            " of the flagged)"
         )
+
+    print("\nclearance of the collision geoms [mm]: the closest body pairs (minimum over the samples)")
+    for name, n, closest in clearances():
+        print(f"{name:13} {n:4d} samples: " + ", ".join(f"{pair} {1e3 * d:.1f}" for pair, d in closest))
 
     print("\ncost of CollisionChecker.check (mj_kinematics + mj_geomDistance per pair, one thread)")
     for n_obs, n_pairs, n, per in cost(qs):

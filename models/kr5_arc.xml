@@ -73,7 +73,7 @@
     <body name="base" childclass="kr5">
       <inertial pos="0 0 0.1" mass="32" diaginertia="0.3659 0.3659 0.5184"/>
       <geom class="visual" type="cylinder" pos="0 0 0.1" size="0.18 0.1" material="dark_grey"/>
-      <geom class="collision" type="cylinder" pos="0 0 0.1" size="0.18 0.1"/>
+      <geom class="collision" type="cylinder" pos="0 0 0.1" size="0.183 0.103"/>
 
       <body name="link1" gravcomp="1">
         <inertial pos="0.06 0 0.33" mass="38" diaginertia="0.412 0.655 0.671"/>
@@ -83,7 +83,10 @@
         <geom class="visual" type="cylinder" fromto="0.18 -0.14 0.4 0.18 0.14 0.4" size="0.11"/>
         <geom class="visual" type="cylinder" fromto="-0.12 0 0.28 -0.12 0 0.46" size="0.05"
           material="dark_grey"/>
-        <geom class="collision" fromto="0 0 0.32 0.18 0 0.4" size="0.13"/>
+        <geom class="collision" type="cylinder" fromto="0 0 0.197 0 0 0.303" size="0.163"/>
+        <geom class="collision" type="box" pos="0.07 0 0.36" size="0.173 0.123 0.083"/>
+        <geom class="collision" type="cylinder" fromto="0.18 -0.143 0.4 0.18 0.143 0.4" size="0.113"/>
+        <geom class="collision" type="cylinder" fromto="-0.12 0 0.277 -0.12 0 0.463" size="0.053"/>
 
         <!-- Row 1: b1 = 0.400, a1 = 0.180, alpha1 = +pi/2. -->
         <body name="link2" gravcomp="1" pos="0.18 0 0.4" axisangle="1 0 0 1.5707963267948966">
@@ -93,7 +96,9 @@
           <geom class="visual" type="cylinder" fromto="0 0 -0.16 0 0 0.16" size="0.085"
             material="dark_grey"/>
           <geom class="visual" type="cylinder" fromto="0.6 0 -0.1 0.6 0 0.12" size="0.09"/>
-          <geom class="collision" fromto="0 0 0 0.6 0 0" size="0.08"/>
+          <geom class="collision" type="box" pos="0.3 0 0.02" size="0.303 0.073 0.063"/>
+          <geom class="collision" type="cylinder" fromto="0 0 -0.163 0 0 0.163" size="0.088"/>
+          <geom class="collision" type="cylinder" fromto="0.6 0 -0.103 0.6 0 0.123" size="0.093"/>
 
           <!-- Row 2: b2 = 0, a2 = 0.600, alpha2 = 0 (axes 2 and 3 parallel). -->
           <body name="link3" gravcomp="1" pos="0.6 0 0">
@@ -102,7 +107,8 @@
             <geom class="visual" type="box" pos="0.12 0.02 0" size="0.1 0.14 0.1"/>
             <geom class="visual" type="cylinder" fromto="0.12 0.16 0 0.12 0.3 0" size="0.055"
               material="dark_grey"/>
-            <geom class="collision" fromto="0.12 0.2 0 0.12 -0.08 0" size="0.1"/>
+            <geom class="collision" type="box" pos="0.12 0.02 0" size="0.103 0.143 0.103"/>
+            <geom class="collision" type="cylinder" fromto="0.12 0.157 0 0.12 0.303 0" size="0.058"/>
 
             <!-- Row 3: b3 = 0, a3 = 0.120, alpha3 = +pi/2 (axis 4 along the forearm). -->
             <body name="link4" gravcomp="1" pos="0.12 0 0" axisangle="1 0 0 1.5707963267948966">
@@ -112,14 +118,15 @@
               <geom class="visual" type="box" pos="0 0 0.535" size="0.05 0.078 0.015"/>
               <geom class="visual" type="box" pos="0 0.066 0.59" size="0.045 0.012 0.055"/>
               <geom class="visual" type="box" pos="0 -0.066 0.59" size="0.045 0.012 0.055"/>
-              <geom class="collision" fromto="0 0 0.2 0 0 0.53" size="0.06"/>
+              <geom class="collision" type="cylinder" fromto="0 0 0.117 0 0 0.523" size="0.058"/>
+              <geom class="collision" type="box" pos="0 0 0.5825" size="0.053 0.081 0.0655"/>
 
               <!-- Row 4: b4 = 0.620, a4 = 0, alpha4 = -pi/2. Origin: the wrist centre C. -->
               <body name="link5" gravcomp="1" pos="0 0 0.62" axisangle="1 0 0 -1.5707963267948966">
                 <inertial pos="0 0 0" mass="3" diaginertia="0.00649 0.00649 0.00454"/>
                 <joint name="joint5" class="axis5" range="-2.2689280275926285 2.2689280275926285"/>
                 <geom class="visual" type="cylinder" fromto="0 0 -0.052 0 0 0.052" size="0.05"/>
-                <geom class="collision" fromto="0 0 -0.03 0 0 0.03" size="0.05"/>
+                <geom class="collision" type="cylinder" fromto="0 0 -0.055 0 0 0.055" size="0.053"/>
 
                 <!-- Row 5: b5 = 0, a5 = 0, alpha5 = +pi/2 (tool axis continues the forearm). -->
                 <body name="link6" gravcomp="1" axisangle="1 0 0 1.5707963267948966">
@@ -129,7 +136,8 @@
                     material="steel"/>
                   <geom class="visual" type="cylinder" fromto="0 0 0.09 0 0 0.115" size="0.045"
                     material="dark_grey"/>
-                  <geom class="collision" fromto="0 0 0.06 0 0 0.1" size="0.045"/>
+                  <geom class="collision" type="cylinder" fromto="0 0 0.027 0 0 0.093" size="0.038"/>
+                  <geom class="collision" type="cylinder" fromto="0 0 0.087 0 0 0.118" size="0.048"/>
                   <site name="wrist_center"/>
                   <!-- Row 6: b6 = tool offset along axis 6 (0 = the paper's point C), a6 = 0. -->
                   <site name="ee" pos="0 0 0" rgba="0 1 0 1"/>
