@@ -11,7 +11,7 @@ VENV_MIN ?= .venv-min
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test,dev]'
+	$(BIN)/python -m pip install --quiet -e '.[test,dev,motion]'
 	touch $(STAMP)
 
 demo: $(STAMP)  ## the main job
@@ -24,7 +24,7 @@ test-min:  ## the test suite against the oldest supported versions (requirements
 	rm -rf $(VENV_MIN)
 	$(PYTHON) -m venv $(VENV_MIN)
 	$(VENV_MIN)/bin/python -m pip install --quiet --upgrade pip
-	$(VENV_MIN)/bin/python -m pip install --quiet -c requirements-min.txt -e '.[test]'
+	$(VENV_MIN)/bin/python -m pip install --quiet -c requirements-min.txt -e '.[test,motion]'
 	$(VENV_MIN)/bin/python -c 'import importlib.metadata as m, re; \
 	  names = [re.split("[=;# ]", l.strip())[0] for l in open("requirements-min.txt") if l.strip()[:1].isalpha()]; \
 	  print("test-min:", *(f"{n}=={m.version(n)}" for n in names))'

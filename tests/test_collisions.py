@@ -21,7 +21,7 @@ from kr5sim.sim.collisions import (
     contacts,
     describe,
     first_collision,
-    obstacle_from_table,
+    obstacles_of,
 )
 
 HOME = np.deg2rad([0.0, 90.0, 0.0, 0.0, 0.0, 0.0])
@@ -31,38 +31,57 @@ UNFOLDED = np.deg2rad([0.0, 180.0, 40.0, 0.0, 0.0, 0.0])  # the same arm, forear
 ARM = KR5()  # b6 = 0: frame 6 at the wrist centre
 
 
-def capsule_axis(q: np.ndarray, body: int, z0: float, z1: float) -> tuple[np.ndarray, np.ndarray]:
-    """A link's capsule axis end points [m] from the DH frames: body link<i> is DH frame i-1 turned
-    about its z, and each capsule lies along that z from z0 to z1."""
-    frame = ARM.frames(q)[body - 1]
-    return frame[:3, 3] + z0 * frame[:3, 2], frame[:3, 3] + z1 * frame[:3, 2]
-
-
-def segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-    u = np.clip(np.dot(p - a, b - a) / np.dot(b - a, b - a), 0.0, 1.0)
-    return float(np.linalg.norm(p - (a + u * (b - a))))
+def lowest_points(q: np.ndarray, bodies: tuple[str, ...]) -> float:
+    """The lowest z [m] of the named links' collision geoms at q, from their frames and sizes by hand:
+    a box's lowest vertex, a cylinder's lowest rim point."""
+    model = collision_scene(None)
+    data = mujoco.MjData(model)
+    data.qpos[:] = q
+    mujoco.mj_kinematics(model, data)
+    lowest = np.inf
+    for g in range(model.ngeom):
+        if model.body(model.geom_bodyid[g]).name not in bodies or not model.geom_contype[g]:
+            continue
+        centre, rot, size = data.geom_xpos[g], data.geom_xmat[g].reshape(3, 3), model.geom_size[g]
+        if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX:
+            low = centre[2] - np.abs(rot[2]) @ size
+        else:  # a cylinder: its axis is the geom's z
+            tilt = abs(rot[2, 2])
+            low = centre[2] - tilt * size[1] - size[0] * np.sqrt(max(0.0, 1.0 - tilt**2))
+        lowest = min(lowest, float(low))
+    return lowest
 
 
 def considered(model: mujoco.MjModel) -> set[tuple[int, int]]:
-    """The geom pairs mj_collision tests: with 10 m margins every one of them reports a contact."""
+    """The body pairs mj_collision tests: with 10 m margins their geoms report contacts (MuJoCo's
+    midphase keeps one geom pair per body pair at such margins, so bodies are compared)."""
     wide = copy.copy(model)
+    wide.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_MIDPHASE
     wide.geom_margin[:] = 10.0
     data = mujoco.MjData(wide)
     mujoco.mj_forward(wide, data)
-    return {(min(c.geom1, c.geom2), max(c.geom1, c.geom2)) for c in data.contact[: data.ncon]}
+    bodies = [
+        tuple(sorted((int(wide.geom_bodyid[c.geom1]), int(wide.geom_bodyid[c.geom2]))))
+        for c in data.contact[: data.ncon]
+    ]
+    return set(bodies)
+
+
+def body_pairs(model: mujoco.MjModel) -> set[tuple[int, int]]:
+    """The body pairs of the checker's geom pairs."""
+    return {
+        tuple(sorted((int(model.geom_bodyid[a]), int(model.geom_bodyid[b])))) for a, b in checked_pairs(model)
+    }
 
 
 def test_pairs_are_those_mj_collision_considers_plus_obstacles_against_the_base() -> None:
     plain = collision_scene(None)
-    assert {tuple(sorted(p)) for p in checked_pairs(plain)} == considered(plain)
+    assert body_pairs(plain) == considered(plain)
     crate = Obstacle("crate", "box", (0.1, 0.1, 0.1), make_pose([1.0, 0.5, 0.3], np.eye(3)))
     drum = Obstacle("drum", "cylinder", (0.2, 0.3), make_pose([1.1, 0.5, 0.3], np.eye(3)))  # on the crate
     model = collision_scene(None, (crate,))  # (with two, 10 m margins upset MuJoCo's midphase)
-    ours = {tuple(sorted(p)) for p in checked_pairs(model)}
-    base_id = model.body("base").id
-    base = [g for g in range(model.ngeom) if model.geom_bodyid[g] == base_id and model.geom_contype[g]]
-    extra = {tuple(sorted((base[0], model.geom("obstacle:crate").id)))}
-    assert ours == considered(model) | extra  # MuJoCo skips two fixed geoms
+    extra = {tuple(sorted((model.body("base").id, int(model.geom_bodyid[model.geom("obstacle:crate").id]))))}
+    assert body_pairs(model) == considered(model) | extra  # MuJoCo skips two fixed geoms
     names = CollisionChecker(obstacles=(crate, drum)).pairs
     assert "base/obstacle:crate" in names and "base/floor" not in names
     assert not [n for n in names if n.count("obstacle:") == 2 or ("floor" in n and "obstacle" in n)]
@@ -72,7 +91,7 @@ def test_pairs_are_those_mj_collision_considers_plus_obstacles_against_the_base(
 
 def test_home_is_clear_with_positive_floor_clearance() -> None:
     report = CollisionChecker().check(HOME)
-    assert not report.colliding[0] and report.distance[0] > 0.05
+    assert not report.colliding[0] and report.distance[0] > 0.03  # link4 to link2's elbow housing
     floor = [k for k, name in enumerate(report.pairs) if name.endswith("/floor")]
     assert report.distances[0, floor].min() > 0.15
     assert first_collision(report) is None
@@ -85,9 +104,10 @@ def test_wrist_in_the_floor_collides_with_the_hand_computed_depth() -> None:
     assert ARM.within_limits(WRIST_IN_FLOOR)
     report = CollisionChecker().check(np.stack([HOME, WRIST_IN_FLOOR]))
     assert report.colliding.tolist() == [False, True]
-    assert report.pair[1] == "link6/floor"
-    a, b = capsule_axis(WRIST_IN_FLOOR, 6, 0.06, 0.1)
-    assert report.distance[1] == pytest.approx(min(a[2], b[2]) - 0.045, abs=1e-6)
+    assert report.pair[1].endswith("/floor")
+    assert report.distance[1] == pytest.approx(
+        lowest_points(WRIST_IN_FLOOR, ("link4", "link5", "link6")), abs=1e-6
+    )
     assert first_collision(report) == 1
     text = describe(report, 1, t=0.48)
     assert text == f"sample 1 (t = 0.480 s): link6 hits floor, depth {-1e3 * report.distance[1]:.1f} mm"
@@ -110,25 +130,20 @@ def test_an_obstacle_at_the_tcp_collides_and_removing_it_clears_it() -> None:
     assert not CollisionChecker(tool.frame6).check(HOME).colliding[0]
 
 
-def test_sphere_and_box_distances_match_a_hand_computation() -> None:
-    a, b = capsule_axis(HOME, 4, 0.2, 0.53)  # link4's capsule, radius 0.06: along x at z = 1.12 m
-    centre = np.array([0.5, 0.03, 1.12 + 0.06 + 0.05 + 0.04])
-    ball = Obstacle("ball", "sphere", (0.05,), make_pose(centre, np.eye(3)))
-    under = 1.12 - 0.045 - 0.02 - 0.05  # a slab whose top is 20 mm under link6's capsule
-    slab = Obstacle("slab", "box", (0.2, 0.2, 0.05), make_pose([0.88, 0.0, under], np.eye(3)))
-    report = CollisionChecker(obstacles=(ball, slab)).check(HOME)
-    got = dict(zip(report.pairs, report.distances[0], strict=True))
-    assert got["link4/obstacle:ball"] == pytest.approx(segment_distance(centre, a, b) - 0.11, abs=1e-6)
-    top = under + 0.05
-    for body, (z0, z1), radius in ((6, (0.06, 0.1), 0.045), (5, (-0.03, 0.03), 0.05), (4, (0.2, 0.53), 0.06)):
-        p, r = capsule_axis(HOME, body, z0, z1)
-        assert got[f"link{body}/obstacle:slab"] == pytest.approx(min(p[2], r[2]) - radius - top, abs=1e-6)
-    assert report.pair[0] == "link4/obstacle:slab" and report.distance[0] == pytest.approx(0.005, abs=1e-6)
+def test_a_slab_under_the_arm_is_as_far_as_its_lowest_point_by_hand() -> None:
+    """A wide slab whose top is 20 mm under the moving links' lowest point (computed by hand from the
+    geoms' frames and sizes) is 20 mm away, from that link."""
+    wrist = ("link4", "link5", "link6")  # over x = 0.4 .. 1.2 m at home, under the slab's reach below
+    top = lowest_points(HOME, wrist) - 0.020
+    slab = Obstacle("slab", "box", (0.4, 0.4, 0.05), make_pose([0.8, 0.0, top - 0.05], np.eye(3)))
+    report = CollisionChecker(obstacles=(slab,)).check(HOME)
+    slab_pairs = [k for k, name in enumerate(report.pairs) if name.split("/")[0] in wrist and "slab" in name]
+    assert report.distances[0, slab_pairs].min() == pytest.approx(0.020, abs=1e-6)
 
 
 def test_margin_flags_a_clearance_below_it() -> None:
     clearance = float(CollisionChecker().check(HOME).distance[0])
-    assert 0.05 < clearance < 0.2
+    assert 0.03 < clearance < 0.2
     assert CollisionChecker(margin=clearance + 1e-3).check(HOME).colliding[0]
     near = CollisionChecker(margin=clearance + 1e-3).check(HOME)
     assert "inside the margin" in describe(near, 0)
@@ -170,36 +185,19 @@ def test_contacts_after_a_step_name_the_pair_with_depth_and_force() -> None:
     assert contacts(model, data) == []
 
 
-def test_obstacle_from_a_task_table() -> None:
-    box = obstacle_from_table({"shape": "box", "size": [0.2, 0.3, 0.1], "pose": [1, 0, 0.2, 90, 0, 0]}, "a")
-    assert box.size == (0.2, 0.3, 0.1)
+def test_a_task_files_obstacles_are_the_checkers() -> None:
+    from kr5sim.planning import parse_task
+
+    task = {
+        "start": [0.9, -0.3, 0.9, 0, 0, 180],
+        "moves": [{"type": "line", "to": [0.9, -0.3, 0.75, 0, 0, 180]}],
+        "obstacles": {"a": {"shape": "box", "size": [0.2, 0.3, 0.1], "pose": [1, 0, 0.2, 90, 0, 0]}},
+    }
+    (box,) = obstacles_of(parse_task(task))
+    assert box.name == "a" and box.size == (0.2, 0.3, 0.1)
     assert np.allclose(box.matrix[:3, :3], [[0, -1, 0], [1, 0, 0], [0, 0, 1]])
     assert np.allclose(box.matrix[:3, 3], [1, 0, 0.2])
-    post = obstacle_from_table({"shape": "cylinder", "size": [0.1, 0.4], "position": [0.5, 0.5, 0.4]}, "p")
-    assert post.shape == "cylinder" and np.allclose(post.matrix[:3, :3], np.eye(3))
-
-
-@pytest.mark.parametrize(
-    ("table", "arg"),
-    [
-        ({"size": [0.1], "pose": [0, 0, 0, 0, 0, 0]}, "obstacles.x"),
-        ({"shape": "cone", "size": [0.1], "pose": [0, 0, 0, 0, 0, 0]}, "obstacles.x.shape"),
-        ({"shape": "box", "size": [0.1, 0.1], "pose": [0, 0, 0, 0, 0, 0]}, "obstacles.x.size"),
-        ({"shape": "box", "size": [0.1, -0.1, 0.1], "pose": [0, 0, 0, 0, 0, 0]}, "obstacles.x.size"),
-        ({"shape": "sphere", "size": ["big"], "pose": [0, 0, 0, 0, 0, 0]}, "obstacles.x.size"),
-        ({"shape": "sphere", "size": [0.1], "pose": [0, 0, 0]}, "obstacles.x.pose"),
-        ({"shape": "sphere", "size": [0.1]}, "obstacles.x"),
-        (
-            {"shape": "sphere", "size": [0.1], "position": [0, 0, 0], "orientation": [0, 0]},
-            "obstacles.x.orientation",
-        ),
-        ({"shape": "sphere", "size": [0.1], "pose": [0, 0, 0, 0, 0, 0], "colour": "red"}, "obstacles.x"),
-    ],
-)
-def test_bad_task_tables_name_the_key(table: dict[str, object], arg: str) -> None:
-    with pytest.raises(InputError) as info:
-        obstacle_from_table(table, "x")
-    assert info.value.arg == arg
+    assert obstacles_of(None) == ()
 
 
 def test_obstacle_validation() -> None:

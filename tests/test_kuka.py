@@ -209,7 +209,7 @@ def test_run_kuka_json_and_log_columns(capsys: pytest.CaptureFixture[str], tmp_p
     with (tmp_path / "L.csv").open() as fh:
         rows = list(csv.DictReader(fh))
     header = list(rows[0])
-    assert header[:2] == ["t", "tick"] and header[-13] == "planner_err_mm"
+    assert header[:2] == ["t", "tick"] and header[-13] == "contact_force_n"
     pose_columns = ["kuka_X_mm", "kuka_Y_mm", "kuka_Z_mm", "kuka_A_deg", "kuka_B_deg", "kuka_C_deg"]
     assert header[-12:] == [*(f"kuka_A{i}_deg" for i in range(1, 7)), *pose_columns]
     last = rows[-1]

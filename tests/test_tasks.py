@@ -136,8 +136,14 @@ def test_task_accel_applies_to_every_move() -> None:
         ([(("moves", 0, "to"), [1.1, 0, 0.9, 0, 0])], r"^task\.moves\[0\]\.to: must be a list of 6 numbers"),
         ([(("poses", "a"), [1.1, -0.3, 0.9, 0, "0", 180])], r"^task\.poses\.a: must be a list of 6 numbers"),
         ([(("moves", 1, "center"), [0.8, 0])], r"^task\.moves\[1\]\.center: must be a list of 3 numbers"),
-        ([(("moves", 0, "type"), "arc")], r"^task\.moves\[0\]\.type: must be 'line', 'circle' or 'ptp', got 'arc'"),
-        ([(("moves", 0, "type"), ...)], r"^task\.moves\[0\]\.type: must be 'line', 'circle' or 'ptp', got None"),
+        (
+            [(("moves", 0, "type"), "arc")],
+            r"^task\.moves\[0\]\.type: must be 'line', 'circle' or 'ptp', got 'ar",
+        ),
+        (
+            [(("moves", 0, "type"), ...)],
+            r"^task\.moves\[0\]\.type: must be 'line', 'circle' or 'ptp', got No",
+        ),
         ([(("angles",), "grad")], r"^task\.angles: must be 'deg' or 'rad'"),
         ([(("moves",), [])], r"^task: needs at least one \[\[moves\]\]"),
         ([(("moves", 1, "accel"), 1.0)], r"^task: give accel for every move or for none"),

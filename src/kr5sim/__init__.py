@@ -15,6 +15,7 @@ from kr5sim.viz import gl as _gl
 _gl.configure()  # before anything imports mujoco: it reads MUJOCO_GL on import
 
 from kr5sim.errors import (
+    CollisionError,
     InputError,
     Kr5simError,
     Kr5simWarning,
@@ -153,6 +154,7 @@ __all__ = [
     "Camera",
     "CartesianPath",
     "Circle",
+    "CollisionError",
     "Command",
     "IKResult",
     "InputError",

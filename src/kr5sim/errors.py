@@ -63,6 +63,11 @@ class PlanningError(Kr5simError):
         super().__init__(f"path sample {index}: {message}")
 
 
+class CollisionError(PlanningError):
+    """A planned sample where the arm collides with the floor, an obstacle or itself (or comes closer
+    than the clearance margin)."""
+
+
 class SimulationError(Kr5simError):
     """The simulation diverged or became infeasible.
 

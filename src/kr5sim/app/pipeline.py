@@ -13,10 +13,21 @@ from typing import Any, TypeVar
 import numpy as np
 from numpy.typing import ArrayLike
 
+from kr5sim.checks import text
 from kr5sim.errors import InputError
 from kr5sim.kinematics import KR5
-from kr5sim.planning import BUILTIN, MAX_ERROR_MM, CartesianPath, lasting, load_path, plan, retime, sample
-from kr5sim.sim import Payload, SimLog, make_payload, simulate
+from kr5sim.planning import (
+    BUILTIN,
+    MAX_ERROR_MM,
+    CartesianPath,
+    feasible,
+    lasting,
+    load_path,
+    plan,
+    retime,
+    sample,
+)
+from kr5sim.sim import Payload, SimLog, check_plan, make_payload, simulate
 
 T = TypeVar("T")
 
@@ -34,7 +45,9 @@ SIMULATE_OPTIONS = {
     "controller_options",
     "plant",
     "tick_budget_s",
+    "allow_collision",
 }
+TIMINGS = ("profile", "feasible")  # the path's own speed profile, or re-timed within the joints' limits
 DEFAULT_ACCEL = 1.0  # [m/s^2] the built-in paths' profile in `run` (a LIN move's ramp); 0: constant speed
 
 
@@ -80,6 +93,44 @@ def _robot_and_load(
     return robot
 
 
+def prepare(
+    path: str | CartesianPath,
+    speed: float | None,
+    duration: float | None,
+    accel: float | None,
+    tool: Any,
+    tool_offset: float | None,
+    q_start: ArrayLike | None,
+    criterion: str,
+    timing: str = "profile",
+    override: float | None = None,
+    options: dict[str, Any] | None = None,
+    builtin_accel: float | None = DEFAULT_ACCEL,
+) -> tuple[CartesianPath, KR5]:
+    """The path as the planner samples it and the robot that follows it, as `run` and `kr5sim plan`
+    make them: the task (its PTP moves resolved with this robot, `criterion` and `q_start`, at
+    `override` [%]), its speed, duration or acceleration, and its `timing` (`TIMINGS`); the task's
+    load goes into `options` (see `run`). The built-in paths get `builtin_accel` [m/s^2] unless
+    `accel` is given (None: the paper's constant speed)."""
+    text(timing, "timing", TIMINGS)
+    base = path if isinstance(path, CartesianPath) else load_path(path)
+    if accel is None and isinstance(path, str) and path in BUILTIN:
+        accel = builtin_accel
+    robot = _robot_and_load(base, tool, tool_offset, {} if options is None else options)
+    if not isinstance(path, CartesianPath) and base.timed.any():  # PTP moves: from this robot's joints
+        base = load_path(path, robot=robot, criterion=criterion, q_start=q_start, override=override)
+    if duration is not None:
+        cartesian = lasting(retime(base, None, accel), duration)
+    else:
+        cartesian = retime(base, speed, accel)
+    if timing == "feasible":
+        if cartesian.timed.any():
+            raise InputError("re-times lines and circles: PTP moves are timed by their axes' limits already",
+                             arg="timing", value=timing)  # fmt: skip
+        cartesian = feasible(cartesian, robot, q_start, criterion)
+    return cartesian, robot
+
+
 def run(
     path: str | CartesianPath = "line",
     planner: str = "analytic",
@@ -114,22 +165,21 @@ def run(
             simulated end-effector alike; None: never stop for it.
         servo: the servo mode (None: the plant's, else `DEFAULT_SERVO`).
         options: go to `simulate` (decimation, settle, speed_tolerance, log_path, progress, log_budget_mb,
-            payload, believed_payload, log_kuka, controller, controller_options, plant, tick_budget_s).
+            payload, believed_payload, log_kuka, controller, controller_options, plant, tick_budget_s),
+            but `timing` ("profile" or "feasible") and `override` (a task's PTP override [%]), which go
+            to `prepare`, and `clearance_mm`, the plan's collision margin [mm] (a CollisionError where
+            it comes closer, unless `allow_collision`).
     """
-    unknown = sorted(set(options) - SIMULATE_OPTIONS)
+    unknown = sorted(set(options) - SIMULATE_OPTIONS - {"timing", "override", "clearance_mm"})
     if unknown:
         raise InputError(
             f"run takes no option {unknown[0]!r} (simulate's: {', '.join(sorted(SIMULATE_OPTIONS))})"
         )
-    base = path if isinstance(path, CartesianPath) else load_path(path)
-    if accel is None and isinstance(path, str) and path in BUILTIN:
-        accel = DEFAULT_ACCEL
-    if duration is not None:
-        cartesian = lasting(retime(base, None, accel), duration)
-    else:
-        cartesian = retime(base, speed, accel)
+    timing, override = options.pop("timing", "profile"), options.pop("override", None)
+    cartesian, robot = prepare(path, speed, duration, accel, tool, tool_offset, q_start, criterion, timing,
+                               override, options)  # fmt: skip
     samples = sample(cartesian, rate=rate)
-    robot = _robot_and_load(base, tool, tool_offset, options)
     planned = plan(robot, samples, planner, criterion, q_start, max_error_mm=max_error_mm)
+    check_plan(planned, options.pop("clearance_mm", 0.0), bool(options.get("allow_collision", False)))
     limit = np.inf if max_error_mm is None else max_error_mm
     return simulate(planned, servo, interp, max_error_mm=limit, **options)

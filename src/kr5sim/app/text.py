@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from kr5sim.geometry import matrix_to_zyz, pose_to_kuka, theta_to_kuka_axes
@@ -215,3 +217,15 @@ def saturation_text(s: RunSummary) -> str:
         f"the drives saturated: {listed} reached the torque limit, so the servos did not apply what they"
         " commanded; slow the path down (a lower speed or acceleration, a longer duration)"
     )
+
+
+def clearance_text(c: dict[str, Any], width: int = 30) -> str:
+    """A plan's clearance in one line (its key padded to `width`, as `plan_text`'s): the closest
+    approach, its pair and sample, the collisions."""
+    hit = "" if not c["colliding_samples"] else f"; {c['colliding_samples']} samples collide"
+    margin = f" (margin {c['margin_mm']:g} mm)" if c["margin_mm"] else ""
+    value = (
+        f"min {c['clearance_mm']:.1f}{margin}, {c['closest_pair']} at sample {c['closest_sample']}"
+        f" (t = {c['closest_t_s']:.3f} s){hit}"
+    )
+    return f"{'clearance [mm]':<{width}}{value}"

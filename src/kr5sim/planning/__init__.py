@@ -9,6 +9,8 @@ from kr5sim.planning.diagnostics import Plan, PlanSummary
 from kr5sim.planning.jacobian import CLIK_ITERATIONS, clik_solve, dls_step, pose_increments
 from kr5sim.planning.path import CartesianPath, Path, Schedule, circle, lasting, line, retime
 from kr5sim.planning.planners import MAX_ERROR_MM, PLANNERS, plan, start_configuration
+from kr5sim.planning.ptp import MAX_ACCEL, MAX_JERK, PTP, JointTrajectory, ptp_to_pose, ptp_trajectory
+from kr5sim.planning.retiming import feasible, timing_report
 from kr5sim.planning.sampling import Samples, sample
 from kr5sim.planning.segments import Circle, Line, Segment
 from kr5sim.planning.tasks import BUILTIN, load_path, paper_circle, paper_line, parse_task
@@ -16,10 +18,14 @@ from kr5sim.planning.tasks import BUILTIN, load_path, paper_circle, paper_line, 
 __all__ = [
     "BUILTIN",
     "CLIK_ITERATIONS",
+    "MAX_ACCEL",
     "MAX_ERROR_MM",
+    "MAX_JERK",
     "PLANNERS",
+    "PTP",
     "CartesianPath",
     "Circle",
+    "JointTrajectory",
     "Line",
     "Path",
     "Plan",
@@ -30,6 +36,7 @@ __all__ = [
     "circle",
     "clik_solve",
     "dls_step",
+    "feasible",
     "lasting",
     "line",
     "load_path",
@@ -38,7 +45,10 @@ __all__ = [
     "parse_task",
     "plan",
     "pose_increments",
+    "ptp_to_pose",
+    "ptp_trajectory",
     "retime",
     "sample",
     "start_configuration",
+    "timing_report",
 ]

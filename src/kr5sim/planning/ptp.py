@@ -107,7 +107,7 @@ def _ruckig() -> Any:
         import ruckig  # type: ignore[import-not-found, unused-ignore]
     except ImportError:
         raise ImportError(
-            "PTP moves need ruckig (the jerk-limited trajectory generator): pip install ruckig"
+            "PTP moves need ruckig (the jerk-limited trajectory generator): pip install 'kr5sim[motion]'"
         ) from None
     return ruckig
 

@@ -12,7 +12,6 @@ LIN/CIRC move does: a corner between segments can only be passed at rest.
 from __future__ import annotations
 
 import dataclasses
-import importlib
 import logging
 from dataclasses import dataclass
 from typing import Any
@@ -25,16 +24,11 @@ from kr5sim.errors import InputError, PlanningError
 from kr5sim.geometry import as_array
 from kr5sim.kinematics import KR5, check_criterion
 from kr5sim.planning.path import CartesianPath, Schedule
+from kr5sim.planning.ptp import MAX_ACCEL
 
 Array = NDArray[np.float64]
 
-# [rad/s^2] a placeholder: another change derives the KR5's real values (planning/ptp.py MAX_ACCEL),
-# used here as soon as they exist
-DEFAULT_MAX_ACCEL = np.array([3.0, 3.0, 3.0, 6.0, 6.0, 6.0])
-try:
-    DEFAULT_MAX_ACCEL = np.array(importlib.import_module("kr5sim.planning.ptp").MAX_ACCEL, dtype=np.float64)
-except (ImportError, AttributeError):
-    pass
+DEFAULT_MAX_ACCEL = MAX_ACCEL  # [rad/s^2] the KR5's, derived from its drives (kr5sim.planning.ptp)
 
 SPLINE_TOL = 1e-6  # [rad] a joint spline's largest error against the IK between its samples
 SAMPLE_STEP = 1e-3  # [m] the first sampling's spacing (finer where the spline needs it)

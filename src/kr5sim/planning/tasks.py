@@ -84,8 +84,17 @@ def paper_circle(speed: float = DEFAULT_SPEED, accel: float | None = None) -> Ca
     )
 
 
-def load_path(spec: str, speed: float | None = None, accel: float | None = None) -> CartesianPath:
-    """`line`, `circle` (the paper's) or a TOML task file; `speed`/`accel` override the task's."""
+def load_path(
+    spec: str,
+    speed: float | None = None,
+    accel: float | None = None,
+    robot: KR5 | None = None,
+    criterion: str = "all",
+    q_start: ArrayLike | None = None,
+    override: float | None = None,
+) -> CartesianPath:
+    """`line`, `circle` (the paper's) or a TOML task file; `speed`/`accel` override the task's; the
+    rest resolves its PTP moves (see `parse_task`)."""
     if not isinstance(spec, str | os.PathLike):
         raise InputError(f"must be 'line', 'circle' or a task file's name, got {spec!r}", arg="path")
     spec = str(spec)
@@ -107,7 +116,7 @@ def load_path(spec: str, speed: float | None = None, accel: float | None = None)
         raise InputError(f"{file}: nested too deeply to be a task file") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise InputError(f"{file}: not valid TOML: {exc}") from None
-    path = parse_task(data, where=str(file))
+    path = parse_task(data, str(file), robot, criterion, q_start, override)
     if path.tool is not None and path.tool.endswith(".toml") and not Path(path.tool).is_absolute():
         path = dataclasses.replace(path, tool=str(file.parent / path.tool))  # beside the task file
     if speed is not None or accel is not None:

@@ -3,6 +3,18 @@ model) -> control (targets to servo inputs) -> engines (the plan through MuJoCo'
 controller in the loop: controllers, closed_loop) -> runner (chunks checked by the monitor, kept by
 the recorder) -> log (per-step arrays, summary, files written as the run goes)."""
 
+from kr5sim.sim.clearance import SCREEN_MM, ContactWatch, check_plan, plan_clearance
+from kr5sim.sim.clearance import summary as clearance_summary
+from kr5sim.sim.collisions import (
+    CollisionChecker,
+    CollisionReport,
+    Obstacle,
+    collision_scene,
+    contacts,
+    describe,
+    first_collision,
+    obstacles_of,
+)
 from kr5sim.sim.control import INTERPOLATIONS
 from kr5sim.sim.controllers import (
     CONTROLLERS,
@@ -36,15 +48,20 @@ __all__ = [
     "PRESETS",
     "RATED_KG",
     "RATE_RANGE",
+    "SCREEN_MM",
     "SERVOS",
     "SETTLE_S",
     "SPEED_TOLERANCE",
     "TICK_BUDGET_S",
     "Analytic",
     "Clik",
+    "CollisionChecker",
+    "CollisionReport",
     "Command",
+    "ContactWatch",
     "Controller",
     "Jacobian",
+    "Obstacle",
     "Payload",
     "Plant",
     "PlantOptions",
@@ -55,9 +72,17 @@ __all__ = [
     "SimLog",
     "Tick",
     "check_log_target",
+    "check_plan",
+    "clearance_summary",
+    "collision_scene",
     "compiled_scene",
+    "contacts",
+    "describe",
+    "first_collision",
     "load_controller",
     "load_plant",
     "make_payload",
+    "obstacles_of",
+    "plan_clearance",
     "simulate",
 ]

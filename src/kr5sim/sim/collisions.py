@@ -1,4 +1,4 @@
-"""Collision checking with MuJoCo's own collision detection: the arm's collision capsules (class
+"""Collision checking with MuJoCo's own collision detection: the arm's collision geoms (class
 "collision") against the floor, box / cylinder / sphere obstacles and each other.
 
 `CollisionChecker.check` puts the arm at each sample, runs `mj_kinematics` and asks
@@ -22,7 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from kr5sim.checks import real
 from kr5sim.errors import InputError
-from kr5sim.geometry import as_array, check_rotation, make_pose, zyz_to_matrix
+from kr5sim.geometry import as_array, check_rotation
 from kr5sim.kinematics import EE_SITE, scene_xml
 
 Array = NDArray[np.float64]
@@ -38,7 +38,6 @@ OBSTACLE_GROUP = 1  # visible by default (MuJoCo shows groups 0-2); the arm's vi
 OBSTACLE_RGBA = (0.45, 0.5, 0.55, 0.5)  # muted grey-blue, half transparent
 COLLIDES = 1  # contype and conaffinity of the MJCF's class "collision" (and of the floor)
 DISTMAX = 0.5  # [m] pairs further apart report this distance
-_TABLE_KEYS = ("shape", "size", "pose", "position", "orientation")
 
 
 @dataclass(frozen=True)
@@ -80,44 +79,10 @@ class Obstacle:
         return np.array(self.pose, dtype=np.float64)
 
 
-def obstacle_from_table(table: dict[str, Any], name: str) -> Obstacle:
-    """An `Obstacle` from a task file's table: shape, size [m] and either pose = [x, y, z, phi, theta,
-    psi] ([m], ZYZ [deg]) or position = [x, y, z] with optional orientation = [phi, theta, psi] [deg]."""
-    key = f"obstacles.{name}"
-    if not isinstance(table, dict):
-        raise InputError(f"must be a table with shape, size and pose, got {table!r}", arg=key)
-    unknown = sorted(set(table) - set(_TABLE_KEYS))
-    if unknown:
-        raise InputError(f"unknown key(s) {', '.join(unknown)}; known: {', '.join(_TABLE_KEYS)}", arg=key)
-    for needed in ("shape", "size"):
-        if needed not in table:
-            raise InputError(f"missing key {needed!r}", arg=key)
-    if ("pose" in table) == ("position" in table):
-        raise InputError("give either pose = [x, y, z, phi, theta, psi] or position = [x, y, z]", arg=key)
-    if "pose" in table and "orientation" in table:
-        raise InputError("orientation goes with position, not with pose", arg=f"{key}.orientation")
-    if "pose" in table:
-        vec = _numbers(table["pose"], 6, f"{key}.pose")
-        xyz, zyz = vec[:3], vec[3:]
-    else:
-        xyz = _numbers(table["position"], 3, f"{key}.position")
-        zyz = _numbers(table.get("orientation", [0.0, 0.0, 0.0]), 3, f"{key}.orientation")
-    pose = make_pose(xyz, zyz_to_matrix(np.deg2rad(zyz)))
-    shape = table["shape"]
-    if not isinstance(shape, str) or shape not in SHAPES:
-        raise InputError(f"must be one of {', '.join(SHAPES)}, got {shape!r}", arg=f"{key}.shape")
-    size = _numbers(table["size"], SHAPES[shape], f"{key}.size")
-    try:
-        return Obstacle(name, shape, size, pose)
-    except InputError as exc:
-        raise InputError(exc.message, arg=f"{key}.{exc.arg or 'size'}") from None
-
-
-def _numbers(value: Any, count: int, key: str) -> Array:
-    """`count` finite numbers from a list, else InputError naming `key`."""
-    if not isinstance(value, list | tuple | np.ndarray) or len(value) != count:
-        raise InputError(f"must be a list of {count} numbers, got {value!r}", arg=key)
-    return np.array([real(v, key) for v in value])
+def obstacles_of(path: Any) -> tuple[Obstacle, ...]:
+    """The obstacles a path's task file declares (`CartesianPath.obstacles`), or none."""
+    tables = getattr(path, "obstacles", ()) or ()
+    return tuple(Obstacle(t["name"], t["shape"], t["size"], t["pose"]) for t in tables)
 
 
 def collision_scene(tool_frame6: ArrayLike | None, obstacles: Sequence[Obstacle] = ()) -> mujoco.MjModel:
@@ -143,6 +108,12 @@ def _compiled(tool: tuple[float, ...] | None, obstacles: tuple[Obstacle, ...]) -
         site = spec.site(EE_SITE)
         site.pos = frame[:3, 3].tolist()
         site.quat = _quat(frame[:3, :3]).tolist()
+    add_obstacles(spec, obstacles)
+    return spec.compile()
+
+
+def add_obstacles(spec: Any, obstacles: Sequence[Obstacle]) -> None:
+    """Each obstacle as a world geom `obstacle:<name>` of an MjSpec, colliding with the arm and drawn."""
     for obstacle in obstacles:
         pose = obstacle.matrix
         size = [*obstacle.size, 0.0, 0.0][:3]
@@ -157,7 +128,6 @@ def _compiled(tool: tuple[float, ...] | None, obstacles: tuple[Obstacle, ...]) -
             group=OBSTACLE_GROUP,
             rgba=list(OBSTACLE_RGBA),
         )
-    return spec.compile()
 
 
 def _quat(rot: Array) -> Array:

@@ -24,6 +24,7 @@ Array = NDArray[np.float64]
 LOG_FIELDS = (
     "t", "tick", "q_cmd", "ctrl", "q", "qdot", "force", "ee_pos", "ee_quat",
     "desired_pos", "desired_quat", "pos_err_mm", "ori_err_deg", "planner_err_mm",
+    "contacts", "contact_depth_mm", "contact_force_n",
 )  # fmt: skip
 
 
@@ -69,6 +70,8 @@ class RunSummary(TypedDict):
     believed_payload: dict[str, Any] | None  # what the controller's model carries
     plant: dict[str, Any]  # `PlantOptions.summary()`: how the simulated arm differs from the model
     decimation: int
+    # steps in contact, the first and the worst contact: {"t_s", "pair", "depth_mm", "force_n"}
+    contacts: dict[str, Any]
 
 
 @dataclass(frozen=True)
@@ -84,6 +87,9 @@ class SimLog:
         desired_pos, desired_quat: the path's pose at t.
         pos_err_mm, ori_err_deg: (M,) end-effector tracking error.
         planner_err_mm: (M,) the planner's own kinematic error at its tick's first step, else NaN.
+        contacts, contact_depth_mm, contact_force_n: (M,) the step's contacts (floor, obstacles, the
+            arm itself), the deepest penetration [mm] and the largest normal force [N]; 0 where the
+            plan's clearance left nothing to touch (`kr5sim.sim.clearance`).
         summary: JSON-ready headline numbers (`RunSummary`).
         path: the Cartesian path the run followed.
     """
@@ -102,6 +108,9 @@ class SimLog:
     pos_err_mm: Array
     ori_err_deg: Array
     planner_err_mm: Array
+    contacts: Array
+    contact_depth_mm: Array
+    contact_force_n: Array
     summary: RunSummary
     path: CartesianPath | None = None  # the path simulated (for rendering); not written to files
 
@@ -160,6 +169,7 @@ def kuka_columns(columns: dict[str, Array]) -> tuple[Array, Array]:
 FIELD_WIDTHS = {
     "t": 1, "tick": 1, "q_cmd": 6, "ctrl": 6, "q": 6, "qdot": 6, "force": 6, "ee_pos": 3, "ee_quat": 4,
     "desired_pos": 3, "desired_quat": 4, "pos_err_mm": 1, "ori_err_deg": 1, "planner_err_mm": 1,
+    "contacts": 1, "contact_depth_mm": 1, "contact_force_n": 1,
 }  # fmt: skip
 ROW_BYTES = 8 * sum(FIELD_WIDTHS.values())  # one logged step in memory
 

@@ -22,6 +22,7 @@ from kr5sim.checks import real
 from kr5sim.errors import InputError, ModelError
 from kr5sim.geometry import as_array
 from kr5sim.kinematics import EE_SITE, FLANGE_IN_FRAME6, scene_xml
+from kr5sim.sim.collisions import Obstacle, add_obstacles
 
 Array = NDArray[np.float64]
 
@@ -88,11 +89,16 @@ def make_payload(
 
 
 def compile_scene(
-    tool_frame6: Array | None, payload: Payload | None, gravcomp: float = 1.0
+    tool_frame6: Array | None,
+    payload: Payload | None,
+    gravcomp: float = 1.0,
+    obstacles: tuple[Obstacle, ...] = (),
 ) -> mujoco.MjModel:
-    """The scene with the `ee` site at the TCP (`Tool.frame6`, None: frame 6 itself) and `payload` fixed
-    to link 6; `gravcomp`: the share of the payload's weight MuJoCo's gravity compensation carries."""
+    """The scene with the `ee` site at the TCP (`Tool.frame6`, None: frame 6 itself), `payload` fixed
+    to link 6 (`gravcomp`: the share of its weight MuJoCo's gravity compensation carries) and the
+    obstacles in the world."""
     spec = mujoco.MjSpec.from_file(str(scene_xml()))
+    add_obstacles(spec, obstacles)
     if tool_frame6 is not None:
         site = spec.site(EE_SITE)
         site.pos = tool_frame6[:3, 3].tolist()

@@ -28,6 +28,7 @@ from numpy.typing import NDArray
 from kr5sim.checks import instance
 from kr5sim.errors import InputError
 from kr5sim.kinematics import Tool, load_mjmodel, offset_tool
+from kr5sim.sim.collisions import Obstacle
 from kr5sim.sim.payload import KNOWN, Payload, check_belief, check_wrist_moment, compile_scene, weight_share
 from kr5sim.sim.plant_options import PlantOptions, arm_bodies
 
@@ -44,16 +45,17 @@ def compiled_scene(
     gravcomp: bool,
     payload: Payload | None = None,
     payload_gravcomp: float = 1.0,
+    obstacles: tuple[Obstacle, ...] = (),
 ) -> mujoco.MjModel:
     """The compiled scene for a tool offset b6 [m] or a tool (its `frame6`'s 16 numbers, row by row),
     with or without MuJoCo's gravity compensation, with `payload` on the flange (`payload_gravcomp`:
-    the share of its weight the compensation carries).
+    the share of its weight the compensation carries) and the obstacles in the world.
 
     Compiling takes ~20 ms, so runs share it; nothing changes the model after this.
     """
-    if payload is not None:
+    if payload is not None or obstacles:
         frame6 = np.reshape(tool_offset, (4, 4)) if isinstance(tool_offset, tuple) else _axial(tool_offset)
-        model = compile_scene(frame6, payload, payload_gravcomp)
+        model = compile_scene(frame6, payload, payload_gravcomp, obstacles)
     elif isinstance(tool_offset, tuple):
         model = load_mjmodel(tool=np.reshape(tool_offset, (4, 4)))
     else:
@@ -170,6 +172,7 @@ class Plant:
         payload: Payload | None = None,
         believed_payload: Payload | str | None = KNOWN,
         options: PlantOptions | None = None,
+        obstacles: tuple[Obstacle, ...] = (),
     ) -> None:
         self.servo = check_servo(servo)
         self.options = PlantOptions() if options is None else instance(options, PlantOptions, "plant")
@@ -180,10 +183,16 @@ class Plant:
         )
         self.believed = check_belief(believed_payload, self.payload)
         gravcomp = servo == "pd-ff-g"
-        nominal = compiled_scene(key, gravcomp, self.payload, weight_share(self.payload, self.believed))
+        self.obstacles = tuple(obstacles)
+        share = weight_share(self.payload, self.believed)
+        nominal = compiled_scene(key, gravcomp, self.payload, share, self.obstacles)
         if self.payload is not None:  # the drives' limits are the scene's
             check_wrist_moment(self.payload, np.abs(nominal.jnt_actfrcrange).max(axis=1))
-        belief = nominal if self.believed == self.payload else compiled_scene(key, gravcomp, self.believed)
+        belief = (
+            nominal
+            if self.believed == self.payload
+            else compiled_scene(key, gravcomp, self.believed, 1.0, self.obstacles)
+        )
         belief = _varied(belief, self.options, "belief")
         truth = _varied(nominal, self.options, "truth-gravcomp" if gravcomp else "truth")
         self.model = damped_at_home(truth, belief)

@@ -88,9 +88,8 @@ class Recorder:
         wall: float,
         problem: str | None,
     ) -> RunSummary:
-        """Headline numbers of the steps seen: errors, peaks against the KR5's limits, speed of the run.
-        `setup`: the control rate [Hz], the servo mode, the interpolation, the controller's name and
-        its options."""
+        """Headline numbers of the steps seen: errors, peaks against the KR5's limits, speed of the run
+        (`setup`: the control rate [Hz], servo mode, interpolation, controller's name and options)."""
         rate, servo, interp, controller, options = setup
         asked = self.planner_pos_error[np.isfinite(self.planner_pos_error)]
         steps = max(self.steps, 1)
@@ -138,6 +137,7 @@ class Recorder:
             "believed_payload": None if plant.believed is None else plant.believed.summary(),
             "plant": plant.options.summary(),
             "decimation": self.decimation,
+            "contacts": {"steps": 0, "first": None, "worst": None},  # the runner's ContactWatch fills it
         }
 
 

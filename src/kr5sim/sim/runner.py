@@ -29,6 +29,8 @@ from kr5sim.errors import InputError, Kr5simWarning, SimulationError
 from kr5sim.geometry import matrix_to_quat, quat_angle
 from kr5sim.planning import CartesianPath, Plan
 from kr5sim.sim import monitor
+from kr5sim.sim.clearance import ContactWatch, plan_clearance
+from kr5sim.sim.collisions import obstacles_of
 from kr5sim.sim.control import check_interp
 from kr5sim.sim.controllers import Controller
 from kr5sim.sim.engines import Chunks, engine
@@ -69,6 +71,7 @@ def simulate(
     controller_options: dict[str, Any] | None = None,
     plant: str | Path | PlantOptions | None = None,
     tick_budget_s: float = TICK_BUDGET_S,
+    allow_collision: bool = False,
 ) -> SimLog:
     """Simulate a plan made on `sample(path, rate=...)`; returns the log (and writes it if asked).
 
@@ -83,34 +86,45 @@ def simulate(
         controller: `precomputed` (None: the plan's targets through MuJoCo's C rollout), a name in
             `CONTROLLERS`, `MODULE:ATTR` or a callable (`kr5sim.sim.controllers`), with controller_options.
         plant: `ideal` (None), `realistic`, a TOML file or `PlantOptions`; tick_budget_s: [s] per tick.
+        allow_collision: record the arm's contacts (floor, the path's obstacles, itself) and go on,
+            instead of stopping at the first (`kr5sim.sim.clearance`).
     Raises:
         SimulationError: the state not finite, the end-effector beyond `max_error_mm`, a joint faster
-            than `speed_tolerance` times its maximum, a MuJoCo warning, or the controller failed; the
-            log until then is on the exception (and written, with `log_path`).
+            than `speed_tolerance` times its maximum, a MuJoCo warning, a contact, or the controller
+            failed; the log until then is on the exception (and written, with `log_path`).
     """
     tic = time.perf_counter()
     _check_args(planned, interp, decimation, settle, max_error_mm, speed_tolerance, log_budget_mb, progress)
     log_base = None if log_path is None else check_log_target(log_path)
     arm = _plant(planned, servo, payload, believed_payload, plant)
-    path, rate = _clock(planned, arm.timestep)
-    nstep = math.ceil((planned.samples.t[-1] + settle) / arm.timestep - 1e-9)
-    _check_budget(nstep, decimation, arm.timestep, log_budget_mb)
-    _warn_if_infeasible(planned)  # a Kr5simWarning where the plan is faster than the joints
-    name, chosen, chunks, target_error = engine(
-        arm, planned, interp, controller, controller_options, tick_budget_s
-    )
-    recorder = Recorder(nstep, decimation, target_error)
+    watch = ContactWatch(arm.model, plan_clearance(planned).distance, bool(allow_collision))
+    path, rate, nstep = _steps(planned, arm, settle, decimation, log_budget_mb)
+    name, chosen, chunks, errors = engine(arm, planned, interp, controller, controller_options, tick_budget_s)
+    recorder = Recorder(nstep, decimation, errors)
     with ExitStack() as stack:
         files = None if log_base is None else stack.enter_context(LogFiles(log_base, bool(log_kuka)))
-        limits = (max_error_mm, speed_tolerance)
-        problem = _roll_out(arm, chunks(nstep, CHUNK_S), path, planned, recorder, files, limits, progress)
+        checks = ((max_error_mm, speed_tolerance), watch)
+        problem = _roll_out(arm, chunks(nstep, CHUNK_S), path, planned, recorder, files, checks, progress)
         wall = time.perf_counter() - tic
         summary = recorder.summary(arm, planned, path, (rate, arm.servo, interp, name, chosen), wall, problem)
+        summary["contacts"] = watch.summary()
         log = recorder.log(summary, path)
         written = () if files is None else tuple(files.finish(log))
     if problem:
         raise SimulationError(problem, log, written)
     return log
+
+
+def _steps(
+    planned: Plan, arm: Plant, settle: float, decimation: int, budget_mb: float
+) -> tuple[CartesianPath, float, int]:
+    """The plan's path and control rate, checked, and the physics steps the run takes (within the
+    log's memory budget); a Kr5simWarning where the plan is faster than the joints."""
+    path, rate = _clock(planned, arm.timestep)
+    nstep = math.ceil((planned.samples.t[-1] + settle) / arm.timestep - 1e-9)
+    _check_budget(nstep, decimation, arm.timestep, budget_mb)
+    _warn_if_infeasible(planned)
+    return path, rate, nstep
 
 
 def _plant(
@@ -123,14 +137,14 @@ def _plant(
     """The simulated arm for the plan's tool: the plant's options, the servo (None: the plant's, else
     `DEFAULT_SERVO`), the payload and what the controller believes of it."""
     options = load_plant(plant)
+    obstacles = obstacles_of(planned.samples.path)
     if options.servo is not None and options.servo not in SERVOS:
         raise InputError(
             f"plant {options.name!r} asks for servo {options.servo!r}; choose one of {', '.join(SERVOS)}",
             arg="plant",
         )
-    return Plant(
-        planned.tool_offset, servo or options.servo or DEFAULT_SERVO, planned.tool, payload, believed, options
-    )
+    servo = servo or options.servo or DEFAULT_SERVO
+    return Plant(planned.tool_offset, servo, planned.tool, payload, believed, options, obstacles)
 
 
 def _warn_if_infeasible(planned: Plan) -> None:
@@ -140,7 +154,7 @@ def _warn_if_infeasible(planned: Plan) -> None:
             f"{int((~planned.feasible).sum())} planned steps need more than the KR5's joint speeds "
             "(see the plan's speed_ratio)",
             Kr5simWarning,
-            stacklevel=3,
+            stacklevel=4,
         )
 
 
@@ -159,7 +173,7 @@ def _clock(planned: Plan, dt: float) -> tuple[CartesianPath, float]:
         warnings.warn(
             f"control rate {rate:g} Hz is outside the paper's {RATE_RANGE[0]:g}-{RATE_RANGE[1]:g} Hz",
             Kr5simWarning,
-            stacklevel=3,
+            stacklevel=4,
         )
     on_clock = len(ticks) == 1 or (
         np.allclose(ticks[:-1], np.arange(len(ticks) - 1) / rate, rtol=0, atol=1e-9)
@@ -219,12 +233,13 @@ def _roll_out(
     planned: Plan,
     recorder: Recorder,
     files: LogFiles | None,
-    limits: tuple[float, float | None],
+    checks: tuple[tuple[float, float | None], ContactWatch],
     progress: Progress | None,
 ) -> str | None:
     """Check and keep the engine's chunks in the recorder (and the log files); returns why the run
     stopped, or None. A run that goes wrong ends at its first bad step."""
     nstep = recorder.nstep
+    limits, watch = checks
     for chunk, stopped in chunks:
         t, qpos, qvel = chunk["t"], chunk["q"], chunk["qdot"]
         if len(t):
@@ -232,6 +247,10 @@ def _roll_out(
             found = monitor.check(
                 t, qpos, qvel, columns["pos_err_mm"], plant.warnings(), planned.max_speed, *limits
             )
+            touching, k, collision = watch.look(chunk, columns["pos_err_mm"])
+            columns.update(touching)
+            if k is not None and (found is None or k < found[0]):
+                found = (k, str(collision))
             end = len(t) if found is None else found[0] + 1  # the log ends at the first bad step ...
             while end and not (np.isfinite(qpos[end - 1]).all() and np.isfinite(qvel[end - 1]).all()):
                 end -= 1  # ... or, if that is not finite, at the last finite one

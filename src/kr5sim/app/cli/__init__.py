@@ -55,8 +55,11 @@ def error_text(exc: Kr5simError) -> str:
         value = "" if exc.value is None else f" {exc.value}"
         return f"{FLAGS[exc.arg]}{value}: {exc.message}"
     if isinstance(exc, PlanningError):
-        return str(exc).replace(
-            "raise max_error_mm (or pass None)", "raise --max-error MM (or pass --allow-error)"
+        return (
+            str(exc)
+            .replace("raise max_error_mm (or pass None)", "raise --max-error MM (or pass --allow-error)")
+            .replace("(clearance_mm)", "(--clearance)")
+            .replace("(allow_collision)", "(--allow-collision)")
         )
     if isinstance(exc, SimulationError) and exc.written:
         return f"{exc} (log so far: {', '.join(str(p) for p in exc.written)})"

@@ -15,9 +15,10 @@ from kr5sim.app.cli import kuka, say
 from kr5sim.app.cli.loop import loop_kwargs
 from kr5sim.app.cli.tooling import payload_kwargs, tool_kwargs
 from kr5sim.app.export import check_plan_target, plan_json, write_plan
-from kr5sim.app.pipeline import run
+from kr5sim.app.pipeline import prepare, run
 from kr5sim.app.progress import ProgressBar
 from kr5sim.app.text import (
+    clearance_text,
     format_table,
     model_summary,
     plan_text,
@@ -29,8 +30,8 @@ from kr5sim.errors import InputError, Kr5simWarning, RenderError, UnreachableErr
 from kr5sim.files import check_folder
 from kr5sim.geometry import matrix_to_zyz, pose_to_kuka
 from kr5sim.kinematics import BRANCH_LABELS, KR5, IKResult
-from kr5sim.planning import load_path, plan, sample
-from kr5sim.sim import SPEED_TOLERANCE, SimLog, check_log_target
+from kr5sim.planning import plan, sample
+from kr5sim.sim import SPEED_TOLERANCE, SimLog, check_log_target, check_plan, clearance_summary
 from kr5sim.viz import DEFAULT_SIZE, Camera, check_request, parse_size, write_still, write_video
 
 
@@ -140,22 +141,30 @@ def cmd_ik(args: argparse.Namespace) -> str:
 def cmd_plan(args: argparse.Namespace) -> str:
     if args.out is not None:
         check_plan_target(args.out)
-    path = load_path(args.path, args.speed, args.accel)
+    q_start = kuka.q_start(args)
+    tool = tool_kwargs(args)
+    path, robot = prepare(
+        args.path, args.speed, None, args.accel, tool.get("tool"), tool.get("tool_offset"), q_start,
+        args.criterion, args.timing, args.override, builtin_accel=None,
+    )  # fmt: skip
     steps = args.steps if args.steps is not None or args.rate is not None else 100
     samples = sample(path, steps=steps, rate=args.rate)
-    robot = KR5(**tool_kwargs(args, path))
-    result = plan(
-        robot, samples, args.planner, args.criterion, kuka.q_start(args), max_error_mm=_max_error(args)
-    )
+    result = plan(robot, samples, args.planner, args.criterion, q_start, max_error_mm=_max_error(args))
+    clearance = clearance_summary(check_plan(result, args.clearance, args.allow_collision), result)
+    if clearance["colliding_samples"]:
+        warnings.warn(
+            f"the plan collides at {clearance['colliding_samples']} samples (allowed: --allow-collision)",
+            Kr5simWarning,
+            stacklevel=2,
+        )
     wrote = "" if args.out is None else f"\nwrote {write_plan(result, args.out, kuka=args.kuka)}"
-    if not args.kuka:
-        return plan_json(result) if args.json else plan_text(result) + wrote
-    text, samples_kuka = kuka.plan_extras(result, robot)
+    text, samples_kuka = kuka.plan_extras(result, robot) if args.kuka else ("", {})
     if args.json:
         out = json.loads(plan_json(result))
+        out["summary"]["clearance"] = clearance
         out["samples"].update(samples_kuka)
         return json.dumps(out, allow_nan=False)
-    return f"{plan_text(result)}\n{text}{wrote}"
+    return plan_text(result) + f"\n{clearance_text(clearance)}" + (f"\n{text}" if args.kuka else "") + wrote
 
 
 def cmd_run(args: argparse.Namespace) -> str:
@@ -195,6 +204,10 @@ def _simulate(args: argparse.Namespace, log_path: str | None, bar: ProgressBar) 
         accel=args.accel,
         interp=args.interp,
         servo=args.servo,
+        timing=args.timing,
+        override=args.override,
+        clearance_mm=args.clearance,
+        allow_collision=args.allow_collision,
         **loop_kwargs(args),
         **tool_kwargs(args),
         **payload_kwargs(args),

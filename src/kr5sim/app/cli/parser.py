@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import math
 from typing import Any, NoReturn
 
 from kr5sim.app.cli.loop import add_loop
+from kr5sim.app.cli.motion import add_collision, add_motion, finite_float
 from kr5sim.app.cli.tooling import add_payload, add_tool
 from kr5sim.kinematics import CRITERIA
 from kr5sim.planning import MAX_ERROR_MM, PLANNERS
@@ -18,17 +18,6 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
-
-
-def finite_float(text: str) -> float:
-    """argparse type: a finite float."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"not a finite number: {text!r}")
-    return value
 
 
 def _add_kuka(p: argparse.ArgumentParser, what: str) -> None:
@@ -188,6 +177,8 @@ def _add_plan(sub: Any) -> None:
         help="trapezoidal profile with this acceleration [m/s^2] (default: the task's, else constant speed)",
     )
     add_tool(pl)
+    add_motion(pl)
+    add_collision(pl)
     _add_q_start(pl)
     _add_max_error(pl)
     pl.add_argument("--json", action="store_true", help='print {"summary": {...}, "samples": {...}} as JSON')
@@ -229,6 +220,8 @@ def _add_run(sub: Any) -> None:
         "--servo", default=None, choices=SERVOS, help=f"default: the --plant's, else {DEFAULT_SERVO}"
     )
     add_loop(ru)
+    add_motion(ru)
+    add_collision(ru)
     add_tool(ru)
     add_payload(ru)
     _add_q_start(ru)

@@ -1,0 +1,138 @@
+"""Collisions of plans and of runs, with MuJoCo's collision detection (`kr5sim.sim.collisions`).
+
+A plan: each sample's closest distance between the arm's collision geoms and the floor, the task's
+obstacles and the arm itself (`check_plan`); a CollisionError names the first sample that collides
+(its distance below the clearance margin), unless allowed.
+
+A run: the simulated arm touches what the plan comes near. The contacts of a physics step are looked
+up (`ContactWatch`, on a scratch MjData at the step's state) where the plan's clearance at its tick
+is below `SCREEN_MM` plus three times the step's TCP tracking error, and counted, with the deepest
+penetration and the largest normal force, in the log; a run whose arm makes contact stops with
+"collision: A hits B at t = ..., depth ... mm, force ... N" unless contacts are allowed. Elsewhere
+the arm is too far from anything to touch it, and nothing is checked (no cost on a clear path).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from kr5sim.errors import CollisionError
+from kr5sim.planning import Plan
+from kr5sim.sim.collisions import (
+    CollisionChecker,
+    CollisionReport,
+    contacts,
+    describe,
+    first_collision,
+    obstacles_of,
+)
+
+Array = NDArray[np.float64]
+
+SCREEN_MM = 20.0  # [mm] a step is checked where the plan's clearance is below this (+ 3 x its error)
+
+
+def tool_frame6(planned: Plan) -> Array:
+    """The plan's TCP in frame 6 (4, 4) [m]: its tool's, or b6 along axis 6."""
+    if planned.tool is not None:
+        frame: Array = planned.tool.frame6
+        return frame
+    frame = np.eye(4)
+    frame[2, 3] = planned.tool_offset
+    return frame
+
+
+def plan_clearance(planned: Plan, margin_mm: float = 0.0) -> CollisionReport:
+    """Each sample's closest distance [m] and pair, against the path's obstacles, the floor and the
+    arm itself, with a margin [mm]."""
+    obstacles = obstacles_of(planned.samples.path)
+    return CollisionChecker(tool_frame6(planned), obstacles, margin_mm * 1e-3).check(planned.q)
+
+
+def check_plan(planned: Plan, margin_mm: float = 0.0, allow: bool = False) -> CollisionReport:
+    """`plan_clearance`, and a CollisionError at the first sample closer than the margin unless
+    `allow`."""
+    report = plan_clearance(planned, margin_mm)
+    k = first_collision(report)
+    if k is not None and not allow:
+        what = describe(report, k).partition(": ")[2]
+        raise CollisionError(
+            f"collision at t = {planned.samples.t[k]:.3f} s: {what}; move the path (or the obstacle)"
+            " away, lower the clearance margin (clearance_mm), or allow it (allow_collision)",
+            k,
+        )
+    return report
+
+
+def summary(report: CollisionReport, planned: Plan) -> dict[str, Any]:
+    """The plan's clearance for summaries: the closest distance [mm], its pair, sample and time, the
+    colliding samples and the margin [mm]."""
+    k = int(np.argmin(report.distance))
+    hits = np.flatnonzero(report.colliding)
+    return {
+        "clearance_mm": float(report.distance[k] * 1e3),
+        "closest_pair": str(report.pair[k]),
+        "closest_sample": k,
+        "closest_t_s": float(planned.samples.t[k]),
+        "colliding_samples": int(hits.size),
+        "first_colliding_sample": int(hits[0]) if hits.size else None,
+        "margin_mm": report.margin * 1e3,
+    }
+
+
+class ContactWatch:
+    """The contacts of a run's steps near what its plan comes near (see the module)."""
+
+    def __init__(self, model: mujoco.MjModel, clearance_m: Array, allow: bool) -> None:
+        self.model, self.data = model, mujoco.MjData(model)
+        self.clearance_mm, self.allow = clearance_m * 1e3, allow
+        self.first: dict[str, Any] | None = None
+        self.worst: dict[str, Any] | None = None
+        self.steps = 0
+
+    def look(self, chunk: dict[str, Any], err_mm: Array) -> tuple[dict[str, Array], int | None, str | None]:
+        """The chunk's contact columns (count, deepest [mm], largest force [N]) and the first step in
+        contact with its message (None if there is none, or contacts are allowed)."""
+        n = len(chunk["t"])
+        count, depth, force = np.zeros(n), np.zeros(n), np.zeros(n)
+        near = self.clearance_mm[chunk["tick"]] < SCREEN_MM + 3.0 * err_mm
+        stop: tuple[int, str] | None = None
+        for k in np.flatnonzero(near):
+            found = self._contacts(chunk, int(k))
+            if not found:
+                continue
+            a, b, deepest, _ = max(found, key=lambda c: c[2])
+            count[k], depth[k], force[k] = len(found), deepest * 1e3, max(c[3] for c in found)
+            self._remember(float(chunk["t"][k]), f"{a}/{b}", depth[k], force[k])
+            if stop is None:
+                when = f"t = {chunk['t'][k]:.3f} s"
+                stop = (
+                    int(k),
+                    f"collision: {a} hits {b} at {when}, depth {depth[k]:.1f} mm, force {force[k]:.0f} N",
+                )
+        columns = {"contacts": count, "contact_depth_mm": depth, "contact_force_n": force}
+        if stop is None or self.allow:
+            return columns, None, None
+        return columns, stop[0], stop[1]
+
+    def _contacts(self, chunk: dict[str, Any], k: int) -> list[tuple[str, str, float, float]]:
+        d = self.data
+        d.qpos[:], d.qvel[:], d.ctrl[:] = chunk["q"][k], chunk["qdot"][k], chunk["ctrl"][k]
+        mujoco.mj_forward(self.model, d)
+        return contacts(self.model, d)
+
+    def _remember(self, t: float, pair: str, depth_mm: float, force_n: float) -> None:
+        self.steps += 1
+        event = {"t_s": t, "pair": pair, "depth_mm": depth_mm, "force_n": force_n}
+        if self.first is None:
+            self.first = event
+        if self.worst is None or force_n > self.worst["force_n"]:
+            self.worst = event
+
+    def summary(self) -> dict[str, Any]:
+        """The run's contacts: steps in contact, the first and the worst (by force)."""
+        return {"steps": self.steps, "first": self.first, "worst": self.worst}
