@@ -14,13 +14,16 @@ the arm is too far from anything to touch it, and nothing is checked (no cost on
 
 from __future__ import annotations
 
+import dataclasses
+import weakref
 from typing import Any
 
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from kr5sim.errors import CollisionError
+from kr5sim.checks import real
+from kr5sim.errors import CollisionError, InputError
 from kr5sim.planning import Plan
 from kr5sim.sim.collisions import (
     CollisionChecker,
@@ -46,11 +49,26 @@ def tool_frame6(planned: Plan) -> Array:
     return frame
 
 
+_REPORTS: dict[int, tuple[weakref.ref[Plan], CollisionReport]] = {}
+
+
 def plan_clearance(planned: Plan, margin_mm: float = 0.0) -> CollisionReport:
     """Each sample's closest distance [m] and pair, against the path's obstacles, the floor and the
-    arm itself, with a margin [mm]."""
-    obstacles = obstacles_of(planned.samples.path)
-    return CollisionChecker(tool_frame6(planned), obstacles, margin_mm * 1e-3).check(planned.q)
+    arm itself, with a margin [mm]. Kept per plan (a plan checked, then simulated, is measured once:
+    about 70 us a sample)."""
+    hit = _REPORTS.get(id(planned))
+    if hit is not None and hit[0]() is planned:
+        report = hit[1]
+    else:
+        obstacles = obstacles_of(planned.samples.path)
+        report = CollisionChecker(tool_frame6(planned), obstacles).check(planned.q)
+        if len(_REPORTS) >= 64:
+            _REPORTS.clear()
+        _REPORTS[id(planned)] = (weakref.ref(planned), report)
+    margin = real(margin_mm, "clearance_mm") * 1e-3
+    if margin < 0:
+        raise InputError(f"must be >= 0 mm, got {margin_mm:g}", arg="clearance_mm")
+    return dataclasses.replace(report, colliding=report.distance < margin, margin=margin)
 
 
 def check_plan(planned: Plan, margin_mm: float = 0.0, allow: bool = False) -> CollisionReport:
@@ -60,8 +78,9 @@ def check_plan(planned: Plan, margin_mm: float = 0.0, allow: bool = False) -> Co
     k = first_collision(report)
     if k is not None and not allow:
         what = describe(report, k).partition(": ")[2]
+        kind = "collision" if report.distance[k] < 0 else "too close"
         raise CollisionError(
-            f"collision at t = {planned.samples.t[k]:.3f} s: {what}; move the path (or the obstacle)"
+            f"{kind} at t = {planned.samples.t[k]:.3f} s: {what}; move the path (or the obstacle)"
             " away, lower the clearance margin (clearance_mm), or allow it (allow_collision)",
             k,
         )

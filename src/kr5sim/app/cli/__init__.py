@@ -19,6 +19,9 @@ from kr5sim.errors import InputError, Kr5simError, Kr5simWarning, PlanningError,
 # the Python API's argument names and the flags that set them
 FLAGS = {
     "camera": "--camera",
+    "clearance_mm": "--clearance",
+    "timing": "--timing",
+    "override": "--override",
     "controller": "--controller",
     "controller_options": "--controller-option",
     "plant": "--plant",
