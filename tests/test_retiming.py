@@ -68,7 +68,7 @@ def test_an_infeasible_fast_line_becomes_feasible(
     qd, _ = rates(fast_line, kr5)
     assert (np.abs(qd) / kr5.max_speed).max() > 1.5
     speed_ratio, accel_ratio = check_within_limits(retimed_line, kr5, rt.DEFAULT_MAX_ACCEL)
-    assert max(speed_ratio, accel_ratio) > 0.999
+    assert max(speed_ratio, accel_ratio) > 0.998  # time-optimal within HEADROOM (0.1 %) of the limits
 
 
 def test_with_low_acceleration_limits_they_bind(kr5: KR5, fast_line: CartesianPath) -> None:
@@ -76,7 +76,7 @@ def test_with_low_acceleration_limits_they_bind(kr5: KR5, fast_line: CartesianPa
     speed limit."""
     slow = rt.feasible(fast_line, kr5, max_accel=LOW_ACCEL)
     speed_ratio, accel_ratio = check_within_limits(slow, kr5, LOW_ACCEL)
-    assert accel_ratio > 0.999 and speed_ratio < 0.6
+    assert accel_ratio > 0.998 and speed_ratio < 0.6
     assert 1.2 < slow.duration < 1.25  # measured 1.228 s
 
 
@@ -132,7 +132,7 @@ def test_the_paper_circle(kr5: KR5) -> None:
     original = paper_circle()
     fast = rt.feasible(original, kr5)
     speed_ratio, accel_ratio = check_within_limits(fast, kr5, rt.DEFAULT_MAX_ACCEL)
-    assert max(speed_ratio, accel_ratio) > 0.999
+    assert max(speed_ratio, accel_ratio) > 0.998  # time-optimal within HEADROOM (0.1 %) of the limits
     assert fast.duration < original.duration / 2  # measured 1.200 s (2.800 s at LOW_ACCEL)
     t = np.linspace(0, fast.duration, 2001)
     points = fast.poses_at(t)[:, :3, 3]

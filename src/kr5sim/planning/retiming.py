@@ -31,6 +31,8 @@ Array = NDArray[np.float64]
 DEFAULT_MAX_ACCEL = MAX_ACCEL  # [rad/s^2] the KR5's, derived from its drives (kr5sim.planning.ptp)
 
 SPLINE_TOL = 1e-6  # [rad] a joint spline's largest error against the IK between its samples
+HEADROOM = 1e-3  # toppra is given the limits this share lower: sampled between its grid points, and
+# differenced between control ticks, the timing then never reads above them (it overshoots by ~1e-5)
 SAMPLE_STEP = 1e-3  # [m] the first sampling's spacing (finer where the spline needs it)
 MAX_SAMPLES = 400_000  # more IK samples than this: the joint path does not converge (a jump)
 GRIDPOINTS = 2000  # toppra's grid intervals over the whole path, by default
@@ -86,7 +88,7 @@ def feasible(
     for k, (s, q) in enumerate(zip(joints.s, joints.q, strict=True)):
         count = max(MIN_GRID, round(total * s[-1] / path.length))
         grid = np.linspace(0.0, s[-1], count + 1)
-        sd = parameterize(s, q, grid, speed, accel, offsets[k])
+        sd = parameterize(s, q, grid, speed * (1 - HEADROOM), accel * (1 - HEADROOM), offsets[k])
         t = integrate_time(grid, sd, offsets[k])
         t_all.append(t_all[-1][-1] + t[1:])
         s_all.append(offsets[k] + grid[1:])
