@@ -112,10 +112,14 @@ def test_the_geometry_is_kept(fast_line: CartesianPath, retimed_line: CartesianP
 
 
 def test_a_slow_path_gets_faster_and_stays_monotone(kr5: KR5, retimed_line: CartesianPath) -> None:
-    """A line at 1 cm/s (82 s) re-times to the same 0.51 s as the 3 m/s one (the timing depends on
-    the geometry only), and s(t) never goes back."""
+    """A line at 1 cm/s (82 s), its request set aside, re-times to the same 0.51 s as the 3 m/s one
+    (the timing depends on the geometry only), and s(t) never goes back; within the request it keeps
+    its 1 cm/s."""
     slow = retime(paper_line(), 0.01)
-    fast = rt.feasible(slow, kr5)
+    kept = rt.feasible(slow, kr5)
+    assert kept.duration == pytest.approx(slow.duration, rel=5e-3)  # 1 cm/s: far inside the limits
+    assert kept.timing(np.linspace(0, kept.duration, 1001))[1].max() <= 0.01
+    fast = rt.feasible(slow, kr5, within_request=False)
     assert slow.duration > 80 and fast.duration < slow.duration / 50
     assert fast.duration == pytest.approx(retimed_line.duration, abs=1e-9)
     schedule = fast.schedule
@@ -130,7 +134,7 @@ def test_a_slow_path_gets_faster_and_stays_monotone(kr5: KR5, retimed_line: Cart
 def test_the_paper_circle(kr5: KR5) -> None:
     """The circle at 0.25 m/s (7.5 s) re-times to 1.2 s within the limits, on its circle."""
     original = paper_circle()
-    fast = rt.feasible(original, kr5)
+    fast = rt.feasible(original, kr5, within_request=False)
     speed_ratio, accel_ratio = check_within_limits(fast, kr5, rt.DEFAULT_MAX_ACCEL)
     assert max(speed_ratio, accel_ratio) > 0.998  # time-optimal within HEADROOM (0.1 %) of the limits
     assert fast.duration < original.duration / 2  # measured 1.200 s (2.800 s at LOW_ACCEL)
@@ -140,7 +144,7 @@ def test_the_paper_circle(kr5: KR5) -> None:
     radius = np.linalg.norm(points[:, :2] - np.array(PAPER_CIRCLE_CENTER)[:2], axis=1)
     assert np.abs(radius - PAPER_CIRCLE_RADIUS).max() < 1e-9
     assert np.abs(points[:, 2] - PAPER_CIRCLE_CENTER[2]).max() < 1e-9
-    low = rt.feasible(original, kr5, max_accel=LOW_ACCEL)
+    low = rt.feasible(original, kr5, max_accel=LOW_ACCEL, within_request=False)
     _, accel_ratio = check_within_limits(low, kr5, LOW_ACCEL)
     assert accel_ratio > 0.999 and 2.7 < low.duration < 2.9  # measured 2.800 s
 

@@ -31,6 +31,7 @@ Array = NDArray[np.float64]
 DEFAULT_MAX_ACCEL = MAX_ACCEL  # [rad/s^2] the KR5's, derived from its drives (kr5sim.planning.ptp)
 
 SPLINE_TOL = 1e-6  # [rad] a joint spline's largest error against the IK between its samples
+UNLIMITED = 1e6  # [m/s^2] the "acceleration" of a constant-speed profile's step, for toppra
 HEADROOM = 1e-3  # toppra is given the limits this share lower: sampled between its grid points, and
 # differenced between control ticks, the timing then never reads above them (it overshoots by ~1e-5)
 SAMPLE_STEP = 1e-3  # [m] the first sampling's spacing (finer where the spline needs it)
@@ -61,6 +62,7 @@ def feasible(
     max_speed: ArrayLike | None = None,
     max_accel: ArrayLike | None = None,
     gridpoints: int | None = None,
+    within_request: bool = True,
 ) -> CartesianPath:
     """`path` re-timed time-optimally within the joint limits, at rest at each segment's ends.
 
@@ -69,6 +71,8 @@ def feasible(
         max_speed: joint speed limits (6,) or one number [rad/s]; default the KR5's `max_speed`.
         max_accel: joint acceleration limits (6,) or one number [rad/s^2]; default `DEFAULT_MAX_ACCEL`.
         gridpoints: toppra's grid intervals over the whole path (default `GRIDPOINTS`).
+        within_request: the path's own speed and acceleration [m/s, m/s^2] are limits too (never
+            faster than asked, slower where a joint needs it); False: as fast as the joints allow.
     Returns:
         the same segments with a `Schedule`.
     Raises:
@@ -88,7 +92,12 @@ def feasible(
     for k, (s, q) in enumerate(zip(joints.s, joints.q, strict=True)):
         count = max(MIN_GRID, round(total * s[-1] / path.length))
         grid = np.linspace(0.0, s[-1], count + 1)
-        sd = parameterize(s, q, grid, speed * (1 - HEADROOM), accel * (1 - HEADROOM), offsets[k])
+        v_max, a_max = speed, accel
+        if within_request:  # the path's own speed and acceleration as limits on s, a seventh coordinate
+            q = np.column_stack([q, s])
+            asked = path.accels[k] if path.accels is not None else UNLIMITED
+            v_max, a_max = np.append(speed, path.speeds[k]), np.append(accel, asked)
+        sd = parameterize(s, q, grid, v_max * (1 - HEADROOM), a_max * (1 - HEADROOM), offsets[k])
         t = integrate_time(grid, sd, offsets[k])
         t_all.append(t_all[-1][-1] + t[1:])
         s_all.append(offsets[k] + grid[1:])

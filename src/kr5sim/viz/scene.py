@@ -25,7 +25,7 @@ from kr5sim.checks import instance, real
 from kr5sim.errors import InputError
 from kr5sim.kinematics import EE_SITE, FLANGE_IN_FRAME6, check_tool_offset, load_mjmodel, scene_xml
 from kr5sim.planning import CartesianPath, Line
-from kr5sim.sim import SimLog
+from kr5sim.sim import SimLog, add_obstacles, obstacles_of
 
 Array = NDArray[np.float64]
 
@@ -34,6 +34,7 @@ DEFAULT_SIZE = (640, 360)
 DEFAULT_CAMERA = "overview"
 ERR_SCALE_MM = 2.0  # trail colour: green at 0, red at this error and above
 ARC_SEGMENTS = 96  # segments per full turn of a circle (a line is one segment)
+PTP_POINTS = 24  # the desired path drawn along a PTP move: its TCP's curve in this many pieces
 PATH_RADIUS = 0.002  # [m] the desired path's thickness
 TRAIL_RADIUS = 0.004  # [m] the trail's
 PATH_RGBA = (0.15, 0.45, 1.0, 1.0)
@@ -174,6 +175,7 @@ class Scene:
         self.log = log
         spec = mujoco.MjSpec.from_file(str(scene_xml()))
         _place_tcp(spec, log.summary)
+        add_obstacles(spec, obstacles_of(path))  # the task's fixtures, drawn with the floor
         spec.visual.quality.offsamples = 0  # 2.5x faster than 2x multisampling in software
         spec.visual.quality.numslices, spec.visual.quality.numstacks = 12, 6  # capsules: fewer triangles
         world = spec.worldbody
@@ -244,15 +246,17 @@ def _place_tcp(spec: Any, summary: Any) -> None:
 
 
 def _path_points(path: CartesianPath) -> Array:
-    """Points along the path: the ends of each line, every 2 pi / ARC_SEGMENTS along each circle."""
+    """Points along the path: the ends of each line, every 2 pi / ARC_SEGMENTS along each circle, and
+    PTP_POINTS along a PTP move's TCP curve."""
     offsets = np.concatenate([[0.0], np.cumsum(path.lengths)])
     s = [np.array([0.0])]
     for k, segment in enumerate(path.segments):
-        count = (
-            1
-            if isinstance(segment, Line)
-            else max(4, int(np.ceil(abs(segment.sweep) / (2 * np.pi) * ARC_SEGMENTS)))
-        )
+        if isinstance(segment, Line):
+            count = 1
+        elif getattr(segment, "timed", False):
+            count = PTP_POINTS
+        else:
+            count = max(4, int(np.ceil(abs(segment.sweep) / (2 * np.pi) * ARC_SEGMENTS)))
         s.append(offsets[k] + np.linspace(0.0, segment.length, count + 1)[1:])
     points: Array = path.evaluate(np.concatenate(s))[0][:, :3, 3]
     return points
