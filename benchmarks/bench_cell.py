@@ -42,15 +42,18 @@ def checking():
 
 def timing():
     robot = KR5()
-    print("\n| path, requested | duration asked [s] | joint speed / limit asked | feasible [s] | speed / limit"
-          " | accel / limit |\n|---|---|---|---|---|---|")  # fmt: skip
+    columns = ["path, requested", "duration asked [s]", "joint speed / limit asked", "feasible [s]",
+               "speed / limit", "accel / limit"]  # fmt: skip
+    print("\n| " + " | ".join(columns) + " |\n|" + "---|" * len(columns))
     for name, build in (("line", paper_line), ("circle", paper_circle)):
         for speed, accel in ((0.25, 1.0), (1.0, 0.0), (3.0, 0.0), (3.0, 10.0)):
             asked = retime(build(), speed, accel)
             r = timing_report(asked, feasible(asked, robot), robot)
             profile = "constant" if accel == 0 else f"{accel:g} m/s^2 ramps"
-            print(f"| {name}, {speed:g} m/s {profile} | {r['duration_before']:.3f} | {r['speed_ratio_before']:.2f} |"
-                  f" {r['duration_after']:.3f} | {r['speed_ratio_after']:.4f} | {r['accel_ratio_after']:.4f} |")  # fmt: skip
+            numbers = [r["duration_before"], r["speed_ratio_before"], r["duration_after"]]
+            numbers += [r["speed_ratio_after"], r["accel_ratio_after"]]
+            cells = [f"{name}, {speed:g} m/s {profile}"] + [f"{v:.3f}" for v in numbers]
+            print("| " + " | ".join(cells) + " |")
 
 
 def cell():
@@ -62,9 +65,12 @@ def cell():
     log = run(CELL, rate=50)
     s = log.summary
     clearance = plan_clearance_of(CELL)
-    print(f"\ncell at 50 Hz: max / rms {s['pos_err_max_mm']:.3f} / {s['pos_err_rms_mm']:.3f} mm, peak torque / limit"
-          f" {max(s['torque_peak_ratio_per_joint']):.2f}, joint speed / limit {s['joint_speed_peak_ratio']:.2f},"
-          f" contacts {s['contacts']['steps']}, clearance {clearance:.1f} mm, wall {s['wall_time_s'] * 1e3:.0f} ms")  # fmt: skip
+    print(
+        f"\ncell at 50 Hz: max / rms {s['pos_err_max_mm']:.3f} / {s['pos_err_rms_mm']:.3f} mm,"
+        f" peak torque / limit {max(s['torque_peak_ratio_per_joint']):.2f},"
+        f" joint speed / limit {s['joint_speed_peak_ratio']:.2f}, contacts {s['contacts']['steps']},"
+        f" clearance {clearance:.1f} mm, wall {s['wall_time_s'] * 1e3:.0f} ms"
+    )
 
 
 def plan_clearance_of(task):

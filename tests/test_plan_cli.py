@@ -100,8 +100,11 @@ def test_plan_bad_task_file_names_the_key(tmp_path: Path, capsys: pytest.Capture
 
 @pytest.mark.parametrize("example", EXAMPLES, ids=[p.stem for p in EXAMPLES])
 def test_examples_plan_cleanly(example: Path) -> None:
-    """Every example task plans with the analytic IK: exact, in limits, feasible, one branch."""
-    p = plan(KR5(), sample(load_path(str(example)), rate=50), "analytic")
+    """Every example task plans with the analytic IK (with its own tool): exact, in limits, feasible,
+    one branch."""
+    path = load_path(str(example))
+    robot = KR5(tool=path.tool) if path.tool else KR5()
+    p = plan(robot, sample(path, rate=50), "analytic")
     assert p.pos_error.max() < 1e-12 and p.within_limits.all() and p.feasible.all()
     assert not p.branch_change.any()
 
