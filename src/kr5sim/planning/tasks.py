@@ -31,6 +31,17 @@ KUKA's A, B, C [deg], R = Rz(A) Ry(B) Rx(C); positions stay metres. One conventi
     base = [1.0, 0.2, 0.5, 90, 0, 0]  # optional: a workpiece frame (KUKA BASE_DATA) the file's poses,
                                       # circle centres, normals and orientations are given in
     tool = "torch"                    # optional: the tool (models/tools.toml name or a TOML file)
+    override = 40                     # optional [%]: the PTP moves' speed (default 100)
+
+    [[moves]]
+    type = "ptp"                      # a joint-space move (ruckig: all axes start and stop together)
+    to = "b"                          # to a pose, on `branch` (default "nearest"), or joints = [...]
+                                      # (theta1..6, the file's unit) or axes = [...] (A1..A6 [deg])
+
+    [obstacles.fixture]               # optional: boxes, cylinders, spheres the arm must not touch
+    shape = "box"                     # size: half sizes (box), radius and half height, radius [m]
+    size = [0.1, 0.2, 0.3]
+    pose = [1.0, 0.0, 0.3, 0, 0, 0]   # in the file's base frame and convention
 """
 
 from __future__ import annotations
