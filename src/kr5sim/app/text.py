@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
 
 from kr5sim.geometry import matrix_to_zyz, pose_to_kuka, theta_to_kuka_axes
 from kr5sim.kinematics import KR5, read_model_facts
-from kr5sim.planning import Plan
+from kr5sim.planning import CartesianPath, Plan
 from kr5sim.sim import RunSummary
 
 
@@ -229,3 +230,20 @@ def clearance_text(c: dict[str, Any], width: int = 30) -> str:
         f" (t = {c['closest_t_s']:.3f} s){hit}"
     )
     return f"{'clearance [mm]':<{width}}{value}"
+
+
+def timing_summary(path: CartesianPath) -> dict[str, Any]:
+    """A path's timing: "profile" or "feasible" (a Schedule), its duration and the one its own
+    profile asks for [s]."""
+    asked = dataclasses.replace(path, schedule=None).duration
+    mode = "profile" if path.schedule is None else "feasible"
+    return {"timing": mode, "duration_s": path.duration, "requested_duration_s": asked}
+
+
+def timing_text(t: dict[str, Any], width: int = 30) -> str:
+    """A feasible timing's line against the requested duration; nothing for the path's own profile."""
+    if t["timing"] == "profile":
+        return ""
+    ratio = t["duration_s"] / t["requested_duration_s"]
+    value = f"feasible {t['duration_s']:.3f} s (asked {t['requested_duration_s']:.3f} s, x{ratio:.2f})"
+    return f"\n{'timing':<{width}}{value}"

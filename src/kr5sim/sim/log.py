@@ -57,6 +57,8 @@ class RunSummary(TypedDict):
     servo: str
     speed_m_s: float
     path_duration_s: float
+    timing: str  # "profile" (the path's own speed profile) or "feasible" (re-timed within the limits)
+    requested_duration_s: float  # [s] the duration the path's own profile asks for
     sim_time_s: float
     physics_steps: int
     logged_steps: int

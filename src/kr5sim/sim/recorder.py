@@ -4,6 +4,7 @@ step), which take the same memory however long the run, and every `decimation`-t
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
@@ -124,6 +125,8 @@ class Recorder:
             "servo": servo,
             "speed_m_s": float(path.speeds.max()),
             "path_duration_s": path.duration,
+            "timing": "profile" if path.schedule is None else "feasible",
+            "requested_duration_s": dataclasses.replace(path, schedule=None).duration,
             "sim_time_s": sim_time,
             "physics_steps": round(sim_time / plant.timestep),
             "logged_steps": self.rows,

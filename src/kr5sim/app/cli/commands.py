@@ -25,6 +25,8 @@ from kr5sim.app.text import (
     pose_text,
     run_text,
     saturation_text,
+    timing_summary,
+    timing_text,
 )
 from kr5sim.errors import InputError, Kr5simWarning, RenderError, UnreachableError
 from kr5sim.files import check_folder
@@ -162,9 +164,16 @@ def cmd_plan(args: argparse.Namespace) -> str:
     if args.json:
         out = json.loads(plan_json(result))
         out["summary"]["clearance"] = clearance
+        out["summary"]["timing"] = timing_summary(path)
         out["samples"].update(samples_kuka)
         return json.dumps(out, allow_nan=False)
-    return plan_text(result) + f"\n{clearance_text(clearance)}" + (f"\n{text}" if args.kuka else "") + wrote
+    timing = timing_text(timing_summary(path))
+    return (
+        plan_text(result)
+        + f"\n{clearance_text(clearance)}{timing}"
+        + (f"\n{text}" if args.kuka else "")
+        + wrote
+    )
 
 
 def cmd_run(args: argparse.Namespace) -> str:
