@@ -99,6 +99,20 @@ def _lock(folder: Path) -> Iterator[None]:
         os.close(fd)  # closing releases the lock
 
 
+_STOP = [False]  # a termination signal arrived (`request_stop`): no set is committed from then on
+
+
+def request_stop(stop: bool = True) -> None:
+    """From a signal handler: commit nothing more (an interrupt raised inside a callback, where Python
+    ignores it, must still not let a half-finished output land); False clears it."""
+    _STOP[0] = bool(stop)
+
+
+def stop_requested() -> bool:
+    """Whether `request_stop` was called (and not cleared)."""
+    return _STOP[0]
+
+
 class StagedSet:
     """Temporary files for a set of targets, to be written and then renamed into place together.
 
@@ -131,6 +145,8 @@ class StagedSet:
     ) -> list[Path]:
         """Check each temporary file (`checks[i](tmp)`, if given), then rename all onto the targets
         (or onto `targets`, other names in the same folders) under the folder's lock; returns them."""
+        if _STOP[0]:
+            raise KeyboardInterrupt  # the signal's own exception may have been swallowed
         final = self.targets if targets is None else [Path(t) for t in targets]
         for k, (tmp, path) in enumerate(zip(self.temps, final, strict=True)):
             check = checks[k] if k < len(checks) else None

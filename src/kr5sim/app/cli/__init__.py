@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from kr5sim.errors import InputError, Kr5simError, Kr5simWarning, PlanningError, SimulationError
+from kr5sim.files import request_stop, stop_requested
 
 # the Python API's argument names and the flags that set them
 FLAGS = {
@@ -74,6 +75,7 @@ TERMINATING = (signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT)
 
 
 def _terminate(signum: int, frame: object) -> None:
+    request_stop()  # if this exception is swallowed (a callback's), no output is committed anyway
     raise KeyboardInterrupt
 
 
@@ -88,11 +90,29 @@ def main(argv: Sequence[str] | None = None) -> int:
     end it like Ctrl-C from its first line to its last (the parser already loads mujoco); the
     caller's handlers are restored on return."""
     previous = {sig: signal.signal(sig, _terminate) for sig in TERMINATING}
+    request_stop(False)
+    hook, sys.unraisablehook = sys.unraisablehook, _quiet_interrupts(sys.unraisablehook)
     try:
-        return _parse_and_run(argv)
+        code = _parse_and_run(argv)
+        if stop_requested() and code != 130:  # the signal's KeyboardInterrupt was swallowed
+            say("kr5sim: interrupted")
+            return 130
+        return code
     finally:
+        sys.unraisablehook = hook
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+
+
+def _quiet_interrupts(hook: Any) -> Any:
+    """The unraisable-exception hook, but silent for a KeyboardInterrupt our signal handler raised in
+    a callback (Python ignores it there; `request_stop` has it counted)."""
+
+    def quiet(unraisable: Any) -> None:
+        if not isinstance(unraisable.exc_value, KeyboardInterrupt):
+            hook(unraisable)
+
+    return quiet
 
 
 def _parse_and_run(argv: Sequence[str] | None) -> int:
