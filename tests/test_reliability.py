@@ -219,3 +219,19 @@ def test_temporaries_of_a_killed_writer_are_removed_by_the_next_write(tmp_path: 
     write_text(tmp_path / "out.txt", "new")
     assert not stale.exists() and live.exists()
     assert (tmp_path / "out.txt").read_text() == "new"
+
+
+def test_after_a_termination_signal_nothing_is_committed(tmp_path: Path) -> None:
+    """A signal's KeyboardInterrupt can be swallowed (raised inside a callback); the stop it asked for
+    is kept, so the outputs finished after it are discarded, not renamed into place."""
+    from kr5sim import files
+
+    files.request_stop()
+    try:
+        with files.StagedSet([tmp_path / "out.csv"]) as staged:
+            staged.temps[0].write_text("finished after the signal", encoding="utf-8")
+            with pytest.raises(KeyboardInterrupt):
+                staged.commit()
+    finally:
+        files.request_stop(False)
+    assert list(tmp_path.iterdir()) == []
