@@ -17,6 +17,9 @@ from kr5sim.sim.monitor import saturated_joints
 from kr5sim.sim.plant import Plant
 
 Array = NDArray[np.float64]
+Setup = tuple[
+    float, str, str, str, dict[str, Any]
+]  # rate [Hz], servo, interpolation, controller, its options
 
 
 class Recorder:
@@ -81,13 +84,7 @@ class Recorder:
         return SimLog(**columns, summary=summary, path=path)
 
     def summary(
-        self,
-        plant: Plant,
-        planned: Plan,
-        path: CartesianPath,
-        setup: tuple[float, str, str, str, dict[str, Any]],
-        wall: float,
-        problem: str | None,
+        self, plant: Plant, planned: Plan, path: CartesianPath, setup: Setup, wall: float, problem: str | None
     ) -> RunSummary:
         """Headline numbers of the steps seen: errors, peaks against the KR5's limits, speed of the run
         (`setup`: the control rate [Hz], servo mode, interpolation, controller's name and options)."""
