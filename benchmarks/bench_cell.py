@@ -11,6 +11,7 @@ Run:  .venv/bin/python benchmarks/bench_cell.py
 """
 
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -18,7 +19,7 @@ from kr5sim import KR5, run
 from kr5sim.planning import feasible, load_path, paper_circle, paper_line, plan, retime, sample, timing_report
 from kr5sim.sim import CollisionChecker, obstacles_of, plan_clearance
 
-CELL = "examples/pick_and_place.toml"
+CELL = str(Path(__file__).resolve().parents[1] / "examples" / "pick_and_place.toml")
 
 
 def best_of(job, repeat=5):

@@ -174,3 +174,40 @@ def test_plan_reports_a_feasible_timing_against_the_requested_one(capsys) -> Non
     assert "timing                        feasible 0.512 s (asked 0.275 s, x1.86)" in capsys.readouterr().out
     s = kr5sim.run("line", speed=3.0, accel=0, timing="feasible").summary
     assert s["timing"] == "feasible" and s["path_duration_s"] > s["requested_duration_s"]
+
+
+def test_the_tool_is_checked_as_a_capsule_from_the_flange_to_its_tcp() -> None:
+    """The torch's 380 mm reach: a box at its TCP collides with the tool, not with the arm."""
+    torch = KR5(tool="torch")
+    tcp = torch.fk(np.deg2rad([0, 90, 0, 0, 45, 0]))
+    angles = np.degrees(kr5sim.matrix_to_zyz(tcp[:3, :3])).tolist()
+    start, up = [*tcp[:3, 3], *angles], [*(tcp[:3, 3] + [0, 0, 0.05]), *angles]
+    block = {"shape": "box", "size": [0.03, 0.03, 0.03], "pose": [*tcp[:3, 3], 0, 0, 0]}
+    task = {
+        "start": start,
+        "tool": "torch",
+        "moves": [{"type": "line", "to": up}],
+        "obstacles": {"block": block},
+    }
+    with pytest.raises(CollisionError, match="tool hits obstacle:block"):
+        check_plan(plan(torch, sample(parse_task(task), rate=25), "analytic", "all"))
+
+
+def test_the_motion_between_samples_is_checked_too() -> None:
+    """A 3 mm ball between two ticks of a fast line: missed at the ticks, found between them."""
+    fast = {"start": [0.8, -0.4, 1.0, 0, 0, 180], "speed": 3.0,
+            "moves": [{"type": "line", "to": [0.6, 0.4, 1.0, 0, 0, 180]}]}  # fmt: skip
+    planned_fast = planned(fast)
+    ticks = plan_clearance(planned_fast).distance
+    mid = KR5().fk((planned_fast.q[3] + planned_fast.q[4]) / 2)[:3, 3]
+    ball = {"ball": {"shape": "sphere", "size": [0.003], "pose": [*mid, 0, 0, 0]}}
+    report = plan_clearance(planned({**fast, "obstacles": ball}))
+    assert ticks.min() > 0.03 and report.colliding[4] and "obstacle:ball" in report.pair[4]
+
+
+@pytest.mark.filterwarnings("ignore::kr5sim.errors.Kr5simWarning")
+def test_contacts_are_counted_up_to_where_the_run_stops() -> None:
+    with pytest.raises(SimulationError) as caught:
+        simulate(planned(descent(0.02)))
+    log = caught.value.log
+    assert log.summary["contacts"]["steps"] == int((log.contacts > 0).sum()) == 1

@@ -113,12 +113,14 @@ def prepare(
     load goes into `options` (see `run`). The built-in paths get `builtin_accel` [m/s^2] unless
     `accel` is given (None: the paper's constant speed)."""
     text(timing, "timing", TIMINGS)
-    base = path if isinstance(path, CartesianPath) else load_path(path)
+    given = None if tool is None and tool_offset is None else KR5(tool_offset or 0.0, tool=tool)
+    if isinstance(path, CartesianPath):
+        base = path
+    else:  # PTP moves are read from the robot's joints: the tool given, else the task's
+        base = load_path(path, robot=given, criterion=criterion, q_start=q_start, override=override)
     if accel is None and isinstance(path, str) and path in BUILTIN:
         accel = builtin_accel
     robot = _robot_and_load(base, tool, tool_offset, {} if options is None else options)
-    if not isinstance(path, CartesianPath) and base.timed.any():  # PTP moves: from this robot's joints
-        base = load_path(path, robot=robot, criterion=criterion, q_start=q_start, override=override)
     if duration is not None:
         cartesian = lasting(retime(base, None, accel), duration)
     else:

@@ -199,6 +199,7 @@ def run_text(s: RunSummary) -> str:
         ("peak torques [N m]", f"{torques} ({s['torque_peak_ratio']:.2f} x the force limits)"),
         ("peak torque / limit", f"{ratios} (limits {limits} N m)"),
         ("drives saturated", saturated),
+        ("contacts", _contacts_text(s["contacts"])),
         ("infeasible plan steps", str(s["infeasible_steps"])),
         (
             "simulated",
@@ -247,3 +248,14 @@ def timing_text(t: dict[str, Any], width: int = 30) -> str:
     ratio = t["duration_s"] / t["requested_duration_s"]
     value = f"feasible {t['duration_s']:.3f} s (asked {t['requested_duration_s']:.3f} s, x{ratio:.2f})"
     return f"\n{'timing':<{width}}{value}"
+
+
+def _contacts_text(c: dict[str, Any]) -> str:
+    """A run's contacts in words: none, or the steps in contact, the first and the worst."""
+    if not c["steps"]:
+        return "none"
+    first, worst = c["first"], c["worst"]
+    return (
+        f"{c['steps']} steps; first {first['pair']} at t = {first['t_s']:.3f} s, worst {worst['pair']}"
+        f" {worst['force_n']:.0f} N at t = {worst['t_s']:.3f} s"
+    )

@@ -155,7 +155,7 @@ def finish(
         joint_speed=joint_speed,
         max_speed=np.array(robot.max_speed),
         speed_ratio=ratio,
-        feasible=ratio <= 1.0,
+        feasible=ratio <= 1.0 + 1e-9,  # a move at exactly the limit (a 100 % PTP) is feasible
         pos_error=pos_error,
         ori_error=ori_error,
         elapsed_s=elapsed,

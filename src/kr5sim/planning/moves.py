@@ -141,8 +141,8 @@ class Chain:
         from kr5sim.planning.ptp import ptp, ptp_to_pose  # ruckig, the PTP generator, on first use
 
         chosen = self.override if self.override is not None else (100.0 if percent is None else percent)
-        if not 0 < chosen <= 100:
-            raise InputError(f"override must be a percentage in (0, 100], got {chosen:g}", arg="override")
+        if not 1 <= chosen <= 100:  # a pendant's override goes down to 1 %
+            raise InputError(f"must be a percentage from 1 to 100, got {chosen:g}", arg="override")
         start = self.configuration()
         if goal is not None:
             move = ptp(self.robot, start, goal, chosen / 100.0)

@@ -178,7 +178,7 @@ def parse_task(
     current = poses.of(data["start"], f"{where}.start")
     moves = data.get("moves")
     if not isinstance(moves, list) or not moves or not all(isinstance(m, dict) for m in moves):
-        raise InputError(f"{where}: needs at least one [[moves]] table (type = 'line' or 'circle')")
+        raise InputError(f"{where}: needs at least one [[moves]] table (type = 'line', 'circle' or 'ptp')")
     tool = _tool(data, where)
     chain = Chain(robot, tool, criterion, q_start, current, override)
     segments: list[Segment] = []

@@ -1,12 +1,15 @@
 """Collisions of plans and of runs, with MuJoCo's collision detection (`kr5sim.sim.collisions`).
 
-A plan: each sample's closest distance between the arm's collision geoms and the floor, the task's
-obstacles and the arm itself (`check_plan`); a CollisionError names the first sample that collides
-(its distance below the clearance margin), unless allowed.
+A plan: each sample's closest distance between the arm's collision geoms (and the tool's, a capsule
+from the flange to the TCP; a payload has none) and the floor, the task's obstacles and the arm
+itself, over the sample and the joint-space steps from the one before (at most `SUBSTEP_RAD` on any
+joint: the motion between the ticks is checked too) (`check_plan`); a CollisionError names the first
+sample that collides (its distance below the clearance margin), unless allowed.
 
 A run: the simulated arm touches what the plan comes near. The contacts of a physics step are looked
 up (`ContactWatch`, on a scratch MjData at the step's state) where the plan's clearance at its tick
-is below `SCREEN_MM` plus three times the step's TCP tracking error, and counted, with the deepest
+(or the next) is below `SCREEN_MM` plus three times the step's TCP tracking error plus its largest
+joint error over a 1 m lever, and counted, with the deepest
 penetration and the largest normal force, in the log; a run whose arm makes contact stops with
 "collision: A hits B at t = ..., depth ... mm, force ... N" unless contacts are allowed. Elsewhere
 the arm is too far from anything to touch it, and nothing is checked (no cost on a clear path).
@@ -37,6 +40,8 @@ from kr5sim.sim.collisions import (
 Array = NDArray[np.float64]
 
 SCREEN_MM = 20.0  # [mm] a step is checked where the plan's clearance is below this (+ 3 x its error)
+LEVER_MM = 1000.0  # [mm/rad] a joint's error moves the links this much per radian, at most (the reach)
+SUBSTEP_RAD = 0.005  # [rad] a plan is checked between its samples too, at steps of at most this
 
 
 def tool_frame6(planned: Plan) -> Array:
@@ -49,26 +54,50 @@ def tool_frame6(planned: Plan) -> Array:
     return frame
 
 
-_REPORTS: dict[int, tuple[weakref.ref[Plan], CollisionReport]] = {}
+_REPORTS: dict[tuple[int, float], tuple[weakref.ref[Plan], CollisionReport]] = {}
 
 
 def plan_clearance(planned: Plan, margin_mm: float = 0.0) -> CollisionReport:
     """Each sample's closest distance [m] and pair, against the path's obstacles, the floor and the
-    arm itself, with a margin [mm]. Kept per plan (a plan checked, then simulated, is measured once:
-    about 70 us a sample)."""
-    hit = _REPORTS.get(id(planned))
-    if hit is not None and hit[0]() is planned:
-        report = hit[1]
-    else:
-        obstacles = obstacles_of(planned.samples.path)
-        report = CollisionChecker(tool_frame6(planned), obstacles).check(planned.q)
-        if len(_REPORTS) >= 64:
-            _REPORTS.clear()
-        _REPORTS[id(planned)] = (weakref.ref(planned), report)
+    arm itself, over the sample and the motion from the previous one, with a margin [mm]. Kept per
+    plan and margin (a plan checked, then simulated, is measured once)."""
     margin = real(margin_mm, "clearance_mm") * 1e-3
     if margin < 0:
         raise InputError(f"must be >= 0 mm, got {margin_mm:g}", arg="clearance_mm")
-    return dataclasses.replace(report, colliding=report.distance < margin, margin=margin)
+    hit = _REPORTS.get((id(planned), margin))
+    if hit is not None and hit[0]() is planned:
+        return hit[1]
+    obstacles = obstacles_of(planned.samples.path)
+    report = _between(CollisionChecker(tool_frame6(planned), obstacles, margin), planned.q)
+    if len(_REPORTS) >= 64:
+        _REPORTS.clear()
+    _REPORTS[(id(planned), margin)] = (weakref.ref(planned), report)
+    return report
+
+
+def _between(checker: CollisionChecker, q: Array) -> CollisionReport:
+    """The checker's report per sample, each sample's the closest over it and the straight joint-space
+    steps from the previous sample (the servos follow that line with `linear` interpolation): where
+    the arm moves less than the clearance at both ends (its largest joint step over a `LEVER_MM`
+    lever, plus the margin), nothing can come between and the step is not checked; elsewhere it is,
+    at `SUBSTEP_RAD` steps."""
+    report = checker.check(q)
+    move = np.abs(np.diff(q, axis=0)).max(axis=1, initial=0.0) * LEVER_MM * 1e-3
+    ends = np.minimum(report.distance[:-1], report.distance[1:])
+    distance, pair, distances = report.distance.copy(), report.pair.copy(), report.distances.copy()
+    for k in np.flatnonzero(ends < move + checker.margin):
+        n = max(2, int(np.ceil(np.abs(q[k + 1] - q[k]).max() / SUBSTEP_RAD)))
+        inside = checker.check(q[k] + np.outer(np.arange(1, n) / n, q[k + 1] - q[k]))
+        j = int(np.argmin(inside.distance))
+        if inside.distance[j] < distance[k + 1]:
+            distance[k + 1], pair[k + 1], distances[k + 1] = (
+                inside.distance[j],
+                inside.pair[j],
+                inside.distances[j],
+            )
+    return dataclasses.replace(
+        report, distance=distance, pair=pair, colliding=distance < checker.margin, distances=distances
+    )
 
 
 def check_plan(planned: Plan, margin_mm: float = 0.0, allow: bool = False) -> CollisionReport:
@@ -112,21 +141,28 @@ class ContactWatch:
         self.first: dict[str, Any] | None = None
         self.worst: dict[str, Any] | None = None
         self.steps = 0
+        self.pending: list[tuple[int, float, str, float, float]] = []  # the last chunk's, until `keep`
 
     def look(self, chunk: dict[str, Any], err_mm: Array) -> tuple[dict[str, Array], int | None, str | None]:
         """The chunk's contact columns (count, deepest [mm], largest force [N]) and the first step in
         contact with its message (None if there is none, or contacts are allowed)."""
         n = len(chunk["t"])
         count, depth, force = np.zeros(n), np.zeros(n), np.zeros(n)
-        near = self.clearance_mm[chunk["tick"]] < SCREEN_MM + 3.0 * err_mm
+        lag = np.abs(chunk["q"] - chunk["q_cmd"]).max(axis=1) * LEVER_MM  # links off their plan [mm]
+        ticks = np.asarray(chunk["tick"])
+        plan_near = np.minimum(
+            self.clearance_mm[ticks], self.clearance_mm[np.minimum(ticks + 1, len(self.clearance_mm) - 1)]
+        )
+        near = plan_near < SCREEN_MM + 3.0 * err_mm + lag
         stop: tuple[int, str] | None = None
+        self.pending = []
         for k in np.flatnonzero(near):
             found = self._contacts(chunk, int(k))
             if not found:
                 continue
             a, b, deepest, _ = max(found, key=lambda c: c[2])
             count[k], depth[k], force[k] = len(found), deepest * 1e3, max(c[3] for c in found)
-            self._remember(float(chunk["t"][k]), f"{a}/{b}", depth[k], force[k])
+            self.pending.append((int(k), float(chunk["t"][k]), f"{a}/{b}", depth[k], force[k]))
             if stop is None:
                 when = f"t = {chunk['t'][k]:.3f} s"
                 stop = (
@@ -144,13 +180,18 @@ class ContactWatch:
         mujoco.mj_forward(self.model, d)
         return contacts(self.model, d)
 
-    def _remember(self, t: float, pair: str, depth_mm: float, force_n: float) -> None:
-        self.steps += 1
-        event = {"t_s": t, "pair": pair, "depth_mm": depth_mm, "force_n": force_n}
-        if self.first is None:
-            self.first = event
-        if self.worst is None or force_n > self.worst["force_n"]:
-            self.worst = event
+    def keep(self, end: int) -> None:
+        """Count the last chunk's contacts at its steps before `end` (the run stops there)."""
+        for k, t, pair, depth_mm, force_n in self.pending:
+            if k >= end:
+                continue
+            self.steps += 1
+            event = {"t_s": t, "pair": pair, "depth_mm": depth_mm, "force_n": force_n}
+            if self.first is None:
+                self.first = event
+            if self.worst is None or force_n > self.worst["force_n"]:
+                self.worst = event
+        self.pending = []
 
     def summary(self) -> dict[str, Any]:
         """The run's contacts: steps in contact, the first and the worst (by force)."""

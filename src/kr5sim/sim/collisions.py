@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike, NDArray
 from kr5sim.checks import real
 from kr5sim.errors import InputError
 from kr5sim.geometry import as_array, check_rotation
-from kr5sim.kinematics import EE_SITE, scene_xml
+from kr5sim.kinematics import EE_SITE, FLANGE_IN_FRAME6, scene_xml
 
 Array = NDArray[np.float64]
 
@@ -38,6 +38,9 @@ OBSTACLE_GROUP = 1  # visible by default (MuJoCo shows groups 0-2); the arm's vi
 OBSTACLE_RGBA = (0.45, 0.5, 0.55, 0.5)  # muted grey-blue, half transparent
 COLLIDES = 1  # contype and conaffinity of the MJCF's class "collision" (and of the floor)
 DISTMAX = 0.5  # [m] pairs further apart report this distance
+TOOL_GEOM = "tool"  # the tool's stand-in capsule on link 6 (a tool beyond the flange)
+TOOL_RADIUS = 0.015  # [m] its radius: a torch's neck, a gripper's finger
+TOOL_MIN_M = 0.01  # [m] a TCP closer than this to the flange's centre has no tool to check
 
 
 @dataclass(frozen=True)
@@ -108,8 +111,26 @@ def _compiled(tool: tuple[float, ...] | None, obstacles: tuple[Obstacle, ...]) -
         site = spec.site(EE_SITE)
         site.pos = frame[:3, 3].tolist()
         site.quat = _quat(frame[:3, :3]).tolist()
+        _add_tool(spec, frame)
     add_obstacles(spec, obstacles)
     return spec.compile()
+
+
+def _add_tool(spec: Any, frame6: Array) -> None:
+    """A tool reaching beyond the flange as a collision capsule on link 6, from the flange's centre to
+    the TCP, `TOOL_RADIUS` thick (the tool library has no shapes: a stand-in, not its geometry)."""
+    flange, tcp = FLANGE_IN_FRAME6[:3, 3], frame6[:3, 3]
+    if np.linalg.norm(tcp - flange) < TOOL_MIN_M or tcp[2] <= flange[2]:
+        return
+    spec.body("link6").add_geom(
+        name=TOOL_GEOM,
+        type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+        fromto=[*flange.tolist(), *tcp.tolist()],
+        size=[TOOL_RADIUS, 0.0, 0.0],
+        contype=COLLIDES,
+        conaffinity=COLLIDES,
+        group=3,
+    )
 
 
 def add_obstacles(spec: Any, obstacles: Sequence[Obstacle]) -> None:
@@ -139,7 +160,7 @@ def _quat(rot: Array) -> Array:
 def label(model: mujoco.MjModel, geom: int) -> str:
     """A geom's readable name: its body's for the arm, its own for the world's (floor, obstacles)."""
     body = int(model.geom_bodyid[geom])
-    if body == 0:
+    if body == 0 or model.geom(geom).name == TOOL_GEOM:
         return model.geom(geom).name or f"geom{geom}"
     return str(model.body(body).name)
 
@@ -192,7 +213,7 @@ class CollisionReport:
 
 
 class CollisionChecker:
-    """Signed distances of the arm's collision capsules to the floor, the obstacles and each other.
+    """Signed distances of the arm's collision geoms to the floor, the obstacles and each other.
     Owns one MjData: not for concurrent use from several threads."""
 
     def __init__(

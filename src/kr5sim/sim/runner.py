@@ -254,6 +254,7 @@ def _roll_out(
             end = len(t) if found is None else found[0] + 1  # the log ends at the first bad step ...
             while end and not (np.isfinite(qpos[end - 1]).all() and np.isfinite(qvel[end - 1]).all()):
                 end -= 1  # ... or, if that is not finite, at the last finite one
+            watch.keep(end)
             kept = recorder.add({name: value[:end] for name, value in columns.items()})
             if files is not None:
                 files.append(kept)

@@ -152,7 +152,8 @@ def cmd_plan(args: argparse.Namespace) -> str:
     steps = args.steps if args.steps is not None or args.rate is not None else 100
     samples = sample(path, steps=steps, rate=args.rate)
     result = plan(robot, samples, args.planner, args.criterion, q_start, max_error_mm=_max_error(args))
-    clearance = clearance_summary(check_plan(result, args.clearance, args.allow_collision), result)
+    report = check_plan(result, args.clearance, args.allow_collision)
+    clearance = clearance_summary(report, result)
     if clearance["colliding_samples"]:
         warnings.warn(
             f"the plan collides at {clearance['colliding_samples']} samples (allowed: --allow-collision)",
@@ -166,6 +167,8 @@ def cmd_plan(args: argparse.Namespace) -> str:
         out["summary"]["clearance"] = clearance
         out["summary"]["timing"] = timing_summary(path)
         out["samples"].update(samples_kuka)
+        out["samples"]["clearance_mm"] = (report.distance * 1e3).tolist()
+        out["samples"]["closest_pair"] = report.pair.tolist()
         return json.dumps(out, allow_nan=False)
     timing = timing_text(timing_summary(path))
     return (
@@ -193,6 +196,13 @@ def cmd_run(args: argparse.Namespace) -> str:
         wrote.append(str(write_still(log, args.still, size, camera, args.fps)))
     if log.summary["torque_saturated"]:
         warnings.warn(saturation_text(log.summary), Kr5simWarning, stacklevel=2)
+    if log.summary["contacts"]["steps"]:
+        first = log.summary["contacts"]["first"]
+        warnings.warn(
+            f"the arm made contact ({first['pair']} at t = {first['t_s']:.3f} s; allowed: --allow-collision)",
+            Kr5simWarning,
+            stacklevel=2,
+        )
     extras = kuka.run_extras(log) if args.kuka else ("", {})
     if args.json:
         return json.dumps({"summary": log.summary, **extras[1]}, allow_nan=False)
