@@ -14,6 +14,7 @@ from kr5sim.planning.retiming import feasible, timing_report
 from kr5sim.planning.sampling import Samples, sample
 from kr5sim.planning.segments import Circle, Line, Segment
 from kr5sim.planning.tasks import BUILTIN, load_path, paper_circle, paper_line, parse_task
+from kr5sim.planning.tasks import SHAPES as OBSTACLE_SHAPES
 
 __all__ = [
     "BUILTIN",
@@ -21,6 +22,7 @@ __all__ = [
     "MAX_ACCEL",
     "MAX_ERROR_MM",
     "MAX_JERK",
+    "OBSTACLE_SHAPES",
     "PLANNERS",
     "PTP",
     "CartesianPath",

@@ -24,10 +24,11 @@ from kr5sim.checks import real
 from kr5sim.errors import InputError
 from kr5sim.geometry import as_array, check_rotation
 from kr5sim.kinematics import EE_SITE, FLANGE_IN_FRAME6, scene_xml
+from kr5sim.planning import OBSTACLE_SHAPES
 
 Array = NDArray[np.float64]
 
-SHAPES = {"box": 3, "cylinder": 2, "sphere": 1}  # how many sizes each shape takes [m]
+SHAPES = OBSTACLE_SHAPES  # how many sizes each shape takes [m] (the task files' table)
 _GEOM_TYPES = {
     "box": mujoco.mjtGeom.mjGEOM_BOX,
     "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER,
