@@ -8,7 +8,7 @@ The KR5's design data has no axis accelerations, so each joint's is derived from
 
 tau_i the joint's drive limit (its `actuatorfrcrange` [N m]: the servo and the gravity compensation
 routed through the actuator share it), g(home) the gravity torque at the `home` keyframe (qfrc_bias
-at rest), M_ii(home) the joint-space inertia's diagonal there (mj_fullM, armature included). SAFETY
+at rest), M_ii(home) the joint-space inertia's diagonal there (M e_i by mj_mulM, armature included). SAFETY
 leaves the rest of the drive to the coupling of the axes, Coriolis terms, other poses and the servo's
 feedback; RAMP is the time the jerk takes to build the acceleration up. `ptp.py`'s MAX_ACCEL is the
 printed a rounded down to 3 significant figures, MAX_JERK that over RAMP.
@@ -39,7 +39,12 @@ def inertia_and_gravity(model: mujoco.MjModel, q: np.ndarray) -> tuple[np.ndarra
     data.qvel[:] = 0.0
     mujoco.mj_forward(model, data)
     inertia = np.zeros((model.nv, model.nv))
-    mujoco.mj_fullM(model, data, inertia)
+    for i in range(
+        model.nv
+    ):  # M e_i, column by column: mj_mulM's arguments are the same in every MuJoCo >= 3.3
+        column = np.zeros(model.nv)
+        mujoco.mj_mulM(model, data, column, np.eye(model.nv)[i])
+        inertia[:, i] = column
     return inertia, data.qfrc_bias.copy()  # at rest the bias is gravity alone
 
 

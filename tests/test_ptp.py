@@ -245,7 +245,7 @@ def test_limits_are_the_mujoco_derivation() -> None:
     mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
     mujoco.mj_forward(model, data)
     m_ii = np.empty(6)
-    for i in range(6):  # M's diagonal by M e_i (the script uses mj_fullM)
+    for i in range(6):  # M's diagonal by M e_i
         column = np.zeros(6)
         mujoco.mj_mulM(model, data, column, np.eye(6)[i])
         m_ii[i] = column[i]
