@@ -1,0 +1,270 @@
+"""The sweep report: its tables against numpy on the rows, its plots decoded, text cells as from a CSV."""
+
+from __future__ import annotations
+
+import math
+import re
+import sys
+import types
+from pathlib import Path
+from typing import Any
+
+import imageio.v3 as iio
+import numpy as np
+import pytest
+
+from kr5sim.app.sweep import report as rep
+
+METHODS = [  # planner, criterion, controller -> the report's label
+    ("analytic", "first3", "", "analytic (first3)"),
+    ("jacobian", "", "", "jacobian"),
+    ("clik", "nearest", "feedforward", "clik (nearest) + feedforward"),
+]
+RATES = (25, 100)
+SPEEDS = (0.1, 0.25)
+PATHS = ("line", "circle", "p3", "p4", "p5")
+BASE_MM = (1e-9, 2.0, 0.5)
+
+
+def fake_rows() -> list[dict[str, Any]]:
+    """3 methods x 2 rates x 2 speeds x 5 paths; jacobian diverges on p5, clik collides on p4 at 25 Hz."""
+    rows: list[dict[str, Any]] = []
+    for m, (planner, criterion, controller, _) in enumerate(METHODS):
+        for rate in RATES:
+            for speed in SPEEDS:
+                for p, path in enumerate(PATHS):
+                    i = len(rows)
+                    status = "ok"
+                    if planner == "jacobian" and path == "p5":
+                        status = "diverged"
+                    if planner == "clik" and path == "p4" and rate == 25:
+                        status = "collision"
+                    err = BASE_MM[m] * (1 + 0.1 * p + 0.013 * i) * speed * 10 * 100 / rate
+                    ok = status == "ok"
+                    rows.append(
+                        {
+                            "index": i, "run_id": f"r{i:03d}", "path": path, "planner": planner,
+                            "controller": controller, "criterion": criterion, "rate": float(rate),
+                            "speed": speed, "accel": 1.0, "interp": "linear", "servo": "pd-id", "tool": "",
+                            "payload": math.nan, "plant": "", "status": status,
+                            "message": "" if ok else f"{status} at step {i % 7 + 3}",
+                            "pos_err_max_mm": err if ok else math.nan,
+                            "pos_err_rms_mm": err / 3 if ok else math.nan,
+                            "pos_err_final_mm": err / 2 if ok else math.nan, "wall_s": 0.5 + 0.01 * i,
+                            "host": "h", "pid": 42,
+                        }
+                    )  # fmt: skip
+    return rows
+
+
+META = {"name": "demo", "spec": "sweeps/demo.toml", "spec_digest": "abc", "seed": 7, "digest": "d1g",
+        "kr5sim_version": "0.1", "numpy_version": "2.0"}  # fmt: skip
+
+
+def table(md: str, heading: str) -> list[list[str]]:
+    """The body rows of the first Markdown table under `## heading`, as cells."""
+    section = md.split(f"## {heading}\n", 1)[1].split("\n## ", 1)[0]
+    lines = [ln for ln in section.splitlines() if ln.startswith("|")]
+    cells = [[c.strip().replace("\\|", "|") for c in re.split(r"(?<!\\)\|", ln)[1:-1]] for ln in lines]
+    return cells[2:]  # the header and the rule
+
+
+def ok_errors(rows: list[dict[str, Any]], label: str, key: str = "pos_err_max_mm") -> np.ndarray:
+    return np.array([r[key] for r in rows if rep.method_label(r) == label and r["status"] == "ok"])
+
+
+def close(text: str, value: float) -> bool:
+    return math.isclose(float(text), value, rel_tol=1e-3)
+
+
+@pytest.fixture(scope="module")
+def written(tmp_path_factory: pytest.TempPathFactory) -> tuple[list[dict[str, Any]], Path, str]:
+    rows = fake_rows()
+    out = tmp_path_factory.mktemp("sweep") / "report"
+    md_path = rep.write_report(rows, META, out)
+    return rows, md_path, md_path.read_text(encoding="utf-8")
+
+
+def test_files_and_plots(written: tuple[list[dict[str, Any]], Path, str]) -> None:
+    _, md_path, md = written
+    assert md_path.name == "report.md"
+    assert sorted(p.name for p in md_path.parent.iterdir()) == sorted(rep.REPORT_FILES)  # no temporaries
+    for name in rep.PLOTS:
+        assert f"]({name})" in md
+        image = iio.imread(md_path.parent / name)
+        assert image.shape[:2] == (500, 800)
+        assert np.var(image[..., :3].astype(float)) > 100  # not blank
+
+
+def test_header(written: tuple[list[dict[str, Any]], Path, str]) -> None:
+    rows, _, md = written
+    for text in (
+        "demo",
+        "sweeps/demo.toml",
+        "seed: 7",
+        "d1g",
+        f"runs: {len(rows)}",
+        "kr5sim_version 0.1",
+        "numpy_version 2.0",
+    ):
+        assert text in md
+    assert f"wall time: {sum(r['wall_s'] for r in rows):.1f} s" in md
+
+
+def test_headline_equals_numpy(written: tuple[list[dict[str, Any]], Path, str]) -> None:
+    rows, _, md = written
+    body = table(md, "Methods")
+    assert [r[0] for r in body] == [m[3] for m in METHODS]
+    for cells in body:
+        label, runs, success, med, p95, top, rms = cells
+        group = [r for r in rows if rep.method_label(r) == label]
+        err = ok_errors(rows, label)
+        assert int(runs) == len(group) == 20
+        assert close(success, 100 * err.size / len(group))
+        assert close(med, float(np.median(err)))
+        assert close(p95, float(np.percentile(err, 95)))
+        assert close(top, float(err.max()))
+        assert close(rms, float(np.median(ok_errors(rows, label, "pos_err_rms_mm"))))
+    assert [r[2] for r in body] == ["100.0", "80.0", "90.0"]
+
+
+def test_failure_counts(written: tuple[list[dict[str, Any]], Path, str]) -> None:
+    _, _, md = written
+    header = md.split("## Failures\n", 1)[1].split("\n| ---", 1)[0].strip().splitlines()[-1]
+    assert [c.strip() for c in header.strip("|").split("|")] == ["method", "collision", "diverged", "total"]
+    counts = {r[0]: r[1:] for r in table(md, "Failures")}
+    assert counts == {
+        "analytic (first3)": ["0", "0", "0"],
+        "jacobian": ["0", "4", "4"],
+        "clik (nearest) + feedforward": ["2", "0", "2"],
+    }
+
+
+@pytest.mark.parametrize(("heading", "axis", "values"), [("rate", "rate", RATES), ("speed", "speed", SPEEDS)])
+def test_error_against_axis(
+    written: tuple[list[dict[str, Any]], Path, str], heading: str, axis: str, values: tuple[float, ...]
+) -> None:
+    rows, _, md = written
+    for cells in table(md, f"Error against {heading}"):
+        label = cells[0]
+        for text, v in zip(cells[1:], values, strict=True):
+            err = [r["pos_err_max_mm"] for r in rows if rep.method_label(r) == label and r[axis] == v]
+            assert close(text, float(np.nanmedian(err)))
+    assert f"{values[-1]:g} {'Hz' if axis == 'rate' else 'm/s'}" in md
+
+
+def test_worst_runs(written: tuple[list[dict[str, Any]], Path, str]) -> None:
+    rows, _, md = written
+    body = table(md, "Worst runs")
+    ok = sorted((r for r in rows if r["status"] == "ok"), key=lambda r: -r["pos_err_max_mm"])
+    assert [c[1] for c in body[:10]] == [r["run_id"] for r in ok[:10]]
+    first = body[0]
+    assert close(first[6].removesuffix(" mm"), max(r["pos_err_max_mm"] for r in ok))
+    top = ok[0]
+    command = first[7].strip("`")
+    assert command.startswith("kr5sim run --path ")
+    assert f"--planner {top['planner']}" in command and f"--rate {top['rate']:g}" in command
+    assert "--tool" not in command and "--payload" not in command  # not set
+    failed = {c[2]: c for c in body[10:]}
+    assert list(failed) == ["collision", "diverged"]
+    for kind, cells in failed.items():
+        row = next(r for r in rows if r["status"] == kind)
+        assert cells[1] == row["run_id"] and cells[6] == row["message"]
+
+
+def test_reproduce_callback(tmp_path: Path) -> None:
+    rows = fake_rows()
+    md = rep.write_report(
+        rows, META, tmp_path, reproduce=lambda r: f"kr5sim run --task t{r['index']}.toml"
+    ).read_text()
+    body = table(md, "Worst runs")
+    assert all(re.fullmatch(r"`kr5sim run --task t\d+\.toml`", c[7]) for c in body)
+
+
+def test_missing_cells(tmp_path: Path) -> None:
+    rows = fake_rows()
+    rows[0]["pos_err_rms_mm"] = math.nan
+    rows[1]["pos_err_max_mm"] = ""
+    rows[2]["message"] = None
+    rows[3]["speed"] = ""
+    rows[4]["status"] = ""
+    for key in ("wall_s", "criterion", "host"):
+        del rows[5][key]
+    md = rep.write_report(rows, {}, tmp_path).read_text()
+    assert "missing" in md.split("## Failures", 1)[1].split("\n\n")[1]
+    body = {r[0]: r for r in table(md, "Methods")}
+    rms = [
+        r["pos_err_rms_mm"]
+        for r in rows[:20]
+        if r["status"] == "ok" and rep.method_label(r) == "analytic (first3)"
+    ]
+    assert close(body["analytic (first3)"][6], float(np.nanmedian(rms)))
+    for name in rep.PLOTS:
+        assert iio.imread(tmp_path / name).shape[:2] == (500, 800)
+
+
+def test_no_ok_runs(tmp_path: Path) -> None:
+    rows = [dict(r, status="planning", pos_err_max_mm="") for r in fake_rows()[:4]]
+    md = rep.write_report(rows, META, tmp_path).read_text()
+    assert table(md, "Methods")[0][1:] == ["4", "0.0", "-", "-", "-", "-"]
+    for name in rep.PLOTS:
+        assert np.var(iio.imread(tmp_path / name)[..., :3].astype(float)) > 100
+
+
+def as_csv_text(value: Any) -> str:
+    if isinstance(value, float) and math.isnan(value):
+        return ""
+    return str(value)
+
+
+def test_text_cells_give_the_same_report(
+    written: tuple[list[dict[str, Any]], Path, str], tmp_path: Path
+) -> None:
+    rows, md_path, md = written
+    text_rows = [{k: as_csv_text(v) for k, v in r.items()} for r in rows]
+    assert text_rows[0]["rate"] == "25.0"
+    text_meta = {k: str(v) for k, v in META.items()}
+    again = rep.write_report(text_rows, text_meta, tmp_path)
+    assert again.read_text(encoding="utf-8") == md
+    for name in rep.PLOTS:
+        assert np.array_equal(iio.imread(tmp_path / name), iio.imread(md_path.parent / name))
+
+
+def test_number_and_cell() -> None:
+    assert math.isnan(rep.number("")) and math.isnan(rep.number(None)) and math.isnan(rep.number("abc"))
+    assert rep.number("2.5") == 2.5 and rep.number(3) == 3.0
+    assert (
+        rep.cell(25.0, numeric=True) == rep.cell("25", numeric=True) == rep.cell("25.0", numeric=True) == "25"
+    )
+    assert rep.cell("001") == "001" and rep.cell("2.0") == "2.0"  # ids and versions are kept as text
+    assert rep.cell(math.nan) == rep.cell("nan") == rep.cell(None) == rep.cell("") == ""
+    assert rep.cell(" pd-id ") == "pd-id"
+
+
+def test_a_failure_leaves_the_old_report(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    rep.write_report(fake_rows(), META, tmp_path)
+    before = (tmp_path / "report.md").read_text()
+
+    def broken(*_: object) -> None:
+        raise RuntimeError("plot failed")
+
+    monkeypatch.setattr(rep, "plot_axis", broken)
+    with pytest.raises(RuntimeError):
+        rep.write_report(fake_rows()[:10], {"name": "other"}, tmp_path)
+    assert (tmp_path / "report.md").read_text() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(rep.REPORT_FILES)
+
+
+def test_report_file_reads_the_results(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    results = types.ModuleType("kr5sim.app.sweep.results")
+    seen: list[Path] = []
+
+    def read_rows(path: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+        seen.append(Path(path))
+        return META, fake_rows()
+
+    results.read_rows = read_rows  # type: ignore[attr-defined]
+    monkeypatch.setitem(sys.modules, "kr5sim.app.sweep.results", results)
+    md = rep.report_file(tmp_path / "results.csv", tmp_path / "out")
+    assert seen == [tmp_path / "results.csv"]
+    assert md == tmp_path / "out" / "report.md" and "# Sweep demo" in md.read_text()
