@@ -188,9 +188,12 @@ def test_missing_cells(tmp_path: Path) -> None:
     rows[2]["message"] = None
     rows[3]["speed"] = ""
     rows[4]["status"] = ""
+    rows[6]["payload"] = "none"
+    rows[6]["controller"] = "None"
     for key in ("wall_s", "criterion", "host"):
         del rows[5][key]
     md = rep.write_report(rows, {}, tmp_path).read_text()
+    assert "--payload" not in rep.run_command(rows[6]) and rep.method_label(rows[6]) == "analytic (first3)"
     assert "missing" in md.split("## Failures", 1)[1].split("\n\n")[1]
     body = {r[0]: r for r in table(md, "Methods")}
     rms = [
@@ -268,3 +271,15 @@ def test_report_file_reads_the_results(tmp_path: Path, monkeypatch: pytest.Monke
     md = rep.report_file(tmp_path / "results.csv", tmp_path / "out")
     assert seen == [tmp_path / "results.csv"]
     assert md == tmp_path / "out" / "report.md" and "# Sweep demo" in md.read_text()
+
+
+def test_a_csv_round_trip_gives_the_same_report(tmp_path: Path) -> None:
+    """Through the results module's CSV (its writer and `read_rows`) the report is the rows' own."""
+    results = pytest.importorskip("kr5sim.app.sweep.results")
+    table_path = tmp_path / "results.csv"
+    with results.RowWriter(table_path, META) as writer:
+        for row in fake_rows():
+            writer.write(row)
+        meta = writer.finish()
+    md = rep.report_file(table_path, tmp_path / "csv")
+    assert md.read_text() == rep.write_report(fake_rows(), meta, tmp_path / "rows").read_text()

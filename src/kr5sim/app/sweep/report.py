@@ -1,10 +1,8 @@
-"""The report of a sweep: per method, the success rate and the tracking error's spread, the failures
-by kind, the error against rate and speed, the worst runs with the commands that reproduce them; as
-Markdown and four PNGs (cdf, success, rate, speed), written as one set."""
+"""A sweep's report: per method its success rate and error spread, the failures by kind, the error against
+rate and speed, the worst runs and their commands; Markdown and four PNGs, written as one set."""
 
 from __future__ import annotations
 
-import importlib
 import math
 import shlex
 from collections.abc import Callable, Mapping, Sequence
@@ -49,7 +47,9 @@ def cell(value: object, numeric: bool = False) -> str:
 
 
 def _input(row: Row, key: str) -> str:
-    return cell(row.get(key), numeric=key in NUMERIC_INPUTS)
+    """An input of the row as text; "" when not set ("", None, NaN, "none": the spec's no-payload)."""
+    text = cell(row.get(key), numeric=key in NUMERIC_INPUTS)
+    return "" if text.lower() == "none" else text
 
 
 def status(row: Row) -> str:
@@ -59,8 +59,8 @@ def status(row: Row) -> str:
 
 def method_label(row: Row) -> str:
     """planner, " (criterion)" when set, " + controller" when set."""
-    crit, ctrl = cell(row.get("criterion")), cell(row.get("controller"))
-    return (cell(row.get("planner")) or "?") + (f" ({crit})" if crit else "") + (f" + {ctrl}" if ctrl else "")
+    crit, ctrl = _input(row, "criterion"), _input(row, "controller")
+    return (_input(row, "planner") or "?") + (f" ({crit})" if crit else "") + (f" + {ctrl}" if ctrl else "")
 
 
 def run_command(row: Row) -> str:
@@ -293,7 +293,8 @@ def write_report(
 def report_file(
     results_path: str | Path, out_dir: str | Path, reproduce: Callable[[Row], str] | None = None
 ) -> Path:
-    """The report of a results CSV (read by `kr5sim.app.sweep.results.read_rows`) into `out_dir`."""
-    read_rows = importlib.import_module("kr5sim.app.sweep.results").read_rows
-    meta, rows = read_rows(results_path)
+    """The report of a results table (.csv or .parquet, read by `results.read_rows`) into `out_dir`."""
+    from kr5sim.app.sweep import results  # lazily: the report of given rows needs no results module
+
+    meta, rows = results.read_rows(results_path)
     return write_report(rows, meta, out_dir, reproduce)
