@@ -1,0 +1,122 @@
+"""One run of a sweep, in this process: `execute(run)` is a row of the table (`results.COLUMNS`) and
+never raises (but KeyboardInterrupt): a failure is the row's `status` and `message`."""
+
+from __future__ import annotations
+
+import importlib
+import os
+import socket
+import time
+import warnings
+from collections.abc import Callable
+from typing import Any
+
+from kr5sim.app.sweep.results import INPUTS, METRICS, normalize
+from kr5sim.errors import CollisionError, InputError, PlanningError, SimulationError, UnreachableError
+
+MESSAGE_CHARS = 300
+SIMULATION_STATUSES = (("collision:", "collision"), ("infeasible:", "infeasible"),
+                       ("diverged:", "diverged"), ("controller", "controller"))  # fmt: skip
+
+
+def _spec_path_of(definition: Any) -> Any:
+    """`spec.path_of`, imported when first needed."""
+    return importlib.import_module("kr5sim.app.sweep.spec").path_of(definition)
+
+
+def _spec_run_kwargs(run: dict[str, Any]) -> dict[str, Any]:
+    """`spec.run_kwargs`, imported when first needed."""
+    kwargs: dict[str, Any] = importlib.import_module("kr5sim.app.sweep.spec").run_kwargs(run)
+    return kwargs
+
+
+def status_of(exc: BaseException) -> str:
+    """The row's status for a run that raised `exc` (`results.STATUSES`)."""
+    if isinstance(exc, UnreachableError):
+        return "unreachable"
+    if isinstance(exc, CollisionError):  # a PlanningError: first
+        return "collision"
+    if isinstance(exc, PlanningError):
+        return "planning"
+    if isinstance(exc, SimulationError):
+        text = str(exc)
+        return next((status for prefix, status in SIMULATION_STATUSES if text.startswith(prefix)), "error")
+    if isinstance(exc, InputError):
+        return "input"
+    return "error"
+
+
+def one_line(text: str, limit: int = MESSAGE_CHARS) -> str:
+    """`text` on one line, at most `limit` characters (cut with an ellipsis)."""
+    text = " ".join(str(text).split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def summary_columns(summary: dict[str, Any] | None) -> dict[str, Any]:
+    """The table's scalar columns of a run's summary (NaN or empty where it has none)."""
+    summary = summary or {}
+    out: dict[str, Any] = {}
+    for name in METRICS:
+        if name == "contact_steps":
+            contacts = summary.get("contacts")
+            value = contacts.get("steps") if isinstance(contacts, dict) else None
+        else:
+            value = summary.get(name)
+        out[name] = value  # `normalize` gives it its column's kind (NaN or empty if missing)
+    return out
+
+
+def _label(definition: Any) -> str:
+    if isinstance(definition, dict):
+        return str(definition.get("label") or definition.get("name") or definition.get("file") or "")
+    return "" if definition is None else str(definition)
+
+
+def provenance() -> dict[str, Any]:
+    """Where and with what a run ran (kept out of the digest)."""
+    import mujoco
+    import numpy
+
+    import kr5sim
+
+    return {"host": socket.gethostname(), "pid": os.getpid(), "kr5sim_version": kr5sim.__version__,
+            "mujoco_version": mujoco.__version__, "numpy_version": numpy.__version__}  # fmt: skip
+
+
+_PROVENANCE: dict[str, Any] = {}
+
+
+def execute(
+    run: dict[str, Any],
+    path_of: Callable[[Any], Any] = _spec_path_of,
+    run_kwargs: Callable[[dict[str, Any]], dict[str, Any]] = _spec_run_kwargs,
+) -> dict[str, Any]:
+    """Run `kr5sim.run(path_of(run["path"]), **run_kwargs(run))` here; its row (`results.COLUMNS`).
+
+    Warnings inside the run are silenced; any exception but KeyboardInterrupt becomes the row's
+    `status` and `message` (and a SimulationError's log, if any, its summary's columns)."""
+    from kr5sim.app.pipeline import run as kr5sim_run
+
+    row: dict[str, Any] = {"index": run.get("index"), "run_id": run.get("run_id"),
+                           "path": _label(run.get("path"))}  # fmt: skip
+    row.update({key: run.get(key) for key in INPUTS})
+    summary: dict[str, Any] | None = None
+    tic = time.perf_counter()
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            log = kr5sim_run(path_of(run["path"]), **run_kwargs(run))
+        row.update(status="ok", message="")
+        summary = dict(log.summary)
+    except KeyboardInterrupt:
+        raise
+    except BaseException as exc:  # a row says what went wrong, whatever it was
+        text = str(exc) or type(exc).__name__
+        row.update(status=status_of(exc), message=one_line(text))
+        partial = getattr(exc, "log", None) if isinstance(exc, SimulationError) else None
+        summary = None if partial is None else dict(getattr(partial, "summary", None) or {})
+    row.update(summary_columns(summary))
+    if not _PROVENANCE:
+        _PROVENANCE.update(provenance())
+    row.update(_PROVENANCE, wall_s=time.perf_counter() - tic, pid=os.getpid())
+    return normalize(row)
