@@ -1,0 +1,298 @@
+"""A sweep spec (TOML): the paths, methods and axes of many runs, and its expansion into runs.
+
+    name = "paper methods"          # default: the file's stem
+    seed = 7                        # default 0; path k of [[paths]] entry i is drawn from (seed, i, k)
+
+    [[paths]]                       # one or more; each has one of builtin, task, generator
+    builtin = "line"                # the paper's line or circle
+    [[paths]]
+    task = "../pick_and_place.toml" # a task file, relative to the spec file
+    [[paths]]
+    generator = "random_lines"      # seeded random reachable lines (kr5sim.app.sweep.generators)
+    count = 100
+    box = [[0.5, 1.0], [-0.4, 0.4], [0.6, 1.2]]  # [m] x, y, z ranges of both ends (this default)
+    length = [0.2, 0.4]             # [m] (this default)
+    tilt_deg = 30                   # the tool axis at most this far from pointing down (this default)
+    [[paths]]
+    generator = "random_circles"    # count, box (of the centre), radius = [min, max] [m] (default
+                                    # [0.1, 0.2]), tilt_deg (of the normal from vertical; tool: -normal)
+    [[paths]]
+    generator = "singular_lines"    # count, length, box (default: ends above z = 0.3 m): lines through
+                                    # theta5 within 1 mrad of 0
+    [[paths]]
+    generator = "limit_lines"       # count, length, box, margin_deg (default 3): lines that end with
+                                    # joint 1, 2, 3 or 5 within margin_deg of a limit
+
+    [[methods]]                     # optional: combined axis values, one table per method
+    planner = "analytic"
+    criterion = "first3"
+
+    [axes]                          # every combination runs on every path (a product), in this order
+    rate = [10, 25, 50]
+
+    [fixed]                         # the same for every run
+    accel = 1.0
+
+Axis names (in [axes], [[methods]] and [fixed]): `AXES` (a name -> its checker; adding an axis is one
+line there). A name may appear in only one of the three. Numbers are stored as floats (25 and 25.0 are
+one run); a `tool` or `plant` TOML file is made absolute, relative to the spec file. Generators use
+`KR5(tool=fixed tool)` if [fixed] has a tool, else `KR5()`: with another tool, a singular line is not
+singular. Runs: paths outermost, then methods, then the axes' product; a run equal to an earlier one
+(the same `run_id`) is dropped with a `Kr5simWarning`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import itertools
+import json
+import sys
+import time
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from kr5sim.app import pipeline
+from kr5sim.app.sweep.generators import GENERATORS, path_of, task_path
+from kr5sim.errors import InputError, Kr5simWarning
+from kr5sim.kinematics import CRITERIA, KR5
+from kr5sim.planning import BUILTIN, PLANNERS
+from kr5sim.sim import CONTROLLERS, INTERPOLATIONS, RATED_KG, SERVOS, load_plant, make_payload
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib  # type: ignore[import-not-found,no-redef,unused-ignore]
+
+TOP_KEYS = {"name", "seed", "paths", "methods", "axes", "fixed"}
+Check = Callable[[Any, Path], Any]  # (value, spec file) -> the value as a run keeps it, or InputError
+
+
+def _real(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and bool(np.isfinite(value))
+
+
+def _mass(value: Any) -> bool:
+    return value == "none" or (_real(value) and 0 < value <= RATED_KG)
+
+
+def _check(ok: Callable[[Any], bool], what: str) -> Check:
+    """A checker: `ok(value)` or an InputError that the value must be `what`; numbers are kept as floats."""
+
+    def check(value: Any, file: Path) -> Any:
+        if not ok(value):
+            raise InputError(f"must be {what}, got {value!r}")
+        return value if isinstance(value, str) else float(value)
+
+    return check
+
+
+def _one_of(choices: Any, more: str = "") -> Check:
+    return _check(lambda v: isinstance(v, str) and (v in choices or (more == "MODULE:ATTR" and ":" in v)),
+                  f"one of {', '.join(choices)}{more and ' or ' + more}")  # fmt: skip
+
+
+def _built(make: Callable[[str], Any]) -> Check:
+    """A name or a .toml file (made absolute, relative to the spec file) that `make` accepts."""
+
+    def check(value: Any, file: Path) -> Any:
+        if not isinstance(value, str):
+            raise InputError(f"must be a name or a .toml file, got {value!r}")
+        value = str((file.parent / value).resolve()) if value.endswith(".toml") else value
+        try:
+            make(value)
+        except InputError as exc:
+            raise InputError(f"{value!r}: {exc.message}") from None
+        return value
+
+    return check
+
+
+AXES: dict[str, Check] = {  # name -> checker: an axis is one line here
+    "planner": _one_of(PLANNERS),
+    "controller": _one_of(CONTROLLERS, "MODULE:ATTR"),
+    "criterion": _one_of(CRITERIA),
+    "rate": _check(lambda v: _real(v) and v > 0, "a number > 0 [Hz]"),
+    "speed": _check(lambda v: _real(v) and v > 0, "a number > 0 [m/s]"),
+    "accel": _check(lambda v: _real(v) and v >= 0, "a number >= 0 [m/s^2] (0: constant speed)"),
+    "interp": _one_of(INTERPOLATIONS),
+    "servo": _one_of(SERVOS),
+    "tool": _built(lambda v: KR5(tool=v)),
+    "payload": _check(_mass, f'a mass [kg] in (0, {RATED_KG:g}] or "none"'),
+    "plant": _built(load_plant),
+}
+RUN_KEYS = tuple(AXES)  # ("planner", "controller", "criterion", "rate", ..., "payload", "plant")
+
+
+@dataclass(frozen=True)
+class Spec:
+    """A loaded sweep spec: its paths drawn, its values checked (see the module docstring)."""
+
+    name: str
+    seed: int
+    file: Path
+    digest: str  # sha256 hex of the file's bytes
+    paths: tuple[dict[str, Any], ...]
+    methods: tuple[dict[str, Any], ...]
+    axes: dict[str, tuple[Any, ...]]
+    fixed: dict[str, Any]
+
+
+def _value(key: str, value: Any, file: Path, where: str) -> Any:
+    if key not in AXES:
+        raise InputError(f"{file}: {where}: unknown axis {key!r} (known: {', '.join(RUN_KEYS)})")
+    try:
+        return AXES[key](value, file)
+    except InputError as exc:
+        raise InputError(f"{file}: {where}: {exc.message}") from None
+
+
+def _table(data: dict[str, Any], key: str, file: Path) -> dict[str, Any]:
+    value = data.get(key, {})
+    if not isinstance(value, dict):
+        raise InputError(f"{file}: {key}: must be a table ([{key}]), got {value!r}")
+    return value
+
+
+def _methods(data: dict[str, Any], file: Path) -> tuple[dict[str, Any], ...]:
+    tables = data.get("methods", [])
+    ok = isinstance(tables, list) and all(isinstance(t, dict) for t in tables)
+    if not ok or ("methods" in data and not tables):
+        raise InputError(f"{file}: methods: must be one or more [[methods]] tables, got {tables!r}")
+    return tuple({k: _value(k, v, file, f"methods[{i}].{k}") for k, v in t.items()}
+                 for i, t in enumerate(tables))  # fmt: skip
+
+
+def _axes(data: dict[str, Any], file: Path) -> dict[str, tuple[Any, ...]]:
+    out = {}
+    for key, values in _table(data, "axes", file).items():
+        if not isinstance(values, list) or not values:
+            raise InputError(f"{file}: axes.{key}: must be a non-empty list of values, got {values!r}")
+        out[key] = tuple(_value(key, v, file, f"axes.{key}[{i}]") for i, v in enumerate(values))
+    return out
+
+
+def _entry(table: Any, i: int, file: Path, seed: int, robot: KR5) -> list[dict[str, Any]]:
+    """The path definitions of [[paths]] entry `i`."""
+    where = f"paths[{i}]"
+    kinds = [k for k in ("builtin", "task", "generator") if isinstance(table, dict) and k in table]
+    if len(kinds) != 1:
+        raise InputError(f"{file}: {where}: give exactly one of builtin, task, generator, got {table!r}")
+    extra = sorted(set(table) - {kinds[0]}) if kinds[0] != "generator" else []
+    if extra:
+        raise InputError(f"{file}: {where}.{extra[0]}: unknown key for a {kinds[0]} path")
+    value = table[kinds[0]]
+    if kinds[0] == "builtin":
+        if value not in BUILTIN:
+            raise InputError(f"{file}: {where}.builtin: must be one of {', '.join(BUILTIN)}, got {value!r}")
+        return [{"kind": "builtin", "name": value, "label": value}]
+    if kinds[0] == "task":
+        return [task_path(value, file, f"{where}.task")]
+    if not isinstance(value, str) or value not in GENERATORS:
+        raise InputError(f"{file}: {where}.generator: must be one of {', '.join(GENERATORS)}, got {value!r}")
+    count = table.get("count")
+    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+        raise InputError(f"{file}: {where}.count: must be a whole number >= 1, got {count!r}")
+    try:
+        return GENERATORS[value](np.random.default_rng([seed, i]), count, table, robot)
+    except InputError as exc:
+        raise InputError(f"{file}: {where}.{exc.message}") from None
+
+
+def _paths(data: dict[str, Any], file: Path, seed: int, robot: KR5) -> tuple[dict[str, Any], ...]:
+    entries = data.get("paths")
+    if not isinstance(entries, list) or not entries:
+        raise InputError(f"{file}: paths: give one or more [[paths]] tables, got {entries!r}")
+    out, counts = [], dict.fromkeys(GENERATORS, 0)
+    for i, table in enumerate(entries):
+        for definition in _entry(table, i, file, seed, robot):
+            name = table.get("generator")
+            if name in counts:  # labels count on across entries of one generator
+                definition["label"], counts[name] = f"{name} {counts[name]}", counts[name] + 1
+            out.append(definition)
+    return tuple(out)
+
+
+def load_spec(path: str | Path) -> Spec:
+    """Read, check and draw a sweep spec (see the module docstring); errors name the file and key."""
+    file = Path(path).resolve()
+    try:
+        raw = file.read_bytes()
+        data = tomllib.loads(raw.decode("utf-8-sig"))
+    except OSError as exc:
+        raise InputError(f"{file}: cannot read the sweep spec ({exc.strerror or exc})") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"{file}: not valid TOML: {exc}") from None
+    unknown = sorted(set(data) - TOP_KEYS)
+    if unknown:
+        raise InputError(f"{file}: {unknown[0]}: unknown key (known: {', '.join(sorted(TOP_KEYS))})")
+    name, seed = data.get("name", file.stem), data.get("seed", 0)
+    if not isinstance(name, str) or not name.strip():
+        raise InputError(f"{file}: name: must be a non-empty text, got {name!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise InputError(f"{file}: seed: must be a whole number >= 0, got {seed!r}")
+    methods, axes = _methods(data, file), _axes(data, file)
+    fixed = {k: _value(k, v, file, f"fixed.{k}") for k, v in _table(data, "fixed", file).items()}
+    given = [*{k for m in methods for k in m}, *axes, *fixed]
+    twice = sorted({k for k in given if given.count(k) > 1})
+    if twice:
+        raise InputError(f"{file}: {twice[0]}: given in more than one of [[methods]], [axes], [fixed]")
+    robot = KR5(tool=fixed["tool"]) if "tool" in fixed else KR5()
+    paths = _paths(data, file, seed, robot)
+    return Spec(name, seed, file, hashlib.sha256(raw).hexdigest(), paths, methods, axes, fixed)
+
+
+def run_id(run: dict[str, Any]) -> str:
+    """The first 16 hex of sha256 of the run's canonical JSON, without `index` and `run_id`."""
+    body = {k: v for k, v in run.items() if k not in ("index", "run_id")}
+    text = json.dumps(body, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def expand(spec: Spec) -> list[dict[str, Any]]:
+    """The runs: paths outermost, then methods, then the axes' product in the file's order; a run equal
+    to an earlier one is kept once (with a `Kr5simWarning`)."""
+    runs, seen, dropped, keys = list[dict[str, Any]](), set[str](), 0, list(spec.axes)
+    for path, method in itertools.product(spec.paths, spec.methods or ({},)):
+        for values in itertools.product(*(spec.axes[k] for k in keys)):
+            run = {"path": path, **method, **dict(zip(keys, values, strict=True)), **spec.fixed}
+            rid = run_id(run)
+            if rid in seen:
+                dropped += 1
+                continue
+            seen.add(rid)
+            runs.append({"index": len(runs), **run, "run_id": rid})
+    if dropped:
+        warnings.warn(f"{spec.file}: {dropped} runs repeat earlier ones; each is kept once", Kr5simWarning,
+                      stacklevel=2)  # fmt: skip
+    return runs
+
+
+def run_kwargs(run: dict[str, Any]) -> dict[str, Any]:
+    """A run's values as `kr5sim.run` keyword arguments: a payload mass [kg] -> `make_payload(mass)`,
+    "none"/None -> `payload=None` (no load, not even a task file's); keys missing keep run's defaults."""
+    out = {k: run[k] for k in RUN_KEYS if k in run}
+    if "payload" in out:
+        mass = out["payload"]
+        none = mass is None or (isinstance(mass, str) and mass.lower() == "none")
+        out["payload"] = None if none else make_payload(float(mass), name=f"{float(mass):g} kg")
+    return out
+
+
+def estimate(spec: Spec, runs: list[dict[str, Any]], sample: int = 5) -> dict[str, Any]:
+    """Time the first `sample` runs here (a failing run counts its time too): {"runs": n,
+    "seconds_per_run": the mean [s], "cpu_seconds": n x mean [s]}."""
+    times = []
+    for run in runs[: max(0, sample)]:
+        start = time.perf_counter()
+        with warnings.catch_warnings(), contextlib.suppress(Exception):  # a failure is timed too
+            warnings.simplefilter("ignore")
+            pipeline.run(path_of(run["path"]), **run_kwargs(run))
+        times.append(time.perf_counter() - start)
+    mean = float(np.mean(times)) if times else 0.0
+    return {"runs": len(runs), "seconds_per_run": mean, "cpu_seconds": len(runs) * mean}
