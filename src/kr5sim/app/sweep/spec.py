@@ -58,7 +58,8 @@ from typing import Any
 import numpy as np
 
 from kr5sim.app import pipeline
-from kr5sim.app.sweep.generators import GENERATORS, path_of, task_path
+from kr5sim.app.sweep.generators import GENERATORS, task_path
+from kr5sim.app.sweep.generators import path_of as path_of  # re-exported: the workers import it here
 from kr5sim.errors import InputError, Kr5simWarning
 from kr5sim.kinematics import CRITERIA, KR5
 from kr5sim.planning import BUILTIN, PLANNERS
