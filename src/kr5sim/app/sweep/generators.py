@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from kr5sim.errors import InputError
+from kr5sim.errors import InputError, Kr5simError
 from kr5sim.geometry import matrix_to_zyz, pose_from_vector
 from kr5sim.kinematics import KR5
 from kr5sim.planning import CartesianPath, circle, line, load_path
@@ -251,6 +251,8 @@ def task_path(value: Any, file: Path, where: str) -> dict[str, Any]:
         load_path(str(found))  # a broken task file is the spec's error, not 100 failed runs
     except InputError as exc:
         raise InputError(f"{file}: {where}: {exc}") from None
+    except Kr5simError:  # unreachable with KR5() (a PTP move, say): the runs are there to record it
+        pass
     return {"kind": "task", "file": str(found), "label": found.stem}
 
 
