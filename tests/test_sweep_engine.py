@@ -144,6 +144,13 @@ def test_a_simulation_error_keeps_the_summary_of_its_log(monkeypatch: pytest.Mon
         "diverged", 12.5, True, 4)  # fmt: skip
 
 
+def test_the_spec_module_gives_path_and_arguments_by_default() -> None:
+    pytest.importorskip("kr5sim.app.sweep.spec")
+    row = execute({**_runs(1)[0], "rate": 50.0, "speed": 0.5})
+    assert (row["status"], row["rate"], row["speed"]) == ("ok", 50.0, 0.5)
+    assert 0 < row["pos_err_max_mm"] < 5 and row["contact_steps"] == 0 and row["torque_saturated"] is False
+
+
 def test_keyboard_interrupt_is_not_a_row(monkeypatch: pytest.MonkeyPatch) -> None:
     def interrupted(*args: Any, **kwargs: Any) -> None:
         raise KeyboardInterrupt
@@ -157,8 +164,15 @@ def test_keyboard_interrupt_is_not_a_row(monkeypatch: pytest.MonkeyPatch) -> Non
 
 
 def test_rows_are_on_disk_as_they_finish_and_sorted_at_the_end(tmp_path: Path) -> None:
-    out = tmp_path / "t.csv"
-    summary = run_sweep(_runs(6, check_file=str(out)), out, META, workers=1, execute_fn=checking_execute)
+    out, seen = tmp_path / "t.csv", []
+
+    def progress(done: int, total: int, row: dict[str, Any]) -> None:
+        seen.append((done, total, row["index"]))
+
+    summary = run_sweep(
+        _runs(6, check_file=str(out)), out, META, 1, execute_fn=checking_execute, progress=progress
+    )
+    assert seen == [(i + 1, 6, i) for i in range(6)]
     meta, rows = read_rows(out)
     assert [r["message"] for r in rows] == [str(i) for i in range(6)]  # run k saw the k rows before it
     assert meta["digest"] == summary["digest"] == digest(rows) and meta["spec_digest"] == META["spec_digest"]

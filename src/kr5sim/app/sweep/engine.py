@@ -13,6 +13,7 @@ import importlib
 import math
 import multiprocessing
 import os
+import signal
 import sys
 import time
 from collections.abc import Callable, Iterable, Sequence
@@ -66,6 +67,15 @@ def _context() -> Any:
     return multiprocessing.get_context("fork" if sys.platform.startswith("linux") else "spawn")
 
 
+def _quiet_worker() -> None:
+    """A pool worker leaves Ctrl-C to the parent, which stops it (no traceback from each worker)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _pool(workers: int) -> ProcessPoolExecutor:
+    return ProcessPoolExecutor(max_workers=workers, mp_context=_context(), initializer=_quiet_worker)
+
+
 def _stop(pool: ProcessPoolExecutor, futures: Iterable[Future[Any]]) -> None:
     """Cancel what has not started and end the pool's processes (ours) without waiting."""
     for future in futures:
@@ -81,7 +91,7 @@ def _local(chunks: list[list[Run]], workers: int, execute_fn: Execute, emit: Cal
     """Run the chunks on a process pool, at most `workers` at a time; returns how many pools broke."""
     broken, suspects, queue = 0, [], list(reversed(chunks))
     while queue:
-        pool = ProcessPoolExecutor(max_workers=min(workers, len(queue)), mp_context=_context())
+        pool = _pool(min(workers, len(queue)))
         running: dict[Future[list[Row]], list[Run]] = {}
         try:
             while queue or running:
@@ -115,7 +125,7 @@ def _isolated(runs: list[Run], execute_fn: Execute, emit: Callable[[Row], None])
     died, pool = 0, None
     try:
         for run in sorted(runs, key=lambda r: r["index"]):
-            pool = pool or ProcessPoolExecutor(max_workers=1, mp_context=_context())
+            pool = pool or _pool(1)
             future = pool.submit(_run_chunk, [run], execute_fn)
             try:
                 rows = future.result()
@@ -154,7 +164,7 @@ def _dask(
             client = stack.enter_context(distributed.Client(address))
         else:
             cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                               dashboard_address=None)  # fmt: skip
+                                               dashboard_address=":0")  # fmt: skip
             stack.enter_context(cluster)
             client = stack.enter_context(distributed.Client(cluster))
         futures = {client.submit(_run_chunk, chunk, execute_fn, pure=False): (chunk, 1) for chunk in chunks}

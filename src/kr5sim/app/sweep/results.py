@@ -234,7 +234,10 @@ def read_rows(path: str | Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
         raise InputError(f"{path} is not a kr5sim sweep table (its first line is not '{MAGIC.strip()} ...')")
     if body and not body.endswith("\n"):
         body = body[: body.rfind("\n") + 1]  # a row cut short by a crash
-    meta = json.loads(first[len(MAGIC) :])
+    try:
+        meta = json.loads(first[len(MAGIC) :])
+    except json.JSONDecodeError:
+        raise InputError(f"{path}: its first line's meta is not JSON; start a new file") from None
     reader = csv.DictReader(io.StringIO(body))
     if tuple(reader.fieldnames or ()) != COLUMNS:
         raise InputError(f"{path} has other columns than this kr5sim's sweep table; start a new file")
