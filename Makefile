@@ -11,7 +11,7 @@ VENV_MIN ?= .venv-min
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test,dev,motion]'
+	$(BIN)/python -m pip install --quiet -e '.[test,dev,motion,sweep]'
 	touch $(STAMP)
 
 demo: $(STAMP)  ## the main job

@@ -268,6 +268,9 @@ def test_report_file_reads_the_results(tmp_path: Path, monkeypatch: pytest.Monke
 
     results.read_rows = read_rows  # type: ignore[attr-defined]
     monkeypatch.setitem(sys.modules, "kr5sim.app.sweep.results", results)
+    import kr5sim.app.sweep as package  # once imported, the package's attribute is what an import finds
+
+    monkeypatch.setattr(package, "results", results, raising=False)
     md = rep.report_file(tmp_path / "results.csv", tmp_path / "out")
     assert seen == [tmp_path / "results.csv"]
     assert md == tmp_path / "out" / "report.md" and "# Sweep demo" in md.read_text()

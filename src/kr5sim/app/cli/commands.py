@@ -13,6 +13,7 @@ import numpy as np
 from kr5sim.app import paper, report
 from kr5sim.app.cli import kuka, say
 from kr5sim.app.cli.loop import loop_kwargs
+from kr5sim.app.cli.sweep import cmd_sweep
 from kr5sim.app.cli.tooling import payload_kwargs, tool_kwargs
 from kr5sim.app.export import check_plan_target, plan_json, write_plan
 from kr5sim.app.pipeline import prepare, run
@@ -277,4 +278,5 @@ COMMANDS = {
     "plan": cmd_plan,
     "run": cmd_run,
     "paper": cmd_paper,
+    "sweep": cmd_sweep,
 }
