@@ -86,3 +86,14 @@ def test_the_shipped_study_spec_loads() -> None:
     done = subprocess.run(command, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert json.loads(done.stdout)["estimate"]["runs"] == 8400
+
+
+def test_logs_write_each_runs_log_set_and_change_nothing_else(
+    spec: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["sweep", str(spec), "--out", str(tmp_path / "a.csv"), "--json"]) == 0
+    plain = json.loads(capsys.readouterr().out)["digest"]
+    logs = tmp_path / "logs"
+    assert main(["sweep", str(spec), "--out", str(tmp_path / "b.csv"), "--logs", str(logs), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["digest"] == plain
+    assert len(list(logs.glob("*.json"))) == 16 and len(list(logs.glob("*.csv"))) == 16

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 from pathlib import Path
 from typing import Any
@@ -34,6 +35,9 @@ def add_sweep(sub: Any) -> None:
     )
     sw.add_argument("--resume", action="store_true", help="skip the runs --out has already")
     sw.add_argument(
+        "--logs", metavar="DIR", help="also write each run's log set as DIR/RUN_ID.* (3x the time)"
+    )
+    sw.add_argument(
         "--dry-run", action="store_true", help="print the run count, the CPU time estimate, the first rows"
     )
     sw.add_argument("--json", action="store_true", help="print the outcome as JSON")
@@ -42,7 +46,7 @@ def add_sweep(sub: Any) -> None:
 def cmd_sweep(args: argparse.Namespace) -> str:
     if args.spec == "report":
         return _report(args)
-    from kr5sim.app.sweep import engine, spec
+    from kr5sim.app.sweep import engine, execute, spec
 
     sweep = spec.load_spec(args.spec)
     runs = spec.expand(sweep)
@@ -58,9 +62,14 @@ def cmd_sweep(args: argparse.Namespace) -> str:
         return "\n".join(lines + [json.dumps(row) for row in shown])
     out = Path(args.out or Path(args.spec).with_suffix(".csv").name)
     meta = {"name": sweep.name, "spec": str(sweep.file), "spec_digest": sweep.digest, "seed": sweep.seed}
+    execute_fn: Any = execute.execute
+    if args.logs:  # each run's log files too, named by its run_id
+        Path(args.logs).mkdir(parents=True, exist_ok=True)
+        runs = [{**run, "log_path": str(Path(args.logs) / run["run_id"])} for run in runs]
+        execute_fn = functools.partial(execute.execute, run_kwargs=logged_kwargs)
     outcome = engine.run_sweep(
         runs, out, meta, workers=args.workers, engine=args.engine, scheduler=args.scheduler,
-        chunk=args.chunk, resume=args.resume,
+        chunk=args.chunk, resume=args.resume, execute_fn=execute_fn,
     )  # fmt: skip
     if args.json:
         return json.dumps({**outcome, "out": str(out)})
@@ -68,6 +77,13 @@ def cmd_sweep(args: argparse.Namespace) -> str:
         f"{outcome['runs']} runs ({outcome['skipped']} already there) in {outcome['wall_s']:.1f} s"
         f" -> {out}\ndigest {outcome['digest']}"
     )
+
+
+def logged_kwargs(run: dict[str, Any]) -> dict[str, Any]:
+    """A run's `kr5sim.run` arguments with its log files (`--logs`): module-level, so workers get it."""
+    from kr5sim.app.sweep import spec
+
+    return {**spec.run_kwargs(run), "log_path": run["log_path"]}
 
 
 def _report(args: argparse.Namespace) -> str:
