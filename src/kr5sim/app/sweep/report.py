@@ -246,7 +246,7 @@ def plot_success(rows: Sequence[Row], target: Path) -> None:
     ax.invert_yaxis()
     ax.set_xlim(0, 100)
     ax.set_xlabel("share of runs [%]")
-    fig.legend(loc="outside lower center", ncol=len(kinds) + 1, fontsize=9)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=len(kinds) + 1, fontsize=9)
     fig.savefig(target, format="png")  # not bbox "tight": the image stays 800 x 500
 
 
