@@ -97,3 +97,50 @@ def test_logs_write_each_runs_log_set_and_change_nothing_else(
     assert main(["sweep", str(spec), "--out", str(tmp_path / "b.csv"), "--logs", str(logs), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["digest"] == plain
     assert len(list(logs.glob("*.json"))) == 16 and len(list(logs.glob("*.csv"))) == 16
+
+
+FAILING = """
+name = "failure classes"
+seed = 3
+[[paths]]
+builtin = "line"
+[[paths]]
+task = "far.toml"       # runs out of reach
+[[paths]]
+task = "floor.toml"     # runs into the floor
+[[methods]]
+planner = "analytic"
+[[methods]]
+planner = "jacobian"    # singular on its way out of reach
+[[methods]]
+controller = "CONTROLLER"
+[axes]
+speed = [0.25, 3.0]     # 3 m/s at constant speed: beyond the joints
+rate = [25, 1000]       # 1000 Hz: above the physics rate
+[fixed]
+accel = 0
+"""
+
+
+def test_every_failure_class_of_a_purpose_built_spec_gets_its_status(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    line = 'start = [{}]\nspeed = 0.1\n[[moves]]\ntype = "line"\nto = [{}]\n'
+    (tmp_path / "far.toml").write_text(line.format("0.9, 0, 1.0, 0, 0, 180", "2.5, 0, 1.0, 0, 0, 180"))
+    (tmp_path / "floor.toml").write_text(line.format("0.9, 0, 0.6, 0, 180, 0", "0.9, 0, 0.02, 0, 180, 0"))
+    (tmp_path / "boom.py").write_text("def boom(tick):\n    raise RuntimeError('boom')\n")
+    spec = tmp_path / "classes.toml"
+    spec.write_text(FAILING.replace("CONTROLLER", f"{tmp_path / 'boom.py'}:boom"), encoding="utf-8")
+    out = tmp_path / "classes.csv"
+    assert main(["sweep", str(spec), "--out", str(out)]) == 0
+    capsys.readouterr()
+    from kr5sim.app.sweep import results
+
+    _, rows = results.read_rows(out)
+    found = {row["status"]: row for row in rows}
+    assert {"ok", "unreachable", "planning", "collision", "infeasible", "controller", "input"} <= set(found)
+    assert "is unreachable" in found["unreachable"]["message"] and found["unreachable"]["path"] == "far"
+    assert "hits floor" in found["collision"]["message"] and found["collision"]["path"] == "floor"
+    assert found["infeasible"]["message"].startswith("infeasible:")
+    assert "boom" in found["controller"]["message"] and "physics rate" in found["input"]["message"]
+    assert "singular" in found["planning"]["message"] and found["planning"]["planner"] == "jacobian"
