@@ -87,8 +87,8 @@ def _vector(value: ArrayLike, name: str) -> Array:
     return arr
 
 
-def _limit(value: ArrayLike | None, default: Array, name: str) -> Array:
-    """A per-axis limit (6,) (a single number is used for all); None is `default`."""
+def axis_limits(value: ArrayLike | None, default: ArrayLike, name: str) -> Array:
+    """A per-axis limit (6,), finite and > 0 (a single number is used for all); None is `default`."""
     if value is None:
         return np.array(default, dtype=np.float64)
     try:
@@ -167,9 +167,9 @@ def ptp_trajectory(
     q1 = robot.check_configuration(_vector(q_goal, "q_goal"), "q_goal")
     if np.array_equal(q0, q1):
         raise InputError("equals q_start: a PTP move must move at least one joint", arg="q_goal")
-    speed = _limit(max_speed, robot.max_speed, "max_speed") * ov
-    accel = _limit(max_accel, MAX_ACCEL, "max_accel") * ov**2
-    jerk = _limit(max_jerk, MAX_JERK, "max_jerk") * ov**3
+    speed = axis_limits(max_speed, robot.max_speed, "max_speed") * ov
+    accel = axis_limits(max_accel, MAX_ACCEL, "max_accel") * ov**2
+    jerk = axis_limits(max_jerk, MAX_JERK, "max_jerk") * ov**3
     traj = _solve(q0, q1, speed, accel, jerk, robot.joint_limits)
     arrays = [np.array(x) for x in (q0, q1, speed, accel, jerk, _phases(traj))]
     for arr in arrays:

@@ -19,12 +19,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from kr5sim.checks import instance, real, whole
+from kr5sim.checks import instance, whole
 from kr5sim.errors import InputError, PlanningError
-from kr5sim.geometry import as_array
 from kr5sim.kinematics import KR5, check_criterion
 from kr5sim.planning.path import CartesianPath, Schedule
-from kr5sim.planning.ptp import MAX_ACCEL
+from kr5sim.planning.ptp import MAX_ACCEL, axis_limits
 
 Array = NDArray[np.float64]
 
@@ -83,8 +82,8 @@ def feasible(
     check_criterion(criterion)
     if path.timed.any():
         raise InputError("feasible timing applies to lines and circles only: this path has PTP moves")
-    speed = _limits(max_speed, robot.max_speed, "max_speed")
-    accel = _limits(max_accel, DEFAULT_MAX_ACCEL, "max_accel")
+    speed = axis_limits(max_speed, robot.max_speed, "max_speed")
+    accel = axis_limits(max_accel, DEFAULT_MAX_ACCEL, "max_accel")
     total = GRIDPOINTS if gridpoints is None else whole(gridpoints, "gridpoints", minimum=10)
     joints = joint_path(path, robot, q_start, criterion)
     offsets = np.concatenate([[0.0], np.cumsum(path.lengths)])
@@ -106,18 +105,6 @@ def feasible(
     s_cat[-1] = path.length  # the sum of the segments' lengths, to the last bit
     schedule = Schedule(t=np.concatenate(t_all), s=s_cat, sdot=np.concatenate(sd_all))
     return dataclasses.replace(path, schedule=schedule)
-
-
-def _limits(value: ArrayLike | None, default: ArrayLike, arg: str) -> Array:
-    """Six finite limits > 0, from one number or six; `default` when None."""
-    if value is None:
-        return np.array(default, dtype=np.float64)
-    if isinstance(value, int | float):
-        value = [real(value, arg, positive=True)] * 6
-    arr = as_array(value, (6,), arg)
-    if arr.shape != (6,) or not (np.isfinite(arr).all() and (arr > 0).all()):
-        raise InputError("must be one number or six, finite and > 0 (one per joint)", arg=arg, value=value)
-    return arr
 
 
 def joint_path(
@@ -246,8 +233,8 @@ def timing_report(
     instance(original, CartesianPath, "original")
     instance(retimed, CartesianPath, "retimed")
     robot = KR5() if robot is None else instance(robot, KR5, "robot")
-    speed = _limits(max_speed, robot.max_speed, "max_speed")
-    accel = _limits(max_accel, DEFAULT_MAX_ACCEL, "max_accel")
+    speed = axis_limits(max_speed, robot.max_speed, "max_speed")
+    accel = axis_limits(max_accel, DEFAULT_MAX_ACCEL, "max_accel")
     out: dict[str, float] = {}
     for key, path in (("before", original), ("after", retimed)):
         _, qd, qdd = joint_motion(path, robot, q_start, criterion)
