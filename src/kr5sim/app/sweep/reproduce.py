@@ -3,26 +3,12 @@ task file, or (for a generated path) a task file written beside the report."""
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
+from kr5sim.app.sweep.report import run_command
 from kr5sim.files import StagedSet
-
-FLAGS = {  # a run's key -> kr5sim run's flag
-    "planner": "--planner",
-    "controller": "--controller",
-    "criterion": "--criterion",
-    "rate": "--rate",
-    "speed": "--speed",
-    "accel": "--accel",
-    "interp": "--interp",
-    "servo": "--servo",
-    "tool": "--tool",
-    "payload": "--payload",
-    "plant": "--plant",
-}
 
 
 def task_text(definition: dict[str, Any]) -> str:
@@ -71,12 +57,6 @@ def reproducer(runs: list[dict[str, Any]], folder: Path) -> Callable[[Mapping[st
                 staged.temps[0].write_text(task_text(definition), encoding="utf-8")
                 staged.commit()
             where = str(target)
-        parts = ["kr5sim run --path", where]
-        for key, flag in FLAGS.items():
-            value = run.get(key)
-            if value is None or value in ("", "none") or (isinstance(value, float) and math.isnan(value)):
-                continue
-            parts += [flag, str(value)]
-        return " ".join(parts)
+        return run_command({**run, "path": where})  # the run's own inputs, its path one that runs
 
     return reproduce
