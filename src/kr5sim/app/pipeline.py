@@ -75,15 +75,15 @@ def believed_at(mass_kg: float, real: Payload | None) -> Payload:
         raise InputError(exc.message, arg="believed_payload", value=mass_kg) from None
 
 
-def _robot_and_load(
-    base: CartesianPath, tool: Any, tool_offset: float | None, options: dict[str, Any]
-) -> KR5:
-    """The robot with the tool asked for (else the task file's), and the task file's load put into
-    `options` unless one is given; a believed mass goes to the load's centre of mass."""
-    if tool is None and tool_offset is None and base.tool is not None:
+def _robot_and_load(base: CartesianPath, given: KR5 | None, options: dict[str, Any]) -> KR5:
+    """The robot with the tool asked for (`given`, else the task file's), and the task file's load put
+    into `options` unless one is given; a believed mass goes to the load's centre of mass."""
+    if given is not None:
+        robot = given
+    elif base.tool is not None:
         robot = _in_file(base.name, "tool", lambda: KR5(tool=base.tool))
     else:
-        robot = KR5(tool_offset or 0.0, tool=tool)
+        robot = KR5()
     load = base.payload
     if "payload" not in options and load is not None:
         options["payload"] = _in_file(base.name, "payload", lambda: make_payload(**load, name=base.name))
@@ -120,7 +120,7 @@ def prepare(
         base = load_path(path, robot=given, criterion=criterion, q_start=q_start, override=override)
     if accel is None and isinstance(path, str) and path in BUILTIN:
         accel = builtin_accel
-    robot = _robot_and_load(base, tool, tool_offset, {} if options is None else options)
+    robot = _robot_and_load(base, given, {} if options is None else options)
     if duration is not None:
         cartesian = lasting(retime(base, None, accel), duration)
     else:
