@@ -14,6 +14,7 @@ import errno
 import fcntl
 import os
 import re
+import signal
 import tempfile
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
@@ -113,6 +114,24 @@ def stop_requested() -> bool:
     return _STOP[0]
 
 
+_HELD = ("SIGINT", "SIGTERM", "SIGHUP", "SIGQUIT")  # the signals that end a command (handled after)
+
+
+@contextmanager
+def _signals_held() -> Iterator[None]:
+    """Hold the interrupting signals back for the block (they are delivered after it), where the
+    platform can (POSIX)."""
+    if not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    held = {getattr(signal, name) for name in _HELD if hasattr(signal, name)}
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
 class StagedSet:
     """Temporary files for a set of targets, to be written and then renamed into place together.
 
@@ -125,8 +144,9 @@ class StagedSet:
         self.targets = [Path(t) for t in targets]
         self.temps: list[Path] = []
         try:
-            for target in self.targets:
-                self.temps.append(_temporary(target))
+            with _signals_held():  # a signal between a file's creation and its listing would leak it
+                for target in self.targets:
+                    self.temps.append(_temporary(target))
         except BaseException:
             self.discard()
             raise
