@@ -147,7 +147,12 @@ def test_paper_report_keys_files_and_numbers(tmp_path: Path, capsys: pytest.Capt
     md = (tmp_path / "report.md").read_text()
     assert "![Figure 5](figure5.png)" in md and "Where our numbers differ" in md and "6.49" in md
     assert (tmp_path / "figure5.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["figure5.png", "report.json", "report.md"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "figure5.png",
+        "report.html",
+        "report.json",
+        "report.md",
+    ]
 
 
 def test_paper_tables_text_shows_paper_and_ours_with_ratio() -> None:

@@ -1,5 +1,5 @@
 """The report of `kr5sim paper`: Tables 3 and 4 beside the paper's, where and why the numbers differ,
-Figure 5, links to the videos; as terminal text, Markdown, JSON and a PNG."""
+Figure 5, links to the videos; as terminal text, Markdown, JSON, a PNG and an HTML page (report_html)."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from kr5sim.app.html import png_size
 from kr5sim.app.paper import (
     ANALYTIC_STEPS,
     CRITERION_TITLES,
@@ -24,11 +25,6 @@ from kr5sim.app.schema import PaperReport, Video
 from kr5sim.app.text import format_table
 from kr5sim.files import StagedSet
 
-
-def _ratio(ours: float, theirs: float) -> str:
-    return f"{ours / theirs:.2f}" if theirs else "-"
-
-
 TABLE3_HEADER = [
     "steps", "paper err [mm]", "ours final [mm]", "ours max [mm]", "ratio", "paper time [s]", "ours [ms]",
     "speed-up",
@@ -38,7 +34,7 @@ TABLE4_HEADER = [
 ]  # fmt: skip
 
 
-def _table3_rows(report: PaperReport, name: str) -> list[list[str]]:
+def table3_rows(report: PaperReport, name: str) -> list[list[str]]:
     """Table 3 for one path: the paper's error and time beside ours, per step count."""
     rows = []
     for row, (steps, paper) in zip(report["table3"], PAPER_TABLE3.items(), strict=True):
@@ -50,7 +46,7 @@ def _table3_rows(report: PaperReport, name: str) -> list[list[str]]:
                 f"{err_p:.2f}",
                 f"{ours['error_final_mm']:.2f}",
                 f"{ours['error_max_mm']:.2f}",
-                _ratio(ours["error_final_mm"], err_p),
+                f"{ours['error_final_mm'] / err_p:.2f}" if err_p else "-",
                 f"{time_p:.3f}",
                 f"{ours['time_s'] * 1e3:.2f}",
                 f"{time_p / ours['time_s']:.0f}x",
@@ -59,7 +55,7 @@ def _table3_rows(report: PaperReport, name: str) -> list[list[str]]:
     return rows
 
 
-def _table4_rows(report: PaperReport) -> list[list[str]]:
+def table4_rows(report: PaperReport) -> list[list[str]]:
     """Table 4: the paper's time per criterion beside ours, line and circle."""
     rows = []
     for entry in report["table4"]:
@@ -78,24 +74,29 @@ def _table4_rows(report: PaperReport) -> list[list[str]]:
     return rows
 
 
+TABLE3_TITLE = "Table 3, {} (Jacobian inverse, eq. 14, open loop)"
+TABLE4_TITLE = f"Table 4 (analytic IK, {ANALYTIC_STEPS} steps: IK plus selection)"
+
+
+def analytic_text(report: PaperReport) -> str:
+    """The analytic IK's position error beside the paper's, as a sentence."""
+    err = report["analytic_error_mm"]
+    return (
+        f"Analytic IK position error, max along the path: line {err['line']:.1e} mm, circle "
+        f"{err['circle']:.1e} mm (paper: of the order of {PAPER_ANALYTIC_ERROR_MM:.0e} mm)"
+    )
+
+
 def tables_text(report: PaperReport) -> str:
     """Tables 3 and 4 and the analytic error, paper beside ours, as plain-text tables."""
     out = []
     for name in ("line", "circle"):
-        out.append(f"Table 3, {name} (Jacobian inverse, eq. 14, open loop)\n")
-        out += [format_table(TABLE3_HEADER, _table3_rows(report, name)), ""]
-    out.append(f"Table 4 (analytic IK, {ANALYTIC_STEPS} steps: IK plus selection)\n")
-    out.append(format_table(TABLE4_HEADER, _table4_rows(report), left=1))
-    err = report["analytic_error_mm"]
-    out.append("")
-    out.append(
-        f"Analytic IK position error, max along the path: line {err['line']:.1e} mm, circle "
-        f"{err['circle']:.1e} mm (paper: of the order of {PAPER_ANALYTIC_ERROR_MM:.0e} mm)"
-    )
-    return "\n".join(out)
+        out += [TABLE3_TITLE.format(name) + "\n", format_table(TABLE3_HEADER, table3_rows(report, name)), ""]
+    out += [TABLE4_TITLE + "\n", format_table(TABLE4_HEADER, table4_rows(report), left=1)]
+    return "\n".join([*out, "", analytic_text(report)])
 
 
-def _differences(report: PaperReport) -> list[str]:
+def differences(report: PaperReport) -> list[str]:
     """Where our numbers differ from the paper's, and why: every claim is decided by the measured values."""
     t3 = {row["steps"]: row for row in report["table3"]}
     line = [t3[n]["line"]["error_final_mm"] for n in PAPER_TABLE3]
@@ -144,19 +145,23 @@ def _differences(report: PaperReport) -> list[str]:
     return out
 
 
-def report_markdown(result: PaperResult, figure: str | None = FIGURE) -> str:
-    """The report as Markdown: setup, the tables beside the paper's, the differences, the figure."""
-    rep = result.report
+BEYOND_HEADER = ["planner, path", "final [mm]", "max [mm]", "ori max [deg]", "time [ms]"]
+BEYOND_NOTE = (
+    "`clik`: closed loop on the pose error with damped least squares; `pinv`: eq. 15 on the"
+    " position-only task with a joint-limit-avoidance null-space term (orientation left free; with"
+    " b6 = 0 the position depends on joints 1-3 only, so the position error equals eq. 14's)."
+)
+VIDEO_NOTE = (
+    "`kr5sim run` defaults (25 Hz, 0.25 m/s with 1 m/s^2 ramps, linear interpolation, servo pd-id):"
+    " the desired path in blue, the end-effector's trail coloured by tracking error (green 0,"
+    " red 2 mm and above), the target as a white crosshair."
+)
+
+
+def setup_text(rep: PaperReport) -> str:
+    """How the experiments were set up: the paths, b6, the start branches, the timing (Markdown)."""
     setup = rep["setup"]
-    beyond_rows = [
-        [key.replace("_", " "), f"{v['error_final_mm']:.2e}", f"{v['error_max_mm']:.2e}",
-         f"{v['ori_err_max_deg']:.2f}", f"{v['time_s'] * 1e3:.2f}"]
-        for key, v in rep["beyond_paper"].items()
-    ]  # fmt: skip
-    parts = [
-        "# The paper's experiments, reproduced by kr5sim",
-        "",
-        'Made by `kr5sim paper`. Paper: "Robot Manipulation through Inverse Kinematics", section 3.',
+    return (
         f"Line: {setup['line_length_m']:.4f} m, [0.8, -0.4, 1, 0, 0, pi] to [0.6, 0.4, 1, 0, 0, pi]. Circle:"
         f" {setup['circle_length_m']:.4f} m, centre (0.8, 0, 0.9) m, radius 0.3 m, vertical axis, start"
         " (1.1, 0, 0.9) counter-clockwise seen from above (the start is our choice). b6 ="
@@ -164,53 +169,50 @@ def report_markdown(result: PaperResult, figure: str | None = FIGURE) -> str:
         " start on the analytic branch nearest the home pose (line:"
         f" `{setup['jacobian_start_branch']['line']}`, circle: `{setup['jacobian_start_branch']['circle']}`)."
         f" Times: {setup['timing']}, {setup['repeats']}"
-        f" repeats; Python {setup['python']}, numpy {setup['numpy']}, {setup['machine']}.",
+        f" repeats; Python {setup['python']}, numpy {setup['numpy']}, {setup['machine']}."
+    )
+
+
+def beyond_rows(rep: PaperReport) -> list[list[str]]:
+    """clik and pinv on both paths: errors [mm], orientation error [deg], time [ms]."""
+    return [
+        [key.replace("_", " "), f"{v['error_final_mm']:.2e}", f"{v['error_max_mm']:.2e}",
+         f"{v['ori_err_max_deg']:.2f}", f"{v['time_s'] * 1e3:.2f}"]
+        for key, v in rep["beyond_paper"].items()
+    ]  # fmt: skip
+
+
+def video_stats(video: Video) -> str:
+    """ "max 0.12 mm, rms 0.05 mm": the video's tracking error."""
+    return f"max {video['pos_err_max_mm']:.2f} mm, rms {video['pos_err_rms_mm']:.2f} mm"
+
+
+def report_markdown(result: PaperResult, figure: str | None = FIGURE) -> str:
+    """The report as Markdown: setup, the tables beside the paper's, the differences, the figure."""
+    rep = result.report
+    parts = [
+        "# The paper's experiments, reproduced by kr5sim",
         "",
-        "```",
-        tables_text(rep),
-        "```",
+        'Made by `kr5sim paper`. Paper: "Robot Manipulation through Inverse Kinematics", section 3.',
+        setup_text(rep),
         "",
-        "## Where our numbers differ from the paper's, and why",
+        *["```", tables_text(rep), "```", ""],
+        "## Where our numbers differ from the paper's, and why\n",
+        *differences(rep),
         "",
-        *_differences(rep),
+        f"## Beyond the paper ({ANALYTIC_STEPS} steps)\n",
+        BEYOND_NOTE,
         "",
-        f"## Beyond the paper ({ANALYTIC_STEPS} steps)",
-        "",
-        "`clik`: closed loop on the pose error with damped least squares; `pinv`: eq. 15 on the"
-        " position-only task with a joint-limit-avoidance null-space term (orientation left free; with"
-        " b6 = 0 the position depends on joints 1-3 only, so the position error equals eq. 14's).",
-        "",
-        "```",
-        format_table(
-            ["planner, path", "final [mm]", "max [mm]", "ori max [deg]", "time [ms]"], beyond_rows, left=1
-        ),
-        "```",
+        *["```", format_table(BEYOND_HEADER, beyond_rows(rep), left=1), "```"],
     ]
     if figure:
         parts += ["", "## Figure 5: position error versus step", "", f"![Figure 5]({figure})"]
     if rep.get("videos"):
-        parts += _videos_markdown(rep["videos"])
+        parts += ["", "## Videos: the MuJoCo simulation", "", VIDEO_NOTE, ""]
+        parts += [
+            f"- [{k.replace('_', ', ')}]({v['file']}): {video_stats(v)}" for k, v in rep["videos"].items()
+        ]
     return "\n".join(parts) + "\n"
-
-
-def _videos_markdown(videos: dict[str, Video]) -> list[str]:
-    """The report's video section: a line per video with its tracking error."""
-    parts = [
-        "",
-        "## Videos: the MuJoCo simulation",
-        "",
-        "`kr5sim run` defaults (25 Hz, 0.25 m/s with 1 m/s^2 ramps, linear interpolation, servo pd-id):"
-        " the desired path in blue, the end-effector's trail coloured by tracking error (green 0,"
-        " red 2 mm and above), the target as a white crosshair.",
-        "",
-    ]
-    for key, v in videos.items():
-        name, planner = key.split("_")
-        parts.append(
-            f"- [{name}, {planner}]({v['file']}): max {v['pos_err_max_mm']:.2f} mm,"
-            f" rms {v['pos_err_rms_mm']:.2f} mm"
-        )
-    return parts
 
 
 def plot_figure5(result: PaperResult, target: str | Path) -> Path:
@@ -244,14 +246,14 @@ def plot_figure5(result: PaperResult, target: str | Path) -> Path:
     return Path(target)
 
 
-REPORT_FILES = ("report.md", "report.json", FIGURE)
+REPORT_FILES = ("report.md", "report.json", FIGURE, "report.html")
 
 
 def write_report(
     result: PaperResult, out_dir: str | Path, videos: dict[str, Video] | None = None
 ) -> list[Path]:
-    """Write report.md, report.json and figure5.png into `out_dir` as one set (with links to `videos`,
-    files already there, if given); returns the paths written."""
+    """Write report.md, report.json, figure5.png and report.html into `out_dir` as one set (with links to
+    `videos`, files already there, if given); returns the paths written."""
     out = Path(out_dir)
     with StagedSet([out / name for name in REPORT_FILES]) as staged:
         _report_files(result, videos, staged.temps)
@@ -283,11 +285,14 @@ def publish(
 def _report_files(
     result: PaperResult, videos: dict[str, Video] | None, temps: list[Path], plot: bool = True
 ) -> None:
-    """The report's Markdown, JSON and (with `plot`) figure into three (temporary) files."""
+    """The report's Markdown, JSON, (with `plot`) figure and HTML page into four (temporary) files."""
+    from kr5sim.app.report_html import paper_page  # it builds on this module's tables
+
     if videos:
         result.report["videos"] = videos
-    md, js, figure = temps
+    md, js, figure, page = temps
     if plot:
         plot_figure5(result, figure)
     md.write_text(report_markdown(result), encoding="utf-8")
     js.write_text(json.dumps(result.report, indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    page.write_text(paper_page(result, png_size(figure)).render(), encoding="utf-8")
