@@ -14,6 +14,7 @@ gl.configure()  # before mujoco is imported: mujoco reads MUJOCO_GL on import
 if TYPE_CHECKING:
     from kr5sim.viz.scene import DEFAULT_CAMERA, DEFAULT_FPS, DEFAULT_SIZE, Camera, Scene, parse_size
     from kr5sim.viz.video import check_request, encode_video, write_still, write_video
+    from kr5sim.viz.viewer import view
 
 _EXPORTS = {
     "DEFAULT_CAMERA": "kr5sim.viz.scene",
@@ -26,6 +27,7 @@ _EXPORTS = {
     "encode_video": "kr5sim.viz.video",
     "write_still": "kr5sim.viz.video",
     "write_video": "kr5sim.viz.video",
+    "view": "kr5sim.viz.viewer",
 }
 
 __all__ = [
@@ -38,6 +40,7 @@ __all__ = [
     "encode_video",
     "gl",
     "parse_size",
+    "view",
     "write_still",
     "write_video",
 ]
