@@ -12,11 +12,17 @@ from kr5sim.viz import gl
 gl.configure()  # before mujoco is imported: mujoco reads MUJOCO_GL on import
 
 if TYPE_CHECKING:
+    from kr5sim.viz.plot_plan import plot_errors, plot_plan
+    from kr5sim.viz.plots import check_plot_target, plot_run
     from kr5sim.viz.scene import DEFAULT_CAMERA, DEFAULT_FPS, DEFAULT_SIZE, Camera, Scene, parse_size
     from kr5sim.viz.video import check_request, encode_video, write_still, write_video
     from kr5sim.viz.viewer import view
 
 _EXPORTS = {
+    "plot_errors": "kr5sim.viz.plot_plan",
+    "plot_plan": "kr5sim.viz.plot_plan",
+    "check_plot_target": "kr5sim.viz.plots",
+    "plot_run": "kr5sim.viz.plots",
     "DEFAULT_CAMERA": "kr5sim.viz.scene",
     "DEFAULT_FPS": "kr5sim.viz.scene",
     "DEFAULT_SIZE": "kr5sim.viz.scene",
@@ -36,10 +42,14 @@ __all__ = [
     "DEFAULT_SIZE",
     "Camera",
     "Scene",
+    "check_plot_target",
     "check_request",
     "encode_video",
     "gl",
     "parse_size",
+    "plot_errors",
+    "plot_plan",
+    "plot_run",
     "view",
     "write_still",
     "write_video",
