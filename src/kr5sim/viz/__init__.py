@@ -1,5 +1,6 @@
 """Rendering: the OpenGL backend chosen before mujoco is imported (`gl`), the render scene of a run
-(`scene`: path, trail, target, cameras) and its videos and stills (`video`).
+(`scene`: path, trail, target, cameras), the text and colour bar drawn on its frames (`overlay`) and
+its videos and stills (`video`).
 
 Importing this package chooses the backend only; the rest loads on first use.
 """
@@ -12,6 +13,7 @@ from kr5sim.viz import gl
 gl.configure()  # before mujoco is imported: mujoco reads MUJOCO_GL on import
 
 if TYPE_CHECKING:
+    from kr5sim.viz.overlay import AUTO_SCALE, ERR_SCALE_MM, Overlay, auto_error_scale, check_error_scale
     from kr5sim.viz.plot_plan import plot_errors, plot_plan
     from kr5sim.viz.plots import check_plot_target, plot_run
     from kr5sim.viz.scene import DEFAULT_CAMERA, DEFAULT_FPS, DEFAULT_SIZE, Camera, Scene, parse_size
@@ -19,6 +21,11 @@ if TYPE_CHECKING:
     from kr5sim.viz.viewer import view
 
 _EXPORTS = {
+    "AUTO_SCALE": "kr5sim.viz.overlay",
+    "ERR_SCALE_MM": "kr5sim.viz.overlay",
+    "Overlay": "kr5sim.viz.overlay",
+    "auto_error_scale": "kr5sim.viz.overlay",
+    "check_error_scale": "kr5sim.viz.overlay",
     "plot_errors": "kr5sim.viz.plot_plan",
     "plot_plan": "kr5sim.viz.plot_plan",
     "check_plot_target": "kr5sim.viz.plots",
@@ -37,11 +44,16 @@ _EXPORTS = {
 }
 
 __all__ = [
+    "AUTO_SCALE",
     "DEFAULT_CAMERA",
     "DEFAULT_FPS",
     "DEFAULT_SIZE",
+    "ERR_SCALE_MM",
     "Camera",
+    "Overlay",
     "Scene",
+    "auto_error_scale",
+    "check_error_scale",
     "check_plot_target",
     "check_request",
     "encode_video",

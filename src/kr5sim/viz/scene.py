@@ -1,10 +1,11 @@
 """What a frame shows, compiled into a render copy of the scene: the desired path as thin blue
 segments, the end-effector's trail coloured by its tracking error (green at 0 through yellow to red at
-`err_scale` mm and above), and the current target on the path as a white crosshair (large enough to
-show around the wrist). Frames are taken at the simulation times k / fps, not per physics step; the
-trail appears by raising the alpha of its segments, so a frame costs no Python per segment. The floor
-and the path, which never change, are in geom group `STATIC_GROUP` (5, hidden by MuJoCo's default
-options): `kr5sim.viz.frames` draws them once per video.
+`err_scale` mm and above: 2 mm, or fitted to the run, `kr5sim.viz.overlay.auto_error_scale`), and the
+current target on the path as a white crosshair (large enough to show around the wrist). Frames are
+taken at the simulation times k / fps, not per physics step; the trail appears by raising the alpha
+of its segments, so a frame costs no Python per segment. The floor and the path, which never change,
+are in geom group `STATIC_GROUP` (5, hidden by MuJoCo's default options): `kr5sim.viz.frames` draws
+them once per video. The text and colour bar drawn over a frame are `kr5sim.viz.overlay`'s.
 
 Curved shapes have 12 slices instead of 28 and multisampling is off: with Mesa's software renderer
 that is most of the speed-up over the scene's full quality (see `kr5sim.viz.video`).
@@ -26,13 +27,15 @@ from kr5sim.errors import InputError
 from kr5sim.kinematics import EE_SITE, FLANGE_IN_FRAME6, check_tool_offset, load_mjmodel, scene_xml
 from kr5sim.planning import CartesianPath, Line
 from kr5sim.sim import SimLog, add_obstacles, obstacles_of
+from kr5sim.viz.overlay import ERR_SCALE_MM as ERR_SCALE_MM  # the trail's colours: with the colour bar
+from kr5sim.viz.overlay import error_colours as error_colours
+from kr5sim.viz.overlay import fit_scale
 
 Array = NDArray[np.float64]
 
 DEFAULT_FPS = 30
 DEFAULT_SIZE = (640, 360)
 DEFAULT_CAMERA = "overview"
-ERR_SCALE_MM = 2.0  # trail colour: green at 0, red at this error and above
 ARC_SEGMENTS = 96  # segments per full turn of a circle (a line is one segment)
 PTP_POINTS = 24  # the desired path drawn along a PTP move: its TCP's curve in this many pieces
 PATH_RADIUS = 0.002  # [m] the desired path's thickness
@@ -132,14 +135,6 @@ def camera_id(model: mujoco.MjModel, name: str) -> int:
     return cam_id
 
 
-def error_colours(err_mm: Array, scale: float = ERR_SCALE_MM) -> Array:
-    """RGBA (n, 4): green at 0 mm, yellow at scale / 2, red at `scale` and above."""
-    x = np.clip(np.asarray(err_mm, dtype=np.float64) / scale, 0.0, 1.0)
-    red = np.clip(2.0 * x, 0.0, 1.0)
-    green = np.clip(2.0 * (1.0 - x), 0.0, 1.0)
-    return np.stack([red, green, np.zeros_like(x), np.ones_like(x)], axis=-1)
-
-
 def check_fps(fps: float) -> float:
     """fps if 0 < fps <= MAX_FPS."""
     fps = real(fps, "fps")
@@ -156,12 +151,21 @@ def frame_times(log: SimLog, fps: float) -> Array:
 
 
 class Scene:
-    """A render copy of the scene with the desired path, the trail of a run and a target marker."""
+    """A render copy of the scene with the desired path, the trail of a run and a target marker.
+
+    `err_scale`: the error [mm] at which the trail turns red, or "auto" (`auto_error_scale`); the
+    number used is `self.err_scale`. `steps[k]`: the logged step frame k shows.
+    """
 
     def __init__(
-        self, log: SimLog, fps: float = DEFAULT_FPS, err_scale: float = ERR_SCALE_MM, to_end: bool = False
+        self,
+        log: SimLog,
+        fps: float = DEFAULT_FPS,
+        err_scale: float | str = ERR_SCALE_MM,
+        to_end: bool = False,
     ) -> None:
         instance(log, SimLog, "log", "from kr5sim.simulate or kr5sim.run")
+        self.err_scale = fit_scale([log], err_scale)
         if log.path is None:
             raise InputError(
                 "this log has no path to draw: render logs that kr5sim.simulate returned", arg="log"
@@ -187,7 +191,7 @@ class Scene:
         )
         knots = knots.astype(np.int_)
         trail = log.ee_pos[self.steps[knots]]
-        colours = error_colours(log.pos_err_mm[self.steps[knots]], err_scale)
+        colours = error_colours(log.pos_err_mm[self.steps[knots]], self.err_scale)
         for k in range(1, len(trail)):
             geom = _capsule(world, trail[k - 1], trail[k], TRAIL_RADIUS, colours[k], f"trail{k}")
             geom.rgba[3] = 0.0  # shown from frame knots[k] on

@@ -1,4 +1,6 @@
-"""Off-screen MP4 videos and PNG stills of a simulated run (frames from `kr5sim.viz.frames`, EGL or OSMesa).
+"""Off-screen MP4 videos and PNG stills of a simulated run (frames from `kr5sim.viz.frames`, EGL or OSMesa),
+with the time, the errors, the set-up and a colour bar drawn on each frame (`kr5sim.viz.overlay`; on
+by default).
 
 Shadows, reflections and multisampling are off and curved shapes have 12 slices: with Mesa's software
 renderer (no GPU) that is about 16x faster than the scene's full quality (61 against 3.7 frames/s on
@@ -14,7 +16,7 @@ import queue
 import re
 import subprocess
 import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +30,7 @@ from kr5sim.files import atomic_path, check_folder, naming
 from kr5sim.sim import SimLog
 from kr5sim.viz import gl as _gl
 from kr5sim.viz.frames import FrameRenderer
+from kr5sim.viz.overlay import ERR_SCALE_MM, Overlay, check_error_scale, check_label
 from kr5sim.viz.scene import (
     DEFAULT,
     DEFAULT_FPS,
@@ -62,9 +65,14 @@ def check_request(
     camera: Camera | None = None,
     fps: float = DEFAULT_FPS,
     gl: bool = True,
+    error_scale: float | str = ERR_SCALE_MM,
+    label: str | None = None,
 ) -> None:
-    """Refuse a bad size, fps, camera, file name or (with `gl`) GL backend before anything is simulated."""
+    """Refuse a bad size, fps, camera, file name, error scale, label or (with `gl`) GL backend before
+    anything is simulated."""
     check_fps(fps)
+    check_error_scale(error_scale)
+    check_label(label)
     if video is not None:
         check_output(video, ".mp4", "video")
     if still is not None:
@@ -84,6 +92,10 @@ def write_video(
     size: tuple[int, int] = DEFAULT_SIZE,
     camera: Camera = DEFAULT,
     progress: Progress | None = None,
+    *,
+    error_scale: float | str = ERR_SCALE_MM,
+    overlay: bool = True,
+    label: str | None = None,
 ) -> Path:
     """Render the run to an H.264 MP4 at `target`, atomically (checked before it replaces an earlier
     file); returns the path.
@@ -91,12 +103,29 @@ def write_video(
     Args:
         fps: frames per second of simulation time; size: (width, height) [px], even.
         progress: called with the fraction of frames rendered.
+        error_scale: the error [mm] at which the trail (and the colour bar) turns red, or "auto"
+            (fitted to the run: `kr5sim.viz.overlay.auto_error_scale`).
+        overlay: draw the time, errors, set-up and colour bar on each frame (`kr5sim.viz.Overlay`).
+        label: a first line for the overlay (for comparisons, "A: analytic"), or None.
     """
     instance(log, SimLog, "log", "from kr5sim.simulate or kr5sim.run")
     target = check_output(target, ".mp4", "video")
     size, camera = check_size_arg(size), instance(camera, Camera, "camera")
+    check_error_scale(error_scale)
+    check_label(label)
     with atomic_path(target) as tmp:
-        encode_video(log, tmp, fps, size, camera, progress, name=target)
+        encode_video(
+            log,
+            tmp,
+            fps,
+            size,
+            camera,
+            progress,
+            target,
+            error_scale=error_scale,
+            overlay=overlay,
+            label=label,
+        )
     return target
 
 
@@ -108,30 +137,54 @@ def encode_video(
     camera: Camera = DEFAULT,
     progress: Progress | None = None,
     name: Path | None = None,
+    *,
+    error_scale: float | str = ERR_SCALE_MM,
+    overlay: bool = True,
+    label: str | None = None,
 ) -> None:
     """Render the run into the MP4 file `path` (not atomically: `write_video` is) and read it back:
-    RenderError unless it decodes to every frame at `size`. `name` is the file messages speak of."""
+    RenderError unless it decodes to every frame at `size`. `name` is the file messages speak of;
+    `error_scale`, `overlay` and `label` as in `write_video`."""
+    scene = Scene(log, fps, error_scale)
+    text = Overlay.for_scene(scene, *size, check_label(label)) if overlay else None
+    renderer = FrameRenderer(scene, *size, camera)
+    try:
+        frames = renderer.frames()
+        if text is not None:
+            frames = (text.apply(frame, k) for k, frame in enumerate(frames))
+        encode_frames(frames, len(scene), path, fps, size, progress, name)
+    finally:
+        renderer.close()
+
+
+def encode_frames(
+    frames: Iterable[NDArray[np.uint8]],
+    count: int,
+    path: Path,
+    fps: float = DEFAULT_FPS,
+    size: tuple[int, int] = DEFAULT_SIZE,
+    progress: Progress | None = None,
+    name: Path | None = None,
+) -> None:
+    """Encode `count` frames ((height, width, 3) uint8, `size` = (width, height)) into the MP4 file
+    `path` at `fps` (not atomically) and read it back: RenderError unless it has them all. `name` is
+    the file messages speak of."""
     import imageio_ffmpeg
     import mediapy
 
     name = name or path
-    scene = Scene(log, fps)
-    renderer = FrameRenderer(scene, *size, camera)
     mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
-    try:
-        writer = mediapy.VideoWriter(
-            path,
-            (size[1], size[0]),
-            codec="h264",
-            fps=fps,
-            crf=CRF,
-            encoded_format="yuv420p",
-            ffmpeg_args=["-preset", "veryfast", "-threads", "1"],
-        )
-        _encode_in_background(writer, renderer.frames(), len(scene), progress, name)
-    finally:
-        renderer.close()
-    check_video(path, name, len(scene), size)
+    writer = mediapy.VideoWriter(
+        path,
+        (size[1], size[0]),
+        codec="h264",
+        fps=fps,
+        crf=CRF,
+        encoded_format="yuv420p",
+        ffmpeg_args=["-preset", "veryfast", "-threads", "1"],
+    )
+    _encode_in_background(writer, iter(frames), count, progress, name)
+    check_video(path, name, count, size)
 
 
 def check_video(path: Path, target: Path, frames: int, size: tuple[int, int]) -> None:
@@ -205,19 +258,27 @@ def write_still(
     size: tuple[int, int] = DEFAULT_SIZE,
     camera: Camera = DEFAULT,
     fps: float = DEFAULT_FPS,
+    *,
+    error_scale: float | str = ERR_SCALE_MM,
+    overlay: bool = True,
+    label: str | None = None,
 ) -> Path:
-    """One PNG frame at the last logged step (the whole trail drawn), atomically; returns the path."""
+    """One PNG frame at the last logged step (the whole trail drawn), atomically; returns the path.
+    `error_scale`, `overlay` and `label` as in `write_video`."""
     import imageio.v3 as iio
 
     instance(log, SimLog, "log", "from kr5sim.simulate or kr5sim.run")
     target = check_output(target, ".png", "still")
     size, camera = check_size_arg(size), instance(camera, Camera, "camera")
-    scene = Scene(log, fps, to_end=True)
+    scene = Scene(log, fps, error_scale, to_end=True)
+    text = Overlay.for_scene(scene, *size, check_label(label)) if overlay else None
     renderer = FrameRenderer(scene, *size, camera)
     try:
         frame = renderer.render(len(scene) - 1)
     finally:
         renderer.close()
+    if text is not None:
+        text.apply(frame, len(scene) - 1)
     with atomic_path(target) as tmp, naming(target):
         iio.imwrite(tmp, frame, extension=".png")
     return target
