@@ -14,7 +14,7 @@ gl.configure()  # before mujoco is imported: mujoco reads MUJOCO_GL on import
 
 if TYPE_CHECKING:
     from kr5sim.viz.overlay import AUTO_SCALE, ERR_SCALE_MM, Overlay, auto_error_scale, check_error_scale
-    from kr5sim.viz.plot_plan import plot_errors, plot_plan
+    from kr5sim.viz.plan_plots import plot_errors, plot_plan
     from kr5sim.viz.plots import check_plot_target, plot_run
     from kr5sim.viz.scene import DEFAULT_CAMERA, DEFAULT_FPS, DEFAULT_SIZE, Camera, Scene, parse_size
     from kr5sim.viz.video import check_request, encode_video, write_still, write_video
@@ -26,8 +26,8 @@ _EXPORTS = {
     "Overlay": "kr5sim.viz.overlay",
     "auto_error_scale": "kr5sim.viz.overlay",
     "check_error_scale": "kr5sim.viz.overlay",
-    "plot_errors": "kr5sim.viz.plot_plan",
-    "plot_plan": "kr5sim.viz.plot_plan",
+    "plot_errors": "kr5sim.viz.plan_plots",
+    "plot_plan": "kr5sim.viz.plan_plots",
     "check_plot_target": "kr5sim.viz.plots",
     "plot_run": "kr5sim.viz.plots",
     "DEFAULT_CAMERA": "kr5sim.viz.scene",

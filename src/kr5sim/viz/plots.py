@@ -1,6 +1,6 @@
 """PNG plots of a simulated run (`plot_run`: tracking error, joint angles, speeds and torques against
-the KR5's limits) and of several runs' errors on shared axes (`plot_errors`); the plan's own plot is
-in `plot_plan`. Matplotlib's Agg canvas on a `Figure` of its own (no pyplot state), written atomically.
+the KR5's limits) and the drawing kit `plan_plots` shares (a plan's plot, several runs' errors).
+Matplotlib's Agg canvas on a `Figure` of its own (no pyplot state), written atomically.
 
 The limits are the ones the run's summary is measured against: the joint ranges and maximum speeds
 of the KR5's MJCF (`read_model_facts`) and the drive torque limits in the summary (`torque_limit_nm`).
