@@ -241,3 +241,19 @@ def test_plot_errors_refuses_missing_runs_or_labels(tmp_path: Path, line_log: Si
             plot_errors(logs, labels, tmp_path / "errors.png")  # type: ignore[arg-type]
         assert info.value.arg == arg
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_three_are_functions_of_kr5sim_viz_whichever_loads_first() -> None:
+    """No module of kr5sim.viz is named like one of them (a loaded submodule would hide the function)."""
+    import kr5sim.viz as viz
+
+    assert callable(viz.plot_errors) and callable(viz.plot_plan) and callable(viz.plot_run)
+    assert callable(viz.check_plot_target)
+
+
+def test_the_title_names_the_setup_and_a_stop(line_log: SimLog) -> None:
+    summary = {**line_log.summary, "stopped": "diverged: at t = 1.000 s"}
+    text = plots.run_title(summary, "my run")
+    assert text.splitlines()[0] == "my run"
+    assert "line: analytic (first3), controller precomputed, servo pd-id, 25 Hz, linear" in text
+    assert text.endswith("stopped: diverged: at t = 1.000 s")
