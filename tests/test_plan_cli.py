@@ -147,6 +147,8 @@ def test_paper_report_keys_files_and_numbers(tmp_path: Path, capsys: pytest.Capt
     md = (tmp_path / "report.md").read_text()
     assert "![Figure 5](figure5.png)" in md and "Where our numbers differ" in md and "6.49" in md
     assert (tmp_path / "figure5.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    page = (tmp_path / "report.html").read_text()
+    assert 'src="figure5.png"' in page and "6.49" in page and "<video" not in page  # --no-videos
     assert sorted(p.name for p in tmp_path.iterdir()) == [
         "figure5.png",
         "report.html",
