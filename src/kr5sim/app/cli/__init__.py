@@ -50,6 +50,10 @@ FLAGS = {
     "believed_payload": "--believed-payload",
     "payload": "--payload",
     "video": "--video",
+    "plot": "--plot",
+    "config": "CONFIG",
+    "layout": "--layout",
+    "error_scale": "--error-scale",
 }
 
 

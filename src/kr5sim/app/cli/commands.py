@@ -12,6 +12,7 @@ import numpy as np
 
 from kr5sim.app import paper, report
 from kr5sim.app.cli import kuka, say
+from kr5sim.app.cli.compare import cmd_compare
 from kr5sim.app.cli.loop import loop_kwargs
 from kr5sim.app.cli.sweep import cmd_sweep
 from kr5sim.app.cli.tooling import payload_kwargs, tool_kwargs
@@ -35,7 +36,17 @@ from kr5sim.geometry import matrix_to_zyz, pose_to_kuka
 from kr5sim.kinematics import BRANCH_LABELS, KR5, IKResult
 from kr5sim.planning import plan, sample
 from kr5sim.sim import SPEED_TOLERANCE, SimLog, check_log_target, check_plan, clearance_summary
-from kr5sim.viz import DEFAULT_SIZE, Camera, check_request, parse_size, write_still, write_video
+from kr5sim.viz import (
+    DEFAULT_SIZE,
+    Camera,
+    check_plot_target,
+    check_request,
+    parse_size,
+    plot_plan,
+    plot_run,
+    write_still,
+    write_video,
+)
 
 
 def _max_error(args: argparse.Namespace) -> float | None:
@@ -144,6 +155,8 @@ def cmd_ik(args: argparse.Namespace) -> str:
 def cmd_plan(args: argparse.Namespace) -> str:
     if args.out is not None:
         check_plan_target(args.out)
+    if args.plot is not None:
+        check_plot_target(args.plot)
     q_start = kuka.q_start(args)
     tool = tool_kwargs(args)
     path, robot = prepare(
@@ -162,6 +175,8 @@ def cmd_plan(args: argparse.Namespace) -> str:
             stacklevel=2,
         )
     wrote = "" if args.out is None else f"\nwrote {write_plan(result, args.out, kuka=args.kuka)}"
+    if args.plot is not None:
+        wrote += f"\nwrote {plot_plan(result, args.plot)}"
     text, samples_kuka = kuka.plan_extras(result, robot) if args.kuka else ("", {})
     if args.json:
         out = json.loads(plan_json(result))
@@ -186,6 +201,8 @@ def cmd_run(args: argparse.Namespace) -> str:
     if rendering and args.decimation > 1:
         raise InputError("--video and --still draw every physics step: drop --decimation")
     check_request(size, args.video, args.still, camera, args.fps, gl=rendering)  # also when not rendering
+    if args.plot is not None:
+        check_plot_target(args.plot)
     base = None if args.log is None else check_log_target(args.log)
     with ProgressBar("simulating") as bar:
         log = _simulate(args, args.log, bar)
@@ -195,6 +212,8 @@ def cmd_run(args: argparse.Namespace) -> str:
             wrote.append(str(write_video(log, args.video, args.fps, size, camera, progress=bar)))
     if args.still:
         wrote.append(str(write_still(log, args.still, size, camera, args.fps)))
+    if args.plot:
+        wrote.append(str(plot_run(log, args.plot)))
     if log.summary["torque_saturated"]:
         warnings.warn(saturation_text(log.summary), Kr5simWarning, stacklevel=2)
     if log.summary["contacts"]["steps"]:
@@ -279,4 +298,5 @@ COMMANDS = {
     "run": cmd_run,
     "paper": cmd_paper,
     "sweep": cmd_sweep,
+    "compare": cmd_compare,
 }

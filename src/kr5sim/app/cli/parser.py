@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any, NoReturn
 
+from kr5sim.app.cli.compare import add_compare
 from kr5sim.app.cli.loop import add_loop
 from kr5sim.app.cli.motion import add_collision, add_motion, finite_float
 from kr5sim.app.cli.sweep import add_sweep
@@ -98,7 +99,7 @@ def build_parser() -> argparse.ArgumentParser:
         "KUKA KR5 Arc. Units are SI (metres, radians) unless a flag says otherwise.",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    for add in (_add_info, _add_fk, _add_ik, _add_plan, _add_run, _add_paper, add_sweep):
+    for add in (_add_info, _add_fk, _add_ik, _add_plan, _add_run, _add_paper, add_sweep, add_compare):
         add(sub)
     return parser
 
@@ -185,6 +186,11 @@ def _add_plan(sub: Any) -> None:
     pl.add_argument("--json", action="store_true", help='print {"summary": {...}, "samples": {...}} as JSON')
     _add_kuka(pl, "--q-start in A1..A6, the start and end of the plan in KUKA's terms")
     pl.add_argument("--out", metavar="FILE", help="write the plan per sample to FILE (.csv, .json or .npz)")
+    pl.add_argument(
+        "--plot",
+        metavar="PATH.png",
+        help="plot the plan's own error, branch changes, singular samples, joint speeds and angles to a PNG",
+    )
 
 
 def _add_run(sub: Any) -> None:
@@ -246,6 +252,11 @@ def _add_render(ru: argparse.ArgumentParser) -> None:
     """`run`'s video and still flags."""
     ru.add_argument("--video", metavar="PATH", help="render the run to an MP4 (H.264) at PATH")
     ru.add_argument("--still", metavar="PATH", help="render the run's last frame (the whole trail) to a PNG")
+    ru.add_argument(
+        "--plot",
+        metavar="PATH.png",
+        help="plot the run's errors, joint angles, speeds and torques against their limits to a PNG",
+    )
     ru.add_argument(
         "--fps", type=finite_float, default=30.0, metavar="N", help="video frame rate (default 30)"
     )

@@ -1,0 +1,94 @@
+"""`kr5sim compare CONFIG CONFIG ...`: run two to four configurations of one task and show them together."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+from kr5sim.app.cli import kuka
+from kr5sim.app.cli.motion import finite_float
+from kr5sim.app.cli.tooling import add_payload, add_tool, payload_kwargs, tool_kwargs
+from kr5sim.app.compare import (
+    CONFIG_KEYS,
+    LAYOUTS,
+    MAX_CONFIGS,
+    compare,
+    comparison_json,
+    table_text,
+    write_comparison,
+)
+from kr5sim.app.progress import ProgressBar
+from kr5sim.errors import InputError
+from kr5sim.planning import MAX_ERROR_MM
+from kr5sim.viz import Camera, check_request, parse_size
+
+
+def add_compare(sub: Any) -> None:
+    co = sub.add_parser(
+        "compare",
+        help="run 2-4 configurations of one task and show them together: one video, one plot, one table",
+        description="Simulate the same task with two to four configurations (planners, controllers, "
+        "servos, rates, a payload known or not) and write into --out: compare.mp4 (the arms side by "
+        "side, or overlaid with --layout overlay), errors.png (every run's error against time), "
+        "compare.md and compare.json (the table) and report.html (all of it on one page). A "
+        "configuration is KEY=VALUE pairs joined by commas, on top of the options given here: keys "
+        f"{', '.join(CONFIG_KEYS)}. Example: kr5sim compare planner=analytic planner=jacobian,rate=10",
+    )
+    co.add_argument("configs", nargs="+", metavar="CONFIG", help=f"2 to {MAX_CONFIGS} configurations")
+    co.add_argument("--path", default="line", metavar="line|circle|FILE", help="the task (default line)")
+    timing = co.add_mutually_exclusive_group()
+    timing.add_argument(
+        "--speed", type=finite_float, metavar="M_S", help="Cartesian speed (default: the task's)"
+    )
+    timing.add_argument("--duration", type=finite_float, metavar="S", help="travel time instead of --speed")
+    co.add_argument("--accel", type=finite_float, metavar="M_S2", help="trapezoidal profile (as for run)")
+    add_tool(co)
+    add_payload(co)
+    co.add_argument("--q-start", nargs=6, type=finite_float, metavar="DEG", help="start configuration [deg]")
+    co.add_argument("--kuka", action="store_true", help="read --q-start as A1..A6 [deg]")
+    co.add_argument("--max-error", type=finite_float, default=None, metavar="MM",
+                    help="stop a run whose error exceeds this [mm] (default: never, so every run is shown;"
+                    f" run's default is {MAX_ERROR_MM:g})")  # fmt: skip
+    co.add_argument("--out", default="renders/compare", metavar="DIR", help="default renders/compare")
+    co.add_argument("--layout", default="side", choices=LAYOUTS, help="side by side (default) or overlaid")
+    co.add_argument("--no-video", action="store_true", help="the plot, the table and the page only")
+    co.add_argument("--fps", type=finite_float, default=30.0, metavar="N", help="video frame rate (30)")
+    co.add_argument("--size", default="640x360", metavar="WxH", help="a pane's size, even (640x360)")
+    co.add_argument("--camera", default="overview", metavar="NAME|AZ,EL,DIST,X,Y,Z", help="as for run")
+    co.add_argument("--error-scale", default="auto", metavar="auto|MM",
+                    help="the trail's colour scale: red at this error [mm]; auto (default): fitted to the"
+                    " worst run")  # fmt: skip
+    co.add_argument("--json", action="store_true", help="print compare.json's object instead of the table")
+
+
+def cmd_compare(args: argparse.Namespace) -> str:
+    out = Path(args.out)
+    if not args.out.strip() or (out.exists() and not out.is_dir()):
+        raise InputError("give a folder (it is made if missing)", arg="out", value=args.out)
+    size, camera = parse_size(args.size), Camera.parse(args.camera)
+    if not args.no_video:
+        check_request(size, camera=camera, fps=args.fps)  # before anything is simulated
+    shared: dict[str, Any] = {
+        "speed": args.speed, "duration": args.duration, "accel": args.accel, "q_start": kuka.q_start(args),
+        "max_error_mm": args.max_error, **tool_kwargs(args), **payload_kwargs(args),
+    }  # fmt: skip
+    with ProgressBar("simulating") as bar:
+        comparison = compare(args.configs, args.path, progress=bar, **shared)
+    with ProgressBar("rendering") as bar:
+        written = write_comparison(comparison, out, layout=args.layout, video=not args.no_video, fps=args.fps,
+                                   size=size, camera=camera, error_scale=_scale(args.error_scale),
+                                   progress=bar)  # fmt: skip
+    if args.json:
+        return json.dumps(json.loads(comparison_json(comparison)), allow_nan=False)
+    return table_text(comparison) + f"\n\nwrote {', '.join(str(p) for p in written)}"
+
+
+def _scale(text: str) -> float | str:
+    if text == "auto":
+        return text
+    try:
+        return float(text)
+    except ValueError:
+        raise InputError("give auto or a number of mm", arg="error_scale", value=text) from None

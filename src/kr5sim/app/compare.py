@@ -1,0 +1,259 @@
+"""Comparisons: two or more configurations of one task run one after the other (`compare`), and shown
+together (`write_comparison`): one video with the arms side by side or overlaid, one plot with every
+error curve, one table (Markdown and JSON) and an HTML page holding all three.
+
+A configuration is a few of `kr5sim run`'s options, `KEY=VALUE` pairs joined by commas on the command
+line (`CONFIG_KEYS`: a sweep's axes, `believed_payload` and a `label`), on top of the options all of
+them share (the path, its speed, the tool, the payload ...).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from kr5sim.app.html import Page, png_size
+from kr5sim.app.pipeline import run
+from kr5sim.app.sweep.spec import AXES, run_kwargs
+from kr5sim.app.text import format_table
+from kr5sim.errors import InputError, Kr5simError
+from kr5sim.files import StagedSet
+from kr5sim.sim import SimLog
+from kr5sim.viz import DEFAULT_SIZE
+
+CONFIG_KEYS = (*AXES, "believed_payload", "label")
+NUMBERS = ("rate", "speed", "accel", "payload")  # keys whose command-line text is a number
+PLOT, TABLE, JSON, PAGE, VIDEO = "errors.png", "compare.md", "compare.json", "report.html", "compare.mp4"
+FILES = (PLOT, TABLE, JSON, PAGE)  # and VIDEO, unless there is no video
+LAYOUTS = ("side", "overlay")  # the video's: the arms side by side, or overlaid in one scene
+MAX_CONFIGS = 4  # a video pane each (2x2 at most)
+HEADER = ("config", "planner", "controller", "servo", "rate [Hz]", "max [mm]", "rms [mm]", "max [deg]",
+          "final [mm]", "speed / limit", "torque / limit", "stopped")  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Config:
+    """One configuration: its `label` and its `kr5sim.run` keyword arguments (`options`)."""
+
+    label: str
+    options: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """The runs of a comparison, in the order given: `configs[i]` gave `logs[i]`."""
+
+    path: str
+    configs: tuple[Config, ...]
+    logs: tuple[SimLog, ...]
+
+    @property
+    def labels(self) -> list[str]:
+        return [c.label for c in self.configs]
+
+
+def parse_config(text: str) -> dict[str, Any]:
+    """`planner=jacobian,rate=10,label=eq. 14` -> {"planner": "jacobian", "rate": 10.0, "label": ...}."""
+    if not isinstance(text, str) or not text.strip():
+        raise InputError("give KEY=VALUE pairs joined by commas, e.g. planner=jacobian,rate=10",
+                         arg="config", value=repr(text))  # fmt: skip
+    out: dict[str, Any] = {}
+    for part in text.split(","):
+        key, sep, value = (s.strip() for s in part.partition("="))
+        if not sep or not key or not value:
+            raise InputError(f"{part.strip()!r} is not KEY=VALUE (keys: {', '.join(CONFIG_KEYS)})",
+                             arg="config", value=text)  # fmt: skip
+        if key in out:
+            raise InputError(f"{key} is given twice", arg="config", value=text)
+        out[key] = _number(key, value, text) if key in NUMBERS and value != "none" else value
+    return out
+
+
+def _number(key: str, value: str, text: str) -> float:
+    try:
+        return float(value)
+    except ValueError:
+        raise InputError(f"{key} must be a number, got {value!r}", arg="config", value=text) from None
+
+
+def check_configs(configs: Sequence[Mapping[str, Any] | str]) -> tuple[Config, ...]:
+    """Two to `MAX_CONFIGS` configurations (mappings or `parse_config` text), checked like a sweep's
+    axes; a configuration without a label is named by what sets it apart, labels are unique."""
+    if isinstance(configs, str | Mapping) or not 2 <= len(configs) <= MAX_CONFIGS:
+        raise InputError(f"compare 2 to {MAX_CONFIGS} configurations, e.g. planner=analytic and "
+                         "planner=jacobian", arg="config")  # fmt: skip
+    here = Path.cwd() / "compare"  # a tool or plant file is read relative to the working folder
+    out = []
+    for i, config in enumerate(configs):
+        given = dict(parse_config(config) if isinstance(config, str) else config)
+        label = given.pop("label", None)
+        believed = given.pop("believed_payload", None)
+        try:
+            checked = {key: _axis(key, value, here) for key, value in given.items()}
+        except InputError as exc:
+            raise InputError(f"configuration {i + 1}: {exc.message}", arg="config") from None
+        options = run_kwargs(checked)
+        if believed is not None:
+            options["believed_payload"] = _believed(believed, i)
+        label = str(label) if label is not None else _label(given, believed) or f"config {i + 1}"
+        out.append(Config(label, options))
+    labels = [c.label for c in out]
+    if len(set(labels)) < len(labels):
+        raise InputError(f"two configurations are both labelled {_repeated(labels)!r}: give each its own "
+                         "label=NAME", arg="config")  # fmt: skip
+    return tuple(out)
+
+
+def _axis(key: str, value: Any, here: Path) -> Any:
+    if key not in AXES:
+        raise InputError(f"unknown key {key!r} (keys: {', '.join(CONFIG_KEYS)})")
+    return AXES[key](value, here)
+
+
+def _believed(value: Any, i: int) -> Any:
+    """believed_payload: "known" (the real load: the default), "none" or a mass [kg]."""
+    if value == "known":
+        return "known"
+    if value == "none":
+        return None
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"configuration {i + 1}: believed_payload must be known, none or a mass [kg], "
+                         f"got {value!r}", arg="config") from None  # fmt: skip
+
+
+def _label(given: Mapping[str, Any], believed: Any) -> str:
+    units = {"rate": "Hz", "speed": "m/s", "accel": "m/s^2", "payload": "kg payload"}
+    parts = [f"{v:g} {units[k]}" if isinstance(v, float) else str(v) for k, v in given.items()]
+    if believed is not None:
+        words = {"none": "payload not known", "known": "payload known"}
+        parts.append(words.get(str(believed), f"believed {believed} kg"))
+    return " ".join(parts)
+
+
+def _repeated(labels: list[str]) -> str:
+    return next(label for label in labels if labels.count(label) > 1)
+
+
+def compare(configs: Sequence[Mapping[str, Any] | str], path: str = "line", **shared: Any) -> Comparison:
+    """Run each configuration (`check_configs`) of `path` with `kr5sim.run`'s `shared` options under
+    it; a run that fails raises its error, naming the configuration."""
+    checked = check_configs(configs)
+    progress, logs = shared.pop("progress", None), []
+    for i, config in enumerate(checked):
+        options = {**shared, **config.options}
+        if progress is not None:
+            options["progress"] = _part(progress, i, len(checked))
+        if options.get("believed_payload") == "known":
+            del options["believed_payload"]
+        try:
+            logs.append(run(path, **options))
+        except Kr5simError as exc:
+            exc.args = (f"configuration {i + 1} ({config.label}): {exc}",)
+            raise
+    return Comparison(str(path), checked, tuple(logs))
+
+
+def _part(progress: Any, i: int, count: int) -> Any:
+    """`progress` told run i's fraction as part of `count` runs'."""
+    return lambda fraction: progress((i + fraction) / count)
+
+
+def table_rows(comparison: Comparison) -> list[dict[str, Any]]:
+    """One row per run: the configuration and its headline numbers (SI-ish units in the key names)."""
+    rows = []
+    for config, log in zip(comparison.configs, comparison.logs, strict=True):
+        s = log.summary
+        stopped = s.get("stopped")
+        rows.append({
+            "label": config.label, "planner": s["planner"], "controller": s["controller"],
+            "servo": s["servo"], "rate_hz": s["rate_hz"], "pos_err_max_mm": s["pos_err_max_mm"],
+            "pos_err_rms_mm": s["pos_err_rms_mm"], "ori_err_max_deg": s["ori_err_max_deg"],
+            "pos_err_final_mm": s["pos_err_final_mm"], "joint_speed_peak_ratio": s["joint_speed_peak_ratio"],
+            "torque_peak_ratio": s["torque_peak_ratio"], "stopped": stopped,
+        })  # fmt: skip
+    return rows
+
+
+def table_cells(comparison: Comparison) -> list[list[str]]:
+    """The table's rows as text, one per run (the columns of `HEADER`)."""
+    cells = []
+    for r in table_rows(comparison):
+        numbers = [r["pos_err_max_mm"], r["pos_err_rms_mm"], r["ori_err_max_deg"], r["pos_err_final_mm"]]
+        cells.append([r["label"], r["planner"], r["controller"], r["servo"], f"{r['rate_hz']:g}",
+                      *(f"{v:.3f}" for v in numbers), f"{r['joint_speed_peak_ratio']:.2f}",
+                      f"{r['torque_peak_ratio']:.2f}", str(r["stopped"] or "-")])  # fmt: skip
+    return cells
+
+
+def table_text(comparison: Comparison) -> str:
+    """The table as aligned text."""
+    return format_table(list(HEADER), table_cells(comparison))
+
+
+def table_markdown(comparison: Comparison) -> str:
+    """The table in Markdown."""
+    rows = [list(HEADER), ["---"] * len(HEADER), *table_cells(comparison)]
+    return "\n".join("| " + " | ".join(c.replace("|", "\\|") for c in row) + " |" for row in rows)
+
+
+def comparison_json(comparison: Comparison) -> str:
+    """{"path", "configs": [{"label", "options"}], "rows": [...], "summaries": [...]} as JSON."""
+    configs = [{"label": c.label, "options": _jsonable(c.options)} for c in comparison.configs]
+    out = {"path": comparison.path, "configs": configs, "rows": table_rows(comparison),
+           "summaries": [log.summary for log in comparison.logs]}  # fmt: skip
+    return json.dumps(out, indent=2, allow_nan=False, default=str)
+
+
+def _jsonable(options: Mapping[str, Any]) -> dict[str, Any]:
+    return {k: v if isinstance(v, str | int | float | type(None)) else str(v) for k, v in options.items()}
+
+
+def write_comparison(
+    comparison: Comparison,
+    out_dir: str | Path,
+    layout: str = "side",
+    video: bool = True,
+    progress: Any = None,
+    size: tuple[int, int] = DEFAULT_SIZE,
+    **render: Any,
+) -> list[Path]:
+    """Write `FILES` (and, with `video`, compare.mp4: see `write_comparison_video` for `layout` and the
+    `render` options fps, size, camera, error_scale) into `out_dir` as one set; returns the paths."""
+    from kr5sim.viz import encode_comparison, plot_errors, video_size  # the renderer loads when used
+
+    out = Path(out_dir)
+    names = [*FILES, VIDEO] if video else list(FILES)
+    with StagedSet([out / name for name in names]) as staged:
+        temps = dict(zip(names, staged.temps, strict=True))
+        plot_errors(
+            comparison.logs, comparison.labels, temps[PLOT], title=f"{comparison.path}: tracking error"
+        )
+        temps[TABLE].write_text(
+            f"# Comparison on {comparison.path}\n\n{table_markdown(comparison)}\n", "utf-8"
+        )
+        temps[JSON].write_text(comparison_json(comparison) + "\n", encoding="utf-8")
+        if video:
+            encode_comparison(comparison.logs, comparison.labels, temps[VIDEO], layout, size=size,
+                              progress=progress, name=out / VIDEO, **render)  # fmt: skip
+        frame = video_size(len(comparison.logs), layout, size) if video else None
+        _page(comparison, temps[PLOT], layout, frame).write(temps[PAGE])
+        return staged.commit()
+
+
+def _page(comparison: Comparison, plot: Path, layout: str, frame: tuple[int, int] | None) -> Page:
+    """report.html: the table, the video (of `frame` (width, height) [px], if any) and the plot."""
+    page = Page(f"kr5sim compare: {comparison.path}")
+    page.heading(f"Comparison on {comparison.path}", level=1)
+    page.table(HEADER, table_cells(comparison))
+    if frame is not None:
+        width, height = frame
+        where = "side by side" if layout == "side" else "overlaid (the first opaque, the others translucent)"
+        page.video(VIDEO, width, height, caption=f"{', '.join(comparison.labels)}: {where}")
+    page.image(PLOT, "tracking error against time, every run", *png_size(plot),
+               caption="position and orientation error against time")  # fmt: skip
+    return page
