@@ -5,15 +5,14 @@ from __future__ import annotations
 import argparse
 import json
 import warnings
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from kr5sim.app import paper, report
-from kr5sim.app.cli import kuka, say
+from kr5sim.app.cli import kuka
 from kr5sim.app.cli.compare import cmd_compare
 from kr5sim.app.cli.loop import loop_kwargs
+from kr5sim.app.cli.paper import cmd_paper
 from kr5sim.app.cli.sweep import cmd_sweep
 from kr5sim.app.cli.tooling import payload_kwargs, tool_kwargs
 from kr5sim.app.export import check_plan_target, plan_json, write_plan
@@ -30,14 +29,12 @@ from kr5sim.app.text import (
     timing_summary,
     timing_text,
 )
-from kr5sim.errors import InputError, Kr5simWarning, RenderError, UnreachableError
-from kr5sim.files import check_folder
+from kr5sim.errors import InputError, Kr5simWarning, UnreachableError
 from kr5sim.geometry import matrix_to_zyz, pose_to_kuka
 from kr5sim.kinematics import BRANCH_LABELS, KR5, IKResult
 from kr5sim.planning import plan, sample
 from kr5sim.sim import SPEED_TOLERANCE, SimLog, check_log_target, check_plan, clearance_summary
 from kr5sim.viz import (
-    DEFAULT_SIZE,
     Camera,
     check_plot_target,
     check_request,
@@ -259,35 +256,6 @@ def _simulate(args: argparse.Namespace, log_path: str | None, bar: ProgressBar) 
         log_kuka=args.kuka,
         progress=bar,
     )
-
-
-def cmd_paper(args: argparse.Namespace) -> str:
-    if not args.out.strip():
-        raise InputError("--out: give a folder name, e.g. renders/paper")
-    if Path(args.out).exists() and not Path(args.out).is_dir():
-        raise InputError(f"--out {args.out}: exists and is not a folder")
-    names = report.REPORT_FILES if args.no_videos else (*report.REPORT_FILES, *paper.VIDEO_FILES)
-    for name in names:  # before the experiments: every file of the set can be written
-        check_folder(Path(args.out) / name, "out")
-    if not args.no_videos:
-        check_request(DEFAULT_SIZE)  # a GL backend that cannot work: say so before the experiments
-    result = paper.run(repeats=args.repeats)
-    if args.no_videos:
-        written = report.write_report(result, args.out)
-    else:
-        try:
-            with ProgressBar("rendering") as bar:
-                written = report.publish(result, args.out, progress=bar, workers=args.jobs)
-        except RenderError as exc:
-            raise RenderError(
-                f"{exc}; nothing in {args.out} was replaced: fix the rendering, or run kr5sim paper"
-                " --no-videos"
-            ) from None
-    files = ", ".join(str(p) for p in written)
-    if args.json:
-        say(f"kr5sim paper: wrote {files}")
-        return json.dumps(result.report, indent=2, allow_nan=False)
-    return report.tables_text(result.report) + f"\n\nwrote {files}"
 
 
 COMMANDS = {
