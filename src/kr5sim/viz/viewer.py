@@ -9,7 +9,8 @@ mujoco reads MUJOCO_GL once, on import, and kr5sim chooses an off-screen backend
 before that; so unless this process was started with MUJOCO_GL=glfw, `view` plays in a fresh Python
 process started with MUJOCO_GL=glfw (the run, simulated here, is handed over in a private temporary
 folder) and waits for it. Without a display, or when GLFW cannot open a window on it, it raises
-RenderError in one line.
+RenderError in one line. MuJoCo's viewer draws its first frames from its default camera, before
+`launch_passive` returns and the camera asked for is set.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import math
 import os
 import pickle
 import queue
+import re
 import subprocess
 import sys
 import tempfile
@@ -35,7 +37,7 @@ from kr5sim.checks import instance, real
 from kr5sim.errors import InputError, Kr5simError, RenderError
 from kr5sim.sim import SimLog
 from kr5sim.viz import gl as _gl
-from kr5sim.viz.scene import DEFAULT, STATIC_GROUP, Camera
+from kr5sim.viz.scene import DEFAULT, Camera
 
 FPS = 60.0  # frames per second of simulation time the run is cut into (its trail has a segment per frame)
 FRAME_S = 1.0 / 60  # [s] wall time between two updates of the window
@@ -104,7 +106,7 @@ def _request(log: Any, q: Any, playback: Any, loop: Any, exit_after: Any, camera
 def check_display() -> None:
     """RenderError unless this process has a display to open a window on (DISPLAY or WAYLAND_DISPLAY)."""
     if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-        raise RenderError(f"kr5sim view needs a display (DISPLAY is not set): {NO_DISPLAY}")
+        raise RenderError(f"the viewer needs a display (DISPLAY is not set): {NO_DISPLAY}")
 
 
 def _play_in_child(request: Request) -> float:
@@ -182,7 +184,8 @@ def play(request: Request) -> float:
     import mujoco.viewer
 
     _check_window()
-    model, data, count, show, groups = _content(request)
+    model, data, count, show = _content(request)
+    point = _view_point(model, request.camera)
     keys: queue.SimpleQueue[int] = queue.SimpleQueue()
     before = set(threading.enumerate())
     handle = mujoco.viewer.launch_passive(
@@ -192,9 +195,10 @@ def play(request: Request) -> float:
     start = last = time.monotonic()
     try:
         with handle.lock():
-            _aim(model, handle.cam, request.camera)
-            for group in groups:
-                handle.opt.geomgroup[group] = 1
+            cam = handle.cam
+            cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+            cam.azimuth, cam.elevation, cam.distance = point[:3]
+            cam.lookat[:] = point[3]
         player = Player(count, FPS, request.playback, request.loop)
         while handle.is_running():
             now = time.monotonic()
@@ -215,16 +219,16 @@ def play(request: Request) -> float:
     return time.monotonic() - start
 
 
-def _content(request: Request) -> tuple[Any, Any, int, Any, tuple[int, ...]]:
-    """The model and data to show, the number of frames, a function that puts frame k in the data,
-    and the geom groups to show beside MuJoCo's default ones."""
+def _content(request: Request) -> tuple[Any, Any, int, Any]:
+    """The model and data to show, the number of frames and a function that puts frame k in the data."""
     import mujoco
 
     if request.log is not None:
         from kr5sim.viz.scene import Scene
 
         scene = Scene(request.log, FPS, to_end=True)
-        return scene.model, scene.data, len(scene), scene.set_frame, (STATIC_GROUP,)
+        scene.model.geom_group[scene.static_ids] = 0  # the floor and the path, in MuJoCo's shown groups
+        return scene.model, scene.data, len(scene), scene.set_frame
     from kr5sim.kinematics import load_mjmodel, scene_xml
 
     model = load_mjmodel(scene_xml())
@@ -234,29 +238,26 @@ def _content(request: Request) -> tuple[Any, Any, int, Any, tuple[int, ...]]:
     def show(k: int) -> None:
         mujoco.mj_forward(model, data)
 
-    return model, data, 1, show, ()
+    return model, data, 1, show
 
 
-def _aim(model: Any, cam: Any, camera: Camera) -> None:
-    """Point the viewer's free camera: a free `camera` as given, a named one from where it looks (at
-    the default free camera's distance along its view)."""
-    import mujoco
+ViewPoint = tuple[float, float, float, Any]  # azimuth, elevation [deg], distance [m], lookat (3,) [m]
 
-    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+
+def _view_point(model: Any, camera: Camera) -> ViewPoint:
+    """A free camera's view: `camera` as given, or where a named one looks from (at the default free
+    camera's distance along its view)."""
     if camera.name is None:
-        cam.azimuth, cam.elevation, cam.distance = camera.azimuth, camera.elevation, camera.distance
-        cam.lookat[:] = camera.lookat
-        return
+        return camera.azimuth, camera.elevation, camera.distance, np.asarray(camera.lookat)
     from kr5sim.viz.scene import camera_id
 
     cam_id = camera_id(model, camera.name)
     forward = -model.cam_mat0[cam_id].reshape(3, 3)[:, 2]
     pos = model.cam_pos0[cam_id]
     distance = max(float(np.dot(np.asarray(Camera(None).lookat) - pos, forward)), 0.5)
-    cam.azimuth = math.degrees(math.atan2(forward[1], forward[0]))
-    cam.elevation = math.degrees(math.asin(float(np.clip(forward[2], -1.0, 1.0))))
-    cam.distance = distance
-    cam.lookat[:] = pos + distance * forward
+    azimuth = math.degrees(math.atan2(forward[1], forward[0]))
+    elevation = math.degrees(math.asin(float(np.clip(forward[2], -1.0, 1.0))))
+    return azimuth, elevation, distance, pos + distance * forward
 
 
 def _check_window() -> None:
@@ -274,9 +275,9 @@ def _check_window() -> None:
         glfw.destroy_window(window)
         glfw.default_window_hints()
     except Exception as exc:  # glfw.GLFWError, or a library that does not load
-        text = " ".join(str(exc).split())
+        text = re.sub(r"^\(\d+\) b?(['\"])(.*)\1$", r"\2", " ".join(str(exc).split()))  # GLFWError's
         raise RenderError(
-            f"kr5sim view cannot open a window on the display {display} ({text}): {NO_DISPLAY}"
+            f"the viewer cannot open a window on the display {display} ({text}): {NO_DISPLAY}"
         ) from None
     finally:
         glfw.ERROR_REPORTING = reporting

@@ -1,0 +1,128 @@
+"""`kr5sim view`: a run simulated as `kr5sim run` simulates it, played in MuJoCo's interactive viewer at
+real time (`kr5sim.viz.view`), or the arm at a pose (`--q`). It needs a display; without one it says
+so in one line (exit code 2).
+
+parser.py and commands.py import this module, so their helpers are imported where they are used.
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+import numpy as np
+
+from kr5sim.app.cli.loop import add_loop
+from kr5sim.app.cli.motion import add_collision, add_motion, finite_float
+from kr5sim.app.cli.tooling import add_payload, add_tool
+from kr5sim.app.progress import ProgressBar
+from kr5sim.app.text import run_text
+from kr5sim.errors import InputError
+from kr5sim.geometry import kuka_axes_to_theta
+from kr5sim.sim import INTERPOLATIONS, SERVOS, SETTLE_S
+from kr5sim.viz import Camera, view
+from kr5sim.viz.viewer import KEYS, MAX_PLAYBACK, check_display
+
+
+def add_view(sub: Any) -> None:
+    """The `view` command's parser: `run`'s path, planner, rate and plant options, and the viewer's."""
+    from kr5sim.app.cli import parser as p  # here: parser.py imports this module
+
+    vw = sub.add_parser(
+        "view",
+        help="play a run (or show the arm at a pose) in MuJoCo's interactive viewer; needs a display",
+        description="Simulate a path as `kr5sim run` does (the same path, planner, rate and plant "
+        "options and defaults) and play it in MuJoCo's interactive viewer at real time (--playback "
+        "scales it), with the desired path in blue, the end-effector's trail coloured by its error and "
+        "the target as a white crosshair; or, with --q, show the arm at a pose. Keys: "
+        f"{KEYS}; the mouse moves the camera. Prints the run's summary when the window closes. Needs a "
+        "display: without one (or when no window opens) it says so and exits 2; use kr5sim run --video "
+        "instead, or xvfb-run.",
+    )
+    p._add_path_planner(vw, criterion="first3")
+    vw.add_argument("--rate", type=finite_float, default=25.0, metavar="HZ", help="control rate (default 25)")
+    timing = vw.add_mutually_exclusive_group()
+    timing.add_argument(
+        "--speed", type=finite_float, metavar="M_S", help="Cartesian speed (default: the task's)"
+    )
+    timing.add_argument("--duration", type=finite_float, metavar="S", help="travel time instead of --speed")
+    vw.add_argument(
+        "--accel", type=finite_float, metavar="M_S2", help="trapezoidal profile [m/s^2] (as for run)"
+    )
+    vw.add_argument("--interp", default="linear", choices=INTERPOLATIONS, help="default linear")
+    vw.add_argument("--servo", default=None, choices=SERVOS, help="default: the --plant's")
+    add_loop(vw)
+    add_motion(vw)
+    add_collision(vw)
+    add_tool(vw)
+    add_payload(vw)
+    p._add_q_start(vw)
+    p._add_max_error(vw)
+    vw.add_argument("--settle", type=finite_float, default=SETTLE_S, metavar="S", help="after the end (0.5)")
+    vw.add_argument("--no-speed-check", action="store_true", help="do not stop at 1.1x a joint's top speed")
+    _add_viewer_options(vw)
+    p._add_kuka(vw, "--q and --q-start in A1..A6")
+    vw.set_defaults(decimation=1)
+
+
+def _add_viewer_options(vw: argparse.ArgumentParser) -> None:
+    vw.add_argument(
+        "--q",
+        nargs=6,
+        type=finite_float,
+        metavar="DEG",
+        help="show the arm (without a tool) at these joint angles theta1..6 [deg] (A1..A6 with --kuka)"
+        " instead of simulating",
+    )
+    vw.add_argument(
+        "--playback",
+        type=finite_float,
+        default=1.0,
+        metavar="X",
+        help=f"simulated seconds per second of wall time (default 1: real time; 0.25: slow motion; at"
+        f" most {MAX_PLAYBACK:g})",
+    )
+    vw.add_argument(
+        "--loop", action="store_true", help="start again at the end (default: hold the last frame)"
+    )
+    vw.add_argument(
+        "--exit-after",
+        type=finite_float,
+        metavar="S",
+        help="close the window after S seconds (scripts, tests)",
+    )
+    vw.add_argument(
+        "--camera",
+        default="overview",
+        metavar="NAME|AZ,EL,DIST,X,Y,Z",
+        help="where the free camera starts: from where a scene camera looks (default overview), or "
+        "azimuth, elevation [deg], distance [m] and the point it looks at [m]",
+    )
+
+
+def cmd_view(args: argparse.Namespace) -> str:
+    """Simulate (unless --q) and play; the run's summary, or the pose shown."""
+    from kr5sim.app.cli.commands import _simulate  # here: commands.py imports this module
+
+    camera = Camera.parse(args.camera)
+    if args.exit_after is not None and args.exit_after < 0:
+        raise InputError(f"--exit-after {args.exit_after:g}: must be >= 0 s")
+    if not 0 < args.playback <= MAX_PLAYBACK:
+        raise InputError(f"--playback {args.playback:g}: must be > 0 and at most {MAX_PLAYBACK:g}")
+    check_display()  # before simulating
+    options: dict[str, Any] = {
+        "playback": args.playback,
+        "loop": args.loop,
+        "exit_after": args.exit_after,
+        "camera": camera,
+    }
+    if args.q is not None:
+        q = kuka_axes_to_theta(args.q) if args.kuka else np.radians(np.asarray(args.q, dtype=float))
+        seconds = view(q=q, **options)
+        angles = " ".join(f"{v:.2f}" for v in args.q)
+        joints = "A1..A6" if args.kuka else "theta1..6"
+        return f"showed the arm at {joints} = {angles} deg for {seconds:.1f} s"
+    with ProgressBar("simulating") as bar:
+        log = _simulate(args, None, bar)
+    seconds = view(log, **options)
+    return run_text(log.summary) + f"\nplayed {log.t[-1]:.2f} s of simulation in {seconds:.1f} s"
