@@ -67,7 +67,7 @@ def cmd_compare(args: argparse.Namespace) -> str:
     out = Path(args.out)
     if not args.out.strip() or (out.exists() and not out.is_dir()):
         raise InputError("give a folder (it is made if missing)", arg="out", value=args.out)
-    size, camera = parse_size(args.size), Camera.parse(args.camera)
+    size, camera, scale = parse_size(args.size), Camera.parse(args.camera), _scale(args.error_scale)
     if not args.no_video:
         check_request(size, camera=camera, fps=args.fps)  # before anything is simulated
     shared: dict[str, Any] = {
@@ -78,7 +78,7 @@ def cmd_compare(args: argparse.Namespace) -> str:
         comparison = compare(args.configs, args.path, progress=bar, **shared)
     with ProgressBar("rendering") as bar:
         written = write_comparison(comparison, out, layout=args.layout, video=not args.no_video, fps=args.fps,
-                                   size=size, camera=camera, error_scale=_scale(args.error_scale),
+                                   size=size, camera=camera, error_scale=scale,
                                    progress=bar)  # fmt: skip
     if args.json:
         return json.dumps(json.loads(comparison_json(comparison)), allow_nan=False)
