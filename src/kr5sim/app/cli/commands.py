@@ -15,6 +15,7 @@ from kr5sim.app.cli.loop import loop_kwargs
 from kr5sim.app.cli.paper import cmd_paper
 from kr5sim.app.cli.sweep import cmd_sweep
 from kr5sim.app.cli.tooling import payload_kwargs, tool_kwargs
+from kr5sim.app.cli.view import cmd_view
 from kr5sim.app.export import check_plan_target, plan_json, write_plan
 from kr5sim.app.pipeline import prepare, run
 from kr5sim.app.progress import ProgressBar
@@ -267,4 +268,5 @@ COMMANDS = {
     "paper": cmd_paper,
     "sweep": cmd_sweep,
     "compare": cmd_compare,
+    "view": cmd_view,
 }

@@ -10,6 +10,7 @@ from kr5sim.app.cli.loop import add_loop
 from kr5sim.app.cli.motion import add_collision, add_motion, finite_float
 from kr5sim.app.cli.sweep import add_sweep
 from kr5sim.app.cli.tooling import add_payload, add_tool
+from kr5sim.app.cli.view import add_view
 from kr5sim.kinematics import CRITERIA
 from kr5sim.planning import MAX_ERROR_MM, PLANNERS
 from kr5sim.sim import DEFAULT_SERVO, INTERPOLATIONS, SERVOS, SETTLE_S
@@ -99,7 +100,9 @@ def build_parser() -> argparse.ArgumentParser:
         "KUKA KR5 Arc. Units are SI (metres, radians) unless a flag says otherwise.",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    for add in (_add_info, _add_fk, _add_ik, _add_plan, _add_run, _add_paper, add_sweep, add_compare):
+    for add in (_add_info, _add_fk, _add_ik, _add_plan, _add_run, _add_paper):
+        add(sub)
+    for add in (add_sweep, add_compare, add_view):
         add(sub)
     return parser
 
