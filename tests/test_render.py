@@ -62,7 +62,10 @@ def project(model: mujoco.MjModel, points: np.ndarray, width: int, height: int) 
 def test_trail_is_drawn_where_the_end_effector_went(tmp_path: Path, short_run: SimLog) -> None:
     """In the last frame, trail-green pixels lie near the camera projection of the logged ee positions."""
     width, height = 640, 360
-    still = iio.imread(video.write_still(short_run, tmp_path / "end.png", size=(width, height)))
+    # without the overlay: its colour bar is green too
+    still = iio.imread(
+        video.write_still(short_run, tmp_path / "end.png", size=(width, height), overlay=False)
+    )
     r, g, b = (still[..., i].astype(int) for i in range(3))
     green = (g > r + 60) & (g > b + 60)
     assert green.sum() > 50

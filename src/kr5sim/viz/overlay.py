@@ -1,12 +1,11 @@
 """Text and a colour bar drawn over each frame of a run's video (`Overlay`), and the trail's error
 colours and scale (`error_colours`; `fit_scale`: a number of mm, or "auto").
 
-An overlay shows, in a translucent box at the top left: an optional label in bold (for comparisons),
-the planner (and its criterion), controller, servo and rate from the log's summary, and per frame the
-simulation time [s], the position error [mm] and the orientation error [deg] at the frame's logged
-step. At the bottom left, the trail's colours from 0 to the scale [mm], ticks at 0, half and all of
-it. Text: DejaVu Sans, `font_px` high. The boxes, fixed text and bar are rasterised once (Agg); per
-frame only the boxes' pixels are blended and the numbers put together from a glyph atlas.
+Top left, in a translucent box: a label in bold (optional), the planner (/ criterion), controller,
+servo and rate (the log's summary), and per frame the time [s], position [mm] and orientation [deg]
+errors at its logged step. Bottom left: the trail's colours, 0 to the scale [mm]. Text: DejaVu Sans,
+`font_px` high. Boxes, fixed text and bar are rasterised once (Agg); per frame only the boxes' pixels
+are blended and the numbers put together from a glyph atlas (0.1 ms a frame at 640x360).
 
 "auto" scale: the run's largest finite position error (`log.pos_err_mm`, every logged step) rounded up
 to the next 1-2-5 step (0.1, 0.2, 0.5, 1, 2, 5, 10, ... mm), at least AUTO_FLOOR_MM (0.1 mm).
@@ -16,6 +15,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from functools import lru_cache
 from pathlib import Path
 from typing import Any, cast
 
@@ -27,8 +27,8 @@ from kr5sim.checks import size as check_size
 from kr5sim.errors import InputError
 from kr5sim.sim import SimLog
 
-Array = NDArray[np.float64]
 Frame = NDArray[np.uint8]
+Mask = NDArray[np.float32]  # coverage 0..1
 
 ERR_SCALE_MM = 2.0  # trail colour: green at 0, red at this error and above
 AUTO_SCALE, AUTO_FLOOR_MM = "auto", 0.1  # error_scale fitted to the run; the smallest it picks [mm]
@@ -40,7 +40,7 @@ DIGITS = "0123456789.-> "  # what the numbers are made of (`number`)
 FONTS = {"sans": "DejaVuSans.ttf", "bold": "DejaVuSans-Bold.ttf", "mono": "DejaVuSansMono.ttf"}
 
 
-def error_colours(err_mm: Array, scale: float = ERR_SCALE_MM) -> Array:
+def error_colours(err_mm: NDArray[np.float64], scale: float = ERR_SCALE_MM) -> NDArray[np.float64]:
     """RGBA (n, 4): green at 0 mm, yellow at scale / 2, red at `scale` and above."""
     x = np.clip(np.asarray(err_mm, dtype=np.float64) / scale, 0.0, 1.0)
     red, green = np.clip(2.0 * x, 0.0, 1.0), np.clip(2.0 * (1.0 - x), 0.0, 1.0)
@@ -59,7 +59,7 @@ def check_error_scale(value: float | str) -> float | str:
     return float(value)
 
 
-def auto_error_scale(err_mm: Array) -> float:
+def auto_error_scale(err_mm: NDArray[np.float64]) -> float:
     """The scale "auto" means [mm]: the largest finite error rounded up to the next 1-2-5 step, at
     least AUTO_FLOOR_MM; an error on a step keeps it (2.0 -> 2, 2.01 -> 5, 0.03 -> 0.1)."""
     err = np.asarray(err_mm, dtype=np.float64).ravel()
@@ -109,7 +109,8 @@ def number(value: float) -> str:
 
 
 class _Type:
-    """Text in matplotlib's DejaVu fonts at `px` pixels (Agg): coverage 0..1, `height` rows high."""
+    """Text in matplotlib's DejaVu fonts at `px` pixels (Agg): coverage 0..1, `height` rows high.
+    One per size (`_types`), its masks and widths kept: a second overlay of the size costs ~1 ms."""
 
     def __init__(self, px: int) -> None:
         import matplotlib
@@ -120,18 +121,26 @@ class _Type:
         folder = Path(matplotlib.get_data_path(), "fonts", "ttf")
         self.props = {key: FontProperties(fname=str(folder / name), size=px) for key, name in FONTS.items()}
         self.agg: Any = cast(Any, RendererAgg)  # untyped; at 72 dpi a point is a pixel
-        self.measure = self.agg(8, 8, 72)  # measures text
+        self.measure, self.masks = self.agg(8, 8, 72), cast(dict[tuple[str, str, int], Mask], {})
+        self.advance = math.ceil(self.width("0" * 10, "mono") / 10)  # of a DejaVu Sans Mono glyph
+        cells = {c: np.rint(self.mask(c, "mono", self.advance) * 256).astype(np.uint16) for c in DIGITS}
+        self.atlas = {c: np.repeat(cell[..., None], 3, axis=2) for c, cell in cells.items()}  # 0..256
 
     def width(self, text: str, font: str = "sans") -> int:  # [px], the advance
         width: float = self.measure.get_text_width_height_descent(text, self.props[font], False)[0]
         return math.ceil(width)
 
-    def mask(self, text: str, font: str = "sans", width: int | None = None) -> NDArray[np.float32]:
-        canvas = self.agg(width or self.width(text, font) + 2, self.height, 72)
-        (gc := canvas.new_gc()).set_foreground((1.0, 1.0, 1.0))
-        canvas.draw_text(gc, 0 if width else 1, self.baseline, text, self.props[font], 0)
-        alpha: NDArray[np.float32] = (np.asarray(canvas.buffer_rgba())[..., 3] / 255).astype(np.float32)
-        return alpha
+    def mask(self, text: str, font: str = "sans", width: int = 0) -> Mask:
+        """`text`'s coverage, `width` px wide or its own (+2); kept: not to be changed."""
+        if (key := (text, font, width)) not in self.masks:
+            canvas = self.agg(width or self.width(text, font) + 2, self.height, 72)
+            (gc := canvas.new_gc()).set_foreground((1.0, 1.0, 1.0))
+            canvas.draw_text(gc, 0 if width else 1, self.baseline, text, self.props[font], 0)
+            self.masks[key] = (np.asarray(canvas.buffer_rgba())[..., 3] / 255).astype(np.float32)
+        return self.masks[key]
+
+
+_types = lru_cache(maxsize=8)(_Type)
 
 
 class _Canvas:
@@ -152,44 +161,42 @@ class _Canvas:
 
 def _clip(x: int, y: int, w: int, h: int, limit: tuple[int, int]) -> tuple[int, int, int, int]:
     """The pixels (x0, y0, x1, y1) of a w x h box at (x, y) inside a frame of size `limit`."""
-    x0, y0 = max(x, 0), max(y, 0)
+    x0, y0 = min(max(x, 0), limit[0]), min(max(y, 0), limit[1])
     return x0, y0, max(min(x + w, limit[0]), x0), max(min(y + h, limit[1]), y0)
 
 
 class _Patch:
-    """A layer placed at (x, y) of a frame of size `limit` (clipped to it), blended in uint16."""
+    """A layer placed at (x, y) of a frame of size `limit` (clipped to it), blended in uint16 (the
+    arrays whole (rows, cols, 3), not broadcast over the colours: 5x faster)."""
 
     def __init__(self, canvas: _Canvas, x: int, y: int, limit: tuple[int, int]) -> None:
         self.box = x0, y0, x1, y1 = _clip(x, y, canvas.alpha.shape[1], canvas.alpha.shape[0], limit)
         self.rows, self.cols = slice(y0, y1), slice(x0, x1)
         sub = (slice(y0 - y, y1 - y), slice(x0 - x, x1 - x))
         a8 = np.rint(canvas.alpha[sub] * 256).astype(np.uint16)
-        self.inv = (256 - a8)[..., None]
+        self.inv = np.repeat((256 - a8)[..., None], 3, axis=2)
         pre = np.rint(canvas.colour[sub] * 256).astype(np.uint16)
         self.pre = np.minimum(pre, 255 * a8[..., None])  # frame x inv + pre <= 255 x 256: no overflow
+        self.work = np.empty_like(self.pre)
 
     def draw(self, frame: Frame, k: int) -> None:  # the same on every frame k
-        region = frame[self.rows, self.cols].astype(np.uint16)
-        region *= self.inv
-        region += self.pre
-        region >>= 8
-        frame[self.rows, self.cols] = region
+        np.multiply(frame[self.rows, self.cols], self.inv, out=self.work)
+        np.add(self.work, self.pre, out=self.work)
+        frame[self.rows, self.cols] = np.right_shift(self.work, 8, out=self.work)
 
 
 class _Field:
     """A number per frame (`texts`, as long) in glyph cells from (x, y), white, clipped to `limit`."""
 
-    def __init__(
-        self, texts: list[str], atlas: dict[str, NDArray[np.uint16]], x: int, y: int, limit: Any
-    ) -> None:
+    def __init__(self, texts: list[str], atlas: dict[str, Any], x: int, y: int, limit: Any) -> None:
         self.texts, self.atlas = texts, atlas
-        cell_h, cell_w = atlas["0"].shape
+        cell_h, cell_w, _ = atlas["0"].shape
         self.box = x0, y0, x1, y1 = _clip(x, y, len(texts[0]) * cell_w, cell_h, limit)
         self.rows, self.cols, self.size = slice(y0, y1), slice(x0, x1), (y1 - y0, x1 - x0)
 
     def draw(self, frame: Frame, k: int) -> None:
         if all(self.size):
-            mask = np.hstack([self.atlas[c] for c in self.texts[k]])[: self.size[0], : self.size[1], None]
+            mask = np.hstack([self.atlas[c] for c in self.texts[k]])[: self.size[0], : self.size[1]]
             region = frame[self.rows, self.cols].astype(np.uint16)
             region += ((255 - region) * mask) >> 8
             frame[self.rows, self.cols] = region
@@ -201,13 +208,11 @@ class Overlay:
     Args:
         log: the run (its summary gives the set-up); steps: the logged step each frame shows
             (`Scene.steps`): frame k shows `log.t`, `log.pos_err_mm`, `log.ori_err_deg` at steps[k].
-        width, height: the frame's (pane's) size [px]; text is `font_px(height)` high.
-        err_scale: the trail's error scale [mm] (a `Scene`'s `err_scale`), or "auto".
-        label: a first line in bold (for comparisons, "A: analytic"), or None.
+        width, height: the frame's (pane's) size [px]; err_scale: the trail's [mm] (a `Scene`'s
+            `err_scale`), or "auto"; label: a first line in bold (for comparisons, "A: analytic").
 
-    `apply(frame, k)` draws on frame k in place. `boxes`: the frame's pixels it may change, as
-    (x0, y0, x1, y1); `number_boxes`: those of the numbers that change per frame.
-    """
+    `apply(frame, k)` draws on frame k in place. `boxes`: the pixels it changes, (x0, y0, x1, y1);
+    `number_boxes`: those of the numbers that change per frame."""
 
     def __init__(
         self,
@@ -225,13 +230,11 @@ class Overlay:
         (self.width, self.height), self.label = check_size((width, height)), check_label(label)
         self.shape = (self.height, self.width, 3)  # of the frames it draws on
         self.err_scale = fit_scale([log], err_scale)
-        self.font_px = font_px(self.height)
-        font = _Type(self.font_px)
+        self.font_px = (font := _types(font_px(self.height))).px
         self.pad, self.margin = max(2, round(0.5 * font.px)), max(2, round(0.6 * font.px))
         info, self.fields = self._info(font, log)
         self.patches = [info, self._colour_bar(font)]
-        self.boxes = [p.box for p in self.patches]
-        self.number_boxes = [f.box for f in self.fields]
+        self.boxes, self.number_boxes = [p.box for p in self.patches], [f.box for f in self.fields]
         self.parts: list[_Patch | _Field] = [*self.patches, *self.fields]
 
     @classmethod
@@ -256,11 +259,9 @@ class Overlay:
         lines = [(self.label, "bold", TEXT_RGB)] if self.label else []
         lines += [(text, "sans", DIM_RGB) for text in describe(log.summary)]
         rows = [(name, [number(v) for v in getattr(log, key)[self.steps]], unit) for name, key, unit in ROWS]
-        advance = math.ceil(font.width("0" * 10, "mono") / 10)
-        atlas = {c: np.rint(font.mask(c, "mono", advance) * 256).astype(np.uint16) for c in DIGITS}
         chars = max(len(text) for _, texts, _ in rows for text in texts)
         number_x = pad + max(font.width(name) for name, _, _ in rows) + round(0.6 * font.px)
-        unit_x = number_x + chars * advance + round(0.3 * font.px)
+        unit_x = number_x + chars * font.advance + round(0.3 * font.px)
         inner = [font.width(text, kind) for text, kind, _ in lines]
         inner.append(unit_x - pad + max(font.width(unit) for _, _, unit in rows))
         width = max(1, min(max(inner) + 2 * pad, self.width - 2 * self.margin))
@@ -274,7 +275,7 @@ class Overlay:
             canvas.paint(font.mask(name), pad - 1, y, DIM_RGB)
             canvas.paint(font.mask(unit), unit_x - 1, y, TEXT_RGB)
             origin = (self.margin + number_x, self.margin + y)
-            fields.append(_Field([t.rjust(chars) for t in texts], atlas, *origin, limit))
+            fields.append(_Field([t.rjust(chars) for t in texts], font.atlas, *origin, limit))
         return _Patch(canvas, self.margin, self.margin, (self.width, self.height)), fields
 
     def _colour_bar(self, font: _Type) -> _Patch:
@@ -293,8 +294,7 @@ class Overlay:
             x = pad + round(value / scale * (bar_w - 1))
             tick_x = min(max(x - tick_w // 2, pad), pad + bar_w - tick_w)
             canvas.paint(np.ones((tick_h, tick_w), np.float32), tick_x, bar_y + bar_h, TEXT_RGB)
-            text = f"{value:g}"
-            text_x = min(max(x - font.width(text) // 2, pad), pad + bar_w - font.width(text))
-            canvas.paint(font.mask(text), text_x - 1, labels_y, TEXT_RGB)
+            w = font.width(text := f"{value:g}")
+            canvas.paint(font.mask(text), min(max(x - w // 2, pad), pad + bar_w - w) - 1, labels_y, TEXT_RGB)
         y = self.height - self.margin - canvas.alpha.shape[0]
         return _Patch(canvas, self.margin, y, (self.width, self.height))

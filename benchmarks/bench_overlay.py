@@ -1,0 +1,74 @@
+"""Benchmark the on-frame overlay: the same video with it (the default) and without it.
+
+Run:  .venv/bin/python benchmarks/bench_overlay.py [--size 640x360] [--fps 30] [--repeat 5] [--path circle]
+
+Both are `video.write_video` on the same run (the paper's circle or line, `kr5sim run` defaults) at the
+same size, camera and fps, in the same process, alternately (with, without, with, ...) so that both
+see the same machine; the first video of each is a warm-up (the GL context, matplotlib's fonts) and
+not counted. The whole pipeline each time: the render scene and the overlay built, frames drawn, H.264
+encoding fed from a writer thread, the file read back, atomic file. Prints the median frames/s of
+both, their ratio (target >= 0.9: the overlay costs at most 10 %), the overlay's own time per frame
+(`Overlay.apply`) and the time to build it. MUJOCO_GL picks the backend (egl by default).
+"""
+
+import argparse
+import os
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from kr5sim import run
+from kr5sim.viz import Overlay, video
+from kr5sim.viz.scene import Scene, parse_size
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--size", default="640x360")
+    parser.add_argument("--fps", type=float, default=30.0)
+    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--path", default="circle", choices=("line", "circle"))
+    args = parser.parse_args()
+    size = parse_size(args.size)
+    log = run(args.path)
+    frames = len(Scene(log, args.fps))
+    rates = {True: [], False: []}
+    with tempfile.TemporaryDirectory() as tmp:
+        for repeat in range(args.repeat + 1):
+            for overlay in (True, False):
+                tic = time.perf_counter()
+                video.write_video(log, Path(tmp) / "v.mp4", args.fps, size, overlay=overlay)
+                if repeat:  # the first of each warms up
+                    rates[overlay].append(frames / (time.perf_counter() - tic))
+    with_fps, without_fps = (statistics.median(rates[o]) for o in (True, False))
+    build, apply = overlay_times(log, args.fps, size)
+    gl = os.environ.get("MUJOCO_GL")
+    print(f"MUJOCO_GL={gl}, {args.path}, {size[0]}x{size[1]}, {frames} frames, median of {args.repeat}")
+    print(f"write_video without the overlay: {without_fps:6.1f} frames/s")
+    print(f"write_video with the overlay:    {with_fps:6.1f} frames/s")
+    print(f"Overlay.apply: {apply * 1e3:.3f} ms a frame; building the overlay: {build * 1e3:.1f} ms")
+    ratio = with_fps / without_fps
+    print(f"with / without = {ratio:.3f} (target >= 0.9: {'met' if ratio >= 0.9 else 'MISSED'})")
+
+
+def overlay_times(log, fps, size):
+    """Seconds to build the overlay of the run's scene, and per frame to apply it (median of 5 passes)."""
+    scene = Scene(log, fps)
+    tic = time.perf_counter()
+    overlay = Overlay.for_scene(scene, *size, label="A: analytic")
+    build = time.perf_counter() - tic
+    frame = np.full((size[1], size[0], 3), 90, dtype=np.uint8)
+    passes = []
+    for _ in range(5):
+        tic = time.perf_counter()
+        for k in range(len(scene)):
+            overlay.apply(frame, k)
+        passes.append((time.perf_counter() - tic) / len(scene))
+    return build, statistics.median(passes)
+
+
+if __name__ == "__main__":
+    main()
