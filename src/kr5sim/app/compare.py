@@ -230,9 +230,7 @@ def write_comparison(
     names = [*FILES, VIDEO] if video else list(FILES)
     with StagedSet([out / name for name in names]) as staged:
         temps = dict(zip(names, staged.temps, strict=True))
-        plot_errors(
-            comparison.logs, comparison.labels, temps[PLOT], title=f"{comparison.path}: tracking error"
-        )
+        plot_errors(comparison.logs, comparison.labels, temps[PLOT])
         temps[TABLE].write_text(
             f"# Comparison on {comparison.path}\n\n{table_markdown(comparison)}\n", "utf-8"
         )

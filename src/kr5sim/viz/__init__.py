@@ -13,6 +13,7 @@ from kr5sim.viz import gl
 gl.configure()  # before mujoco is imported: mujoco reads MUJOCO_GL on import
 
 if TYPE_CHECKING:
+    from kr5sim.viz.compare_video import encode_comparison, video_size, write_comparison_video
     from kr5sim.viz.overlay import AUTO_SCALE, ERR_SCALE_MM, Overlay, auto_error_scale, check_error_scale
     from kr5sim.viz.plan_plots import plot_errors, plot_plan
     from kr5sim.viz.plots import check_plot_target, plot_run
@@ -26,6 +27,9 @@ _EXPORTS = {
     "Overlay": "kr5sim.viz.overlay",
     "auto_error_scale": "kr5sim.viz.overlay",
     "check_error_scale": "kr5sim.viz.overlay",
+    "encode_comparison": "kr5sim.viz.compare_video",
+    "video_size": "kr5sim.viz.compare_video",
+    "write_comparison_video": "kr5sim.viz.compare_video",
     "plot_errors": "kr5sim.viz.plan_plots",
     "plot_plan": "kr5sim.viz.plan_plots",
     "check_plot_target": "kr5sim.viz.plots",
@@ -56,6 +60,7 @@ __all__ = [
     "check_error_scale",
     "check_plot_target",
     "check_request",
+    "encode_comparison",
     "encode_video",
     "gl",
     "parse_size",
@@ -65,6 +70,8 @@ __all__ = [
     "view",
     "write_still",
     "write_video",
+    "video_size",
+    "write_comparison_video",
 ]
 
 

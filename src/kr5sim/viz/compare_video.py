@@ -1,0 +1,121 @@
+"""One video of several runs of one task: the arms side by side (a pane each, with its own overlay and
+label; two or three in a row, four in a 2x2 grid), or overlaid (the first run's arm opaque, the
+others' translucent in one scene, every trail drawn).
+
+Runs of different lengths play together on the simulation clock: a run that has ended holds its last
+frame. The trail's error scale is one for all the runs (`"auto"`: fitted to the worst of them), so
+that the same colour means the same error in every pane.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from kr5sim.checks import instance
+from kr5sim.checks import size as check_size_arg
+from kr5sim.errors import InputError
+from kr5sim.files import atomic_path
+from kr5sim.sim import SimLog
+from kr5sim.viz.frames import FrameRenderer
+from kr5sim.viz.overlay import Overlay, fit_scale
+from kr5sim.viz.scene import DEFAULT, DEFAULT_FPS, DEFAULT_SIZE, Camera, Scene, check_size
+from kr5sim.viz.video import Progress, check_output, encode_frames
+
+LAYOUTS = ("side", "overlay")  # as kr5sim.app.compare's
+Frame = NDArray[np.uint8]
+
+
+def grid(count: int) -> tuple[int, int]:
+    """(rows, columns) of the panes for `count` runs: one row up to three, 2x2 for four."""
+    return (2, 2) if count == 4 else (1, count)
+
+
+def video_size(count: int, layout: str, size: tuple[int, int]) -> tuple[int, int]:
+    """The video's (width, height) [px] for `count` runs: `size` is a pane's with `layout` "side"."""
+    if layout != "side":
+        return size
+    rows, cols = grid(count)
+    return size[0] * cols, size[1] * rows
+
+
+def write_comparison_video(
+    logs: Sequence[SimLog], labels: Sequence[str], target: str | Path, layout: str = "side", **options: Any
+) -> Path:
+    """Render the runs `logs` (named `labels`) into one H.264 MP4 at `target`, atomically (see
+    `encode_comparison` for `layout` and the options); returns the path."""
+    target = check_output(target, ".mp4", "video")
+    with atomic_path(target) as tmp:
+        encode_comparison(logs, labels, tmp, layout, name=target, **options)
+    return target
+
+
+def encode_comparison(
+    logs: Sequence[SimLog],
+    labels: Sequence[str],
+    path: Path,
+    layout: str = "side",
+    fps: float = DEFAULT_FPS,
+    size: tuple[int, int] = DEFAULT_SIZE,
+    camera: Camera = DEFAULT,
+    error_scale: float | str = "auto",
+    progress: Progress | None = None,
+    name: Path | None = None,
+) -> None:
+    """Render the runs `logs` (named `labels`) into the MP4 file `path` (not atomically); `size` is a
+    pane's (width, height) [px] with `layout` "side", the whole frame's with "overlay"; `name` is the
+    file messages speak of."""
+    logs = [instance(log, SimLog, "logs", "from kr5sim.run or kr5sim.compare") for log in logs]
+    if not 2 <= len(logs) <= 4 or len(labels) != len(logs):
+        raise InputError(f"give 2 to 4 runs and a label each, got {len(logs)} runs and {len(labels)} labels",
+                         arg="logs")  # fmt: skip
+    if layout not in LAYOUTS:
+        raise InputError(f"must be one of {', '.join(LAYOUTS)}, got {layout!r}", arg="layout")
+    size, camera = check_size_arg(size), instance(camera, Camera, "camera")
+    scale = fit_scale(logs, error_scale)
+    if layout == "side":
+        panes = [_pane(log, label, fps, size, camera, scale) for log, label in zip(logs, labels, strict=True)]
+    else:
+        panes = [_pane(logs[0], " | ".join(labels), fps, size, camera, scale, ghosts=logs[1:])]
+    count = max(len(renderer.scene) for renderer, _ in panes)
+    try:
+        encode_frames(_tiled(panes, count), count, path, fps, video_size(len(logs), layout, size), progress,
+                      name=name or path)  # fmt: skip
+    finally:
+        for renderer, _ in panes:
+            renderer.close()
+
+
+def _pane(
+    log: SimLog,
+    label: str,
+    fps: float,
+    size: tuple[int, int],
+    camera: Camera,
+    scale: float,
+    ghosts: Sequence[SimLog] = (),
+) -> tuple[FrameRenderer, Overlay]:
+    scene = Scene(log, fps, scale, ghosts=ghosts) if ghosts else Scene(log, fps, scale)
+    check_size(scene.model, *size)
+    renderer = FrameRenderer(scene, *size, camera)
+    return renderer, Overlay(log, scene.steps, *size, err_scale=scale, label=label)
+
+
+def _tiled(panes: list[tuple[FrameRenderer, Overlay]], count: int) -> Iterator[Frame]:
+    """Frame k of every pane (a pane past its end holds its last), with its overlay, tiled."""
+    rows, cols = grid(len(panes))
+    for k in range(count):
+        tiles = []
+        for renderer, overlay in panes:
+            j = min(k, len(renderer.scene) - 1)
+            tiles.append(overlay.apply(renderer.render(j), j))
+        if len(tiles) == 1:
+            yield tiles[0]
+            continue
+        blank = np.zeros_like(tiles[0])
+        tiles += [blank] * (rows * cols - len(tiles))
+        yield np.vstack([np.hstack(tiles[r * cols : (r + 1) * cols]) for r in range(rows)])
