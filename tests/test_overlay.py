@@ -15,7 +15,7 @@ import pytest
 
 from kr5sim import SimLog, run
 from kr5sim.errors import InputError
-from kr5sim.viz import Overlay, auto_error_scale, check_error_scale, check_request, video
+from kr5sim.viz import Overlay, auto_error_scale, check_error_scale, check_request, parse_error_scale, video
 from kr5sim.viz.frames import FrameRenderer
 from kr5sim.viz.overlay import DIGITS, _Type, describe, fit_scale, font_px, number
 from kr5sim.viz.scene import Scene
@@ -163,6 +163,15 @@ def test_a_bad_scale_is_refused_naming_error_scale(value: object, short_run: Sim
             call()
         assert caught.value.arg == "error_scale" and "auto" in str(caught.value)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_command_line_text_of_a_scale_is_parsed_and_checked() -> None:
+    assert parse_error_scale("auto") == "auto" and parse_error_scale("2") == 2.0
+    assert parse_error_scale("0.25") == 0.25
+    for text in ("x", "0", "-1", "nan", "inf", "Auto", ""):
+        with pytest.raises(InputError) as caught:
+            parse_error_scale(text)
+        assert caught.value.arg == "error_scale"
 
 
 def test_bad_labels_frames_and_steps_are_refused(short_run: SimLog) -> None:

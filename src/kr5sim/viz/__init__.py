@@ -17,7 +17,15 @@ if TYPE_CHECKING:
     from kr5sim.viz.overlay import AUTO_SCALE, ERR_SCALE_MM, Overlay, auto_error_scale, check_error_scale
     from kr5sim.viz.plan_plots import plot_errors, plot_plan
     from kr5sim.viz.plots import check_plot_target, plot_run
-    from kr5sim.viz.scene import DEFAULT_CAMERA, DEFAULT_FPS, DEFAULT_SIZE, Camera, Scene, parse_size
+    from kr5sim.viz.scene import (
+        DEFAULT_CAMERA,
+        DEFAULT_FPS,
+        DEFAULT_SIZE,
+        Camera,
+        Scene,
+        parse_error_scale,
+        parse_size,
+    )
     from kr5sim.viz.video import check_request, encode_video, write_still, write_video
     from kr5sim.viz.viewer import view
 
@@ -39,6 +47,7 @@ _EXPORTS = {
     "DEFAULT_SIZE": "kr5sim.viz.scene",
     "Camera": "kr5sim.viz.scene",
     "Scene": "kr5sim.viz.scene",
+    "parse_error_scale": "kr5sim.viz.scene",
     "parse_size": "kr5sim.viz.scene",
     "check_request": "kr5sim.viz.video",
     "encode_video": "kr5sim.viz.video",
@@ -63,15 +72,16 @@ __all__ = [
     "encode_comparison",
     "encode_video",
     "gl",
+    "parse_error_scale",
     "parse_size",
     "plot_errors",
     "plot_plan",
     "plot_run",
+    "video_size",
     "view",
+    "write_comparison_video",
     "write_still",
     "write_video",
-    "video_size",
-    "write_comparison_video",
 ]
 
 

@@ -27,9 +27,9 @@ from kr5sim.errors import InputError
 from kr5sim.kinematics import EE_SITE, FLANGE_IN_FRAME6, check_tool_offset, load_mjmodel, scene_xml
 from kr5sim.planning import CartesianPath, Line
 from kr5sim.sim import SimLog, add_obstacles, obstacles_of
+from kr5sim.viz.overlay import AUTO_SCALE, check_error_scale, fit_scale
 from kr5sim.viz.overlay import ERR_SCALE_MM as ERR_SCALE_MM  # the trail's colours: with the colour bar
 from kr5sim.viz.overlay import error_colours as error_colours
-from kr5sim.viz.overlay import fit_scale
 
 Array = NDArray[np.float64]
 
@@ -102,6 +102,15 @@ def parse_size(text: str) -> tuple[int, int]:
     except ValueError:
         raise InputError("give WIDTHxHEIGHT in pixels, for example 640x360", arg="size", value=text) from None
     return w, h
+
+
+def parse_error_scale(text: str) -> float | str:
+    """`auto` or a number of mm (the command line's `--error-scale`), checked (`check_error_scale`)."""
+    try:
+        value: float | str = text if text == AUTO_SCALE else float(text)
+    except (TypeError, ValueError):
+        value = text  # refused next, naming error_scale
+    return check_error_scale(value)
 
 
 def check_size(model: mujoco.MjModel, width: int, height: int) -> None:
