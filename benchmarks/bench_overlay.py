@@ -44,7 +44,8 @@ def main():
                 if repeat:  # the first of each warms up
                     rates[overlay].append(frames / (time.perf_counter() - tic))
     with_fps, without_fps = (statistics.median(rates[o]) for o in (True, False))
-    print("with:", " ".join(f"{r:.1f}" for r in rates[True]), "| without:", " ".join(f"{r:.1f}" for r in rates[False]))
+    runs = {o: " ".join(f"{r:.1f}" for r in rates[o]) for o in (True, False)}
+    print(f"each repeat [frames/s]: with {runs[True]} | without {runs[False]}")
     build, apply = overlay_times(log, args.fps, size)
     gl = os.environ.get("MUJOCO_GL")
     print(f"MUJOCO_GL={gl}, {args.path}, {size[0]}x{size[1]}, {frames} frames, median of {args.repeat}")
