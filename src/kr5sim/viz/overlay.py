@@ -110,7 +110,7 @@ def number(value: float) -> str:
 
 class _Type:
     """Text in matplotlib's DejaVu fonts at `px` pixels (Agg): coverage 0..1, `height` rows high.
-    One per size (`_types`), its masks and widths kept: a second overlay of the size costs ~1 ms."""
+    One per size (`_types`), its masks kept: a second overlay of the size builds in ~12 ms, not ~50."""
 
     def __init__(self, px: int) -> None:
         import matplotlib
