@@ -67,7 +67,10 @@ def test_compare_writes_the_plot_table_and_page(tmp_path: Path, capsys: pytest.C
     [
         (["planner=analytic"], "CONFIG: compare 2 to 4 configurations"),
         (["planner=analytic", "planner=warp"], "CONFIG: configuration 2: must be one of"),
-        (["planner=analytic", "rate=10", "--error-scale", "big"], "--error-scale big: give auto or a number"),
+        (
+            ["planner=analytic", "rate=10", "--error-scale", "big"],
+            "--error-scale: give 'auto'",
+        ),
         (["planner=analytic", "rate=10", "--size", "641x360"], "--size"),
     ],
 )

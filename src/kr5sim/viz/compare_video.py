@@ -10,6 +10,7 @@ that the same colour means the same error in every pane.
 from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -65,10 +66,11 @@ def encode_comparison(
     error_scale: float | str = "auto",
     progress: Progress | None = None,
     name: Path | None = None,
+    overlay: bool = True,
 ) -> None:
     """Render the runs `logs` (named `labels`) into the MP4 file `path` (not atomically); `size` is a
     pane's (width, height) [px] with `layout` "side", the whole frame's with "overlay"; `name` is the
-    file messages speak of."""
+    file messages speak of; `overlay`: each run's text and colour bar on the frames."""
     logs = [instance(log, SimLog, "logs", "from kr5sim.run or kr5sim.compare") for log in logs]
     if not 2 <= len(logs) <= 4 or len(labels) != len(logs):
         raise InputError(f"give 2 to 4 runs and a label each, got {len(logs)} runs and {len(labels)} labels",
@@ -78,41 +80,68 @@ def encode_comparison(
     size, camera = check_size_arg(size), instance(camera, Camera, "camera")
     scale = fit_scale(logs, error_scale)
     if layout == "side":
-        panes = [_pane(log, label, fps, size, camera, scale) for log, label in zip(logs, labels, strict=True)]
+        panes = [
+            _pane(log, [label], fps, size, camera, scale, overlay)
+            for log, label in zip(logs, labels, strict=True)
+        ]
     else:
-        panes = [_pane(logs[0], " | ".join(labels), fps, size, camera, scale, ghosts=logs[1:])]
-    count = max(len(renderer.scene) for renderer, _ in panes)
+        marked = [f"{labels[0]} (opaque)", *(f"{label} (translucent)" for label in labels[1:])]
+        panes = [_pane(logs[0], marked, fps, size, camera, scale, overlay, ghosts=logs[1:])]
+    count = max(len(pane.renderer.scene) for pane in panes)
     try:
         encode_frames(_tiled(panes, count), count, path, fps, video_size(len(logs), layout, size), progress,
                       name=name or path)  # fmt: skip
     finally:
-        for renderer, _ in panes:
-            renderer.close()
+        for pane in panes:
+            pane.renderer.close()
+
+
+@dataclass
+class _Pane:
+    """A renderer and the overlays on its frames, each on its own columns of the frame (`cols`)."""
+
+    renderer: FrameRenderer
+    overlays: list[tuple[Overlay, slice]]
+
+    def frame(self, k: int) -> Frame:
+        """Frame k (the last, past the end) with its overlays drawn."""
+        k = min(k, len(self.renderer.scene) - 1)
+        frame = self.renderer.render(k)
+        for overlay, cols in self.overlays:
+            overlay.apply(frame[:, cols], k)
+        return frame
 
 
 def _pane(
     log: SimLog,
-    label: str,
+    labels: Sequence[str],
     fps: float,
     size: tuple[int, int],
     camera: Camera,
     scale: float,
+    overlay: bool,
     ghosts: Sequence[SimLog] = (),
-) -> tuple[FrameRenderer, Overlay]:
-    scene = Scene(log, fps, scale, ghosts=ghosts) if ghosts else Scene(log, fps, scale)
+) -> _Pane:
+    """One pane: a run (and its `ghosts`, drawn translucent over it, each with its overlay in its own
+    column of the frame)."""
+    scene = Scene(log, fps, scale, ghosts=ghosts)
     check_size(scene.model, *size)
     renderer = FrameRenderer(scene, *size, camera)
-    return renderer, Overlay(log, scene.steps, *size, err_scale=scale, label=label)
+    edges = np.linspace(0, size[0], len(labels) + 1).round().astype(int)
+    steps = [scene.steps, *scene.ghost_steps]
+    overlays = [
+        (Overlay(run, steps[j], int(edges[j + 1] - edges[j]), size[1], scale, labels[j]),
+         slice(edges[j], edges[j + 1]))
+        for j, run in enumerate([log, *ghosts] if overlay else [])
+    ]  # fmt: skip
+    return _Pane(renderer, overlays)
 
 
-def _tiled(panes: list[tuple[FrameRenderer, Overlay]], count: int) -> Iterator[Frame]:
-    """Frame k of every pane (a pane past its end holds its last), with its overlay, tiled."""
+def _tiled(panes: list[_Pane], count: int) -> Iterator[Frame]:
+    """Frame k of every pane (a pane past its end holds its last), with its overlays, tiled."""
     rows, cols = grid(len(panes))
     for k in range(count):
-        tiles = []
-        for renderer, overlay in panes:
-            j = min(k, len(renderer.scene) - 1)
-            tiles.append(overlay.apply(renderer.render(j), j))
+        tiles = [pane.frame(k) for pane in panes]
         if len(tiles) == 1:
             yield tiles[0]
             continue

@@ -65,6 +65,9 @@ class FrameRenderer:
             raise RenderError("this FrameRenderer is closed")
         self.scene.set_frame(k)
         self.gl.make_current()
+        # the GL context is shared with the process's other renderers of this size: bind this one's
+        # off-screen buffer (the last renderer made, or used, has its own bound)
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self.context)
         if self.background is None:
             whole = self._draw(self.whole)
             if self.layered:

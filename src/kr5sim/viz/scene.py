@@ -14,6 +14,7 @@ that is most of the speed-up over the scene's full quality (see `kr5sim.viz.vide
 from __future__ import annotations
 
 import itertools
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
@@ -24,30 +25,32 @@ from numpy.typing import NDArray
 
 from kr5sim.checks import instance, real
 from kr5sim.errors import InputError
-from kr5sim.kinematics import EE_SITE, FLANGE_IN_FRAME6, check_tool_offset, load_mjmodel, scene_xml
-from kr5sim.planning import CartesianPath, Line
+from kr5sim.kinematics import load_mjmodel, scene_xml
 from kr5sim.sim import SimLog, add_obstacles, obstacles_of
 from kr5sim.viz.overlay import AUTO_SCALE, check_error_scale, fit_scale
 from kr5sim.viz.overlay import ERR_SCALE_MM as ERR_SCALE_MM  # the trail's colours: with the colour bar
 from kr5sim.viz.overlay import error_colours as error_colours
+from kr5sim.viz.scene_geoms import (
+    PATH_RADIUS,
+    PATH_RGBA,
+    add_ghost,
+    add_target,
+    add_trail,
+    capsule,
+    path_points,
+    place_tcp,
+)
 
 Array = NDArray[np.float64]
 
 DEFAULT_FPS = 30
 DEFAULT_SIZE = (640, 360)
 DEFAULT_CAMERA = "overview"
-ARC_SEGMENTS = 96  # segments per full turn of a circle (a line is one segment)
-PTP_POINTS = 24  # the desired path drawn along a PTP move: its TCP's curve in this many pieces
-PATH_RADIUS = 0.002  # [m] the desired path's thickness
-TRAIL_RADIUS = 0.004  # [m] the trail's
-PATH_RGBA = (0.15, 0.45, 1.0, 1.0)
-TOOL_RADIUS = 0.012  # [m] the rod drawn from the flange to a tool's TCP
-TOOL_RGBA = (0.75, 0.75, 0.78, 1.0)
-TARGET_RGBA = (1.0, 1.0, 1.0, 1.0)
-TARGET_HALF = 0.12  # [m] half-length of the target crosshair's arms
 MIN_FPS, MAX_FPS = 1.0, 240.0
 TRAIL_SEGMENTS = 600  # a longer run draws its trail with fewer, longer segments (render cost)
 STATIC_GROUP = 5  # geom group of what never moves or changes (floor, path): drawn once per video
+GHOST = "ghost"  # prefix of the compared runs' arms and trails: ghost1_..., ghost2_...
+GHOST_RGB, GHOST_ALPHA = (0.55, 0.8, 1.0), 0.35  # their arms: light blue, translucent
 
 
 @dataclass(frozen=True)
@@ -160,10 +163,12 @@ def frame_times(log: SimLog, fps: float) -> Array:
 
 
 class Scene:
-    """A render copy of the scene with the desired path, the trail of a run and a target marker.
+    """A render copy of the scene with the desired path, the trail of a run and a target marker, and
+    the arms and trails of `ghosts` (runs of the same task compared with it) drawn translucent.
 
-    `err_scale`: the error [mm] at which the trail turns red, or "auto" (`auto_error_scale`); the
-    number used is `self.err_scale`. `steps[k]`: the logged step frame k shows.
+    `err_scale`: the error [mm] at which the trails turn red, or "auto" (`auto_error_scale`, over the
+    run and its ghosts); the number used is `self.err_scale`. `steps[k]`: the logged step frame k
+    shows (`ghost_steps[j][k]`: ghost j's). The frames cover the longest of the runs.
     """
 
     def __init__(
@@ -172,122 +177,81 @@ class Scene:
         fps: float = DEFAULT_FPS,
         err_scale: float | str = ERR_SCALE_MM,
         to_end: bool = False,
+        ghosts: Sequence[SimLog] = (),
     ) -> None:
-        instance(log, SimLog, "log", "from kr5sim.simulate or kr5sim.run")
-        self.err_scale = fit_scale([log], err_scale)
+        runs = [instance(r, SimLog, "log", "from kr5sim.simulate or kr5sim.run") for r in (log, *ghosts)]
+        self.err_scale = fit_scale(runs, err_scale)
         if log.path is None:
             raise InputError(
                 "this log has no path to draw: render logs that kr5sim.simulate returned", arg="log"
             )
-        path = log.path
-        self.times = frame_times(log, fps)
-        if to_end and self.times[-1] < log.t[-1]:  # a last frame at the last logged step
-            self.times = np.append(self.times, log.t[-1])
-        # the logged step at (or just before) each frame time
-        self.steps = np.clip(np.searchsorted(log.t, self.times + 1e-9, side="right") - 1, 0, len(log.t) - 1)
-        self.log = log
+        longest = max(runs, key=lambda r: float(r.t[-1]))
+        self.times = frame_times(longest, fps)
+        if to_end and self.times[-1] < longest.t[-1]:  # a last frame at the last logged step
+            self.times = np.append(self.times, longest.t[-1])
+        self.steps, *self.ghost_steps = (_steps_at(r, self.times) for r in runs)
+        self.log, self.ghosts = log, tuple(runs[1:])
         spec = mujoco.MjSpec.from_file(str(scene_xml()))
-        _place_tcp(spec, log.summary)
-        add_obstacles(spec, obstacles_of(path))  # the task's fixtures, drawn with the floor
+        place_tcp(spec, log.summary)
+        add_obstacles(spec, obstacles_of(log.path))  # the task's fixtures, drawn with the floor
         spec.visual.quality.offsamples = 0  # 2.5x faster than 2x multisampling in software
         spec.visual.quality.numslices, spec.visual.quality.numstacks = 12, 6  # capsules: fewer triangles
-        world = spec.worldbody
-        for i, (a, b) in enumerate(itertools.pairwise(_path_points(path))):
-            _capsule(world, a, b, PATH_RADIUS, PATH_RGBA, f"path{i}")
+        for i, (a, b) in enumerate(itertools.pairwise(path_points(log.path))):
+            capsule(spec.worldbody, a, b, PATH_RADIUS, PATH_RGBA, f"path{i}")
         # one trail segment per frame, or per few frames on long runs (at most TRAIL_SEGMENTS)
-        knots = np.unique(
-            np.linspace(0, len(self.times) - 1, min(len(self.times), TRAIL_SEGMENTS + 1)).round()
-        )
-        knots = knots.astype(np.int_)
-        trail = log.ee_pos[self.steps[knots]]
-        colours = error_colours(log.pos_err_mm[self.steps[knots]], self.err_scale)
-        for k in range(1, len(trail)):
-            geom = _capsule(world, trail[k - 1], trail[k], TRAIL_RADIUS, colours[k], f"trail{k}")
-            geom.rgba[3] = 0.0  # shown from frame knots[k] on
+        count = min(len(self.times), TRAIL_SEGMENTS + 1)
+        knots = np.unique(np.linspace(0, len(self.times) - 1, count).round()).astype(np.int_)
+        names = ["trail", *(f"{GHOST}{j}_trail" for j in range(1, len(runs)))]
+        for run, steps, name in zip(runs, (self.steps, *self.ghost_steps), names, strict=True):
+            add_trail(spec.worldbody, run, steps[knots], self.err_scale, name)
+        for j in range(1, len(runs)):
+            add_ghost(spec, f"{GHOST}{j}_")
         self.shown = np.searchsorted(knots[1:], np.arange(len(self.times)), side="right")
-        # the target: a white crosshair, large enough to show around the wrist it sits in
-        target = world.add_body(name="target", mocap=True, pos=log.desired_pos[0])
-        for axis in np.eye(3) * TARGET_HALF:
-            target.add_geom(
-                type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                fromto=[*-axis, *axis],
-                size=[0.005, 0, 0],
-                rgba=TARGET_RGBA,
-                contype=0,
-                conaffinity=0,
-            )
+        add_target(spec.worldbody, log.desired_pos[0])
+        self._compile(spec, names, len(knots))
+
+    def _compile(self, spec: Any, trails: list[str], knots: int) -> None:
+        """The model and its data; the trails' geom ids; the ghosts' joints and looks; the static group."""
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
-        self.trail_ids = np.array(
-            [self.model.geom(f"trail{k}").id for k in range(1, len(trail))], dtype=np.int_
-        )
+        self.trails = [
+            np.array([self.model.geom(f"{name}{k}").id for k in range(1, knots)], dtype=np.int_)
+            for name in trails
+        ]
+        self.trail_ids = self.trails[0]
         self.trail_alpha = 1.0
-        static = self.model.geom_bodyid == 0  # the world's geoms but the trail: the floor and the path
-        static[self.trail_ids] = False
+        body_names = [self.model.body(b).name for b in range(self.model.nbody)]
+        self.ghost_qpos = []
+        for j in range(1, len(trails)):
+            bodies = [b for b, name in enumerate(body_names) if name.startswith(f"{GHOST}{j}_")]
+            geoms = np.flatnonzero(np.isin(self.model.geom_bodyid, bodies))
+            self.model.geom_matid[geoms] = -1  # its colour is the geom's, translucent
+            self.model.geom_rgba[geoms] = (*GHOST_RGB, GHOST_ALPHA)
+            joints = np.flatnonzero(np.isin(self.model.jnt_bodyid, bodies))
+            self.ghost_qpos.append(self.model.jnt_qposadr[joints])
+        static = self.model.geom_bodyid == 0  # the world's geoms but the trails: the floor and the path
+        static[np.concatenate(self.trails)] = False
         self.static_ids = np.flatnonzero(static)
         self.model.geom_group[self.static_ids] = STATIC_GROUP
 
     def set_frame(self, k: int) -> None:
-        """Put the arm, the target and the trail at frame k."""
+        """Put the arms, the target and the trails at frame k."""
         step = self.steps[k]
-        self.data.qpos[:] = self.log.q[step]
+        self.data.qpos[:6] = self.log.q[step]
+        for ghost, steps, qpos in zip(self.ghosts, self.ghost_steps, self.ghost_qpos, strict=True):
+            self.data.qpos[qpos] = ghost.q[steps[k]]
         self.data.mocap_pos[0] = self.log.desired_pos[step]
-        if len(self.trail_ids):
-            shown = self.shown[k]
-            self.model.geom_rgba[self.trail_ids[:shown], 3] = self.trail_alpha
-            self.model.geom_rgba[self.trail_ids[shown:], 3] = 0.0
+        shown = self.shown[k]
+        for ids in self.trails:
+            self.model.geom_rgba[ids[:shown], 3] = self.trail_alpha
+            self.model.geom_rgba[ids[shown:], 3] = 0.0
         mujoco.mj_forward(self.model, self.data)
 
     def __len__(self) -> int:
         return len(self.times)
 
 
-def _place_tcp(spec: Any, summary: Any) -> None:
-    """Put the `ee` site at the run's TCP (the summary's tool, frame 6 to TCP, else its b6); a tool off
-    the flange is drawn as a rod from the flange face to its TCP."""
-    site, tool = spec.site(EE_SITE), summary.get("tool")
-    if isinstance(tool, dict) and tool.get("frame6") is not None:
-        frame6 = np.array(tool["frame6"], dtype=np.float64)
-        quat = np.empty(4)
-        mujoco.mju_mat2Quat(quat, np.ascontiguousarray(frame6[:3, :3]).ravel())
-        site.pos, site.quat = frame6[:3, 3].tolist(), quat.tolist()
-        if tool.get("b6_m") is None:
-            face = FLANGE_IN_FRAME6[:3, 3]
-            _capsule(spec.body("link6"), face, frame6[:3, 3], TOOL_RADIUS, TOOL_RGBA, "tool_rod")
-    else:
-        site.pos = [0.0, 0.0, check_tool_offset(float(summary["tool_offset_m"]))]
-
-
-def _path_points(path: CartesianPath) -> Array:
-    """Points along the path: the ends of each line, every 2 pi / ARC_SEGMENTS along each circle, and
-    PTP_POINTS along a PTP move's TCP curve."""
-    offsets = np.concatenate([[0.0], np.cumsum(path.lengths)])
-    s = [np.array([0.0])]
-    for k, segment in enumerate(path.segments):
-        if isinstance(segment, Line):
-            count = 1
-        elif getattr(segment, "timed", False):
-            count = PTP_POINTS
-        else:
-            count = max(4, int(np.ceil(abs(segment.sweep) / (2 * np.pi) * ARC_SEGMENTS)))
-        s.append(offsets[k] + np.linspace(0.0, segment.length, count + 1)[1:])
-    points: Array = path.evaluate(np.concatenate(s))[0][:, :3, 3]
-    return points
-
-
-def _capsule(body: Any, a: Array, b: Array, radius: float, rgba: Any, name: str) -> Any:
-    """A thin capsule from a to b [m] (a sphere at a where they meet: the arm at rest)."""
-    if np.linalg.norm(np.asarray(b) - np.asarray(a)) < 1e-6:
-        shape: dict[str, Any] = {"type": mujoco.mjtGeom.mjGEOM_SPHERE, "pos": list(a)}
-    else:
-        shape = {"type": mujoco.mjtGeom.mjGEOM_CAPSULE, "fromto": [*a, *b]}
-    return body.add_geom(
-        name=name,
-        **shape,
-        size=[radius, 0, 0],
-        rgba=list(rgba),
-        contype=0,
-        conaffinity=0,
-        group=0,
-        mass=0,
-    )
+def _steps_at(log: SimLog, times: Array) -> NDArray[np.int_]:
+    """The logged step at (or just before) each of the times [s]; the last one after the log's end."""
+    steps: NDArray[np.int_] = np.searchsorted(log.t, times + 1e-9, side="right") - 1
+    return np.clip(steps, 0, len(log.t) - 1)

@@ -54,6 +54,7 @@ FLAGS = {
     "config": "CONFIG",
     "layout": "--layout",
     "error_scale": "--error-scale",
+    "label": "--label",
 }
 
 

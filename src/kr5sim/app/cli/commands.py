@@ -39,6 +39,7 @@ from kr5sim.viz import (
     Camera,
     check_plot_target,
     check_request,
+    parse_error_scale,
     parse_size,
     plot_plan,
     plot_run,
@@ -195,10 +196,12 @@ def cmd_plan(args: argparse.Namespace) -> str:
 
 def cmd_run(args: argparse.Namespace) -> str:
     size, camera = parse_size(args.size), Camera.parse(args.camera)
+    scale = parse_error_scale(args.error_scale)
+    frames = {"error_scale": scale, "overlay": not args.no_overlay, "label": args.label}
     rendering = bool(args.video or args.still)
     if rendering and args.decimation > 1:
         raise InputError("--video and --still draw every physics step: drop --decimation")
-    check_request(size, args.video, args.still, camera, args.fps, gl=rendering)  # also when not rendering
+    check_request(size, args.video, args.still, camera, args.fps, rendering, scale, args.label)
     if args.plot is not None:
         check_plot_target(args.plot)
     base = None if args.log is None else check_log_target(args.log)
@@ -207,9 +210,9 @@ def cmd_run(args: argparse.Namespace) -> str:
     wrote = [f"{base}.csv, {base}.npz, {base}.json"] if base is not None else []
     if args.video:
         with ProgressBar("rendering") as bar:
-            wrote.append(str(write_video(log, args.video, args.fps, size, camera, progress=bar)))
+            wrote.append(str(write_video(log, args.video, args.fps, size, camera, progress=bar, **frames)))
     if args.still:
-        wrote.append(str(write_still(log, args.still, size, camera, args.fps)))
+        wrote.append(str(write_still(log, args.still, size, camera, args.fps, **frames)))
     if args.plot:
         wrote.append(str(plot_run(log, args.plot)))
     if log.summary["torque_saturated"]:

@@ -9,6 +9,7 @@ from typing import Any
 
 from kr5sim.app.cli import kuka
 from kr5sim.app.cli.motion import finite_float
+from kr5sim.app.cli.render import add_frames
 from kr5sim.app.cli.tooling import add_payload, add_tool, payload_kwargs, tool_kwargs
 from kr5sim.app.compare import (
     CONFIG_KEYS,
@@ -22,7 +23,7 @@ from kr5sim.app.compare import (
 from kr5sim.app.progress import ProgressBar
 from kr5sim.errors import InputError
 from kr5sim.planning import MAX_ERROR_MM
-from kr5sim.viz import Camera, check_request, parse_size
+from kr5sim.viz import Camera, check_request, parse_error_scale, parse_size
 
 
 def add_compare(sub: Any) -> None:
@@ -54,12 +55,7 @@ def add_compare(sub: Any) -> None:
     co.add_argument("--out", default="renders/compare", metavar="DIR", help="default renders/compare")
     co.add_argument("--layout", default="side", choices=LAYOUTS, help="side by side (default) or overlaid")
     co.add_argument("--no-video", action="store_true", help="the plot, the table and the page only")
-    co.add_argument("--fps", type=finite_float, default=30.0, metavar="N", help="video frame rate (30)")
-    co.add_argument("--size", default="640x360", metavar="WxH", help="a pane's size, even (640x360)")
-    co.add_argument("--camera", default="overview", metavar="NAME|AZ,EL,DIST,X,Y,Z", help="as for run")
-    co.add_argument("--error-scale", default="auto", metavar="auto|MM",
-                    help="the trail's colour scale: red at this error [mm]; auto (default): fitted to the"
-                    " worst run")  # fmt: skip
+    add_frames(co, "auto", "a pane's size, even (default 640x360)")
     co.add_argument("--json", action="store_true", help="print compare.json's object instead of the table")
 
 
@@ -67,7 +63,11 @@ def cmd_compare(args: argparse.Namespace) -> str:
     out = Path(args.out)
     if not args.out.strip() or (out.exists() and not out.is_dir()):
         raise InputError("give a folder (it is made if missing)", arg="out", value=args.out)
-    size, camera, scale = parse_size(args.size), Camera.parse(args.camera), _scale(args.error_scale)
+    size, camera, scale = (
+        parse_size(args.size),
+        Camera.parse(args.camera),
+        parse_error_scale(args.error_scale),
+    )
     if not args.no_video:
         check_request(size, camera=camera, fps=args.fps)  # before anything is simulated
     shared: dict[str, Any] = {
@@ -78,17 +78,8 @@ def cmd_compare(args: argparse.Namespace) -> str:
         comparison = compare(args.configs, args.path, progress=bar, **shared)
     with ProgressBar("rendering") as bar:
         written = write_comparison(comparison, out, layout=args.layout, video=not args.no_video, fps=args.fps,
-                                   size=size, camera=camera, error_scale=scale,
+                                   size=size, camera=camera, error_scale=scale, overlay=not args.no_overlay,
                                    progress=bar)  # fmt: skip
     if args.json:
         return json.dumps(json.loads(comparison_json(comparison)), allow_nan=False)
     return table_text(comparison) + f"\n\nwrote {', '.join(str(p) for p in written)}"
-
-
-def _scale(text: str) -> float | str:
-    if text == "auto":
-        return text
-    try:
-        return float(text)
-    except ValueError:
-        raise InputError("give auto or a number of mm", arg="error_scale", value=text) from None

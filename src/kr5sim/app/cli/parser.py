@@ -8,6 +8,7 @@ from typing import Any, NoReturn
 from kr5sim.app.cli.compare import add_compare
 from kr5sim.app.cli.loop import add_loop
 from kr5sim.app.cli.motion import add_collision, add_motion, finite_float
+from kr5sim.app.cli.render import add_render
 from kr5sim.app.cli.sweep import add_sweep
 from kr5sim.app.cli.tooling import add_payload, add_tool
 from kr5sim.app.cli.view import add_view
@@ -248,29 +249,7 @@ def _add_run(sub: Any) -> None:
     )
     ru.add_argument("--json", action="store_true", help='print {"summary": {...}} as JSON')
     _add_kuka(ru, "--q-start in A1..A6, the measured start and end, KUKA columns in --log's CSV")
-    _add_render(ru)
-
-
-def _add_render(ru: argparse.ArgumentParser) -> None:
-    """`run`'s video and still flags."""
-    ru.add_argument("--video", metavar="PATH", help="render the run to an MP4 (H.264) at PATH")
-    ru.add_argument("--still", metavar="PATH", help="render the run's last frame (the whole trail) to a PNG")
-    ru.add_argument(
-        "--plot",
-        metavar="PATH.png",
-        help="plot the run's errors, joint angles, speeds and torques against their limits to a PNG",
-    )
-    ru.add_argument(
-        "--fps", type=finite_float, default=30.0, metavar="N", help="video frame rate (default 30)"
-    )
-    ru.add_argument("--size", default="640x360", metavar="WxH", help="frame size, even (default 640x360)")
-    ru.add_argument(
-        "--camera",
-        default="overview",
-        metavar="NAME|AZ,EL,DIST,X,Y,Z",
-        help="the scene's camera (default overview), or a free camera: azimuth, elevation [deg], "
-        "distance [m] and the point it looks at [m]; write --camera=-135,-40,... when it starts with -",
-    )
+    add_render(ru)
 
 
 def _add_paper(sub: Any) -> None:
