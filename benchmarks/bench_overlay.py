@@ -59,7 +59,13 @@ def main():
     with_cpu, without_cpu = (statistics.median(cpu[o]) * 1e3 for o in (True, False))
     print(f"this process's CPU a frame (not ffmpeg's): {with_cpu:.2f} ms with, {without_cpu:.2f} without")
     ratio = with_fps / without_fps
-    print(f"with / without = {ratio:.3f} (target >= 0.9: {'met' if ratio >= 0.9 else 'MISSED'})")
+    print(f"with / without = {ratio:.3f} (of the medians)")
+    # each repeat's two videos ran back to back: their ratio sees the same machine, whatever it does
+    paired = statistics.median(w / wo for w, wo in zip(rates[True], rates[False], strict=True))
+    print(
+        f"with / without, median of the repeats' pairs = {paired:.3f}"
+        f" (target >= 0.9: {'met' if paired >= 0.9 else 'MISSED'})"
+    )
     print(f"by CPU, without / with = {without_cpu / with_cpu:.3f}")
     added = apply + build / frames  # the overlay's own work a frame, on the rendering thread
     predicted = 1 / without_fps / (1 / without_fps + added)

@@ -27,7 +27,7 @@ from kr5sim.errors import (
 )
 
 if TYPE_CHECKING:
-    from kr5sim.app import run, write_plan
+    from kr5sim.app import compare, run, write_comparison, write_plan
     from kr5sim.geometry import (
         abc_to_matrix,
         equivalent_in_limits,
@@ -74,7 +74,7 @@ if TYPE_CHECKING:
         sample,
     )
     from kr5sim.sim import CONTROLLERS, Command, Plant, PlantOptions, RunSummary, SimLog, Tick, simulate
-    from kr5sim.viz import Camera, write_still, write_video
+    from kr5sim.viz import Camera, plot_errors, plot_plan, plot_run, view, write_still, write_video
 
 _EXPORTS = {
     "BRANCH_LABELS": "kr5sim.kinematics",
@@ -121,6 +121,12 @@ _EXPORTS = {
     "rotation_angle": "kr5sim.geometry",
     "theta_to_kuka_axes": "kr5sim.geometry",
     "run": "kr5sim.app",
+    "compare": "kr5sim.app",
+    "write_comparison": "kr5sim.app",
+    "plot_errors": "kr5sim.viz",
+    "plot_plan": "kr5sim.viz",
+    "plot_run": "kr5sim.viz",
+    "view": "kr5sim.viz",
     "sample": "kr5sim.planning",
     "scene_xml": "kr5sim.kinematics",
     "simulate": "kr5sim.sim",
@@ -177,6 +183,7 @@ __all__ = [
     "Tool",
     "UnreachableError",
     "abc_to_matrix",
+    "compare",
     "equivalent_in_limits",
     "get_tool",
     "kuka_axes_to_theta",
@@ -187,6 +194,9 @@ __all__ = [
     "matrix_to_quat",
     "matrix_to_zyz",
     "plan",
+    "plot_errors",
+    "plot_plan",
+    "plot_run",
     "pose_from_kuka",
     "pose_from_vector",
     "pose_to_kuka",
@@ -201,7 +211,9 @@ __all__ = [
     "simulate",
     "theta_to_kuka_axes",
     "tool_names",
+    "view",
     "wrap_angle",
+    "write_comparison",
     "write_plan",
     "write_still",
     "write_video",
