@@ -98,8 +98,7 @@ def add_target(world: Any, position: Array) -> None:
 
 
 def add_ghost(spec: Any, prefix: str) -> None:
-    """Another copy of the arm (its bodies, geoms and joints named `prefix`...) on the same base."""
+    """Another copy of the arm (its bodies, geoms and joints named `prefix`...) on the same base (its
+    keyframe comes along as `prefix`home, unused)."""
     robot = mujoco.MjSpec.from_file(str(robot_xml()))
-    for key in list(robot.keys):
-        robot.delete(key)
     spec.worldbody.add_frame().attach_body(robot.body("base"), prefix, "")
