@@ -6,8 +6,9 @@ import json
 
 import pytest
 
-from kr5sim import InputError, PlanningError, run
-from kr5sim.app.compare import check_configs, compare, comparison_json, parse_config, table_rows, table_text
+from kr5sim import InputError, Kr5simWarning, PlanningError, run
+from kr5sim.app.compare import check_configs, compare, parse_config, table_rows, table_text
+from kr5sim.app.compare_report import comparison_json, table_markdown
 
 
 def test_parse_config_reads_pairs_and_numbers() -> None:
@@ -42,7 +43,7 @@ def test_check_configs_labels_by_what_differs() -> None:
     known, unknown = check_configs(["payload=2,believed_payload=known", "payload=2,believed_payload=none"])
     assert known.options["believed_payload"] == "known" and unknown.options["believed_payload"] is None
     assert known.options["payload"].mass == 2.0
-    assert unknown.label == "2 kg payload payload not known"
+    assert unknown.label == "2 kg payload unknown"
 
 
 @pytest.mark.parametrize(
@@ -91,3 +92,31 @@ def test_table_holds_each_run(pair: object) -> None:
 def test_a_failing_run_names_its_configuration() -> None:
     with pytest.raises(PlanningError, match=r"configuration 2 \(jacobian 10 Hz\): "):
         compare(["planner=analytic", "planner=jacobian,rate=10"], "line", max_error_mm=1.0)
+
+
+def test_a_stopped_run_is_shown_up_to_where_it_stopped() -> None:
+    with pytest.warns(Kr5simWarning, match=r"configuration 2 \(pd realistic\) stopped: diverged"):
+        stopped = compare(["planner=analytic", "servo=pd,plant=realistic"], "line", max_error_mm=5.0)
+    alone = run("line", planner="analytic", max_error_mm=5.0)
+    assert len(stopped.logs[0]) == len(alone) and len(stopped.logs[1]) < len(alone) / 10
+    rows = table_rows(stopped)
+    assert rows[0]["stopped"] is None and rows[1]["stopped"].startswith(
+        "diverged: the end-effector is 5.0 mm"
+    )
+    assert table_text(stopped).splitlines()[-1].rstrip().endswith("diverged")
+
+
+def test_a_bad_option_names_its_configuration() -> None:
+    with pytest.raises(InputError, match=r"configuration 2 \(1000 Hz\): rate: control rate 1000 Hz") as info:
+        compare(["planner=analytic", "rate=1000"], "line")
+    assert info.value.arg == "config"
+    with pytest.raises(InputError, match="configuration 1: the label must be one line"):
+        check_configs([{"planner": "analytic", "label": "a\nb"}, "planner=jacobian"])
+
+
+def test_markdown_and_json_keep_labels_as_text() -> None:
+    comparison = compare([{"rate": 25.0, "label": "<b>A|B</b>"}, "rate=50"], "line", speed=1.0)
+    markdown = table_markdown(comparison)
+    assert "&lt;b&gt;A\\|B&lt;/b&gt;" in markdown and "<b>" not in markdown
+    shared = json.loads(comparison_json(comparison))["shared"]
+    assert shared == {"speed": 1.0}

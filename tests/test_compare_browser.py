@@ -10,7 +10,8 @@ from pathlib import Path
 import pytest
 from browser import CHECK, CHROMIUM, Browser, mp4_duration, region
 
-from kr5sim.app.compare import compare, write_comparison
+from kr5sim.app.compare import compare
+from kr5sim.app.compare_report import write_comparison
 from kr5sim.app.html import png_size
 
 pytestmark = pytest.mark.skipif(

@@ -12,14 +12,16 @@ from kr5sim import run
 from kr5sim.app.cli import main
 from kr5sim.app.html import png_size
 
+Capture = pytest.CaptureFixture[str]
 
-def run_cli(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
+
+def run_cli(capsys: Capture, *args: str) -> tuple[int, str, str]:
     code = main(list(args))
     out, err = capsys.readouterr()
     return code, out, err
 
 
-def test_run_and_plan_plot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_run_and_plan_plot(tmp_path: Path, capsys: Capture) -> None:
     code, out, _ = run_cli(capsys, "run", "--plot", str(tmp_path / "run.png"))
     assert code == 0 and f"wrote {tmp_path / 'run.png'}" in out
     assert png_size(tmp_path / "run.png")[0] >= 800
@@ -39,7 +41,7 @@ def test_a_bad_plot_name_is_refused_first(
     assert list(tmp_path.iterdir()) == []  # nothing simulated, nothing written
 
 
-def test_compare_writes_the_plot_table_and_page(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_compare_writes_the_plot_table_and_page(tmp_path: Path, capsys: Capture) -> None:
     out_dir = tmp_path / "cmp"
     code, out, err = run_cli(
         capsys, "compare", "planner=analytic", "planner=jacobian,rate=10,label=eq. 14", "--no-video",
@@ -81,3 +83,43 @@ def test_compare_refuses(
     assert code == 2 and out == ""
     assert says in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "cmp").exists()
+
+
+def test_compare_without_a_video_removes_an_earlier_one(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out_dir = tmp_path / "cmp"
+    out_dir.mkdir()
+    (out_dir / "compare.mp4").write_bytes(b"an earlier comparison's video")
+    code, _, err = run_cli(capsys, "compare", "rate=25", "rate=50", "--no-video", "--out", str(out_dir))
+    assert code == 0, err
+    assert not (out_dir / "compare.mp4").exists()
+
+
+def test_compare_names_the_configuration_of_a_bad_option(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code, out, err = run_cli(capsys, "compare", "rate=25", "rate=1000", "--no-video", "--out", str(tmp_path))
+    assert code == 2 and out == ""
+    assert err.strip() == (
+        "kr5sim compare: error: CONFIG: configuration 2 (1000 Hz): rate: control rate 1000 Hz is above the"
+        " 500 Hz physics rate"
+    )
+
+
+def test_run_draws_a_stopped_run_up_to_where_it_stopped(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    plot, still = tmp_path / "s.png", tmp_path / "still.png"
+    args = ("run", "--servo", "pd", "--plant", "realistic", "--max-error", "5", "--plot", str(plot))
+    code, out, err = run_cli(capsys, *args, "--still", str(still))
+    assert code == 2 and out == ""
+    assert err.startswith("kr5sim run: error: diverged: the end-effector is 5.0 mm off the path")
+    assert f"{still}, {plot})" in err
+    assert png_size(plot)[0] >= 800 and png_size(still) == (640, 360)
+
+
+def test_run_refuses_one_file_for_two_outputs(tmp_path: Path, capsys: Capture) -> None:
+    target = str(tmp_path / "a.png")
+    code, _, err = run_cli(capsys, "run", "--still", target, "--plot", target)
+    assert code == 2 and "name the same file" in err and not (tmp_path / "a.png").exists()

@@ -119,3 +119,27 @@ def test_refusals(runs: tuple[object, object], tmp_path: Path, args: dict[str, o
     with pytest.raises(InputError, match=says):
         encode_comparison(list(runs), path=tmp_path / "x.mp4", **options)  # type: ignore[arg-type]
     assert not (tmp_path / "x.mp4").exists()
+
+
+@pytest.mark.parametrize("count", [3, 4])
+def test_three_in_a_row_four_in_a_grid(count: int, tmp_path: Path) -> None:
+    logs = [run("line", speed=1.0, rate=rate, settle=0.1) for rate in (10.0, 20.0, 30.0, 40.0)[:count]]
+    labels = [f"{len(log)}" for log in logs]
+    target = write_comparison_video(logs, labels, tmp_path / "c.mp4", fps=5, size=PANE)
+    frames = iio.imread(target)
+    rows, cols = (2, 2) if count == 4 else (1, 3)
+    assert frames.shape[1:] == (rows * PANE[1], cols * PANE[0], 3)
+    assert (
+        frames[:, : PANE[1], : PANE[0]].std() > 10 and frames[:, -PANE[1] :, -PANE[0] :].std() > 10
+    )  # panes drawn
+
+
+def test_overlay_takes_two_runs(runs: tuple[object, object], tmp_path: Path) -> None:
+    with pytest.raises(InputError, match=r"overlays two runs .* use side for 3 or 4"):
+        encode_comparison([*runs, runs[0]], ["A", "B", "C"], tmp_path / "x.mp4", "overlay")
+
+
+def test_a_video_larger_than_players_decode_is_refused(runs: tuple[object, object], tmp_path: Path) -> None:
+    with pytest.raises(InputError, match="make a 4200x1080 video, more than 3840x2160") as info:
+        encode_comparison([*runs, runs[0]], ["A", "B", "C"], tmp_path / "x.mp4", size=(1400, 1080))
+    assert info.value.arg == "size" and not (tmp_path / "x.mp4").exists()

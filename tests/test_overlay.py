@@ -5,6 +5,7 @@ legible at 640x360 and not huge at 1280x720, and videos and stills with it are s
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 from pathlib import Path
 
@@ -281,3 +282,32 @@ def test_a_video_with_the_overlay_has_every_frame_and_shows_it(short_run: SimLog
 def decode(path: Path) -> list[np.ndarray]:
     with imageio.get_reader(path, format="ffmpeg") as reader:
         return [frame for frame in reader]
+
+
+def test_each_frame_shows_its_own_steps_numbers(short_run: SimLog) -> None:
+    """Frame k's time and errors are the log's at the step shown at k / fps (the last step at or
+    before that time), and the number drawn is the one of frame k: the same text gives the same
+    pixels, another text other pixels."""
+    scene = Scene(short_run, 30)
+    overlay = Overlay.for_scene(scene, *SIZE)
+    for k in (0, len(scene) // 3, len(scene) - 1):
+        step = scene.steps[k]
+        assert short_run.t[step] <= k / 30 + 1e-9 and (
+            step + 1 == len(short_run.t) or short_run.t[step + 1] > k / 30 + 1e-9
+        )
+        texts = [field.texts[k].strip() for field in overlay.fields]
+        assert texts == [
+            number(short_run.t[step]),
+            number(short_run.pos_err_mm[step]),
+            number(short_run.ori_err_deg[step]),
+        ]
+    x0, y0, x1, y1 = overlay.number_boxes[1]  # the position error
+    by_text: dict[str, np.ndarray] = {}
+    for k in range(len(scene)):
+        drawn = overlay.apply(plain(90), k)[y0:y1, x0:x1]
+        text = overlay.fields[1].texts[k]
+        if text in by_text:
+            np.testing.assert_array_equal(drawn, by_text[text])
+        by_text[text] = drawn
+    images = list(by_text.values())
+    assert len(images) > 3 and all(np.any(a != b) for a, b in itertools.pairwise(images))

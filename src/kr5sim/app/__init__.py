@@ -7,14 +7,15 @@ from typing import TYPE_CHECKING
 from kr5sim.lazy import loader
 
 if TYPE_CHECKING:
-    from kr5sim.app.compare import Comparison, compare, write_comparison
+    from kr5sim.app.compare import Comparison, compare
+    from kr5sim.app.compare_report import write_comparison
     from kr5sim.app.export import write_plan
     from kr5sim.app.pipeline import DEFAULT_ACCEL, run
 
 _EXPORTS = {
     "Comparison": "kr5sim.app.compare",
     "compare": "kr5sim.app.compare",
-    "write_comparison": "kr5sim.app.compare",
+    "write_comparison": "kr5sim.app.compare_report",
     "DEFAULT_ACCEL": "kr5sim.app.pipeline",
     "run": "kr5sim.app.pipeline",
     "write_plan": "kr5sim.app.export",

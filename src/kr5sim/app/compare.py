@@ -4,31 +4,26 @@ error curve, one table (Markdown and JSON) and an HTML page holding all three.
 
 A configuration is a few of `kr5sim run`'s options, `KEY=VALUE` pairs joined by commas on the command
 line (`CONFIG_KEYS`: a sweep's axes, `believed_payload` and a `label`), on top of the options all of
-them share (the path, its speed, the tool, the payload ...).
+them share (the path, its speed, the tool, the payload ...). The files are `kr5sim.app.compare_report`'s.
 """
 
 from __future__ import annotations
 
-import json
+import warnings
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from kr5sim.app.html import Page, png_size
 from kr5sim.app.pipeline import run
 from kr5sim.app.sweep.spec import AXES, run_kwargs
 from kr5sim.app.text import format_table
-from kr5sim.errors import InputError, Kr5simError
-from kr5sim.files import StagedSet
+from kr5sim.errors import InputError, Kr5simError, Kr5simWarning, SimulationError
 from kr5sim.sim import SimLog
-from kr5sim.viz import DEFAULT_SIZE
+from kr5sim.viz import check_label
 
 CONFIG_KEYS = (*AXES, "believed_payload", "label")
 NUMBERS = ("rate", "speed", "accel", "payload")  # keys whose command-line text is a number
-PLOT, TABLE, JSON, PAGE, VIDEO = "errors.png", "compare.md", "compare.json", "report.html", "compare.mp4"
-FILES = (PLOT, TABLE, JSON, PAGE)  # and VIDEO, unless there is no video
-LAYOUTS = ("side", "overlay")  # the video's: the arms side by side, or overlaid in one scene
 MAX_CONFIGS = 4  # a video pane each (2x2 at most)
 HEADER = ("config", "planner", "controller", "servo", "rate [Hz]", "max [mm]", "rms [mm]", "max [deg]",
           "final [mm]", "speed / limit", "torque / limit", "stopped")  # fmt: skip
@@ -49,6 +44,7 @@ class Comparison:
     path: str
     configs: tuple[Config, ...]
     logs: tuple[SimLog, ...]
+    shared: Mapping[str, Any] = field(default_factory=dict)  # the options under every configuration
 
     @property
     def labels(self) -> list[str]:
@@ -98,7 +94,10 @@ def check_configs(configs: Sequence[Mapping[str, Any] | str]) -> tuple[Config, .
         options = run_kwargs(checked)
         if believed is not None:
             options["believed_payload"] = _believed(believed, i)
-        label = str(label) if label is not None else _label(given, believed) or f"config {i + 1}"
+        try:
+            label = check_label(label) or _label(given, believed) or f"config {i + 1}"
+        except InputError as exc:
+            raise InputError(f"configuration {i + 1}: the label {exc.message}", arg="config") from None
         out.append(Config(label, options))
     labels = [c.label for c in out]
     if len(set(labels)) < len(labels):
@@ -130,7 +129,7 @@ def _label(given: Mapping[str, Any], believed: Any) -> str:
     units = {"rate": "Hz", "speed": "m/s", "accel": "m/s^2", "payload": "kg payload"}
     parts = [f"{v:g} {units[k]}" if isinstance(v, float) else str(v) for k, v in given.items()]
     if believed is not None:
-        words = {"none": "payload not known", "known": "payload known"}
+        words = {"none": "unknown", "known": "known"}
         parts.append(words.get(str(believed), f"believed {believed} kg"))
     return " ".join(parts)
 
@@ -152,10 +151,26 @@ def compare(configs: Sequence[Mapping[str, Any] | str], path: str = "line", **sh
             del options["believed_payload"]
         try:
             logs.append(run(path, **options))
+        except SimulationError as exc:  # stopped: shown up to there, like the others
+            if exc.log is None:
+                raise _named(exc, i, config) from None
+            logs.append(exc.log)
+            warnings.warn(
+                f"configuration {i + 1} ({config.label}) stopped: {exc}", Kr5simWarning, stacklevel=2
+            )
         except Kr5simError as exc:
-            exc.args = (f"configuration {i + 1} ({config.label}): {exc}",)
-            raise
-    return Comparison(str(path), checked, tuple(logs))
+            raise _named(exc, i, config) from None
+    return Comparison(str(path), checked, tuple(logs), shared)
+
+
+def _named(exc: Kr5simError, i: int, config: Config) -> Kr5simError:
+    """`exc` with its message after the configuration's number and label (an InputError about one
+    of run's arguments becomes one about the configuration)."""
+    where = f"configuration {i + 1} ({config.label})"
+    if isinstance(exc, InputError):
+        return InputError(f"{where}: {exc.arg + ': ' if exc.arg else ''}{exc.message}", arg="config")
+    exc.args = (f"{where}: {exc}",)
+    return exc
 
 
 def _part(progress: Any, i: int, count: int) -> Any:
@@ -186,72 +201,15 @@ def table_cells(comparison: Comparison) -> list[list[str]]:
         numbers = [r["pos_err_max_mm"], r["pos_err_rms_mm"], r["ori_err_max_deg"], r["pos_err_final_mm"]]
         cells.append([r["label"], r["planner"], r["controller"], r["servo"], f"{r['rate_hz']:g}",
                       *(f"{v:.3f}" for v in numbers), f"{r['joint_speed_peak_ratio']:.2f}",
-                      f"{r['torque_peak_ratio']:.2f}", str(r["stopped"] or "-")])  # fmt: skip
+                      f"{r['torque_peak_ratio']:.2f}", _why(r["stopped"])])  # fmt: skip
     return cells
+
+
+def _why(stopped: Any) -> str:
+    """A stopped run's reason in a word or two ("diverged", "infeasible"; the rest in the JSON)."""
+    return "-" if not stopped else str(stopped).split(":")[0]
 
 
 def table_text(comparison: Comparison) -> str:
     """The table as aligned text."""
     return format_table(list(HEADER), table_cells(comparison))
-
-
-def table_markdown(comparison: Comparison) -> str:
-    """The table in Markdown."""
-    rows = [list(HEADER), ["---"] * len(HEADER), *table_cells(comparison)]
-    return "\n".join("| " + " | ".join(c.replace("|", "\\|") for c in row) + " |" for row in rows)
-
-
-def comparison_json(comparison: Comparison) -> str:
-    """{"path", "configs": [{"label", "options"}], "rows": [...], "summaries": [...]} as JSON."""
-    configs = [{"label": c.label, "options": _jsonable(c.options)} for c in comparison.configs]
-    out = {"path": comparison.path, "configs": configs, "rows": table_rows(comparison),
-           "summaries": [log.summary for log in comparison.logs]}  # fmt: skip
-    return json.dumps(out, indent=2, allow_nan=False, default=str)
-
-
-def _jsonable(options: Mapping[str, Any]) -> dict[str, Any]:
-    return {k: v if isinstance(v, str | int | float | type(None)) else str(v) for k, v in options.items()}
-
-
-def write_comparison(
-    comparison: Comparison,
-    out_dir: str | Path,
-    layout: str = "side",
-    video: bool = True,
-    progress: Any = None,
-    size: tuple[int, int] = DEFAULT_SIZE,
-    **render: Any,
-) -> list[Path]:
-    """Write `FILES` (and, with `video`, compare.mp4: see `write_comparison_video` for `layout` and the
-    `render` options fps, size, camera, error_scale) into `out_dir` as one set; returns the paths."""
-    from kr5sim.viz import encode_comparison, plot_errors, video_size  # the renderer loads when used
-
-    out = Path(out_dir)
-    names = [*FILES, VIDEO] if video else list(FILES)
-    with StagedSet([out / name for name in names]) as staged:
-        temps = dict(zip(names, staged.temps, strict=True))
-        plot_errors(comparison.logs, comparison.labels, temps[PLOT])
-        temps[TABLE].write_text(
-            f"# Comparison on {comparison.path}\n\n{table_markdown(comparison)}\n", "utf-8"
-        )
-        temps[JSON].write_text(comparison_json(comparison) + "\n", encoding="utf-8")
-        if video:
-            encode_comparison(comparison.logs, comparison.labels, temps[VIDEO], layout, size=size,
-                              progress=progress, name=out / VIDEO, **render)  # fmt: skip
-        frame = video_size(len(comparison.logs), layout, size) if video else None
-        _page(comparison, temps[PLOT], layout, frame).write(temps[PAGE])
-        return staged.commit()
-
-
-def _page(comparison: Comparison, plot: Path, layout: str, frame: tuple[int, int] | None) -> Page:
-    """report.html: the table, the video (of `frame` (width, height) [px], if any) and the plot."""
-    page = Page(f"kr5sim compare: {comparison.path}")
-    page.heading(f"Comparison on {comparison.path}", level=1)
-    page.table(HEADER, table_cells(comparison))
-    if frame is not None:
-        width, height = frame
-        where = "side by side" if layout == "side" else "overlaid (the first opaque, the others translucent)"
-        page.video(VIDEO, width, height, caption=f"{', '.join(comparison.labels)}: {where}")
-    page.image(PLOT, "tracking error against time, every run", *png_size(plot),
-               caption="position and orientation error against time")  # fmt: skip
-    return page

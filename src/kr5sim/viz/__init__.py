@@ -13,8 +13,15 @@ from kr5sim.viz import gl
 gl.configure()  # before mujoco is imported: mujoco reads MUJOCO_GL on import
 
 if TYPE_CHECKING:
-    from kr5sim.viz.compare_video import encode_comparison, video_size, write_comparison_video
-    from kr5sim.viz.overlay import AUTO_SCALE, ERR_SCALE_MM, Overlay, auto_error_scale, check_error_scale
+    from kr5sim.viz.compare_video import LAYOUTS, encode_comparison, video_size, write_comparison_video
+    from kr5sim.viz.overlay import (
+        AUTO_SCALE,
+        ERR_SCALE_MM,
+        Overlay,
+        auto_error_scale,
+        check_error_scale,
+        check_label,
+    )
     from kr5sim.viz.plan_plots import plot_errors, plot_plan
     from kr5sim.viz.plots import check_plot_target, plot_run
     from kr5sim.viz.scene import (
@@ -35,6 +42,8 @@ _EXPORTS = {
     "Overlay": "kr5sim.viz.overlay",
     "auto_error_scale": "kr5sim.viz.overlay",
     "check_error_scale": "kr5sim.viz.overlay",
+    "check_label": "kr5sim.viz.overlay",
+    "LAYOUTS": "kr5sim.viz.compare_video",
     "encode_comparison": "kr5sim.viz.compare_video",
     "video_size": "kr5sim.viz.compare_video",
     "write_comparison_video": "kr5sim.viz.compare_video",
@@ -62,11 +71,13 @@ __all__ = [
     "DEFAULT_FPS",
     "DEFAULT_SIZE",
     "ERR_SCALE_MM",
+    "LAYOUTS",
     "Camera",
     "Overlay",
     "Scene",
     "auto_error_scale",
     "check_error_scale",
+    "check_label",
     "check_plot_target",
     "check_request",
     "encode_comparison",

@@ -1,6 +1,6 @@
 """One video of several runs of one task: the arms side by side (a pane each, with its own overlay and
-label; two or three in a row, four in a 2x2 grid), or overlaid (the first run's arm opaque, the
-others' translucent in one scene, every trail drawn).
+label; two or three in a row, four in a 2x2 grid), or two overlaid (the first run's arm opaque, the
+second's translucent in one scene, both trails drawn, each run's overlay in its half of the frame).
 
 Runs of different lengths play together on the simulation clock: a run that has ended holds its last
 frame. The trail's error scale is one for all the runs (`"auto"`: fitted to the worst of them), so
@@ -27,7 +27,8 @@ from kr5sim.viz.overlay import Overlay, fit_scale
 from kr5sim.viz.scene import DEFAULT, DEFAULT_FPS, DEFAULT_SIZE, Camera, Scene, check_size
 from kr5sim.viz.video import Progress, check_output, encode_frames
 
-LAYOUTS = ("side", "overlay")  # as kr5sim.app.compare's
+MAX_VIDEO = (3840, 2160)  # [px] the largest H.264 frame that browsers and players decode (4K UHD)
+LAYOUTS = ("side", "overlay")  # the arms side by side (2-4 runs), or overlaid in one scene (2 runs)
 Frame = NDArray[np.uint8]
 
 
@@ -77,7 +78,16 @@ def encode_comparison(
                          arg="logs")  # fmt: skip
     if layout not in LAYOUTS:
         raise InputError(f"must be one of {', '.join(LAYOUTS)}, got {layout!r}", arg="layout")
+    if layout == "overlay" and len(logs) > 2:
+        raise InputError(f"overlays two runs (a third translucent arm could not be told apart), got"
+                         f" {len(logs)}: use side for 3 or 4", arg="layout")  # fmt: skip
     size, camera = check_size_arg(size), instance(camera, Camera, "camera")
+    whole = video_size(len(logs), layout, size)
+    if whole[0] > MAX_VIDEO[0] or whole[1] > MAX_VIDEO[1]:
+        most = "x".join(map(str, MAX_VIDEO))
+        raise InputError(f"{len(logs)} panes of {size[0]}x{size[1]} make a {whole[0]}x{whole[1]} video, more"
+                         f" than {most} (what browsers and players decode): give a smaller size",
+                         arg="size")  # fmt: skip
     scale = fit_scale(logs, error_scale)
     if layout == "side":
         panes = [
@@ -89,7 +99,7 @@ def encode_comparison(
         panes = [_pane(logs[0], marked, fps, size, camera, scale, overlay, ghosts=logs[1:])]
     count = max(len(pane.renderer.scene) for pane in panes)
     try:
-        encode_frames(_tiled(panes, count), count, path, fps, video_size(len(logs), layout, size), progress,
+        encode_frames(_tiled(panes, count), count, path, fps, whole, progress,
                       name=name or path)  # fmt: skip
     finally:
         for pane in panes:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import warnings
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -30,7 +31,7 @@ from kr5sim.app.text import (
     timing_summary,
     timing_text,
 )
-from kr5sim.errors import InputError, Kr5simWarning, UnreachableError
+from kr5sim.errors import InputError, Kr5simWarning, SimulationError, UnreachableError
 from kr5sim.geometry import matrix_to_zyz, pose_to_kuka
 from kr5sim.kinematics import BRANCH_LABELS, KR5, IKResult
 from kr5sim.planning import plan, sample
@@ -204,17 +205,20 @@ def cmd_run(args: argparse.Namespace) -> str:
     check_request(size, args.video, args.still, camera, args.fps, rendering, scale, args.label)
     if args.plot is not None:
         check_plot_target(args.plot)
+    outputs = [Path(p).resolve() for p in (args.video, args.still, args.plot) if p]
+    if len(set(outputs)) < len(outputs):
+        raise InputError("--video, --still and --plot name the same file: give each its own")
     base = None if args.log is None else check_log_target(args.log)
-    with ProgressBar("simulating") as bar:
-        log = _simulate(args, args.log, bar)
+    try:
+        with ProgressBar("simulating") as bar:
+            log = _simulate(args, args.log, bar)
+    except SimulationError as exc:  # the run up to where it stopped is drawn too
+        if exc.log is None or not outputs:
+            raise
+        shown = _draw(args, exc.log, size, camera, frames)
+        raise SimulationError(str(exc), exc.log, (*exc.written, *shown)) from None
     wrote = [f"{base}.csv, {base}.npz, {base}.json"] if base is not None else []
-    if args.video:
-        with ProgressBar("rendering") as bar:
-            wrote.append(str(write_video(log, args.video, args.fps, size, camera, progress=bar, **frames)))
-    if args.still:
-        wrote.append(str(write_still(log, args.still, size, camera, args.fps, **frames)))
-    if args.plot:
-        wrote.append(str(plot_run(log, args.plot)))
+    wrote += _draw(args, log, size, camera, frames)
     if log.summary["torque_saturated"]:
         warnings.warn(saturation_text(log.summary), Kr5simWarning, stacklevel=2)
     if log.summary["contacts"]["steps"]:
@@ -229,6 +233,19 @@ def cmd_run(args: argparse.Namespace) -> str:
         return json.dumps({"summary": log.summary, **extras[1]}, allow_nan=False)
     text = run_text(log.summary) + (f"\n{extras[0]}" if args.kuka else "")
     return text + "".join(f"\nwrote {w}" for w in wrote)
+
+
+def _draw(args: argparse.Namespace, log: SimLog, size: Any, camera: Camera, frames: Any) -> list[str]:
+    """`run`'s --video, --still and --plot of `log`; the files written."""
+    wrote = []
+    if args.video:
+        with ProgressBar("rendering") as bar:
+            wrote.append(str(write_video(log, args.video, args.fps, size, camera, progress=bar, **frames)))
+    if args.still:
+        wrote.append(str(write_still(log, args.still, size, camera, args.fps, **frames)))
+    if args.plot:
+        wrote.append(str(plot_run(log, args.plot)))
+    return wrote
 
 
 def _simulate(args: argparse.Namespace, log_path: str | None, bar: ProgressBar) -> SimLog:

@@ -8,22 +8,17 @@ from pathlib import Path
 from typing import Any
 
 from kr5sim.app.cli import kuka
-from kr5sim.app.cli.motion import finite_float
+from kr5sim.app.cli.motion import add_collision, add_motion, finite_float
 from kr5sim.app.cli.render import add_frames
 from kr5sim.app.cli.tooling import add_payload, add_tool, payload_kwargs, tool_kwargs
-from kr5sim.app.compare import (
-    CONFIG_KEYS,
-    LAYOUTS,
-    MAX_CONFIGS,
-    compare,
-    comparison_json,
-    table_text,
-    write_comparison,
-)
+from kr5sim.app.compare import CONFIG_KEYS, MAX_CONFIGS, compare, table_text
+from kr5sim.app.compare_report import FILES, VIDEO, comparison_json, write_comparison
 from kr5sim.app.progress import ProgressBar
 from kr5sim.errors import InputError
+from kr5sim.files import check_folder
 from kr5sim.planning import MAX_ERROR_MM
-from kr5sim.viz import Camera, check_request, parse_error_scale, parse_size
+from kr5sim.sim import SETTLE_S
+from kr5sim.viz import LAYOUTS, Camera, check_request, parse_error_scale, parse_size
 
 
 def add_compare(sub: Any) -> None:
@@ -45,12 +40,16 @@ def add_compare(sub: Any) -> None:
     )
     timing.add_argument("--duration", type=finite_float, metavar="S", help="travel time instead of --speed")
     co.add_argument("--accel", type=finite_float, metavar="M_S2", help="trapezoidal profile (as for run)")
+    add_motion(co)
+    add_collision(co)
     add_tool(co)
     add_payload(co)
+    co.add_argument("--settle", type=finite_float, default=SETTLE_S, metavar="S",
+                    help=f"simulated after the end [s] (default {SETTLE_S:g})")  # fmt: skip
     co.add_argument("--q-start", nargs=6, type=finite_float, metavar="DEG", help="start configuration [deg]")
     co.add_argument("--kuka", action="store_true", help="read --q-start as A1..A6 [deg]")
     co.add_argument("--max-error", type=finite_float, default=None, metavar="MM",
-                    help="stop a run whose error exceeds this [mm] (default: never, so every run is shown;"
+                    help="stop a run whose error exceeds this [mm]: it is shown up to there (default: never;"
                     f" run's default is {MAX_ERROR_MM:g})")  # fmt: skip
     co.add_argument("--out", default="renders/compare", metavar="DIR", help="default renders/compare")
     co.add_argument("--layout", default="side", choices=LAYOUTS, help="side by side (default) or overlaid")
@@ -63,6 +62,8 @@ def cmd_compare(args: argparse.Namespace) -> str:
     out = Path(args.out)
     if not args.out.strip() or (out.exists() and not out.is_dir()):
         raise InputError("give a folder (it is made if missing)", arg="out", value=args.out)
+    for name in (*FILES, VIDEO):  # before anything is simulated: every file of the set can be written
+        check_folder(out / name, "out")
     size, camera, scale = (
         parse_size(args.size),
         Camera.parse(args.camera),
@@ -72,7 +73,9 @@ def cmd_compare(args: argparse.Namespace) -> str:
         check_request(size, camera=camera, fps=args.fps)  # before anything is simulated
     shared: dict[str, Any] = {
         "speed": args.speed, "duration": args.duration, "accel": args.accel, "q_start": kuka.q_start(args),
-        "max_error_mm": args.max_error, **tool_kwargs(args), **payload_kwargs(args),
+        "max_error_mm": args.max_error, "timing": args.timing, "override": args.override,
+        "clearance_mm": args.clearance, "allow_collision": args.allow_collision, "settle": args.settle,
+        **tool_kwargs(args), **payload_kwargs(args),
     }  # fmt: skip
     with ProgressBar("simulating") as bar:
         comparison = compare(args.configs, args.path, progress=bar, **shared)
