@@ -20,7 +20,7 @@ from kr5sim.app.text import run_text
 from kr5sim.errors import InputError
 from kr5sim.geometry import kuka_axes_to_theta
 from kr5sim.sim import INTERPOLATIONS, SERVOS, SETTLE_S
-from kr5sim.viz import Camera, view
+from kr5sim.viz import DEFAULT_SIZE, Camera, check_request, view
 from kr5sim.viz.viewer import KEYS, MAX_PLAYBACK, check_display
 
 
@@ -105,6 +105,7 @@ def cmd_view(args: argparse.Namespace) -> str:
     from kr5sim.app.cli.commands import _simulate  # here: commands.py imports this module
 
     camera = Camera.parse(args.camera)
+    check_request(DEFAULT_SIZE, camera=camera, gl=False)  # a camera the scene has, before simulating
     if args.exit_after is not None and args.exit_after < 0:
         raise InputError(f"--exit-after {args.exit_after:g}: must be >= 0 s")
     if not 0 < args.playback <= MAX_PLAYBACK:
