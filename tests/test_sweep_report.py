@@ -1,4 +1,5 @@
-"""The sweep report: its tables against numpy on the rows, its plots decoded, text cells as from a CSV."""
+"""The sweep report: its tables against numpy on the rows, its plots decoded, text cells as from a CSV;
+report.html's tables are report.md's, its images the plots beside it at their size, its text escaped."""
 
 from __future__ import annotations
 
@@ -6,6 +7,7 @@ import math
 import re
 import sys
 import types
+from html.parser import HTMLParser
 from pathlib import Path
 from typing import Any
 
@@ -13,7 +15,9 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
+from kr5sim.app.html import png_size
 from kr5sim.app.sweep import report as rep
+from kr5sim.app.sweep import report_plots
 
 METHODS = [  # planner, criterion, controller -> the report's label
     ("analytic", "first3", "", "analytic (first3)"),
@@ -229,6 +233,7 @@ def test_text_cells_give_the_same_report(
     text_meta = {k: str(v) for k, v in META.items()}
     again = rep.write_report(text_rows, text_meta, tmp_path)
     assert again.read_text(encoding="utf-8") == md
+    assert (tmp_path / "report.html").read_bytes() == (md_path.parent / "report.html").read_bytes()
     for name in rep.PLOTS:
         assert np.array_equal(iio.imread(tmp_path / name), iio.imread(md_path.parent / name))
 
@@ -251,10 +256,12 @@ def test_a_failure_leaves_the_old_report(tmp_path: Path, monkeypatch: pytest.Mon
     def broken(*_: object) -> None:
         raise RuntimeError("plot failed")
 
-    monkeypatch.setattr(rep, "plot_axis", broken)
+    page = (tmp_path / "report.html").read_text()
+    monkeypatch.setattr(report_plots, "plot_axis", broken)
     with pytest.raises(RuntimeError):
         rep.write_report(fake_rows()[:10], {"name": "other"}, tmp_path)
     assert (tmp_path / "report.md").read_text() == before
+    assert (tmp_path / "report.html").read_text() == page
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(rep.REPORT_FILES)
 
 
@@ -286,3 +293,114 @@ def test_a_csv_round_trip_gives_the_same_report(tmp_path: Path) -> None:
         meta = writer.finish()
     md = rep.report_file(table_path, tmp_path / "csv")
     assert md.read_text() == rep.write_report(fake_rows(), meta, tmp_path / "rows").read_text()
+
+
+class Parsed(HTMLParser):
+    """A page's tables (header and body rows of cell texts), images, <pre> texts and all its text."""
+
+    def __init__(self, text: str) -> None:
+        super().__init__(convert_charrefs=True)
+        self.tables: list[list[list[str]]] = []
+        self.images: list[dict[str, str | None]] = []
+        self.pre: list[str] = []
+        self.text: list[str] = []
+        self.tags: list[str] = []
+        self._cell: list[str] | None = None
+        self.feed(text)
+
+    def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+        self.tags.append(tag)
+        if tag == "table":
+            self.tables.append([])
+        elif tag == "tr":
+            self.tables[-1].append([])
+        elif tag in ("td", "th", "pre"):
+            self._cell = []
+        elif tag == "img":
+            self.images.append(dict(attrs))
+
+    def handle_endtag(self, tag: str) -> None:
+        if tag in ("td", "th") and self._cell is not None:
+            self.tables[-1][-1].append("".join(self._cell))
+        elif tag == "pre" and self._cell is not None:
+            self.pre.append("".join(self._cell))
+        if tag in ("td", "th", "pre"):
+            self._cell = None
+
+    def handle_data(self, data: str) -> None:
+        self.text.append(data)
+        if self._cell is not None:
+            self._cell.append(data)
+
+
+def md_table(md: str, heading: str) -> list[list[str]]:
+    """The header and the body of the first Markdown table under `## heading`."""
+    section = md.split(f"## {heading}\n", 1)[1].split("\n## ", 1)[0]
+    header = next(ln for ln in section.splitlines() if ln.startswith("|"))
+    return [
+        [c.strip().replace("\\|", "|") for c in re.split(r"(?<!\\)\|", header)[1:-1]],
+        *table(md, heading),
+    ]
+
+
+def check_page(folder: Path) -> Parsed:
+    """report.html in `folder` against report.md beside it: the same tables in the same order (the worst
+    runs' commands as code after theirs), each plot linked relatively at its PNG's size; returns it."""
+    md = (folder / "report.md").read_text(encoding="utf-8")
+    doc = (folder / "report.html").read_text(encoding="utf-8")
+    page = Parsed(doc)
+    headings = [h for h in ("Methods", "Failures", "Error against rate", "Error against speed")
+                if "\n| " in md.split(f"## {h}\n", 1)[1].split("\n## ", 1)[0]]  # fmt: skip
+    *tables, worst = page.tables
+    assert tables == [md_table(md, h) for h in headings]
+    expected = md_table(md, "Worst runs")
+    assert worst == [r[:-1] for r in expected]
+    (code,) = page.pre
+    assert code.splitlines()[1::2] == [r[-1].strip("`") for r in expected[1:]]
+    assert [img["src"] for img in page.images] == list(rep.PLOTS)
+    for img in page.images:
+        name = str(img["src"])
+        assert (folder / name).is_file() and "/" not in name and ":" not in name
+        assert (int(str(img["width"])), int(str(img["height"]))) == png_size(folder / name) == (800, 500)
+        assert f"![{img['alt']}]({name})" in md
+    assert "script" not in page.tags and "http" not in doc.lower().replace("http-equiv", "")
+    return page
+
+
+def test_page_holds_the_markdowns_tables_and_plots(written: tuple[list[dict[str, Any]], Path, str]) -> None:
+    rows, md_path, md = written
+    page = check_page(md_path.parent)
+    assert len(page.tables) == 5 and page.tables[0][1:] == table(md, "Methods")
+    assert page.tables[0][0] == rep.HEADLINE_HEADER and [r[0] for r in page.tables[0][1:]] == [
+        m[3] for m in METHODS
+    ]
+    assert "Sweep demo" in page.text and f"runs: {len(rows)}; wall time: " in "".join(page.text)
+    assert "spec: sweeps/demo.toml (digest abc)" in page.text  # the Markdown's `code` is plain text
+
+
+def test_page_without_failures_or_axes(tmp_path: Path) -> None:
+    rows = [dict(r, rate="", speed=None) for r in fake_rows() if r["status"] == "ok"]
+    rep.write_report(rows, META, tmp_path)
+    page = check_page(tmp_path)
+    assert len(page.tables) == 2  # methods and worst runs
+    for text in (rep.NO_FAILURE, rep.NO_AXIS.format("rate"), rep.NO_AXIS.format("speed")):
+        assert text in page.text and text in (tmp_path / "report.md").read_text()
+
+
+EVIL = "<script>alert('x')</script> & \"q\" |"
+
+
+def test_page_escapes_the_rows_text(tmp_path: Path) -> None:
+    rows = fake_rows()
+    for row in rows[40:50]:  # clik collides on p4 among these
+        row.update(run_id=f"{EVIL} id", path=f"{EVIL} path", message=f"{EVIL} message")
+    meta = dict(META, name=EVIL, spec=f"{EVIL}.toml")
+    rep.write_report(rows, meta, tmp_path, reproduce=lambda r: f"kr5sim run --task '{r['path']}'")
+    page = check_page(tmp_path)
+    doc = (tmp_path / "report.html").read_text()
+    assert "<script" not in doc and "alert('x')" not in doc
+    worst = page.tables[-1]
+    failed = next(r for r in worst if r[2] == "collision")
+    assert failed[1] == f"{EVIL} id" and failed[3] == f"{EVIL} path" and failed[6] == f"{EVIL} message"
+    assert f"kr5sim run --task '{EVIL} path'" in page.pre[0].splitlines()
+    assert f"Sweep {EVIL}" in page.text and f"spec: {EVIL}.toml (digest abc)" in page.text

@@ -1,5 +1,6 @@
 """A sweep's report: per method its success rate and error spread, the failures by kind, the error against
-rate and speed, the worst runs and their commands; Markdown and four PNGs, written as one set."""
+rate and speed, the worst runs and their commands; Markdown, four PNGs (report_plots.py) and an HTML page
+(report_html.py), written as one set."""
 
 from __future__ import annotations
 
@@ -19,7 +20,7 @@ INPUTS = ("path", "planner", "criterion", "controller", "rate", "speed", "accel"
           "payload", "plant")  # fmt: skip
 NUMERIC_INPUTS = ("rate", "speed", "accel", "payload")
 PLOTS = ("cdf.png", "success.png", "rate.png", "speed.png")
-REPORT_FILES = ("report.md", *PLOTS)
+REPORT_FILES = ("report.md", *PLOTS, "report.html")
 WORST = 10  # ok runs listed by their largest error
 ERR = "pos_err_max_mm"
 # the statuses, in the report's order, and their colours
@@ -27,7 +28,17 @@ COLOURS = {"ok": "tab:green", "unreachable": "tab:gray", "planning": "tab:olive"
            "infeasible": "tab:orange", "diverged": "tab:purple", "controller": "tab:brown",
            "input": "tab:pink", "error": "black"}  # fmt: skip
 STATUSES = tuple(COLOURS)
-FLOOR_MM = 1e-12  # exact zeros drawn at this floor on the CDF's log axis
+HEADLINE_HEADER = ["method", "runs", "success %", "median [mm]", "p95 [mm]", "max [mm]", "median rms [mm]"]
+METHODS_NOTE = (
+    "Errors are the position error's maximum along each run [mm], over the runs that succeeded"
+    " (status ok); p95 is numpy's linear percentile; rms is the median of the runs' rms errors."
+)
+AXES = (("rate", "Hz"), ("speed", "m/s"))
+AXIS_NOTE = "Median max error [mm] of the ok runs."
+WORST_NOTE = f"The {WORST} ok runs with the largest max error, then the first run of each failure."
+NO_FAILURE, NO_AXIS = "No run failed.", "No run sets a {}."
+ALT = {"cdf.png": "error CDF", "success.png": "success by status", "rate.png": "error against rate",
+       "speed.png": "error against speed"}  # the plots' alt texts  # fmt: skip
 
 
 def number(value: object) -> float:
@@ -46,7 +57,7 @@ def cell(value: object, numeric: bool = False) -> str:
     return "" if text.lower() == "nan" else text
 
 
-def _input(row: Row, key: str) -> str:
+def input_text(row: Row, key: str) -> str:
     """An input of the row as text; "" when not set ("", None, NaN, "none": the spec's no-payload)."""
     text = cell(row.get(key), numeric=key in NUMERIC_INPUTS)
     return "" if text.lower() == "none" else text
@@ -59,16 +70,17 @@ def status(row: Row) -> str:
 
 def method_label(row: Row) -> str:
     """planner, " (criterion)" when set, " + controller" when set."""
-    crit, ctrl = _input(row, "criterion"), _input(row, "controller")
-    return (_input(row, "planner") or "?") + (f" ({crit})" if crit else "") + (f" + {ctrl}" if ctrl else "")
+    crit, ctrl = input_text(row, "criterion"), input_text(row, "controller")
+    label = input_text(row, "planner") or "?"
+    return label + (f" ({crit})" if crit else "") + (f" + {ctrl}" if ctrl else "")
 
 
 def run_command(row: Row) -> str:
     """`kr5sim run` with the row's inputs (only those that are set)."""
     words = ["kr5sim", "run"]
     for key in INPUTS:
-        if _input(row, key):
-            words += [f"--{key}", shlex.quote(_input(row, key))]
+        if input_text(row, key):
+            words += [f"--{key}", shlex.quote(input_text(row, key))]
     return " ".join(words)
 
 
@@ -76,7 +88,7 @@ def _fmt(x: float, spec: str = ".4g") -> str:
     return "-" if not math.isfinite(x) else format(x, spec)
 
 
-def _errors(rows: Sequence[Row], key: str = ERR) -> NDArray[np.float64]:
+def ok_errors(rows: Sequence[Row], key: str = ERR) -> NDArray[np.float64]:
     """`key` over the ok runs among `rows`, NaNs left out."""
     x = np.array([number(r.get(key)) for r in rows if status(r) == "ok"], dtype=np.float64)
     return x[np.isfinite(x)]
@@ -86,7 +98,7 @@ def _median(x: NDArray[np.float64]) -> float:
     return float(np.median(x)) if x.size else float("nan")
 
 
-def _by_method(rows: Sequence[Row]) -> dict[str, list[Row]]:
+def by_method(rows: Sequence[Row]) -> dict[str, list[Row]]:
     groups: dict[str, list[Row]] = {}
     for row in rows:
         groups.setdefault(method_label(row), []).append(row)
@@ -103,8 +115,8 @@ def _table(header: Sequence[str], body: Sequence[Sequence[str]], left: int = 1) 
 def headline_rows(rows: Sequence[Row]) -> list[list[str]]:
     """Per method: runs, success %, median / p95 / max of the max error (ok runs), median rms error."""
     out = []
-    for label, group in _by_method(rows).items():
-        err, rms = _errors(group), _errors(group, "pos_err_rms_mm")
+    for label, group in by_method(rows).items():
+        err, rms = ok_errors(group), ok_errors(group, "pos_err_rms_mm")
         ok = sum(status(r) == "ok" for r in group)
         out.append([label, str(len(group)), f"{100 * ok / len(group):.1f}", _fmt(_median(err)),
                     _fmt(float(np.percentile(err, 95)) if err.size else math.nan),
@@ -118,7 +130,7 @@ def failure_counts(rows: Sequence[Row]) -> tuple[list[str], dict[str, dict[str, 
     kinds = [s for s in STATUSES if s in seen] + sorted(seen - set(STATUSES))
     counts = {
         label: {k: sum(status(r) == k for r in group) for k in kinds}
-        for label, group in _by_method(rows).items()
+        for label, group in by_method(rows).items()
     }
     return kinds, counts
 
@@ -127,8 +139,8 @@ def axis_medians(rows: Sequence[Row], axis: str) -> tuple[list[float], dict[str,
     """The values of `axis` (rate or speed) and per method the median max error of its ok runs at each."""
     values = sorted({v for v in (number(r.get(axis)) for r in rows) if math.isfinite(v)})
     return values, {
-        label: [_median(_errors([r for r in group if number(r.get(axis)) == v])) for v in values]
-        for label, group in _by_method(rows).items()
+        label: [_median(ok_errors([r for r in group if number(r.get(axis)) == v])) for v in values]
+        for label, group in by_method(rows).items()
     }
 
 
@@ -143,130 +155,70 @@ def worst_runs(rows: Sequence[Row]) -> list[Row]:
     return ok[:WORST] + [first[k] for k in kinds]
 
 
-def _worst_table(rows: Sequence[Row], reproduce: Callable[[Row], str]) -> list[str]:
+def worst_table(rows: Sequence[Row], reproduce: Callable[[Row], str]) -> tuple[list[str], list[list[str]]]:
+    """The worst runs' header and rows (`worst_runs`); a row's last cell is its command, `reproduce(row)`."""
     body = []
     for rank, row in enumerate(worst_runs(rows), 1):
         kind = status(row)
-        inputs = ", ".join(f"{k} {_input(row, k)}" for k in INPUTS[4:] if _input(row, k))
+        inputs = ", ".join(f"{k} {input_text(row, k)}" for k in INPUTS[4:] if input_text(row, k))
         value = f"{_fmt(number(row.get(ERR)))} mm" if kind == "ok" else cell(row.get("message")) or "-"
         body.append([str(rank), cell(row.get("run_id")), kind, cell(row.get("path")), method_label(row),
-                     inputs, value, f"`{reproduce(row)}`"])  # fmt: skip
-    header = ["#", "run", "status", "path", "method", "inputs", "max error / message", "reproduce"]
-    return _table(header, body, left=len(header))
+                     inputs, value, reproduce(row)])  # fmt: skip
+    return ["#", "run", "status", "path", "method", "inputs", "max error / message", "reproduce"], body
 
 
-def _axis_table(rows: Sequence[Row], axis: str, unit: str) -> list[str]:
+def failure_table(rows: Sequence[Row]) -> tuple[list[str], list[list[str]]]:
+    """Per method its count of each failure (`failure_counts`) and their total; no rows if none failed."""
+    kinds, counts = failure_counts(rows)
+    body = [[label, *(str(c[k]) for k in kinds), str(sum(c.values()))] for label, c in counts.items()]
+    return ["method", *kinds, "total"], body if kinds else []
+
+
+def axis_table(rows: Sequence[Row], axis: str, unit: str) -> tuple[list[str], list[list[str]]]:
+    """Per method the median max error [mm] at each value of `axis`; no rows if no run sets it."""
     values, medians = axis_medians(rows, axis)
-    if not values:
-        return [f"No run sets a {axis}."]
     body = [[label, *map(_fmt, m)] for label, m in medians.items()]
-    return _table(["method", *(f"{v:g} {unit}" for v in values)], body)
+    return ["method", *(f"{v:g} {unit}" for v in values)], body if values else []
+
+
+def header_items(rows: Sequence[Row], meta: Mapping[str, Any], code: Callable[[str], str] = str) -> list[str]:
+    """The report's first lines (spec, seed, runs, versions) as text, the spec's path through `code`."""
+    wall = sum(w for w in (number(r.get("wall_s")) for r in rows) if math.isfinite(w))
+    versions = ", ".join(f"{k} {cell(v)}" for k, v in meta.items() if k.endswith("version") and cell(v))
+    return [
+        f"spec: {code(cell(meta.get('spec')))} (digest {cell(meta.get('spec_digest')) or '-'})",
+        f"seed: {cell(meta.get('seed'), numeric=True) or '-'}; results digest: {cell(meta.get('digest'))}",
+        f"runs: {len(rows)}; wall time: {wall:.1f} s (the sum over runs)",
+        *([f"versions: {versions}"] if versions else []),
+    ]
+
+
+def title(meta: Mapping[str, Any]) -> str:
+    """The report's title: the sweep's name."""
+    return f"Sweep {cell(meta.get('name')) or '(unnamed)'}"
+
+
+def _md_table(table: tuple[list[str], list[list[str]]], empty: str) -> list[str]:
+    return _table(*table) if table[1] else [empty]
 
 
 def report_markdown(rows: Sequence[Row], meta: Mapping[str, Any], reproduce: Callable[[Row], str]) -> str:
     """The report as Markdown, linking the four plots."""
-    wall = sum(w for w in (number(r.get("wall_s")) for r in rows) if math.isfinite(w))
-    versions = ", ".join(f"{k} {cell(v)}" for k, v in meta.items() if k.endswith("version") and cell(v))
-    kinds, counts = failure_counts(rows)
-    failures = [[label, *(str(c[k]) for k in kinds), str(sum(c.values()))] for label, c in counts.items()]
+    header, worst = worst_table(rows, reproduce)
+    worst = [[*r[:-1], f"`{r[-1]}`"] for r in worst]
     parts = [
-        f"# Sweep {cell(meta.get('name')) or '(unnamed)'}", "",
-        f"- spec: `{cell(meta.get('spec'))}` (digest {cell(meta.get('spec_digest')) or '-'})",
-        f"- seed: {cell(meta.get('seed'), numeric=True) or '-'}; results digest: {cell(meta.get('digest'))}",
-        f"- runs: {len(rows)}; wall time: {wall:.1f} s (the sum over runs)",
-        *([f"- versions: {versions}"] if versions else []), "",
-        "## Methods", "",
-        "Errors are the position error's maximum along each run [mm], over the runs that succeeded"
-        " (status ok); p95 is numpy's linear percentile; rms is the median of the runs' rms errors.", "",
-        *_table(["method", "runs", "success %", "median [mm]", "p95 [mm]", "max [mm]", "median rms [mm]"],
-                headline_rows(rows)), "",
-        "![error CDF](cdf.png)", "",
-        "## Failures", "",
-        *(_table(["method", *kinds, "total"], failures) if kinds else ["No run failed."]), "",
-        "![success by status](success.png)", "",
-        "## Error against rate", "", "Median max error [mm] of the ok runs.", "",
-        *_axis_table(rows, "rate", "Hz"), "", "![error against rate](rate.png)", "",
-        "## Error against speed", "", "Median max error [mm] of the ok runs.", "",
-        *_axis_table(rows, "speed", "m/s"), "", "![error against speed](speed.png)", "",
-        "## Worst runs", "",
-        f"The {WORST} ok runs with the largest max error, then the first run of each failure.", "",
-        *_worst_table(rows, reproduce),
+        f"# {title(meta)}", "", *(f"- {item}" for item in header_items(rows, meta, lambda s: f"`{s}`")), "",
+        "## Methods", "", METHODS_NOTE, "", *_table(HEADLINE_HEADER, headline_rows(rows)), "",
+        f"![{ALT['cdf.png']}](cdf.png)", "",
+        "## Failures", "", *_md_table(failure_table(rows), NO_FAILURE), "",
+        f"![{ALT['success.png']}](success.png)", "",
     ]  # fmt: skip
+    for axis, unit in AXES:
+        parts += [f"## Error against {axis}", "", AXIS_NOTE, "",
+                  *_md_table(axis_table(rows, axis, unit), NO_AXIS.format(axis)), "",
+                  f"![{ALT[axis + '.png']}]({axis}.png)", ""]  # fmt: skip
+    parts += ["## Worst runs", "", WORST_NOTE, "", *_table(header, worst, left=len(header))]
     return "\n".join(parts) + "\n"
-
-
-def _figure(title: str) -> tuple[Any, Any]:
-    """An 800 x 500 figure outside pyplot (nothing to close), its axes titled."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(8, 5), dpi=100, layout="constrained")
-    ax = fig.subplots()
-    ax.set_title(title)
-    ax.grid(True, alpha=0.3)
-    return fig, ax
-
-
-def _no_data(ax: Any, text: str) -> None:
-    ax.text(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes, fontsize=14)
-
-
-def plot_cdf(rows: Sequence[Row], target: Path) -> None:
-    """The CDF of the max error per method over its ok runs, log x."""
-    fig, ax = _figure("Max position error of the ok runs, per method")
-    drawn = False
-    for label, group in _by_method(rows).items():
-        err = np.sort(np.maximum(_errors(group), FLOOR_MM))
-        if err.size:
-            ax.step(err, np.arange(1, err.size + 1) / err.size, where="post", label=label, lw=2)
-            drawn = True
-    if drawn:
-        ax.set_xscale("log")
-        ax.legend(fontsize=9)
-    else:
-        _no_data(ax, "no ok runs")
-    ax.set_xlabel(f"max position error [mm] (log; exact 0 at {FLOOR_MM:g})")
-    ax.set_ylabel("fraction of ok runs")
-    ax.set_ylim(0, 1.02)
-    fig.savefig(target, format="png")  # not bbox "tight": the image stays 800 x 500
-
-
-def plot_success(rows: Sequence[Row], target: Path) -> None:
-    """Per method a bar of its runs' shares by status (ok first)."""
-    fig, ax = _figure("Runs by status, per method")
-    groups = _by_method(rows)
-    kinds, _ = failure_counts(rows)
-    left = np.zeros(len(groups))
-    for kind in ["ok", *kinds]:
-        share = np.array([100 * sum(status(r) == kind for r in g) / len(g) for g in groups.values()])
-        ax.barh(list(groups), share, left=left, label=kind, color=COLOURS.get(kind))
-        left += share
-    ax.invert_yaxis()
-    ax.set_xlim(0, 100)
-    ax.set_xlabel("share of runs [%]")
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=len(kinds) + 1, fontsize=9)
-    fig.savefig(target, format="png")  # not bbox "tight": the image stays 800 x 500
-
-
-def plot_axis(rows: Sequence[Row], axis: str, unit: str, target: Path) -> None:
-    """The median max error of the ok runs against `axis`, a line per method."""
-    fig, ax = _figure(f"Median max position error of the ok runs against {axis}")
-    values, medians = axis_medians(rows, axis)
-    finite = [m for ms in medians.values() for m in ms if math.isfinite(m)]
-    for label, ms in medians.items():
-        ax.plot(values, ms, marker="o", lw=2, label=label)
-    ax.set_xticks(values)
-    if finite and min(finite) > 0 and max(finite) > 100 * min(finite):
-        ax.set_yscale("log")
-    if finite:
-        ax.legend(fontsize=9)
-    else:
-        _no_data(ax, f"no ok runs with a {axis}")
-    ax.set_xlabel(f"{axis} [{unit}]")
-    ax.set_ylabel("median max position error [mm]")
-    fig.savefig(target, format="png")  # not bbox "tight": the image stays 800 x 500
 
 
 def write_report(
@@ -275,18 +227,21 @@ def write_report(
     out_dir: str | Path,
     reproduce: Callable[[Row], str] | None = None,
 ) -> Path:
-    """Write report.md and the four plots into `out_dir` as one set; returns report.md's path. Cells may
-    be numbers or text (as read from the CSV); `reproduce(row)` gives a run's command (default
-    `run_command`)."""
+    """Write report.md, the four plots and report.html into `out_dir` as one set; returns report.md's
+    path. Cells may be numbers or text (as read from the CSV); `reproduce(row)` gives a run's command
+    (default `run_command`)."""
+    from kr5sim.app.html import png_size
+    from kr5sim.app.sweep import report_plots  # they build on this module's rows and tables
+    from kr5sim.app.sweep.report_html import sweep_page
+
     out = Path(out_dir)
-    rows = list(rows)
+    rows, again = list(rows), reproduce or run_command
     with StagedSet([out / name for name in REPORT_FILES]) as staged:
-        md, cdf, success, rate, speed = staged.temps
-        md.write_text(report_markdown(rows, meta, reproduce or run_command), encoding="utf-8")
-        plot_cdf(rows, cdf)
-        plot_success(rows, success)
-        plot_axis(rows, "rate", "Hz", rate)
-        plot_axis(rows, "speed", "m/s", speed)
+        md, *plots, page = staged.temps
+        md.write_text(report_markdown(rows, meta, again), encoding="utf-8")
+        report_plots.plot_all(rows, *plots)
+        sizes = {name: png_size(temp) for name, temp in zip(PLOTS, plots, strict=True)}
+        page.write_text(sweep_page(rows, meta, again, sizes).render(), encoding="utf-8")
         return staged.commit()[0]
 
 
