@@ -18,7 +18,7 @@ def add_sweep(sub: Any) -> None:
         description="Expand a sweep spec (TOML: paths, random task generators with a seed, and a grid of"
         " axes) into runs and simulate every one, on a local process pool over the usable cores (or a"
         " Dask cluster), streaming one row per run to --out; `kr5sim sweep report RESULTS` writes the"
-        " Markdown report with plots. Exit code 2 on a bad spec.",
+        " Markdown report with plots and report.html. Exit code 2 on a bad spec.",
     )
     sw.add_argument("spec", help="the sweep spec (TOML), or `report` followed by a results file")
     sw.add_argument("results", nargs="?", help="with `report`: the results file (.csv or .parquet)")
