@@ -19,7 +19,8 @@ from browser import CHECK, CHROMIUM, Browser, mp4_duration, region, session_memb
 
 from kr5sim import run
 from kr5sim.app import html, paper, report
-from kr5sim.viz import write_video
+from kr5sim.app.html import png_size
+from kr5sim.viz import plot_run, write_video
 
 pytestmark = pytest.mark.skipif(
     CHROMIUM is None,
@@ -49,7 +50,8 @@ def paper_folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
         log = run("line", speed=1.0, accel=4.0, rate=50, settle=settle)
         write_video(log, out / file, fps=fps, size=(320, 180))
         errors = {key: log.summary[key] for key in ("pos_err_max_mm", "pos_err_rms_mm")}
-        videos[f"{name}_{planner}"] = {"file": file, **errors}
+        plot_run(log, out / f"{name}_{planner}.png")
+        videos[f"{name}_{planner}"] = {"file": file, **errors, "plot": f"{name}_{planner}.png"}
     report.write_report(paper.run(repeats=1), out, videos)  # type: ignore[arg-type]
     return out
 
@@ -84,10 +86,11 @@ def test_report_plays_its_videos_and_shows_its_images(
         assert abs(v["duration"] - expected) <= 1 / fps + 1e-6, why
         assert (v["width"], v["height"]) == (320, 180), why
         assert region(shot, v["box"]).std() > 10, f"{v['src']}: its box is blank"
-    assert [i["src"] for i in images] == [paper.FIGURE]
-    (figure,) = images
-    assert figure["complete"] and (figure["naturalWidth"], figure["naturalHeight"]) == (990, 675)
-    assert region(shot, figure["box"]).std() > 10
+    assert [i["src"] for i in images] == [paper.FIGURE, *paper.PLOT_FILES]  # each run's plot by its video
+    for image in images:
+        size = (990, 675) if image["src"] == paper.FIGURE else png_size(paper_folder / image["src"])
+        assert image["complete"] and (image["naturalWidth"], image["naturalHeight"]) == size, image
+        assert region(shot, image["box"]).std() > 10, f"{image['src']}: not painted"
 
 
 def test_report_page_is_not_blank(checked: tuple[dict[str, Any], np.ndarray]) -> None:

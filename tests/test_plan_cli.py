@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from kr5sim import KR5
+from kr5sim import KR5, run
 from kr5sim.app import paper, report
 from kr5sim.app.cli import main
 from kr5sim.planning import load_path, plan, sample
@@ -177,3 +177,18 @@ def test_paper_report_links_its_videos(tmp_path: Path) -> None:
     md = (tmp_path / "report.md").read_text()
     assert all(f"]({key}.mp4)" in md for key in videos)
     assert json.loads((tmp_path / "report.json").read_text())["videos"] == videos
+
+
+def test_each_paper_video_comes_with_its_runs_plot(tmp_path: Path) -> None:
+    """A video job (as `kr5sim paper`'s workers run it) renders the run and plots the same run:
+    report.md links the plot beside its video."""
+    from kr5sim.app.html import png_size
+
+    job = ("line", "analytic", str(tmp_path / "v.mp4"), "line_analytic.mp4", str(tmp_path / "p.png"))
+    key, video = paper._render_one(job)
+    assert key == "line_analytic" and video["plot"] == "line_analytic.png" == paper.PLOT_FILES[0]
+    assert png_size(tmp_path / "p.png")[0] >= 800 and (tmp_path / "v.mp4").stat().st_size > 10_000
+    assert video["pos_err_max_mm"] == run("line", "analytic").summary["pos_err_max_mm"]
+    result = paper.run(repeats=1)
+    result.report["videos"] = {key: video}
+    assert "(line_analytic.mp4) ([plot](line_analytic.png)): max" in report.report_markdown(result)

@@ -185,6 +185,7 @@ def _setup(
 
 VIDEO_RUNS = [(name, planner) for name in ("line", "circle") for planner in ("analytic", "jacobian")]
 VIDEO_FILES = [f"{name}_{planner}.mp4" for name, planner in VIDEO_RUNS]
+PLOT_FILES = [f"{name}_{planner}.png" for name, planner in VIDEO_RUNS]  # each video's run, plotted
 
 
 def render_videos(
@@ -192,21 +193,25 @@ def render_videos(
     progress: Progress | None = None,
     workers: int | None = None,
     meanwhile: Callable[[], object] | None = None,
+    plots: list[Path] | None = None,
 ) -> dict[str, Video]:
     """Simulate the paper's line and circle with the analytic and the Jacobian planner (the `kr5sim
     run` defaults: 25 Hz, 0.25 m/s, 1 m/s^2 ramps, linear, pd-id) and render each into the file at
-    the same place in `paths` (temporary files: the caller renames them to `VIDEO_FILES`).
+    the same place in `paths` (temporary files: the caller renames them to `VIDEO_FILES`), and each
+    run's plot (`kr5sim.plot_run`) into the file at its place in `plots` (to be `PLOT_FILES`), if given.
 
     The four videos are independent: `workers` processes (default: one per core, at most four)
     render them side by side, the circles (twice the frames) first, each worker on one GL context;
     the files are the same as one process makes. `meanwhile` runs in this process while they render
     (before them with one worker). `progress` is told the share of videos done.
 
-    Returns {"<path>_<planner>": {"file", "pos_err_max_mm", "pos_err_rms_mm"}}, in `VIDEO_RUNS` order.
+    Returns {"<path>_<planner>": {"file", "pos_err_max_mm", "pos_err_rms_mm"[, "plot"]}}, in
+    `VIDEO_RUNS` order.
     """
+    plotted = [str(p) for p in plots] if plots is not None else [""] * len(paths)
     jobs = [
-        (name, planner, str(path), file)
-        for (name, planner), path, file in zip(VIDEO_RUNS, paths, VIDEO_FILES, strict=True)
+        (name, planner, str(path), file, plot)
+        for (name, planner), path, file, plot in zip(VIDEO_RUNS, paths, VIDEO_FILES, plotted, strict=True)
     ]
     jobs.sort(key=lambda job: job[0] != "circle")  # longest first: the last job is a short one
     workers = min(len(jobs), os.cpu_count() or 1) if workers is None else max(1, workers)
@@ -222,7 +227,7 @@ def render_videos(
 
 
 def _render_in_pool(
-    jobs: list[tuple[str, str, str, str]],
+    jobs: list[tuple[str, str, str, str, str]],
     workers: int,
     done: dict[str, Video],
     progress: Progress | None,
@@ -270,16 +275,20 @@ def _start_worker(raster_threads: int) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _render_one(job: tuple[str, str, str, str]) -> tuple[str, Video]:
-    """Simulate one of the paper's video runs and render it into a file (in a worker process)."""
-    from kr5sim.viz import encode_video
+def _render_one(job: tuple[str, str, str, str, str]) -> tuple[str, Video]:
+    """Simulate one of the paper's video runs and render it into a file, and plot it into another if
+    it is given (in a worker process)."""
+    from kr5sim.viz import encode_video, plot_run
 
-    name, planner, path, file = job
+    name, planner, path, file, plot = job
     log = run_sim(name, planner)
-    encode_video(log, Path(path), name=Path(file))
+    encode_video(log, Path(path), name=Path(file), label=f"{name}, {planner}")
     video: Video = {
         "file": file,
         "pos_err_max_mm": log.summary["pos_err_max_mm"],
         "pos_err_rms_mm": log.summary["pos_err_rms_mm"],
     }
+    if plot:
+        plot_run(log, plot, title=f"kr5sim paper: {name}, {planner}")
+        video["plot"] = f"{name}_{planner}.png"
     return f"{name}_{planner}", video

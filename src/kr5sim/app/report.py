@@ -16,6 +16,7 @@ from kr5sim.app.paper import (
     PAPER_ANALYTIC_ERROR_MM,
     PAPER_TABLE3,
     PAPER_TABLE4,
+    PLOT_FILES,
     VIDEO_FILES,
     PaperResult,
     Progress,
@@ -187,6 +188,11 @@ def video_stats(video: Video) -> str:
     return f"max {video['pos_err_max_mm']:.2f} mm, rms {video['pos_err_rms_mm']:.2f} mm"
 
 
+def plot_link(video: Video) -> str:
+    """ " ([plot](line_analytic.png))" if the video's run has a plot, else ""."""
+    return f" ([plot]({video['plot']}))" if "plot" in video else ""
+
+
 def report_markdown(result: PaperResult, figure: str | None = FIGURE) -> str:
     """The report as Markdown: setup, the tables beside the paper's, the differences, the figure."""
     rep = result.report
@@ -210,7 +216,8 @@ def report_markdown(result: PaperResult, figure: str | None = FIGURE) -> str:
     if rep.get("videos"):
         parts += ["", "## Videos: the MuJoCo simulation", "", VIDEO_NOTE, ""]
         parts += [
-            f"- [{k.replace('_', ', ')}]({v['file']}): {video_stats(v)}" for k, v in rep["videos"].items()
+            f"- [{k.replace('_', ', ')}]({v['file']}){plot_link(v)}: {video_stats(v)}"
+            for k, v in rep["videos"].items()
         ]
     return "\n".join(parts) + "\n"
 
@@ -264,20 +271,15 @@ def write_report(
 def publish(
     result: PaperResult, out_dir: str | Path, progress: Progress | None = None, workers: int | None = None
 ) -> list[Path]:
-    """Render the four videos in `workers` processes (default one per core; the figure is drawn
-    meanwhile), then write them and the report (which links them) into `out_dir` as one set: an
-    interrupt or a failure leaves the earlier report and videos as they were."""
-    out = Path(out_dir)
-    names = [out / name for name in (*REPORT_FILES, *VIDEO_FILES)]
-    with StagedSet(names) as staged:
-        temps = staged.temps[: len(REPORT_FILES)]
-        figure = temps[REPORT_FILES.index(FIGURE)]
-        videos = render_videos(
-            staged.temps[len(REPORT_FILES) :],
-            progress,
-            workers=workers,
-            meanwhile=lambda: plot_figure5(result, figure),
-        )
+    """Render the four videos and their runs' plots in `workers` processes (default one per core; the
+    figure is drawn meanwhile), then write them and the report (which links them) into `out_dir` as one
+    set: an interrupt or a failure leaves the earlier report and videos as they were."""
+    out, n = Path(out_dir), len(REPORT_FILES)
+    with StagedSet([out / name for name in (*REPORT_FILES, *VIDEO_FILES, *PLOT_FILES)]) as staged:
+        temps, figure = staged.temps[:n], staged.temps[REPORT_FILES.index(FIGURE)]
+        videos = render_videos(staged.temps[n : n + len(VIDEO_FILES)], progress, workers=workers,
+                               meanwhile=lambda: plot_figure5(result, figure),
+                               plots=staged.temps[n + len(VIDEO_FILES) :])  # fmt: skip
         _report_files(result, videos, temps, plot=False)
         return staged.commit()
 

@@ -58,4 +58,7 @@ def paper_page(result: PaperResult, figure_size: tuple[int, int] | None = None) 
         for key, video in rep["videos"].items():
             caption = f"{key.replace('_', ', ')}: {video_stats(video)} ({video['file']})"
             page.video(video["file"], *DEFAULT_SIZE, caption=caption)
+            if "plot" in video:
+                alt = f"{key.replace('_', ', ')}: error, joint angles, speeds and torques against the limits"
+                page.image(video["plot"], alt, caption=f"the same run, plotted ({video['plot']})")
     return page

@@ -48,10 +48,14 @@ class Setup(TypedDict):
     numpy: str
 
 
-class Video(TypedDict):
+class _VideoFile(TypedDict):
     file: str
     pos_err_max_mm: float
     pos_err_rms_mm: float
+
+
+class Video(_VideoFile, total=False):
+    plot: str  # the run's plot (`kr5sim.plot_run`), beside the video
 
 
 class _Report(TypedDict):

@@ -19,7 +19,11 @@ def cmd_paper(args: argparse.Namespace) -> str:
         raise InputError("--out: give a folder name, e.g. renders/paper")
     if Path(args.out).exists() and not Path(args.out).is_dir():
         raise InputError(f"--out {args.out}: exists and is not a folder")
-    names = report.REPORT_FILES if args.no_videos else (*report.REPORT_FILES, *paper.VIDEO_FILES)
+    names = (
+        report.REPORT_FILES
+        if args.no_videos
+        else (*report.REPORT_FILES, *paper.VIDEO_FILES, *paper.PLOT_FILES)
+    )
     for name in names:  # before the experiments: every file of the set can be written
         check_folder(Path(args.out) / name, "out")
     if not args.no_videos:
