@@ -120,8 +120,9 @@ FAKE_RENDER = """
     from kr5sim.app.cli import main
 
     def fake(job):
-        name, planner, path, file = job
+        name, planner, path, file, plot = job
         Path(path).write_bytes(b"a video")
+        Path(plot).write_bytes(b"a plot")
         return f"{name}_{planner}", {"file": file, "pos_err_max_mm": 0.1, "pos_err_rms_mm": 0.05}
 
     paper._render_one = fake  # forked workers find it; the pool, its workers and the CLI are real
@@ -149,12 +150,12 @@ def test_paper_jobs_sets_the_render_processes(tmp_path: Path, monkeypatch: pytes
     """`kr5sim paper --jobs N` renders in N processes (the default: one per core)."""
     seen: list[int | None] = []
 
-    def fake(paths, progress=None, workers=None, meanwhile=None):  # type: ignore[no-untyped-def]
+    def fake(paths, progress=None, workers=None, meanwhile=None, plots=()):  # type: ignore[no-untyped-def]
         seen.append(workers)
         if meanwhile:
             meanwhile()
-        for p in paths:
-            Path(p).write_bytes(b"a video")
+        for p in (*paths, *plots):
+            Path(p).write_bytes(b"a video or a plot")
         return {}
 
     monkeypatch.setattr(report, "render_videos", fake)
