@@ -10,6 +10,7 @@ from typing import Any
 from kr5sim.app.cli import kuka
 from kr5sim.app.cli.motion import add_collision, add_motion, finite_float
 from kr5sim.app.cli.render import add_frames
+from kr5sim.app.cli.simulation import add_q_start, add_settle, add_speed
 from kr5sim.app.cli.tooling import add_payload, add_tool, payload_kwargs, tool_kwargs
 from kr5sim.app.compare import CONFIG_KEYS, MAX_CONFIGS, compare, table_text
 from kr5sim.app.compare_report import FILES, VIDEO, comparison_json, write_comparison
@@ -17,7 +18,6 @@ from kr5sim.app.progress import ProgressBar
 from kr5sim.errors import InputError
 from kr5sim.files import check_folder
 from kr5sim.planning import MAX_ERROR_MM
-from kr5sim.sim import SETTLE_S
 from kr5sim.viz import LAYOUTS, Camera, check_request, parse_error_scale, parse_size
 
 
@@ -34,19 +34,13 @@ def add_compare(sub: Any) -> None:
     )
     co.add_argument("configs", nargs="+", metavar="CONFIG", help=f"2 to {MAX_CONFIGS} configurations")
     co.add_argument("--path", default="line", metavar="line|circle|FILE", help="the task (default line)")
-    timing = co.add_mutually_exclusive_group()
-    timing.add_argument(
-        "--speed", type=finite_float, metavar="M_S", help="Cartesian speed (default: the task's)"
-    )
-    timing.add_argument("--duration", type=finite_float, metavar="S", help="travel time instead of --speed")
-    co.add_argument("--accel", type=finite_float, metavar="M_S2", help="trapezoidal profile (as for run)")
+    add_speed(co)
     add_motion(co)
     add_collision(co)
     add_tool(co)
     add_payload(co)
-    co.add_argument("--settle", type=finite_float, default=SETTLE_S, metavar="S",
-                    help=f"simulated after the end [s] (default {SETTLE_S:g})")  # fmt: skip
-    co.add_argument("--q-start", nargs=6, type=finite_float, metavar="DEG", help="start configuration [deg]")
+    add_settle(co)
+    add_q_start(co)
     co.add_argument("--kuka", action="store_true", help="read --q-start as A1..A6 [deg]")
     co.add_argument("--max-error", type=finite_float, default=None, metavar="MM",
                     help="stop a run whose error exceeds this [mm]: it is shown up to there (default: never;"

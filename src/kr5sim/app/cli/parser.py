@@ -6,15 +6,12 @@ import argparse
 from typing import Any, NoReturn
 
 from kr5sim.app.cli.compare import add_compare
-from kr5sim.app.cli.loop import add_loop
 from kr5sim.app.cli.motion import add_collision, add_motion, finite_float
 from kr5sim.app.cli.render import add_render
+from kr5sim.app.cli.simulation import add_kuka, add_max_error, add_path_planner, add_q_start, add_simulation
 from kr5sim.app.cli.sweep import add_sweep
-from kr5sim.app.cli.tooling import add_payload, add_tool
+from kr5sim.app.cli.tooling import add_tool
 from kr5sim.app.cli.view import add_view
-from kr5sim.kinematics import CRITERIA
-from kr5sim.planning import MAX_ERROR_MM, PLANNERS
-from kr5sim.sim import DEFAULT_SERVO, INTERPOLATIONS, SERVOS, SETTLE_S
 
 
 class _Parser(argparse.ArgumentParser):
@@ -22,55 +19,6 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
-
-
-def _add_kuka(p: argparse.ArgumentParser, what: str) -> None:
-    p.add_argument(
-        "--kuka",
-        action="store_true",
-        help=f"speak KUKA: {what}; joint angles as axis values A1..A6 [deg] (theta = -A1, -A2, 90 - A3,"
-        " -A4, -A5, -A6), poses as X, Y, Z [mm], A, B, C [deg] (R = Rz(A) Ry(B) Rx(C)) of the TCP in the"
-        " base frame; --json adds kuka_* keys (see the README)",
-    )
-
-
-def _add_path_planner(p: argparse.ArgumentParser, criterion: str) -> None:
-    """--path, --planner and --criterion, shared by `plan` and `run`."""
-    p.add_argument("--path", default="line", metavar="line|circle|FILE", help="the path (default line)")
-    p.add_argument("--planner", default="analytic", choices=PLANNERS, help="default analytic")
-    p.add_argument(
-        "--criterion",
-        default=criterion,
-        choices=CRITERIA,
-        help=f"branch selection for analytic; the Jacobian planners' start branch (default {criterion})",
-    )
-
-
-def _add_max_error(p: argparse.ArgumentParser) -> None:
-    """--max-error and --allow-error, shared by `plan` and `run`."""
-    limit = p.add_mutually_exclusive_group()
-    limit.add_argument(
-        "--max-error",
-        type=finite_float,
-        default=MAX_ERROR_MM,
-        metavar="MM",
-        help=f"fail where the plan's own error (and, for run, the simulated error) exceeds this [mm]"
-        f" (default {MAX_ERROR_MM:g})",
-    )
-    limit.add_argument(
-        "--allow-error", action="store_true", help="keep a plan however far its own error is off the path"
-    )
-
-
-def _add_q_start(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--q-start",
-        nargs=6,
-        type=finite_float,
-        metavar="DEG",
-        help="the configuration the arm starts from, theta1..6 [deg] (A1..A6 with --kuka): the first sample's"
-        " branch is the one nearest it (default: nearest home; eq. 9 for --criterion manipulability)",
-    )
 
 
 def _add_six_numbers(
@@ -134,7 +82,7 @@ def _add_fk(sub: Any) -> None:
         "read the joint angles in degrees",
         'print {"position": [m], "zyz": [rad], "matrix": 4x4} as JSON',
     )
-    _add_kuka(fk, "read A1..A6, print the KUKA pose too")
+    add_kuka(fk, "read A1..A6, print the KUKA pose too")
 
 
 def _add_ik(sub: Any) -> None:
@@ -156,7 +104,7 @@ def _add_ik(sub: Any) -> None:
         'print {"branches": [{"label", "q" [rad], "exists", "within_limits", "violations", '
         '"residual_m", "manipulability"}], "singularity": str|null}',
     )
-    _add_kuka(ik, "read the pose as X Y Z A B C, list the branches as A1..A6")
+    add_kuka(ik, "read the pose as X Y Z A B C, list the branches as A1..A6")
 
 
 def _add_plan(sub: Any) -> None:
@@ -169,7 +117,7 @@ def _add_plan(sub: Any) -> None:
         "singular samples, joint-limit violations and the steps whose joint speeds exceed the KR5's "
         "maximum speeds. Exit code 2 if a sample is unreachable or the planner cannot continue.",
     )
-    _add_path_planner(pl, criterion="all")
+    add_path_planner(pl, criterion="all")
     when = pl.add_mutually_exclusive_group()
     when.add_argument("--steps", type=positive_int, metavar="N", help="N equal steps (default 100)")
     when.add_argument("--rate", type=finite_float, metavar="HZ", help="samples per second instead of steps")
@@ -185,10 +133,10 @@ def _add_plan(sub: Any) -> None:
     add_tool(pl)
     add_motion(pl)
     add_collision(pl)
-    _add_q_start(pl)
-    _add_max_error(pl)
+    add_q_start(pl)
+    add_max_error(pl)
     pl.add_argument("--json", action="store_true", help='print {"summary": {...}, "samples": {...}} as JSON')
-    _add_kuka(pl, "--q-start in A1..A6, the start and end of the plan in KUKA's terms")
+    add_kuka(pl, "--q-start in A1..A6, the start and end of the plan in KUKA's terms")
     pl.add_argument("--out", metavar="FILE", help="write the plan per sample to FILE (.csv, .json or .npz)")
     pl.add_argument(
         "--plot",
@@ -210,45 +158,12 @@ def _add_run(sub: Any) -> None:
         "25 Hz, 0.25 m/s with a 1 m/s^2 trapezoidal profile, linear interpolation, servo pd-id. Exit "
         "code 2 when the run diverges or becomes infeasible (the log so far is kept).",
     )
-    _add_path_planner(ru, criterion="first3")
-    ru.add_argument("--rate", type=finite_float, default=25.0, metavar="HZ", help="control rate (default 25)")
-    timing = ru.add_mutually_exclusive_group()
-    timing.add_argument(
-        "--speed", type=finite_float, metavar="M_S", help="Cartesian speed (default: the task's)"
-    )
-    timing.add_argument("--duration", type=finite_float, metavar="S", help="travel time instead of --speed")
-    ru.add_argument(
-        "--accel",
-        type=finite_float,
-        metavar="M_S2",
-        help="trapezoidal profile [m/s^2]; 0: the paper's constant speed (default: 1 for line and circle, "
-        "else the task's)",
-    )
-    ru.add_argument(
-        "--interp", default="linear", choices=INTERPOLATIONS, help="between ticks (default linear)"
-    )
-    ru.add_argument(
-        "--servo", default=None, choices=SERVOS, help=f"default: the --plant's, else {DEFAULT_SERVO}"
-    )
-    add_loop(ru)
-    add_motion(ru)
-    add_collision(ru)
-    add_tool(ru)
-    add_payload(ru)
-    _add_q_start(ru)
-    _add_max_error(ru)
+    add_path_planner(ru, criterion="first3")
+    add_simulation(ru)
     ru.add_argument("--log", metavar="PATH", help="write PATH.csv, PATH.npz and PATH.json (summary)")
     ru.add_argument("--decimation", type=positive_int, default=1, metavar="N", help="log every N-th step")
-    ru.add_argument(
-        "--settle", type=finite_float, default=SETTLE_S, metavar="S", help="simulated after the end (0.5)"
-    )
-    ru.add_argument(
-        "--no-speed-check",
-        action="store_true",
-        help="do not stop when a joint exceeds 1.1x its maximum speed",
-    )
     ru.add_argument("--json", action="store_true", help='print {"summary": {...}} as JSON')
-    _add_kuka(ru, "--q-start in A1..A6, the measured start and end, KUKA columns in --log's CSV")
+    add_kuka(ru, "--q-start in A1..A6, the measured start and end, KUKA columns in --log's CSV")
     add_render(ru)
 
 

@@ -2,7 +2,7 @@
 real time (`kr5sim.viz.view`), or the arm at a pose (`--q`). It needs a display; without one it says
 so in one line (exit code 2).
 
-parser.py and commands.py import this module, so their helpers are imported where they are used.
+commands.py imports this module, so its `_simulate` is imported where it is used.
 """
 
 from __future__ import annotations
@@ -12,22 +12,18 @@ from typing import Any
 
 import numpy as np
 
-from kr5sim.app.cli.loop import add_loop
-from kr5sim.app.cli.motion import add_collision, add_motion, finite_float
-from kr5sim.app.cli.tooling import add_payload, add_tool
+from kr5sim.app.cli.motion import finite_float
+from kr5sim.app.cli.simulation import add_kuka, add_path_planner, add_simulation
 from kr5sim.app.progress import ProgressBar
 from kr5sim.app.text import run_text
 from kr5sim.errors import InputError
 from kr5sim.geometry import kuka_axes_to_theta
-from kr5sim.sim import INTERPOLATIONS, SERVOS, SETTLE_S
 from kr5sim.viz import DEFAULT_SIZE, Camera, check_request, view
 from kr5sim.viz.viewer import KEYS, MAX_PLAYBACK, check_display
 
 
 def add_view(sub: Any) -> None:
     """The `view` command's parser: `run`'s path, planner, rate and plant options, and the viewer's."""
-    from kr5sim.app.cli import parser as p  # here: parser.py imports this module
-
     vw = sub.add_parser(
         "view",
         help="play a run (or show the arm at a pose) in MuJoCo's interactive viewer; needs a display",
@@ -39,29 +35,10 @@ def add_view(sub: Any) -> None:
         "display: without one (or when no window opens) it says so and exits 2; use kr5sim run --video "
         "instead, or xvfb-run.",
     )
-    p._add_path_planner(vw, criterion="first3")
-    vw.add_argument("--rate", type=finite_float, default=25.0, metavar="HZ", help="control rate (default 25)")
-    timing = vw.add_mutually_exclusive_group()
-    timing.add_argument(
-        "--speed", type=finite_float, metavar="M_S", help="Cartesian speed (default: the task's)"
-    )
-    timing.add_argument("--duration", type=finite_float, metavar="S", help="travel time instead of --speed")
-    vw.add_argument(
-        "--accel", type=finite_float, metavar="M_S2", help="trapezoidal profile [m/s^2] (as for run)"
-    )
-    vw.add_argument("--interp", default="linear", choices=INTERPOLATIONS, help="default linear")
-    vw.add_argument("--servo", default=None, choices=SERVOS, help="default: the --plant's")
-    add_loop(vw)
-    add_motion(vw)
-    add_collision(vw)
-    add_tool(vw)
-    add_payload(vw)
-    p._add_q_start(vw)
-    p._add_max_error(vw)
-    vw.add_argument("--settle", type=finite_float, default=SETTLE_S, metavar="S", help="after the end (0.5)")
-    vw.add_argument("--no-speed-check", action="store_true", help="do not stop at 1.1x a joint's top speed")
+    add_path_planner(vw, criterion="first3")
+    add_simulation(vw)
     _add_viewer_options(vw)
-    p._add_kuka(vw, "--q and --q-start in A1..A6")
+    add_kuka(vw, "--q and --q-start in A1..A6")
     vw.set_defaults(decimation=1)
 
 
