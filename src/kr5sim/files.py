@@ -20,6 +20,7 @@ from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 
+from kr5sim.checks import file_name
 from kr5sim.errors import InputError
 
 TAG = "kr5sim"
@@ -40,6 +41,18 @@ def check_folder(target: Path, arg: str) -> None:
         raise InputError(f"{folder} is not a folder", arg=arg, value=str(target))
     if not os.access(folder, os.W_OK | os.X_OK):
         raise InputError(f"the folder {folder} is not writable", arg=arg, value=str(target))
+
+
+def check_output(target: str | Path, suffix: str, arg: str) -> Path:
+    """The output file `target`, if its name ends in `suffix` (".png") and it can become a file
+    (`check_folder`), else InputError naming `arg`."""
+    path = Path(file_name(target, arg))
+    if path.suffix.lower() != suffix:
+        raise InputError(f"the file name must end in {suffix}", arg=arg, value=str(target))
+    if path.is_dir():
+        raise InputError("is a folder; give a file name", arg=arg, value=str(target))
+    check_folder(path, arg)
+    return path
 
 
 def _named(exc: OSError, target: Path) -> OSError:

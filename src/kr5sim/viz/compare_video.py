@@ -20,12 +20,12 @@ from numpy.typing import NDArray
 from kr5sim.checks import instance
 from kr5sim.checks import size as check_size_arg
 from kr5sim.errors import InputError
-from kr5sim.files import atomic_path
+from kr5sim.files import atomic_path, check_output
 from kr5sim.sim import SimLog
 from kr5sim.viz.frames import FrameRenderer
 from kr5sim.viz.overlay import Overlay, fit_scale
 from kr5sim.viz.scene import DEFAULT, DEFAULT_FPS, DEFAULT_SIZE, Camera, Scene, check_size
-from kr5sim.viz.video import Progress, check_output, encode_frames
+from kr5sim.viz.video import Progress, encode_frames
 
 MAX_VIDEO = (3840, 2160)  # [px] the largest H.264 frame that browsers and players decode (4K UHD)
 LAYOUTS = ("side", "overlay")  # the arms side by side (2-4 runs), or overlaid in one scene (2 runs)

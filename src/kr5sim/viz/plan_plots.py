@@ -82,24 +82,11 @@ def plan_error_panel(ax: Axes, s: PlanSeries) -> None:
     as rug marks, the worst sample annotated."""
     t, k = s.t, s.worst
     marker = "." if len(t) <= 400 else None
-    ax.semilogy(
-        t,
-        np.maximum(s.pos_mm, FLOOR_MM),
-        color="tab:blue",
-        lw=1.2,
-        marker=marker,
-        ms=3,
-        label="position error [mm]",
-    )
-    ax.semilogy(
-        t,
-        np.maximum(s.ori_deg, FLOOR_MM),
-        color="tab:orange",
-        lw=1.0,
-        marker=marker,
-        ms=3,
-        label="orientation error [deg]",
-    )
+    for values, colour, width, label in (
+        (s.pos_mm, "tab:blue", 1.2, "position error [mm]"),
+        (s.ori_deg, "tab:orange", 1.0, "orientation error [deg]"),
+    ):
+        ax.semilogy(t, np.maximum(values, FLOOR_MM), color=colour, lw=width, marker=marker, ms=3, label=label)
     rug(ax, t[s.singular], f"singular samples ({len(s.singular)})", color=SINGULAR_COLOUR, ms=9, mew=1.2)
     top = max(float(np.nanmax(s.pos_mm)), float(np.nanmax(s.ori_deg)), 1e-9)
     ax.set_ylim(FLOOR_MM / 10, top * 30)

@@ -16,9 +16,9 @@ from typing import TYPE_CHECKING, Any, cast
 import numpy as np
 from numpy.typing import NDArray
 
-from kr5sim.checks import file_name, instance
+from kr5sim.checks import instance
 from kr5sim.errors import InputError
-from kr5sim.files import atomic_path, check_folder
+from kr5sim.files import atomic_path, check_output
 from kr5sim.kinematics import read_model_facts
 from kr5sim.sim import SPEED_TOLERANCE, SimLog
 
@@ -45,13 +45,7 @@ LEGEND: dict[str, Any] = {
 
 def check_plot_target(target: str | Path) -> Path:
     """The PNG file to write, checked (a name ending in .png, not a folder), else InputError (arg="plot")."""
-    path = Path(file_name(target, "plot"))
-    if path.suffix.lower() != ".png":
-        raise InputError("the file name must end in .png", arg="plot", value=str(target))
-    if path.is_dir():
-        raise InputError("is a folder; give a file name", arg="plot", value=str(target))
-    check_folder(path, "plot")
-    return path
+    return check_output(target, ".png", "plot")
 
 
 def worst_step(values: Array) -> int:

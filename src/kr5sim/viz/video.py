@@ -23,10 +23,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from kr5sim.checks import file_name, instance
+from kr5sim.checks import instance
 from kr5sim.checks import size as check_size_arg
-from kr5sim.errors import InputError, RenderError
-from kr5sim.files import atomic_path, check_folder, naming
+from kr5sim.errors import RenderError
+from kr5sim.files import atomic_path, check_output, naming
 from kr5sim.sim import SimLog
 from kr5sim.viz import gl as _gl
 from kr5sim.viz.frames import FrameRenderer
@@ -45,17 +45,6 @@ from kr5sim.viz.scene import (
 
 Progress = Callable[[float], None]  # told the fraction done, 0..1
 CRF = 15  # x264 constant rate factor (lower is better; 15 is near-transparent for these scenes)
-
-
-def check_output(target: str | Path, suffix: str, arg: str) -> Path:
-    """The output file, if its name ends in `suffix` and it is not a folder."""
-    path = Path(file_name(target, arg))
-    if path.suffix.lower() != suffix:
-        raise InputError(f"the file name must end in {suffix}", arg=arg, value=str(target))
-    if path.is_dir():
-        raise InputError("is a folder; give a file name", arg=arg, value=str(target))
-    check_folder(path, arg)
-    return path
 
 
 def check_request(
