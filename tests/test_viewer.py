@@ -195,8 +195,10 @@ def _watch(display: str, argv: list[str], glfw: bool, ready: Callable[[np.ndarra
                 break
             if viewer.poll() is not None or time.monotonic() > deadline:
                 found = {name: int(m.sum()) for name, m in _masks(window).items()}
+                said = viewer.communicate(timeout=30)[1] if viewer.poll() is not None else "(still running)"
                 pytest.fail(
-                    f"the window never showed what was expected (found {found}; exit {viewer.poll()})"
+                    f"the window never showed what was expected (found {found}; exit {viewer.poll()}):"
+                    f" {said.strip()[-500:]}"
                 )
             time.sleep(0.3)
         viewer.send_signal(signal.SIGTERM)
