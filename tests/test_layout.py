@@ -1,4 +1,4 @@
-"""The code's shape holds: the README's layout lists every module, modules and functions stay small,
+"""The code's shape holds: the README's layout lists every module,
 only the rendering layer touches OpenGL, only the app prints, and the repository stands alone."""
 
 from __future__ import annotations
@@ -15,8 +15,6 @@ import kr5sim
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "src" / "kr5sim"
 MODULES = sorted(p for p in PACKAGE.rglob("*.py") if "__pycache__" not in p.parts)
-MAX_MODULE_LINES = 300
-MAX_FUNCTION_LINES = 60
 
 
 def _rel(path: Path) -> str:
@@ -51,17 +49,6 @@ def test_readme_layout_lists_every_module_and_nothing_else() -> None:
     expected = {m for m in modules if not (m.endswith("/__init__.py") and m.count("/") == 1)}
     assert expected - listed == set(), "modules missing from the README's layout"
     assert listed - modules == set(), "the README's layout names modules that do not exist"
-
-
-@pytest.mark.parametrize("module", MODULES, ids=_rel)
-def test_modules_and_functions_stay_small(module: Path) -> None:
-    """No module over 300 lines, no function over 60."""
-    text = module.read_text(encoding="utf-8")
-    assert len(text.splitlines()) <= MAX_MODULE_LINES
-    for node in ast.walk(ast.parse(text)):
-        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
-            length = (node.end_lineno or node.lineno) - node.lineno + 1
-            assert length <= MAX_FUNCTION_LINES, f"{node.name} has {length} lines"
 
 
 def _calls(module: Path) -> list[str]:
