@@ -6,12 +6,12 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 VENV_MIN ?= .venv-min
 
-.PHONY: demo test test-min lint mutate bench clean
+.PHONY: demo test test-min test-plain lint mutate bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test,dev,motion,sweep]'
+	$(BIN)/python -m pip install --quiet -e '.[test,dev,sweep]'
 	touch $(STAMP)
 
 demo: $(STAMP)  ## the main job
@@ -24,12 +24,15 @@ test-min:  ## the test suite against the oldest supported versions (requirements
 	rm -rf $(VENV_MIN)
 	$(PYTHON) -m venv $(VENV_MIN)
 	$(VENV_MIN)/bin/python -m pip install --quiet --upgrade pip
-	$(VENV_MIN)/bin/python -m pip install --quiet -c requirements-min.txt -e '.[test,motion]'
+	$(VENV_MIN)/bin/python -m pip install --quiet -c requirements-min.txt -e '.[test]'
 	$(VENV_MIN)/bin/python -c 'import importlib.metadata as m, re; \
 	  names = [re.split("[=;# ]", l.strip())[0] for l in open("requirements-min.txt") if l.strip()[:1].isalpha()]; \
 	  print("test-min:", *(f"{n}=={m.version(n)}" for n in names))'
 	$(VENV_MIN)/bin/python -c 'import os, kr5sim; print("test-min: MUJOCO_GL =", os.environ["MUJOCO_GL"])'
 	$(VENV_MIN)/bin/python -m pytest -q
+
+test-plain:  ## a plain `pip install .` (no extras) in a fresh venv runs the documented features and refuses the extras' with exit 2
+	bash .ci/plain-install
 
 lint: $(STAMP)  ## ruff (lint + format check), mypy and the layer contract (import-linter)
 	$(BIN)/ruff check .
@@ -70,4 +73,4 @@ mutate: $(STAMP)  ## mutation testing (mutmut): the score (killed / total) per m
 	$(BIN)/mutmut results --all true | $(BIN)/python -c "$$MUTATION_SCORE"
 
 clean:
-	rm -rf $(VENV) $(VENV_MIN) .pytest_cache .mypy_cache .ruff_cache mutants mutants.log
+	rm -rf $(VENV) $(VENV_MIN) .venv-plain .pytest_cache .mypy_cache .ruff_cache mutants mutants.log

@@ -156,3 +156,9 @@ def test_a_missing_offscreen_library_is_found_before_simulating(tmp_path: Path) 
     assert done.returncode == 2
     assert "needs libOSMesa, which is not installed" in done.stderr and "simulat" not in done.stdout
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_speed_and_a_duration_together_are_refused() -> None:
+    """`run(speed=..., duration=...)` says to choose one instead of silently taking the duration."""
+    with pytest.raises(InputError, match="not both"):
+        run("line", speed=0.1, duration=2.0)

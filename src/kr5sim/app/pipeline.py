@@ -113,6 +113,12 @@ def prepare(
     load goes into `options` (see `run`). The built-in paths get `builtin_accel` [m/s^2] unless
     `accel` is given (None: the paper's constant speed)."""
     text(timing, "timing", TIMINGS)
+    if speed is not None and duration is not None:
+        raise InputError(
+            f"give a speed ({speed!r} m/s) or a duration ({duration!r} s), not both: each sets the path's pace",
+            arg="duration",
+            value=duration,
+        )
     given = None if tool is None and tool_offset is None else KR5(tool_offset or 0.0, tool=tool)
     if isinstance(path, CartesianPath):
         base = path

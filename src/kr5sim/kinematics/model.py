@@ -8,6 +8,8 @@ inverts that layout and refuses a model that does not follow it.
 from __future__ import annotations
 
 import functools
+import warnings
+from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -15,7 +17,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from kr5sim.errors import InputError, ModelError
+from kr5sim.errors import InputError, Kr5simWarning, ModelError
 
 Array = NDArray[np.float64]
 
@@ -26,6 +28,21 @@ WRIST_SITE = "wrist_center"
 SPEED_FIELD = "max_joint_speed_deg_s"
 MAX_TOOL_OFFSET = 2.0  # [m] longer than the arm's reach: no tool of a 5 kg-payload arm
 _EXACT = 1e-12  # tolerance for "this MJCF number is exactly 0" [m or rad]
+MUJOCO_MESSAGES: deque[str] = deque(maxlen=100)  # MuJoCo's latest warnings in this process, oldest first
+
+
+def _mujoco_warning(message: str) -> None:
+    """MuJoCo's warnings (an unstable simulation, a full buffer) as a `Kr5simWarning` and in
+    `MUJOCO_MESSAGES`, instead of MuJoCo's default: a raw stderr line and a MUJOCO_LOG.TXT in the
+    working directory. Nothing may leave this callback (MuJoCo's C code called it)."""
+    MUJOCO_MESSAGES.append(message)
+    try:
+        warnings.warn(f"MuJoCo: {message}", Kr5simWarning, stacklevel=2)
+    except Exception:  # a filter that turns warnings into errors: the message stays in MUJOCO_MESSAGES
+        pass
+
+
+mujoco.set_mju_user_warning(_mujoco_warning)
 
 
 def models_dir() -> Path:
