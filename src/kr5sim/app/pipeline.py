@@ -115,7 +115,7 @@ def prepare(
     text(timing, "timing", TIMINGS)
     if speed is not None and duration is not None:
         raise InputError(
-            f"give a speed ({speed!r} m/s) or a duration ({duration!r} s), not both: each sets the path's pace",
+            f"give a speed ({speed!r} m/s) or a duration ({duration!r} s), not both: each sets the pace",
             arg="duration",
             value=duration,
         )
