@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import errno
 import fcntl
+import hashlib
 import os
 import re
 import signal
@@ -27,6 +28,7 @@ TAG = "kr5sim"
 _TEMP = re.compile(rf"^\.(?P<name>.+)\.{TAG}-(?P<pid>\d+)-[^.]+\.tmp")
 
 Check = Callable[[Path], None]  # raises if the temporary file is not what it should be
+SAFE_NAME_LENGTH = 100  # the longest name `safe_name` returns (file systems allow 255 bytes)
 
 
 def check_folder(target: Path, arg: str) -> None:
@@ -53,6 +55,32 @@ def check_output(target: str | Path, suffix: str, arg: str) -> Path:
         raise InputError("is a folder; give a file name", arg=arg, value=str(target))
     check_folder(path, arg)
     return path
+
+
+def safe_name(text: object, max_length: int = SAFE_NAME_LENGTH) -> str:
+    """A file name (no folder) from user data: a task's name, a label, a controller, a test's node id.
+
+    ASCII letters, digits, "-" and "." are kept; every run of other characters (path separators,
+    spaces, NUL, non-ASCII, "_" itself) becomes one "_"; leading dots and underscores at either end
+    are dropped, so the name is never "..", hidden or empty ("unnamed"). A name longer than
+    `max_length` is cut and ends in 8 hex digits of the whole text's SHA-1, so two long names that
+    differ stay apart.
+    """
+    raw = str(text)
+    name = re.sub(r"[^A-Za-z0-9.-]+", "_", raw).strip("_").lstrip(".")
+    if len(name) > max_length:
+        digest = hashlib.sha1(raw.encode("utf-8", "surrogatepass")).hexdigest()[:8]
+        name = name[: max_length - 9] + "_" + digest
+    return name or "unnamed"
+
+
+def inside(folder: Path, name: str, arg: str) -> Path:
+    """folder / name, checked to be a file directly in `folder` (InputError otherwise): `name` should
+    come from `safe_name`."""
+    target = folder / name
+    if target.resolve().parent != folder.resolve():
+        raise InputError(f"the file name {name!r} leaves the folder {folder}", arg=arg, value=name)
+    return target
 
 
 def _named(exc: OSError, target: Path) -> OSError:

@@ -22,13 +22,14 @@ CSV_COLUMNS = (
     ["k", "t_s", "s_m", "x_m", "y_m", "z_m"]
     + [f"q{i}_rad" for i in range(1, 7)]
     + ["branch", "singular", "branch_change", "within_limits", "speed_ratio", "feasible"]
-    + ["pos_err_mm", "ori_err_deg"]
+    + ["pos_err_mm", "ori_err_deg", "sigma_min"]
 )
 KUKA_COLUMNS = [f"A{i}_deg" for i in range(1, 7)] + ["X_mm", "Y_mm", "Z_mm", "A_deg", "B_deg", "C_deg"]
 
 
 def plan_records(plan: Plan, kuka: bool = False) -> dict[str, list[Any]]:
-    """Per-sample columns as lists (SI units, errors in mm and deg); with `kuka` also the targets as
+    """Per-sample columns as lists (SI units, errors in mm and deg, `sigma_min` the smallest singular
+    value of the Jacobian); with `kuka` also the targets as
     KUKA axis values A1..A6 [deg] and the desired TCP pose as X, Y, Z [mm], A, B, C [deg]."""
     extra = {}
     if kuka:
@@ -50,6 +51,7 @@ def plan_records(plan: Plan, kuka: bool = False) -> dict[str, list[Any]]:
         "feasible": plan.feasible.tolist(),
         "pos_err_mm": (plan.pos_error * 1e3).tolist(),
         "ori_err_deg": np.degrees(plan.ori_error).tolist(),
+        "sigma_min": plan.sigma_min.tolist(),
     }
 
 
@@ -117,6 +119,7 @@ def write_plan(plan: Plan, target: str | Path, kuka: bool = False) -> Path:
                     int(rec["feasible"][k]),
                     rec["pos_err_mm"][k],
                     rec["ori_err_deg"][k],
+                    rec["sigma_min"][k],
                     *((*rec["kuka_axes_deg"][k], *rec["kuka_desired_pose_mm_deg"][k]) if kuka else ()),
                 ]
             )
@@ -138,6 +141,7 @@ def write_plan(plan: Plan, target: str | Path, kuka: bool = False) -> Path:
             feasible=plan.feasible,
             pos_error_m=plan.pos_error,
             ori_error_rad=plan.ori_error,
+            sigma_min=plan.sigma_min,
             summary=json.dumps(plan.summary()),
             **plan_kuka_arrays(plan, kuka),
         )

@@ -1,15 +1,17 @@
-"""Plain text for the terminal: one table formatter, and the model, a plan and a run summarised."""
+"""Plain text for the terminal: one table formatter, and the model, a plan and a run summarised, with
+warnings where the arm comes near a joint limit or a singularity (`near_warnings`)."""
 
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
 from kr5sim.geometry import matrix_to_zyz, pose_to_kuka, theta_to_kuka_axes
 from kr5sim.kinematics import KR5, read_model_facts
-from kr5sim.planning import CartesianPath, Plan
+from kr5sim.planning import NEAR_LIMIT_DEG, NEAR_SINGULAR, CartesianPath, Plan, near_warnings
 from kr5sim.sim import RunSummary
 
 
@@ -110,7 +112,7 @@ def model_summary(robot: KR5) -> str:
             "KUKA KR5 Arc (standard DH: T_i = Rz(theta_i) Tz(b_i) Tx(a_i) Rx(alpha_i))",
             table,
             f"base mass {robot.base_mass:.1f} kg, total {total:.1f} kg (estimates), "
-            f"{_tool_line(robot)}, physics timestep {facts.timestep * 1e3:g} ms",
+            f"{tool_text(robot.tool.summary())}, physics timestep {facts.timestep * 1e3:g} ms",
             "",
             "home pose, theta [deg] = " + " ".join(f"{v:g}" for v in np.rad2deg(home).round(6)),
             pose_text(robot.fk(home)),
@@ -128,6 +130,8 @@ def plan_text(plan: Plan) -> str:
     rows = [
         ("path", f"{path_name}: {s['samples']} samples over {s['duration_s']:.3f} s"),
         ("planner", how),
+        ("tool", tool_text(s["tool"])),
+        *_task_payload(plan),
         ("start branch", s["start_branch"]),
         ("position error [mm]", f"max {s['pos_err_max_mm']:.3e}, final {s['pos_err_final_mm']:.3e}"),
         ("orientation error [deg]", f"max {s['ori_err_max_deg']:.3e}, final {s['ori_err_final_deg']:.3e}"),
@@ -138,6 +142,7 @@ def plan_text(plan: Plan) -> str:
             "infeasible steps",
             f"{s['infeasible_steps']} (peak joint speed {s['speed_ratio_max']:.2f} x the KR5's maximum)",
         ),
+        *margin_rows(s),
         ("planning time [ms]", f"{s['time_s'] * 1e3:.3f}"),
     ]
     lines = [key_values(rows)]
@@ -154,16 +159,77 @@ def plan_text(plan: Plan) -> str:
             f"samples outside the joint limits: {outside[:10].tolist()}"
             + (" ..." if outside.size > 10 else "")
         )
-    return "\n".join(lines)
+    return "\n".join(lines + warning_lines(s))
 
 
-def _tool_line(robot: KR5) -> str:
-    """The tool in a phrase: b6 for the shorthand, else its name and TCP in the flange frame."""
-    if robot.tool.axial:
-        return f"tool offset b6 = {robot.tool_offset:.3f} m"
-    flange = robot.tool.flange
-    xyz = ", ".join(f"{1e3 * v:.1f}" for v in flange[:3, 3])
-    return f"tool {robot.tool.name!r}: TCP at ({xyz}) mm in the flange frame"
+def _task_payload(plan: Plan) -> list[tuple[str, str]]:
+    """The payload row of a plan whose task file names one (the plan does not carry it; a run does)."""
+    payload = None if plan.samples.path is None else plan.samples.path.payload
+    return [] if payload is None else [("payload", f"{load_text(payload)} (the task's; `run` simulates it)")]
+
+
+def tool_text(tool: Mapping[str, Any] | None) -> str:
+    """A tool (`Tool.summary()`) in a phrase: b6 for the shorthand (with its name if it has one), else
+    its name and TCP in the flange frame."""
+    if tool is None:
+        return "tool offset b6 = 0.000 m"
+    name = str(tool.get("name", ""))
+    if tool.get("b6_m") is not None:
+        named = "" if name.startswith("b6") else f" ({name!r})"
+        return f"tool offset b6 = {tool['b6_m']:.3f} m{named}"
+    xyz = ", ".join(f"{1e3 * row[3]:.1f}" for row in tool["flange"][:3])
+    return f"tool {name!r}: TCP at ({xyz}) mm in the flange frame"
+
+
+def load_text(p: Mapping[str, Any]) -> str:
+    """A load (`Payload.summary()`, or a task file's `payload` table) in a phrase: its name if it has
+    one of its own, its mass and centre of mass."""
+    com = ", ".join(f"{c:g}" for c in p.get("com_mm", (0.0, 0.0, 0.0)))
+    named = "" if p.get("name") in (None, "payload", f"{p['mass_kg']:g} kg") else f"{p['name']!r}, "
+    return f"{named}{p['mass_kg']:g} kg, centre of mass ({com}) mm in the flange frame"
+
+
+def payload_text(s: Mapping[str, Any]) -> str:
+    """A run's payload (`Payload.summary()`) and what the controller's model believes of it."""
+    load, believed = s.get("payload"), s.get("believed_payload")
+    if load is None and believed is None:
+        return "none"
+    carried = "none" if load is None else load_text(load)
+    if believed == load:
+        return f"{carried}; known to the controller"
+    model = (
+        "unknown to the controller" if believed is None else f"the controller believes {load_text(believed)}"
+    )
+    return f"{carried}; {model}"
+
+
+def margin_rows(s: Mapping[str, Any]) -> list[tuple[str, str]]:
+    """A plan's or run's joint-limit margins and smallest singular value as summary rows (none for an
+    older summary without them)."""
+    rows = []
+    margins = s.get("joint_margin_deg")
+    if margins:
+        j = int(np.argmin(margins))
+        times = s.get("joint_margin_t_s")
+        at = f" at t = {times[j]:.2f} s" if times else ""
+        rows.append(
+            (
+                "joint limit margins [deg]",
+                ", ".join(f"{m:.1f}" for m in margins)
+                + f" (closest joint {j + 1}{at}; warned below {NEAR_LIMIT_DEG:g})",
+            )
+        )
+    sigma = s.get("sigma_min")
+    if sigma is not None:
+        when = s.get("sigma_min_t_s")
+        at = "" if when is None else f" at t = {when:.2f} s"
+        rows.append(("smallest singular value", f"{sigma:.3g}{at} (warned below {NEAR_SINGULAR:g})"))
+    return rows
+
+
+def warning_lines(s: Mapping[str, Any]) -> list[str]:
+    """`near_warnings` as lines for a text summary, each marked "warning: "."""
+    return [f"warning: {line}" for line in near_warnings(s)]
 
 
 def run_text(s: RunSummary) -> str:
@@ -181,6 +247,8 @@ def run_text(s: RunSummary) -> str:
     rows = [
         ("run", f"{s['path']} at {s['speed_m_s']:g} m/s ({s['path_duration_s']:.2f} s), {how}"),
         ("control", f"{s['rate_hz']:g} Hz, {s['interp']} interpolation, servo {s['servo']}, plant {plant}"),
+        ("tool", tool_text(s.get("tool"))),
+        ("payload", payload_text(s)),
         (
             "position error [mm]",
             f"max {s['pos_err_max_mm']:.3f}, rms {s['pos_err_rms_mm']:.3f},"
@@ -201,23 +269,34 @@ def run_text(s: RunSummary) -> str:
         ("drives saturated", saturated),
         ("contacts", _contacts_text(s["contacts"])),
         ("infeasible plan steps", str(s["infeasible_steps"])),
+        *margin_rows(s),
         (
             "simulated",
             f"{s['sim_time_s']:.2f} s in {s['wall_time_s'] * 1e3:.0f} ms wall, "
             f"{s['realtime_factor']:.0f}x realtime, {s['physics_steps']} steps",
         ),
     ]
-    return key_values(rows)
+    return "\n".join([key_values(rows), *warning_lines(s)])
 
 
 def saturation_text(s: RunSummary) -> str:
-    """Why a run's torques were not what its servos commanded: the joints at their limits."""
+    """Why a run's torques were not what its servos commanded: the joints at their limits, and what to
+    change (the path's timing; the controller in the loop, if one drove the run)."""
     listed = ", ".join(
         f"joint {j} ({s['torque_limit_nm'][j - 1]:g} N m)" for j in s["torque_saturated_joints"]
     )
+    controller = s.get("controller", "precomputed")
+    blame = ""
+    if controller != "precomputed":
+        options = s.get("controller_options") or {}
+        given = f" with {', '.join(f'{k}={v!r}' for k, v in options.items())}" if options else ""
+        blame = (
+            f"; or the controller in the loop, {controller!r}{given}, asked for more than the arm can do"
+            " (its gains, or targets that jump from tick to tick)"
+        )
     return (
         f"the drives saturated: {listed} reached the torque limit, so the servos did not apply what they"
-        " commanded; slow the path down (a lower speed or acceleration, a longer duration)"
+        f" commanded; slow the path down (a lower speed or acceleration, a longer duration){blame}"
     )
 
 

@@ -5,7 +5,14 @@ sampling (`Samples`) -> planners (`plan`: analytic, jacobian, pinv, clik) -> `Pl
 paths from TOML files and builds the paper's two.
 """
 
-from kr5sim.planning.diagnostics import Plan, PlanSummary
+from kr5sim.planning.diagnostics import (
+    NEAR_LIMIT_DEG,
+    NEAR_SINGULAR,
+    Margins,
+    Plan,
+    PlanSummary,
+    near_warnings,
+)
 from kr5sim.planning.jacobian import CLIK_ITERATIONS, clik_solve, dls_step, pose_increments
 from kr5sim.planning.path import CartesianPath, Path, Schedule, circle, lasting, line, retime
 from kr5sim.planning.planners import MAX_ERROR_MM, PLANNERS, plan, start_configuration
@@ -22,6 +29,8 @@ __all__ = [
     "MAX_ACCEL",
     "MAX_ERROR_MM",
     "MAX_JERK",
+    "NEAR_LIMIT_DEG",
+    "NEAR_SINGULAR",
     "OBSTACLE_SHAPES",
     "PLANNERS",
     "PTP",
@@ -29,6 +38,7 @@ __all__ = [
     "Circle",
     "JointTrajectory",
     "Line",
+    "Margins",
     "Path",
     "Plan",
     "PlanSummary",
@@ -42,6 +52,7 @@ __all__ = [
     "lasting",
     "line",
     "load_path",
+    "near_warnings",
     "paper_circle",
     "paper_line",
     "parse_task",

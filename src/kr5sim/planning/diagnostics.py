@@ -1,11 +1,13 @@
 """`Plan`: a planner's joint targets for path samples, with the per-sample diagnostics every planner
 gets the same way (`finish`): the branch the configuration is on, singularity and branch-change
 flags, joint limits, the joint speeds each step needs against the KR5's maximum speeds (infeasible
-steps flagged, never hidden) and the planner's own kinematic error, FK of its targets against the path.
+steps flagged, never hidden), the planner's own kinematic error, FK of its targets against the path,
+and how close the arm comes to its joint limits and to a singularity (`Plan.margins`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, TypedDict
 
@@ -20,7 +22,30 @@ Array = NDArray[np.float64]
 Mask = NDArray[np.bool_]
 
 
-class PlanSummary(TypedDict):
+# A joint this close to a limit [deg] is warned about. The paper's paths keep 19.9 deg or more (joint 5
+# on the circle; joint 3 24.6 deg), `random_lines` starts 11.5 deg inside; 5 deg of joint 2 or 3 is
+# about 80 mm at the TCP (a 0.9 m lever): room a controller's correction or a re-timed path still has.
+NEAR_LIMIT_DEG = 5.0
+# A smallest singular value of the 6x6 Jacobian (rows [angular; linear], so mixed units) below this is
+# warned about. On the KR5 at `home` it is 0.44 sin(theta5) next to the wrist singularity (0.05 at
+# |theta5| = 6.5 deg), 0.044 with the elbow 10 deg from stretched, 0.059 with the wrist centre 82 mm
+# from axis 1; the paper's line stays at 0.32 or more, its circle at 0.26 or more. clik starts
+# damping at 0.04 (`DLS_SIGMA`), just below.
+NEAR_SINGULAR = 0.05
+
+
+class Margins(TypedDict):
+    """How close the arm comes to its joint limits and to a singularity (`Plan.margins`; the same keys
+    are in a run's summary, from the measured angles)."""
+
+    joint_margin_deg: list[float]  # per joint, its smallest distance to its nearer limit [deg]; < 0 outside
+    joint_margin_t_s: list[float]  # when [s]
+    joint_margin_side: list[str]  # which limit was the nearer then: "lower" or "upper" (DH theta's range)
+    sigma_min: float  # the smallest singular value of the 6x6 Jacobian over the plan
+    sigma_min_t_s: float  # when [s]
+
+
+class PlanSummary(Margins):
     """A plan's headline numbers (`Plan.summary`, the `summary` of `kr5sim plan --json`)."""
 
     path: str | None
@@ -63,6 +88,8 @@ class Plan:
         feasible: (N,) speed_ratio <= 1: the KR5 can make the step in its time.
         pos_error: (N,) |p(FK(q)) - p_desired| [m]: the planner's own kinematic error.
         ori_error: (N,) angle between FK(q)'s and the desired orientation [rad].
+        sigma_min: (N,) the smallest singular value of the geometric Jacobian `KR5.jacobian(q)`.
+        joint_limits: (6, 2) the lower and upper joint limits [rad] the margins are measured to.
         elapsed_s: wall time the planner took to compute q [s] (diagnostics excluded).
         task: "pose", or "position" for pinv's reduced task.
         tool_offset: b6 of the robot it was planned for [m] (its TCP's distance along axis 6).
@@ -83,6 +110,8 @@ class Plan:
     feasible: Mask
     pos_error: Array
     ori_error: Array
+    sigma_min: Array
+    joint_limits: Array
     elapsed_s: float
     task: str = "pose"
     tool_offset: float = 0.0
@@ -117,6 +146,27 @@ class Plan:
             "tool_offset_m": self.tool_offset,
             "tool": self.tool.summary() if self.tool is not None else None,
             "start_branch": self.labels[0],
+            **self.margins(),
+        }
+
+    def margins(self) -> Margins:
+        """The summary's `joint_margin_deg`, `joint_margin_t_s`, `joint_margin_side`, `sigma_min` and
+        `sigma_min_t_s`: each joint's closest approach to a limit and the arm's to a singularity."""
+        t = self.samples.t
+        lower, upper = self.q - self.joint_limits[:, 0], self.joint_limits[:, 1] - self.q
+        margin = np.minimum(lower, upper)
+        k = np.argmin(margin, axis=0)
+        joints = np.arange(6)
+        k_sigma = int(np.argmin(self.sigma_min))
+        return {
+            "joint_margin_deg": np.degrees(margin[k, joints]).tolist(),
+            "joint_margin_t_s": t[k].tolist(),
+            "joint_margin_side": [
+                "lower" if lo <= hi else "upper"
+                for lo, hi in zip(lower[k, joints], upper[k, joints], strict=True)
+            ],
+            "sigma_min": float(self.sigma_min[k_sigma]),
+            "sigma_min_t_s": float(t[k_sigma]),
         }
 
 
@@ -141,6 +191,7 @@ def finish(
     joint_speed[1:] = np.abs(np.diff(q, axis=0)) / np.where(dt > 0, dt, np.inf)[:, None]
     ratio = (joint_speed / robot.max_speed).max(axis=-1)
     reached = robot.fk(q)
+    sigma_min = np.linalg.svd(robot.jacobian(q), compute_uv=False)[:, -1].astype(np.float64)
     pos_error = np.linalg.norm(reached[:, :3, 3] - samples.pose[:, :3, 3], axis=-1)
     ori_error = rotation_angle(reached[:, :3, :3], samples.pose[:, :3, :3])
     return Plan(
@@ -158,8 +209,38 @@ def finish(
         feasible=ratio <= 1.0 + 1e-9,  # a move at exactly the limit (a 100 % PTP) is feasible
         pos_error=pos_error,
         ori_error=ori_error,
+        sigma_min=sigma_min,
+        joint_limits=np.array(robot.joint_limits),
         elapsed_s=elapsed,
         task=task,
         tool_offset=robot.tool_offset,
         tool=robot.tool,
     )
+
+
+def near_warnings(summary: Mapping[str, Any]) -> list[str]:
+    """Warning lines for a plan's or a run's summary (`PlanSummary`, `RunSummary`): each joint that
+    comes within `NEAR_LIMIT_DEG` of a limit (or goes beyond it), and a smallest singular value of the
+    Jacobian below `NEAR_SINGULAR`. Keys that are missing (an older summary) give no line."""
+    lines = []
+    margins: Sequence[float] = summary.get("joint_margin_deg") or []
+    times: Sequence[float] = summary.get("joint_margin_t_s") or [float("nan")] * len(margins)
+    sides: Sequence[str] = summary.get("joint_margin_side") or [""] * len(margins)
+    for j, (margin, t, side) in enumerate(zip(margins, times, sides, strict=True), start=1):
+        limit = f"its {side} limit" if side else "its limit"
+        if margin < 0:
+            lines.append(f"joint {j} goes {-margin:.1f} deg beyond {limit} at t = {t:.2f} s")
+        elif margin < NEAR_LIMIT_DEG:
+            lines.append(
+                f"joint {j} comes within {margin:.1f} deg of {limit} at t = {t:.2f} s"
+                f" (threshold {NEAR_LIMIT_DEG:g} deg)"
+            )
+    sigma = summary.get("sigma_min")
+    if sigma is not None and sigma < NEAR_SINGULAR:
+        when = summary.get("sigma_min_t_s")
+        at = "" if when is None else f" at t = {when:.2f} s"
+        lines.append(
+            f"the arm passes near a singularity: smallest singular value {sigma:.3g}{at}"
+            f" (threshold {NEAR_SINGULAR:g})"
+        )
+    return lines

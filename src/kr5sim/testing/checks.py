@@ -1,26 +1,47 @@
-"""`assert_tracks`: a run's tracking error against limits, failing with its worst moment; and
-`random_lines`, a seeded sweep of reachable straight paths."""
+"""`assert_tracks`: a run's tracking error against limits, failing with its worst moment; `random_lines`,
+a seeded sweep of reachable straight paths."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from kr5sim.checks import instance, real
 from kr5sim.errors import Kr5simError
-from kr5sim.files import atomic_path
+from kr5sim.files import SAFE_NAME_LENGTH, atomic_path, inside, safe_name
 from kr5sim.kinematics import KR5
 from kr5sim.planning import CartesianPath, line, plan, sample
 from kr5sim.sim import SimLog
 
 
 class TrackingFailure(AssertionError):
-    """A run tracked worse than asked: `worst` is the index of its worst logged step."""
+    """A run tracked worse than asked: `worst` is the index of its worst logged step, `controller` what
+    drove the run (`precomputed`: the planner's targets), `plot` the plot written (or None)."""
 
-    def __init__(self, message: str, worst: int, plot: Path | None) -> None:
+    def __init__(self, message: str, worst: int, plot: Path | None, controller: str = "precomputed") -> None:
         super().__init__(message)
-        self.worst, self.plot = worst, plot
+        self.worst, self.plot, self.controller = worst, plot, controller
+
+
+def current_test() -> str | None:
+    """The node id of the pytest test running now (pytest's PYTEST_CURRENT_TEST), else None."""
+    current = os.environ.get("PYTEST_CURRENT_TEST")
+    if not current:
+        return None
+    node, _, stage = current.rpartition(" ")
+    return node if stage.startswith("(") and node else current
+
+
+def driven_by(summary: Any) -> str:
+    """Who set a run's joint targets in words: "analytic" for a plan, or "controller 'NAME' in the
+    loop, started by analytic" (from the summary's `planner` and `controller`)."""
+    controller = summary.get("controller", "precomputed")
+    if controller == "precomputed":
+        return str(summary["planner"])
+    return f"controller {controller!r} in the loop, started by {summary['planner']}"
 
 
 def assert_tracks(
@@ -29,7 +50,10 @@ def assert_tracks(
     """Fail (TrackingFailure) unless the run's TCP stayed within `max_mm` of its path at every logged
     step (and, if given, its rms error is within `rms_mm`) [mm]. The message gives the worst moment:
     time, control tick, error, desired and reached TCP positions; with `plot_dir` a plot of the error
-    over the run, the worst moment marked, is saved there and named in the message."""
+    over the run, the worst moment marked, is saved there and named in the message (its file name
+    from the path and the planner or controller, made safe by `safe_name`; its title names the pytest
+    test, the path and what drove the run)."""
+    __tracebackhide__ = True  # pytest shows the caller's line, not this function's
     instance(log, SimLog, "log", "from kr5sim.run or kr5sim.simulate")
     limit = real(max_mm, "max_mm", positive=True)
     rms_limit = None if rms_mm is None else real(rms_mm, "rms_mm", positive=True)
@@ -38,10 +62,16 @@ def assert_tracks(
     rms = float(np.sqrt(np.mean(err**2)))
     if err[worst] <= limit and (rms_limit is None or rms <= rms_limit):
         return
-    plot = None if plot_dir is None else _plot(log, worst, limit, Path(plot_dir))
+    controller = str(log.summary.get("controller", "precomputed"))
+    plot, unplotted = None, ""
+    if plot_dir is not None:
+        try:
+            plot = _plot(log, worst, limit, Path(plot_dir))
+        except Exception as exc:  # the tracking failure is the news, not a plot that could not be made
+            unplotted = f"  plot: not written ({type(exc).__name__}: {exc})"
     desired, reached = log.desired_pos[worst] * 1e3, log.ee_pos[worst] * 1e3
     lines = [
-        f"{log.summary['path']} ({log.summary['planner']}, {log.summary['rate_hz']:g} Hz): tracking error"
+        f"{log.summary['path']} ({driven_by(log.summary)}, {log.summary['rate_hz']:g} Hz): tracking error"
         f" {err[worst]:.4g} mm at t = {log.t[worst]:.4f} s (tick {int(log.tick[worst])}, logged step"
         f" {worst}); limit {limit:g} mm; rms {rms:.4g} mm"
         + ("" if rms_limit is None else f" (limit {rms_limit:g})"),
@@ -51,19 +81,54 @@ def assert_tracks(
     ]
     if plot is not None:
         lines.append(f"  plot: {plot}")
-    raise TrackingFailure("\n".join(lines), worst, plot)
+    elif unplotted:
+        lines.append(unplotted)
+    raise TrackingFailure("\n".join(lines), worst, plot, controller)
+
+
+def plot_name(summary: Any) -> str:
+    """The file name of a run's tracking plot: tracking_PATH_PLANNER.png, or tracking_PATH_CONTROLLER.png
+    for a controller in the loop, made safe (`safe_name`)."""
+    controller = summary.get("controller", "precomputed")
+    driver = summary["planner"] if controller == "precomputed" else controller
+    return safe_name(f"tracking_{summary['path']}_{driver}", SAFE_NAME_LENGTH - 4) + ".png"
+
+
+def plot_title(summary: Any, test: str | None) -> str:
+    """The tracking plot's title: the pytest test (if one is running), then the path and its driver."""
+    controller = summary.get("controller", "precomputed")
+    driver = f"planner {summary['planner']}"
+    if controller != "precomputed":
+        driver = f"controller {controller!r} (started by {driver})"
+    run = f"path {summary['path']!r}, {driver}"
+    return run if test is None else f"{test}\n{run}"
 
 
 def _plot(log: SimLog, worst: int, limit: float, folder: Path) -> Path:
-    """The error over the run with the limit and the worst moment, as a PNG in `folder`."""
+    """The error over the run with the limit and the worst moment, as a PNG in `folder` (its title
+    also in the PNG's "Title" text)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    target = inside(folder, plot_name(log.summary), "plot_dir")
     folder.mkdir(parents=True, exist_ok=True)
-    target = folder / f"tracking_{log.summary['path']}_{log.summary['planner']}.png".replace(" ", "_")
-    fig, ax = plt.subplots(figsize=(7, 3))
+    title = plot_title(log.summary, current_test())
+    fig, ax = plt.subplots(figsize=(7, 3.4))
+    try:
+        _draw(ax, log, worst, limit, title)
+        fig.tight_layout()
+        with atomic_path(target) as tmp:
+            fig.savefig(tmp, dpi=80, format="png", metadata={"Title": title})
+    finally:
+        plt.close(fig)
+    return target
+
+
+def _draw(ax: Any, log: SimLog, worst: int, limit: float, title: str) -> None:
+    """The error curve, the limit, the worst moment and the title (user text, so "$" is no maths)."""
+    ax.set_title(title.replace("$", r"\$"), fontsize=8)
     ax.plot(log.t, log.pos_err_mm, lw=1, label="TCP error")
     ax.axhline(limit, color="red", lw=1, ls="--", label=f"limit {limit:g} mm")
     ax.plot(
@@ -71,12 +136,7 @@ def _plot(log: SimLog, worst: int, limit: float, folder: Path) -> Path:
     )
     ax.set_xlabel("time [s]")
     ax.set_ylabel("position error [mm]")
-    ax.legend(loc="upper right")
-    fig.tight_layout()
-    with atomic_path(target) as tmp:
-        fig.savefig(tmp, dpi=80, format="png")
-    plt.close(fig)
-    return target
+    ax.legend(loc="best")
 
 
 def random_lines(
