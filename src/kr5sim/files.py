@@ -1,4 +1,8 @@
-"""Atomic file output: write to temporary files beside the targets, check them, then rename them into
+"""Files in and out. In: `read_bytes` / `read_toml`, the one bounded reader of input files (task files,
+sweep specs, tool and plant files, controllers): regular files only (a FIFO or device is refused
+without blocking), at most `MAX_INPUT_BYTES`, TOML nested at most `MAX_INPUT_DEPTH` deep.
+
+Out: atomic file output: write to temporary files beside the targets, check them, then rename them into
 place, one file or a set of files at once.
 
 A crash or an error half-way leaves the old files (or none), never a half-written one. Temporary names
@@ -16,19 +20,100 @@ import hashlib
 import os
 import re
 import signal
+import stat
+import sys
 import tempfile
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 from kr5sim.checks import file_name
 from kr5sim.errors import InputError
 
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib  # type: ignore[import-not-found,no-redef,unused-ignore]
+
+MAX_INPUT_BYTES = 4 * 2**20  # [bytes] an input file larger than this is refused (`read_bytes`)
+MAX_INPUT_DEPTH = 32  # TOML tables and arrays nested deeper than this are refused (`check_depth`)
 TAG = "kr5sim"
 _TEMP = re.compile(rf"^\.(?P<name>.+)\.{TAG}-(?P<pid>\d+)-[^.]+\.tmp")
 
 Check = Callable[[Path], None]  # raises if the temporary file is not what it should be
 SAFE_NAME_LENGTH = 100  # the longest name `safe_name` returns (file systems allow 255 bytes)
+
+
+def read_bytes(file: str | Path, what: str, limit: int = MAX_INPUT_BYTES, arg: str | None = None) -> bytes:
+    """The bytes of the regular file `file` (not a folder, FIFO or device: opened without blocking),
+    at most `limit` of them; else an InputError naming `what` ("the task file", say), the file and
+    `arg` (the argument that gave it), if any."""
+    try:
+        fd = os.open(file, os.O_RDONLY | os.O_NONBLOCK)
+    except (OSError, ValueError) as exc:  # ValueError: a NUL in the name
+        reason = getattr(exc, "strerror", None) or exc
+        raise InputError(f"{file}: cannot read {what} ({reason})", arg=arg) from None
+    try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise InputError(f"{file}: {what} must be a regular file, not a folder, pipe or device", arg=arg)
+        with os.fdopen(os.dup(fd), "rb") as handle:
+            data = handle.read(limit + 1)
+    finally:
+        os.close(fd)
+    if len(data) > limit:
+        raise InputError(f"{file}: {what} has more than {limit:,} bytes, the limit for such files", arg=arg)
+    return data
+
+
+def nesting(value: Any, stop_at: int = MAX_INPUT_DEPTH) -> int:
+    """How deeply tables (dicts) and arrays (lists) nest in `value` (0: neither), without recursion;
+    the count stops a level past `stop_at`."""
+    deepest, todo = 0, [(value, 0)]
+    while todo:
+        item, depth = todo.pop()
+        if isinstance(item, dict | list):
+            deepest = max(deepest, depth + 1)
+            if deepest > stop_at:
+                return deepest
+            todo.extend((v, depth + 1) for v in (item.values() if isinstance(item, dict) else item))
+    return deepest
+
+
+def check_depth(data: Any, where: str, limit: int = MAX_INPUT_DEPTH, arg: str | None = None) -> None:
+    """InputError where `data` nests tables and arrays more than `limit` deep."""
+    if nesting(data, limit) > limit:
+        raise InputError(
+            f"{where}: nested too deeply (tables and arrays more than {limit} levels deep)", arg=arg
+        )
+
+
+def parse_toml(
+    raw: bytes, file: str | Path, what: str, depth: int = MAX_INPUT_DEPTH, arg: str | None = None
+) -> dict[str, Any]:
+    """The TOML document in the bytes `raw` of `file` (UTF-8 with or without a BOM), nested at most
+    `depth` deep (`check_depth`); InputErrors name the file and `what` it is."""
+    try:
+        data: dict[str, Any] = tomllib.loads(raw.decode("utf-8-sig"))  # -sig: a BOM is not TOML's
+    except RecursionError:
+        raise InputError(
+            f"{file}: nested too deeply to be {what} (at most {depth} levels)", arg=arg
+        ) from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"{file}: not valid TOML: {exc}", arg=arg) from None
+    check_depth(data, str(file), depth, arg)
+    return data
+
+
+def read_toml(
+    file: str | Path,
+    what: str,
+    limit: int = MAX_INPUT_BYTES,
+    depth: int = MAX_INPUT_DEPTH,
+    arg: str | None = None,
+) -> dict[str, Any]:
+    """The TOML document in `file` (`read_bytes`, then `parse_toml`)."""
+    return parse_toml(read_bytes(file, what, limit, arg), file, what, depth, arg)
 
 
 def check_folder(target: Path, arg: str) -> None:

@@ -10,7 +10,6 @@ with frame 6's axes. `Tool.frame6` is the TCP in frame 6, what the kinematics us
 
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -19,14 +18,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from kr5sim.errors import InputError
+from kr5sim.files import read_toml
 from kr5sim.geometry.arrays import as_array, check_rotation
 from kr5sim.geometry.kuka import abc_to_matrix
 from kr5sim.kinematics.model import MAX_TOOL_OFFSET, check_tool_offset, models_dir
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib  # type: ignore[import-not-found,no-redef,unused-ignore]
 
 Array = NDArray[np.float64]
 
@@ -37,6 +32,8 @@ FLANGE_IN_FRAME6[:3, :3] = _FLANGE_AXES
 FLANGE_IN_FRAME6[2, 3] = FLANGE_OFFSET
 FLANGE_IN_FRAME6.flags.writeable = False
 LIBRARY = "tools.toml"  # in models/, beside kr5_arc.xml
+MAX_TOOL_FILE_BYTES = 2**20  # [bytes] a tool file larger than this is refused
+MAX_TOOL_DEPTH = 8  # tables and arrays nested deeper than this in a tool file are refused
 
 
 @dataclass(frozen=True)
@@ -163,23 +160,22 @@ def get_tool(tool: Tool | str | ArrayLike | None = None, tool_offset: float = 0.
 
 
 def _library() -> dict[str, dict[str, Any]]:
-    with open(models_dir() / LIBRARY, "rb") as f:
-        return dict(tomllib.load(f)["tool"])
+    return dict(read_toml(models_dir() / LIBRARY, "the tool library")["tool"])
 
 
 def _from_file(path: Path) -> Tool:
     """One tool from a TOML file: a [tool] table with the library's keys."""
-    try:
-        with open(path, "rb") as f:
-            doc = tomllib.load(f)
-    except OSError as exc:
-        raise InputError(f"cannot read the tool file {path}: {exc.strerror}", arg="tool") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"the tool file {path} is not TOML: {exc}", arg="tool") from None
+    doc = _read_tool_file(path)
     table = doc.get("tool")
     if not isinstance(table, dict):
         raise InputError(f"the tool file {path} needs a [tool] table (see models/{LIBRARY})", arg="tool")
     return _from_table(str(table.get("name", path.stem)), table, str(path))
+
+
+def _read_tool_file(path: Path) -> dict[str, Any]:
+    """The TOML of a tool file (`kr5sim.files.read_toml`: a regular file of at most
+    `MAX_TOOL_FILE_BYTES`, nested at most `MAX_TOOL_DEPTH` deep)."""
+    return read_toml(path, "the tool file", MAX_TOOL_FILE_BYTES, MAX_TOOL_DEPTH, arg="tool")
 
 
 def _from_table(name: str, table: dict[str, Any], where: str) -> Tool:

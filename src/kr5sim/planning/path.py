@@ -13,7 +13,8 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from functools import cached_property
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -25,6 +26,7 @@ from kr5sim.planning import profiles
 from kr5sim.planning.segments import ON_CIRCLE_TOL, Circle, Line, Segment
 
 Array = NDArray[np.float64]
+FrozenArray = TypeVar("FrozenArray", bound=NDArray[Any])
 
 
 @dataclass(frozen=True)
@@ -143,28 +145,43 @@ class CartesianPath:
                     f"(gap {gap:.3g} m, {np.degrees(turn):.3g} deg)"
                 )
 
-    @property
+    # The per-segment tables are computed once per path (a path is immutable): the simulation asks for
+    # poses every chunk, and recomputing them there made a run quadratic in its number of moves.
+    @cached_property
     def lengths(self) -> Array:
-        """(n_segments,) segment lengths [m]."""
-        return np.array([seg.length for seg in self.segments])
+        """(n_segments,) segment lengths [m] (read-only)."""
+        return _frozen(np.array([seg.length for seg in self.segments]))
 
     @property
     def length(self) -> float:
         """Total distance travelled [m] (a timed segment, a PTP move, counts its duration [s])."""
         return float(self.lengths.sum())
 
-    @property
+    @cached_property
     def timed(self) -> NDArray[np.bool_]:
-        """(n_segments,) which segments keep their own time (PTP moves)."""
-        return np.array([bool(getattr(seg, "timed", False)) for seg in self.segments])
+        """(n_segments,) which segments keep their own time (PTP moves) (read-only)."""
+        out: NDArray[np.bool_] = _frozen(
+            np.array([bool(getattr(seg, "timed", False)) for seg in self.segments])
+        )
+        return out
 
-    @property
+    @cached_property
     def durations(self) -> Array:
-        """(n_segments,) time to travel each segment under the profile (or the schedule) [s]."""
+        """(n_segments,) time to travel each segment under the profile (or the schedule) [s] (read-only)."""
         if self.schedule is not None:
-            return np.diff(self.schedule.time_at(np.concatenate([[0.0], np.cumsum(self.lengths)])))
+            return _frozen(np.diff(self.schedule.time_at(self._ends)))
         out = profiles.durations(self.lengths, self.speeds, self.accels)
-        return np.where(self.timed, self.lengths, out)
+        return _frozen(np.where(self.timed, self.lengths, out))
+
+    @cached_property
+    def _ends(self) -> Array:
+        """(n_segments + 1,) the distance [m] at each segment's start, then the path's length."""
+        return _frozen(np.concatenate([[0.0], np.cumsum(self.lengths)]))
+
+    @cached_property
+    def _starts(self) -> Array:
+        """(n_segments,) the time [s] each segment starts under the profile."""
+        return _frozen(np.concatenate([[0.0], np.cumsum(self.durations)[:-1]]))
 
     @property
     def duration(self) -> float:
@@ -182,9 +199,9 @@ class CartesianPath:
         if self.schedule is not None:
             s, speed = self.schedule.at(clipped)
             return s, np.where(moving, speed, 0.0)
-        starts = np.concatenate([[0.0], np.cumsum(self.durations)[:-1]])
+        starts = self._starts
         seg = np.clip(np.searchsorted(starts, clipped, side="right") - 1, 0, len(self.segments) - 1)
-        offset = np.concatenate([[0.0], np.cumsum(self.lengths)[:-1]])[seg]
+        offset = self._ends[seg]
         tau = clipped - starts[seg]
         s, speed = profiles.distance_at(tau, *self._per_sample(seg))
         own = self.timed[seg]  # a PTP move: its parameter is its time
@@ -196,9 +213,9 @@ class CartesianPath:
         s = np.clip(s, 0.0, self.length)
         if self.schedule is not None:
             return self.schedule.time_at(s)
-        offsets = np.concatenate([[0.0], np.cumsum(self.lengths)])
+        offsets = self._ends
         seg = np.clip(np.searchsorted(offsets, s, side="right") - 1, 0, len(self.segments) - 1)
-        start = np.concatenate([[0.0], np.cumsum(self.durations)[:-1]])[seg]
+        start = self._starts[seg]
         sigma = s - offsets[seg]
         inside = np.where(self.timed[seg], sigma, profiles.time_at(sigma, *self._per_sample(seg)))
         out: Array = start + inside
@@ -212,13 +229,13 @@ class CartesianPath:
     def evaluate(self, s: Array) -> tuple[Array, Array, Array, NDArray[np.int_]]:
         """Poses, tangents, angular rates per metre and segment index at distances s (n,) [m]."""
         s = np.clip(np.asarray(s, dtype=np.float64), 0.0, self.length)
-        offsets = np.concatenate([[0.0], np.cumsum(self.lengths)])
+        offsets = self._ends
         seg = np.clip(np.searchsorted(offsets, s, side="right") - 1, 0, len(self.segments) - 1)
         poses, tangent, rate = np.empty((len(s), 4, 4)), np.empty((len(s), 3)), np.empty((len(s), 3))
-        for k, segment in enumerate(self.segments):
-            mask = seg == k
-            if mask.any():
-                poses[mask], tangent[mask], rate[mask] = segment.evaluate(s[mask] - offsets[k])
+        order = np.argsort(seg, kind="stable")  # the samples of each segment together: one call each
+        for idx in np.split(order, np.flatnonzero(np.diff(seg[order])) + 1) if len(s) else ():
+            k = int(seg[idx[0]])
+            poses[idx], tangent[idx], rate[idx] = self.segments[k].evaluate(s[idx] - offsets[k])
         return poses, tangent, rate, seg
 
     def poses_at(self, t: Array) -> Array:
@@ -233,6 +250,12 @@ class CartesianPath:
         _, tangent, rate, _ = self.evaluate(s)
         out: Array = np.concatenate([rate, tangent], axis=1) * speed[:, None]
         return out
+
+
+def _frozen(values: FrozenArray) -> FrozenArray:
+    """`values`, made read-only (a path's cached tables are shared by every caller)."""
+    values.flags.writeable = False
+    return values
 
 
 Path = CartesianPath  # the name before 0.2, kept for scripts that use it

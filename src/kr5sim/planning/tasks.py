@@ -30,7 +30,8 @@ KUKA's A, B, C [deg], R = Rz(A) Ry(B) Rx(C); positions stay metres. One conventi
 
     base = [1.0, 0.2, 0.5, 90, 0, 0]  # optional: a workpiece frame (KUKA BASE_DATA) the file's poses,
                                       # circle centres, normals and orientations are given in
-    tool = "torch"                    # optional: the tool (models/tools.toml name or a TOML file)
+    tool = "torch"                    # optional: the tool (models/tools.toml name or a TOML file,
+                                      # a relative one beside the task file)
     override = 40                     # optional [%]: the PTP moves' speed (default 100)
 
     [[moves]]
@@ -42,13 +43,15 @@ KUKA's A, B, C [deg], R = Rz(A) Ry(B) Rx(C); positions stay metres. One conventi
     shape = "box"                     # size: half sizes (box), radius and half height, radius [m]
     size = [0.1, 0.2, 0.3]
     pose = [1.0, 0.0, 0.3, 0, 0, 0]   # in the file's base frame and convention
+
+Limits, checked before the moves are read: at most `MAX_MOVES` moves; the file a regular file of at
+most `toml_reader.MAX_FILE_BYTES`, tables and arrays nested at most `toml_reader.MAX_DEPTH` deep
+(`kr5sim.files.read_toml`).
 """
 
 from __future__ import annotations
 
-import dataclasses
 import os
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -56,6 +59,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from kr5sim.errors import InputError
+from kr5sim.files import check_depth, read_toml
 from kr5sim.geometry import make_pose, pose_from_vector
 from kr5sim.kinematics import KR5
 from kr5sim.planning import path as paths
@@ -63,14 +67,10 @@ from kr5sim.planning.moves import Chain
 from kr5sim.planning.path import CartesianPath, retime
 from kr5sim.planning.segments import Segment
 from kr5sim.planning.task_moves import Poses, ptp_move, segment_of
-from kr5sim.planning.toml_reader import Reader, finite_float, short
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib  # type: ignore[import-not-found,no-redef,unused-ignore]
+from kr5sim.planning.toml_reader import MAX_DEPTH, MAX_FILE_BYTES, Reader, finite_float, short
 
 DEFAULT_SPEED = 0.25  # [m/s] the paper's paths in kr5sim's simulations (the paper gives no speed)
+MAX_MOVES = 10_000  # a task with more [[moves]] than this is refused before any is read
 
 # The paper's experiments (section 3), in metres and radians.
 PAPER_LINE = ([0.8, -0.4, 1.0, 0.0, 0.0, np.pi], [0.6, 0.4, 1.0, 0.0, 0.0, np.pi])
@@ -114,22 +114,13 @@ def load_path(
         return build(DEFAULT_SPEED if speed is None else speed, accel or None)
     file = Path(spec)
     try:
-        is_file = file.is_file()
-    except OSError:  # a name too long, say
-        is_file = False
-    if not is_file:
+        exists = file.exists()
+    except (OSError, ValueError):  # a name too long, a NUL in it
+        exists = False
+    if not exists:
         raise InputError("not 'line', 'circle' or an existing TOML task file", arg="path", value=spec)
-    try:
-        data = tomllib.loads(file.read_text(encoding="utf-8-sig"))  # -sig: a BOM is not TOML's
-    except OSError as exc:
-        raise InputError(f"{file}: cannot read it ({exc.strerror or exc})", arg="path") from None
-    except RecursionError:
-        raise InputError(f"{file}: nested too deeply to be a task file") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"{file}: not valid TOML: {exc}") from None
-    path = parse_task(data, str(file), robot, criterion, q_start, override)
-    if path.tool is not None and path.tool.endswith(".toml") and not Path(path.tool).is_absolute():
-        path = dataclasses.replace(path, tool=str(file.parent / path.tool))  # beside the task file
+    data = read_toml(file, "the task file", MAX_FILE_BYTES, MAX_DEPTH)
+    path = parse_task(data, str(file), robot, criterion, q_start, override, folder=file.resolve().parent)
     if speed is not None or accel is not None:
         path = retime(path, speed, accel)
     return path
@@ -161,14 +152,21 @@ def parse_task(
     criterion: str = "all",
     q_start: ArrayLike | None = None,
     override: float | None = None,
+    *,
+    folder: str | os.PathLike[str] | None = None,
 ) -> CartesianPath:
     """Build the `CartesianPath` a parsed TOML task describes; errors name the offending key.
 
     PTP moves are resolved here, from the configuration the arm has at their start: the start
     configuration (`criterion` from `q_start`, as the planners take it) carried along the lines and
     circles before them by the closed-form IK's branch following. `robot` (default: `KR5` with the
-    task's tool) gives the kinematics; `override` [%] replaces the task's PTP override.
+    task's tool) gives the kinematics; `override` [%] replaces the task's PTP override. A relative
+    tool file (`tool = "torch.toml"`) is taken from `folder` (`load_path`: the task file's folder;
+    None: kept as given, so relative to the working directory).
     """
+    if not isinstance(data, dict):
+        raise InputError(f"{where}: a task is a TOML table (a dict), got {short(data)}")
+    check_depth(data, where, MAX_DEPTH)
     top = Reader(data, where, _TOP_KEYS)
     poses = Poses(data, where)
     speed = top.number("speed", DEFAULT_SPEED, positive=True)
@@ -179,7 +177,9 @@ def parse_task(
     moves = data.get("moves")
     if not isinstance(moves, list) or not moves or not all(isinstance(m, dict) for m in moves):
         raise InputError(f"{where}: needs at least one [[moves]] table (type = 'line', 'circle' or 'ptp')")
-    tool = _tool(data, where)
+    if len(moves) > MAX_MOVES:
+        raise InputError(f"{where}: {len(moves):,} moves, more than {MAX_MOVES:,}: split the task into files")
+    tool = _tool(data, where, folder)
     chain = Chain(robot, tool, criterion, q_start, current, override)
     segments: list[Segment] = []
     speeds, accels = [], []
@@ -209,13 +209,16 @@ def parse_task(
     )
 
 
-def _tool(data: dict[str, Any], where: str) -> str | None:
-    """The task's `tool`: a name, a TOML file, or b6 [m] as text (the shorthand --tool takes)."""
+def _tool(data: dict[str, Any], where: str, folder: str | os.PathLike[str] | None) -> str | None:
+    """The task's `tool`: a name, a TOML file (a relative one taken from `folder`), or b6 [m] as text
+    (the shorthand --tool takes)."""
     tool = data.get("tool")
     if finite_float(tool) is not None:
         return str(finite_float(tool))
     if tool is not None and (not isinstance(tool, str) or not tool.strip()):
         raise InputError(f"{where}.tool: must be a tool's name, a TOML file or b6 [m], got {short(tool)}")
+    if tool is not None and folder is not None and tool.endswith(".toml") and not Path(tool).is_absolute():
+        return str(Path(folder) / tool)  # beside the task file, wherever the command runs
     return tool
 
 

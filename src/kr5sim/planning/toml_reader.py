@@ -1,5 +1,6 @@
 """Typed reading of TOML tables for task files: numbers and vectors, with errors that name the file
-and the key."""
+and the key. Files are read by `kr5sim.files.read_toml` (regular files only, at most `MAX_FILE_BYTES`,
+nested at most `MAX_DEPTH` deep), the one bounded reader of input files."""
 
 from __future__ import annotations
 
@@ -8,6 +9,10 @@ from typing import Any
 import numpy as np
 
 from kr5sim.errors import InputError
+from kr5sim.files import MAX_INPUT_BYTES, MAX_INPUT_DEPTH
+
+MAX_FILE_BYTES = MAX_INPUT_BYTES  # [bytes] a task file larger than this is refused
+MAX_DEPTH = MAX_INPUT_DEPTH  # tables and arrays nested deeper than this in a task file are refused
 
 
 class Reader:

@@ -7,16 +7,11 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-import sys
 from pathlib import Path
 
 from kr5sim.errors import InputError
+from kr5sim.files import read_toml
 from kr5sim.sim.plant_options import PlantOptions, _short
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib  # type: ignore[import-not-found,no-redef,unused-ignore]
 
 # The realistic preset's numbers. Drive limits (models/kr5_arc.xml) 764, 764, 188, 31.4, 19.6, 11.8 N m
 # and rated speeds 154, 154, 228, 343, 384, 721 deg/s; tests/test_plant_options.py checks the ratios.
@@ -91,14 +86,7 @@ def load_plant(spec: PlantOptions | str | os.PathLike[str] | None) -> PlantOptio
 
 def _read_file(file: Path) -> PlantOptions:
     """The options a TOML file gives: its `base` preset (default ideal) with its keys over it."""
-    try:
-        data = tomllib.loads(file.read_text(encoding="utf-8-sig"))  # -sig: a BOM is not TOML's
-    except OSError as exc:
-        raise InputError(f"{file}: cannot read it ({exc.strerror or exc})", arg="plant") from None
-    except RecursionError:
-        raise InputError(f"{file}: nested too deeply to be a plant file", arg="plant") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"{file}: not valid TOML: {exc}", arg="plant") from None
+    data = read_toml(file, "the plant file", arg="plant")
     fields = [f.name for f in dataclasses.fields(PlantOptions)]
     known = ["base", *fields]
     for key in data:

@@ -32,26 +32,34 @@
 
     [fixed]                         # the same for every run
     accel = 1.0
+    controller = "mine.py:Gentle"   # a built-in's name or your file.py:CLASS (or function), relative to
+                                    # the spec file
 
 Axis names (in [axes], [[methods]] and [fixed]): `AXES` (a name -> its checker; adding an axis is one
 line there). A name may appear in only one of the three. Numbers are stored as floats (25 and 25.0 are
-one run); a `tool` or `plant` TOML file is made absolute, relative to the spec file. Generators use
-`KR5(tool=fixed tool)` if [fixed] has a tool, else `KR5()`: with another tool, a singular line is not
-singular. Runs: paths outermost, then methods, then the axes' product; a run equal to an earlier one
-(the same `run_id`) is dropped with a `Kr5simWarning`.
+one run); a `tool` or `plant` TOML file is made absolute, relative to the spec file, and so is a
+controller's .py file: it is checked when the spec loads without running it (a regular file whose
+source parses and binds the name at its top level), and a run's `run_id` includes the sha256 of its
+bytes, so editing the controller gives its runs new ids. Sizes are checked before any work: the spec
+file (a regular file of at most `MAX_SPEC_BYTES`, nested at most `MAX_SPEC_DEPTH` deep) and the run
+count (paths x methods x the axes' product, at most `MAX_RUNS`, counted before a path is drawn).
+Generators use `KR5(tool=fixed tool)` if [fixed] has a tool, else `KR5()`: with another tool, a
+singular line is not singular. Runs: paths outermost, then methods, then the axes' product; a run
+equal to an earlier one (the same `run_id`) is dropped with a `Kr5simWarning`.
 """
 
 from __future__ import annotations
 
+import ast
 import contextlib
 import hashlib
 import itertools
 import json
-import sys
+import math
 import time
 import warnings
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -61,16 +69,15 @@ from kr5sim.app import pipeline
 from kr5sim.app.sweep.generators import GENERATORS, task_path
 from kr5sim.app.sweep.generators import path_of as path_of  # re-exported: the workers import it here
 from kr5sim.errors import InputError, Kr5simWarning
+from kr5sim.files import MAX_INPUT_BYTES, MAX_INPUT_DEPTH, parse_toml, read_bytes
 from kr5sim.kinematics import CRITERIA, KR5
 from kr5sim.planning import BUILTIN, PLANNERS
 from kr5sim.sim import CONTROLLERS, INTERPOLATIONS, RATED_KG, SERVOS, load_plant, make_payload
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib  # type: ignore[import-not-found,no-redef,unused-ignore]
-
 TOP_KEYS = {"name", "seed", "paths", "methods", "axes", "fixed"}
+MAX_RUNS = 250_000  # a spec of more runs (paths x methods x the axes' product) is refused before drawing
+MAX_SPEC_BYTES = MAX_INPUT_BYTES  # [bytes] a larger spec or controller is refused
+MAX_SPEC_DEPTH = MAX_INPUT_DEPTH  # tables and arrays nested deeper than this in a spec are refused
 Check = Callable[[Any, Path], Any]  # (value, spec file) -> the value as a run keeps it, or InputError
 
 
@@ -93,9 +100,8 @@ def _check(ok: Callable[[Any], bool], what: str) -> Check:
     return check
 
 
-def _one_of(choices: Any, more: str = "") -> Check:
-    return _check(lambda v: isinstance(v, str) and (v in choices or (more == "MODULE:ATTR" and ":" in v)),
-                  f"one of {', '.join(choices)}{more and ' or ' + more}")  # fmt: skip
+def _one_of(choices: Any) -> Check:
+    return _check(lambda v: isinstance(v, str) and v in choices, f"one of {', '.join(choices)}")
 
 
 def _built(make: Callable[[str], Any]) -> Check:
@@ -114,9 +120,62 @@ def _built(make: Callable[[str], Any]) -> Check:
     return check
 
 
+def _top_level(tree: ast.Module) -> set[str]:
+    """The names a module binds at its top level (also inside top-level if, try and with blocks)."""
+    names, todo = set[str](), list(tree.body)
+    while todo:
+        node = todo.pop()
+        if isinstance(node, ast.ClassDef | ast.FunctionDef | ast.AsyncFunctionDef):
+            names.add(node.name)
+        elif isinstance(node, ast.Assign | ast.AnnAssign | ast.AugAssign):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            names.update(n.id for t in targets for n in ast.walk(t) if isinstance(n, ast.Name))
+        elif isinstance(node, ast.Import | ast.ImportFrom):
+            names.update((a.asname or a.name).split(".")[0] for a in node.names)
+        elif isinstance(node, ast.If | ast.Try | ast.With):
+            todo.extend([*node.body, *getattr(node, "orelse", []), *getattr(node, "finalbody", [])])
+            todo.extend(n for h in getattr(node, "handlers", []) for n in h.body)
+    return names
+
+
+def controller_file(value: str) -> Path | None:
+    """The source file of a `file.py:ATTR` controller (as a spec keeps it: absolute), else None."""
+    module = value.rpartition(":")[0]
+    return Path(module) if ":" in value and module.endswith(".py") else None
+
+
+def _controller(value: Any, file: Path) -> Any:
+    """A built-in controller's name, or `file.py:ATTR` with the file taken relative to the spec and
+    checked without running it: a regular .py file whose source parses and binds ATTR at top level
+    (a class, a function or an object); kept with the file made absolute."""
+    if isinstance(value, str) and value in CONTROLLERS:
+        return value
+    if not isinstance(value, str) or ":" not in value:
+        raise InputError(f"must be one of {', '.join(CONTROLLERS)} or path/to/file.py:CLASS, got {value!r}")
+    module, _, attr = value.rpartition(":")
+    if not module.endswith(".py"):
+        raise InputError(
+            f"{value!r}: give your controller as path/to/file.py:{attr or 'CLASS'}, the file relative to the"
+            " spec (a sweep checks the file and hashes its source, so a module name will not do)"
+        )
+    source = (file.parent / module).resolve()
+    if not source.exists():
+        raise InputError(f"{value!r}: no file {source}: give the controller's file relative to the spec file")
+    raw = read_bytes(source, "the controller's source", MAX_SPEC_BYTES)
+    try:
+        tree = ast.parse(raw, filename=str(source))
+    except (SyntaxError, ValueError, RecursionError, MemoryError) as exc:
+        raise InputError(f"{value!r}: {source} is not valid Python: {type(exc).__name__}: {exc}") from None
+    if not attr.isidentifier() or attr not in _top_level(tree):
+        raise InputError(
+            f"{value!r}: {source} defines no class or function {attr!r} at its top level: name one it defines"
+        )
+    return f"{source}:{attr}"
+
+
 AXES: dict[str, Check] = {  # name -> checker: an axis is one line here
     "planner": _one_of(PLANNERS),
-    "controller": _one_of(CONTROLLERS, "MODULE:ATTR"),
+    "controller": _controller,
     "criterion": _one_of(CRITERIA),
     "rate": _check(lambda v: _real(v) and v > 0, "a number > 0 [Hz]"),
     "speed": _check(lambda v: _real(v) and v > 0, "a number > 0 [m/s]"),
@@ -142,6 +201,7 @@ class Spec:
     methods: tuple[dict[str, Any], ...]
     axes: dict[str, tuple[Any, ...]]
     fixed: dict[str, Any]
+    sources: dict[str, str] = field(default_factory=dict)  # file.py:ATTR -> sha256 of the file
 
 
 def _value(key: str, value: Any, file: Path, where: str) -> Any:
@@ -219,16 +279,39 @@ def _paths(data: dict[str, Any], file: Path, seed: int, robot: KR5) -> tuple[dic
     return tuple(out)
 
 
+def _source_digest(source: Path) -> str:
+    """The sha256 of a controller's source file (a run's identity includes it)."""
+    return hashlib.sha256(read_bytes(source, "the controller's source", MAX_SPEC_BYTES)).hexdigest()
+
+
+def _read(file: Path) -> tuple[bytes, dict[str, Any]]:
+    """The spec's bytes and its TOML (`kr5sim.files`: at most `MAX_SPEC_BYTES`, `MAX_SPEC_DEPTH` deep)."""
+    raw = read_bytes(file, "the sweep spec", MAX_SPEC_BYTES)
+    return raw, parse_toml(raw, file, "a sweep spec", MAX_SPEC_DEPTH)
+
+
+def _count(data: dict[str, Any], methods: int, axes: dict[str, tuple[Any, ...]], file: Path) -> None:
+    """Refuse a spec of more than `MAX_RUNS` runs, counted before any path is drawn."""
+    entries = data.get("paths")
+    paths = 0
+    for table in entries if isinstance(entries, list) else []:
+        count = table.get("count", 1) if isinstance(table, dict) and "generator" in table else 1
+        paths += count if isinstance(count, int) and not isinstance(count, bool) and count > 0 else 1
+    runs = paths * max(1, methods) * math.prod(len(v) for v in axes.values())
+    if runs > MAX_RUNS:
+        grid = " x ".join(
+            [f"{paths:,} paths", f"{max(1, methods)} methods", *(f"{len(v)} {k}" for k, v in axes.items())]
+        )
+        raise InputError(
+            f"{file}: {runs:,} runs ({grid}), more than {MAX_RUNS:,}: lower the generators' count or the"
+            " [axes], or split the study into several specs"
+        )
+
+
 def load_spec(path: str | Path) -> Spec:
     """Read, check and draw a sweep spec (see the module docstring); errors name the file and key."""
     file = Path(path).resolve()
-    try:
-        raw = file.read_bytes()
-        data = tomllib.loads(raw.decode("utf-8-sig"))
-    except OSError as exc:
-        raise InputError(f"{file}: cannot read the sweep spec ({exc.strerror or exc})") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"{file}: not valid TOML: {exc}") from None
+    raw, data = _read(file)
     unknown = sorted(set(data) - TOP_KEYS)
     if unknown:
         raise InputError(f"{file}: {unknown[0]}: unknown key (known: {', '.join(sorted(TOP_KEYS))})")
@@ -243,14 +326,32 @@ def load_spec(path: str | Path) -> Spec:
     twice = sorted({k for k in given if given.count(k) > 1})
     if twice:
         raise InputError(f"{file}: {twice[0]}: given in more than one of [[methods]], [axes], [fixed]")
+    _count(data, len(methods), axes, file)
     robot = KR5(tool=fixed["tool"]) if "tool" in fixed else KR5()
     paths = _paths(data, file, seed, robot)
-    return Spec(name, seed, file, hashlib.sha256(raw).hexdigest(), paths, methods, axes, fixed)
+    controllers = {
+        *(m.get("controller") for m in methods),
+        *axes.get("controller", ()),
+        fixed.get("controller"),
+    }
+    sources = {}
+    for value in sorted(c for c in controllers if isinstance(c, str)):
+        source = controller_file(value)
+        if source is not None:
+            sources[value] = _source_digest(source)
+    return Spec(name, seed, file, hashlib.sha256(raw).hexdigest(), paths, methods, axes, fixed, sources)
 
 
-def run_id(run: dict[str, Any]) -> str:
-    """The first 16 hex of sha256 of the run's canonical JSON, without `index` and `run_id`."""
+def run_id(run: dict[str, Any], sources: dict[str, str] | None = None) -> str:
+    """The first 16 hex of sha256 of the run's canonical JSON, without `index` and `run_id`; with a
+    user controller (`file.py:ATTR`), the sha256 of its file's bytes too (`sources`, `Spec.sources`;
+    read from the file if not given), so editing the controller changes the runs' ids."""
     body = {k: v for k, v in run.items() if k not in ("index", "run_id")}
+    controller = body.get("controller")
+    source = controller_file(controller) if isinstance(controller, str) else None
+    if source is not None:
+        known = (sources or {}).get(str(controller))
+        body["controller_source"] = known or _source_digest(source)
     text = json.dumps(body, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -262,7 +363,7 @@ def expand(spec: Spec) -> list[dict[str, Any]]:
     for path, method in itertools.product(spec.paths, spec.methods or ({},)):
         for values in itertools.product(*(spec.axes[k] for k in keys)):
             run = {"path": path, **method, **dict(zip(keys, values, strict=True)), **spec.fixed}
-            rid = run_id(run)
+            rid = run_id(run, spec.sources)
             if rid in seen:
                 dropped += 1
                 continue
