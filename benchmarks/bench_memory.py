@@ -1,10 +1,14 @@
-"""Peak memory of a simulated run against its length: each run in a fresh process, against a baseline
-process that imports kr5sim and builds the same plan without simulating.
+"""Peak memory of a simulated run against its length, each run in a fresh process.
 
-Run:  .venv/bin/python benchmarks/bench_memory.py [--decimation 100]
+Run:  .venv/bin/python benchmarks/bench_memory.py [--decimation 100] [--cli-only | --settle-only]
 
-The paper's line (25 Hz, pd-id) with 0 s to 30 min of settling after it: the physics steps grow
-600-fold while the run keeps every `decimation`-th step; the kept log is `ROW_BYTES` per row.
+Two tables:
+- `kr5sim run --path circle --speed S --json` (no log asked, every step kept) at 0.3, 1.2 and 4.8 M
+  physics steps (S = 0.0032, 0.0008, 0.0002 m/s): the process's peak RSS when the simulation starts
+  (imports, the path, the plan and its clearance check) and at the end (getrusage's ru_maxrss).
+- The paper's line (25 Hz, pd-id) with 0 s to 30 min of settling after it: the physics steps grow
+  600-fold while the run keeps every `decimation`-th step, against a baseline process that imports
+  kr5sim and builds the same plan without simulating.
 """
 
 from __future__ import annotations
@@ -13,7 +17,29 @@ import argparse
 import subprocess
 import sys
 
-CODE = """
+CLI = """
+import io, json, resource, sys
+from contextlib import redirect_stdout
+import kr5sim.app.pipeline as pipeline
+from kr5sim.app.cli import main
+
+def peak():
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+at_start = []  # the peak when the simulation starts: imports, path, plan, clearance check
+simulate = pipeline.simulate
+def timed(*args, **kwargs):
+    at_start.append(peak())
+    return simulate(*args, **kwargs)
+pipeline.simulate = timed
+out = io.StringIO()
+with redirect_stdout(out):
+    code = main(["run", "--path", "circle", "--speed", sys.argv[1], "--json"])
+summary = json.loads(out.getvalue())["summary"]
+print(code, at_start[0], peak(), summary["physics_steps"], summary["wall_time_s"])
+"""
+
+SETTLE = """
 import resource, sys
 from kr5sim import KR5, plan, run, sample, load_path
 settle, decimation = float(sys.argv[1]), int(sys.argv[2])
@@ -26,27 +52,50 @@ print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, steps)
 """
 
 
-def peak(settle: float, decimation: int) -> tuple[float, int]:
-    out = subprocess.run(
-        [sys.executable, "-c", CODE, str(settle), str(decimation)], capture_output=True, text=True, check=True
+def _python(code: str, *args: str) -> list[str]:
+    return subprocess.run(
+        [sys.executable, "-c", code, *args], capture_output=True, text=True, check=True
     ).stdout.split()
-    return float(out[0]), int(out[1])
+
+
+def cli_table() -> None:
+    """Peak RSS of `kr5sim run --path circle --speed S --json` at 0.3, 1.2 and 4.8 M steps."""
+    print("kr5sim run --path circle --speed S --json (no log asked; every step kept)")
+    header = ("speed [m/s]", "physics steps", "at sim start [MB]", "peak [MB]", "run's own [MB]", "wall [s]")
+    print("  ".join(f"{h:>{len(h)}}" for h in header))
+    for speed in ("0.0032", "0.0008", "0.0002"):
+        code, start, end, steps, wall = _python(CLI, speed)
+        assert code == "0", code
+        print(
+            f"{speed:>11}  {int(steps):13,}  {float(start):17.0f}  {float(end):9.0f}"
+            f"  {float(end) - float(start):14.0f}  {float(wall):8.1f}"
+        )
+
+
+def settle_table(decimation: int) -> None:
+    """Peak RSS of the paper's line with 0 s to 30 min of settling, every `decimation`-th step kept."""
+    from kr5sim.sim.log import ROW_BYTES
+
+    base = float(_python(SETTLE, "-1", "1")[0])
+    print(f"baseline process (imports and plan, no run): {base:.0f} MB peak; a kept log row is {ROW_BYTES} B")
+    header = ("settle [s]", "physics steps", "kept rows", "peak [MB]", "over baseline")
+    print("  ".join(f"{h:>{w}}" for h, w in zip(header, (10, 13, 9, 9, 13), strict=True)))
+    for settle in (0.0, 60.0, 300.0, 1800.0):
+        mb, steps = (float(v) for v in _python(SETTLE, str(settle), str(decimation)))
+        rows = -(-int(steps) // decimation)
+        print(f"{settle:10.0f}  {int(steps):13,}  {rows:9,}  {mb:9.0f}  {mb - base:13.0f}")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--decimation", type=int, default=100)
+    parser.add_argument("--cli-only", action="store_true", help="only the kr5sim run table")
+    parser.add_argument("--settle-only", action="store_true", help="only the settling table")
     args = parser.parse_args()
-    from kr5sim.sim.log import ROW_BYTES
-
-    base, _ = peak(-1.0, 1)
-    print(f"baseline process (imports and plan, no run): {base:.0f} MB peak; a kept log row is {ROW_BYTES} B")
-    header = ("settle [s]", "physics steps", "kept rows", "peak [MB]", "over baseline")
-    print("  ".join(f"{h:>{w}}" for h, w in zip(header, (10, 13, 9, 9, 13), strict=True)))
-    for settle in (0.0, 60.0, 300.0, 1800.0):
-        mb, steps = peak(settle, args.decimation)
-        rows = -(-steps // args.decimation)
-        print(f"{settle:10.0f}  {steps:13,}  {rows:9,}  {mb:9.0f}  {mb - base:13.0f}")
+    if not args.settle_only:
+        cli_table()
+    if not args.cli_only:
+        settle_table(args.decimation)
 
 
 if __name__ == "__main__":

@@ -1,5 +1,9 @@
 """The log of a simulated run: per physics step, what was commanded, measured and desired, and the
 run's summary; written as a set of three files (CSV, NPZ and the summary as JSON).
+
+A run keeps its rows in a `RowFile`: up to `SPILL_ROWS` in memory, more in an unnamed temporary file
+that the log's arrays map, so memory grows only with the rows a caller reads, and the file is gone
+when the log is.
 """
 
 from __future__ import annotations
@@ -7,9 +11,12 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import tempfile
+import zipfile
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TypedDict
+from typing import IO, Any, TypedDict
 
 import numpy as np
 from numpy.typing import NDArray
@@ -46,6 +53,12 @@ class RunSummary(TypedDict):
     torque_peak_ratio_per_joint: list[float]
     torque_saturated: bool
     torque_saturated_joints: list[int]
+    # measured at each control tick's first physics step, on the planner's kinematics:
+    joint_margin_deg: list[float]  # (6,) each joint's smallest distance to its nearer limit; < 0 outside
+    joint_margin_t_s: list[float]  # (6,) when [s]
+    joint_margin_side: list[str]  # (6,) which limit was the nearer then: "lower" or "upper"
+    sigma_min: float  # the smallest singular value of the 6x6 geometric Jacobian
+    sigma_min_t_s: float  # when [s]
     infeasible_steps: int
     path: str
     planner: str
@@ -128,8 +141,116 @@ class SimLog:
         `LogFiles`, and for `kuka` its KUKA columns); a suffix .csv, .npz or .json on `target` is
         dropped first."""
         with LogFiles(target, kuka) as files:
-            files.append(self.arrays())
+            for start in range(0, len(self), CHUNK_ROWS):
+                files.append(self.read(LOG_FIELDS, start, start + CHUNK_ROWS))
             return files.finish(self)
+
+    def read(self, names: Sequence[str], start: int, stop: int) -> dict[str, NDArray[Any]]:
+        """Rows start:stop of the columns `names` (a `Reader`)."""
+        return {name: getattr(self, name)[start:stop] for name in names}
+
+
+Reader = Callable[[Sequence[str], int, int], dict[str, NDArray[Any]]]  # columns, rows start:stop
+CHUNK_ROWS = 65536  # rows written to the log files at a time
+DTYPES = {name: np.dtype(np.int_ if name == "tick" else np.float64) for name in LOG_FIELDS}
+
+
+class RowFile:
+    """Up to `capacity` log rows: the first `SPILL_ROWS` in memory, and once there are more, all of
+    them in an unnamed temporary file in `folder` (None: the system's, `tempfile.gettempdir()`), each
+    column in its own region; memory stays that of `SPILL_ROWS` rows however many are kept.
+
+    `arrays` gives the rows kept: in-memory arrays, or (after a spill) copy-on-write arrays mapping the
+    file, which take memory only where read; the file's space is freed when the last of them and the
+    `RowFile` are gone (also if the process is killed). A write that fails (a full disk) names the
+    folder.
+    """
+
+    def __init__(self, capacity: int, folder: str | Path | None = None) -> None:
+        self.folder = Path(tempfile.gettempdir() if folder is None else folder)
+        self.capacity, self.rows, self.flushed = capacity, 0, 0  # kept, and of them in the file
+        size = min(capacity, SPILL_ROWS)
+        self.buffer = {name: np.empty(_shape(name, size), dtype=DTYPES[name]) for name in LOG_FIELDS}
+        self.file: IO[bytes] | None = None
+        self.offset: dict[str, int] = {}
+        end = 0
+        for name in LOG_FIELDS:
+            self.offset[name] = end
+            end += capacity * FIELD_WIDTHS[name] * 8
+
+    def __enter__(self) -> RowFile:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Close the file, if any (arrays made by `arrays` keep their rows)."""
+        if self.file is not None:
+            self.file.close()
+            self.file = None
+
+    def append(self, columns: dict[str, NDArray[Any]]) -> None:
+        """Rows of every column of `LOG_FIELDS` (each (m, ...)), after those kept."""
+        m = len(columns["t"])
+        if self.rows + m > self.capacity:
+            raise ValueError(f"{self.rows + m} rows do not fit in a row file of {self.capacity}")
+        done = 0
+        while done < m:
+            held = self.rows - self.flushed
+            if held == len(self.buffer["t"]):
+                self._flush()
+                held = 0
+            n = min(m - done, len(self.buffer["t"]) - held)
+            for name in LOG_FIELDS:
+                self.buffer[name][held : held + n] = columns[name][done : done + n]
+            self.rows, done = self.rows + n, done + n
+
+    def _flush(self) -> None:
+        """Write the buffered rows to the file (made at the first flush)."""
+        with naming(self.folder / "kr5sim's temporary log rows"):
+            if self.file is None:
+                self.file = tempfile.TemporaryFile(dir=self.folder)
+            held = self.rows - self.flushed
+            for name in LOG_FIELDS:
+                at = self.offset[name] + self.flushed * FIELD_WIDTHS[name] * 8
+                os.pwrite(self.file.fileno(), self.buffer[name][:held].tobytes(), at)
+        self.flushed = self.rows
+
+    def read(self, names: Sequence[str], start: int, stop: int) -> dict[str, NDArray[Any]]:
+        """Rows start:stop (within those kept) of the columns `names`, as new arrays (a `Reader`)."""
+        start, stop = max(0, start), min(stop, self.rows)
+        out = {}
+        for name in names:
+            width, parts = FIELD_WIDTHS[name], []
+            if start < self.flushed and self.file is not None:
+                n = min(stop, self.flushed) - start
+                raw = os.pread(self.file.fileno(), n * width * 8, self.offset[name] + start * width * 8)
+                parts.append(np.frombuffer(raw, dtype=DTYPES[name]).reshape(_shape(name, n)))
+            held = self.buffer[name][max(start, self.flushed) - self.flushed : max(stop - self.flushed, 0)]
+            out[name] = np.concatenate([*parts, held]) if parts else held.copy()
+        return out
+
+    def arrays(self) -> dict[str, NDArray[Any]]:
+        """The rows kept: the buffer's (no spill), else arrays mapping the file (copy-on-write:
+        writing to one changes neither the file nor the others)."""
+        if self.file is None:
+            return {name: value[: self.rows] for name, value in self.buffer.items()}
+        self._flush()
+        out = {}
+        for name in LOG_FIELDS:
+            mapped = np.memmap(self.file, DTYPES[name], "c", self.offset[name], _shape(name, self.rows))
+            out[name] = mapped.view(np.ndarray)  # a plain array; the mapping lives as its base
+        return out
+
+
+SPILL_ROWS = 16384  # rows a `RowFile` holds in memory (6.8 MB); more go to its temporary file
+
+
+def _shape(name: str, rows: int) -> tuple[int, ...]:
+    """The shape of `rows` rows of the log column `name`."""
+    width = FIELD_WIDTHS[name]
+    return (rows,) if width == 1 else (rows, width)
 
 
 LOG_SUFFIXES = (".csv", ".npz", ".json")
@@ -173,7 +294,7 @@ FIELD_WIDTHS = {
     "desired_pos": 3, "desired_quat": 4, "pos_err_mm": 1, "ori_err_deg": 1, "planner_err_mm": 1,
     "contacts": 1, "contact_depth_mm": 1, "contact_force_n": 1,
 }  # fmt: skip
-ROW_BYTES = 8 * sum(FIELD_WIDTHS.values())  # one logged step in memory
+ROW_BYTES = 8 * sum(FIELD_WIDTHS.values())  # one logged step in the `RowFile`
 
 
 class LogFiles:
@@ -211,20 +332,51 @@ class LogFiles:
             np.savetxt(self.csv, table, fmt="%.17g", delimiter=",")
             self.csv.flush()
 
-    def finish(self, log: SimLog) -> list[Path]:
-        """Write the NPZ and the summary, then rename the set into place; returns the files."""
+    def finish(self, log: SimLog, read: Reader | None = None) -> list[Path]:
+        """Write the NPZ (its columns from `read`, default the log's own arrays, a chunk of rows at a
+        time) and the summary, then rename the set into place; returns the files."""
         with naming(self.staged.targets[0]):
             self.csv.close()
         npz, summary = self.staged.temps[1], self.staged.temps[2]
         with naming(self.staged.targets[1]), npz.open("wb") as fh:
-            columns: dict[str, Any] = {**log.arrays(), "summary": np.array(json.dumps(log.summary))}
-            if self.kuka:
-                columns["kuka_axes_deg"], columns["kuka_pose_mm_deg"] = kuka_columns(columns)
-            np.savez(fh, allow_pickle=False, **columns)
+            write_npz(fh, len(log), log.read if read is None else read, log.summary, self.kuka)
         with naming(self.staged.targets[2]):
             summary.write_text(json.dumps(log.summary, indent=2) + "\n", encoding="utf-8")
         failed = log.summary["stopped"] is not None
         return self.staged.commit(targets=log_files(failed_base(self.base)) if failed else None)
+
+
+def write_npz(fh: IO[bytes], rows: int, read: Reader, summary: RunSummary, kuka: bool = False) -> None:
+    """The log's NPZ (as `np.savez` writes it: `LOG_FIELDS`, `summary` as JSON text and, with `kuka`,
+    `kuka_axes_deg`, `kuka_pose_mm_deg`), its `rows` read `CHUNK_ROWS` at a time."""
+
+    names = LOG_FIELDS + (KUKA_NPZ if kuka else ())
+    with zipfile.ZipFile(fh, "w", zipfile.ZIP_STORED, allowZip64=True) as zf:
+        for name in names:
+            dtype, width = DTYPES.get(name, np.dtype(np.float64)), FIELD_WIDTHS.get(name, 6)
+            with zf.open(f"{name}.npy", "w", force_zip64=True) as out:
+                header = {
+                    "descr": np.lib.format.dtype_to_descr(dtype),
+                    "fortran_order": False,
+                    "shape": (rows,) if width == 1 else (rows, width),
+                }
+                np.lib.format.write_array_header_1_0(out, header)
+                for start in range(0, rows, CHUNK_ROWS):
+                    part = _npz_column(read, name, start, start + CHUNK_ROWS)
+                    out.write(np.ascontiguousarray(part, dtype=dtype).tobytes())
+            if name == LOG_FIELDS[-1]:
+                with zf.open("summary.npy", "w", force_zip64=True) as out:
+                    np.lib.format.write_array(out, np.array(json.dumps(summary)), allow_pickle=False)
+
+
+KUKA_NPZ = ("kuka_axes_deg", "kuka_pose_mm_deg")  # the NPZ's KUKA columns (`kuka_columns`)
+
+
+def _npz_column(read: Reader, name: str, start: int, stop: int) -> NDArray[Any]:
+    """Rows start:stop of an NPZ column: a logged one, or one of `KUKA_NPZ` made from q and the pose."""
+    if name in KUKA_NPZ:
+        return kuka_columns(read(("q", "ee_pos", "ee_quat"), start, stop))[KUKA_NPZ.index(name)]
+    return read((name,), start, stop)[name]
 
 
 def failed_base(base: Path) -> Path:

@@ -1,5 +1,7 @@
 """What a run keeps while it goes: the running figures of its summary (maxima, sums of squares, the last
-step), which take the same memory however long the run, and every `decimation`-th step for its log.
+step, the joints' margins to their limits and the Jacobian's smallest singular value at the control
+ticks), which take the same memory however long the run, and every `decimation`-th step for its log,
+in a `RowFile` (in memory up to `SPILL_ROWS` rows, beyond that in an unnamed temporary file).
 """
 
 from __future__ import annotations
@@ -11,8 +13,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from kr5sim.kinematics import KR5
 from kr5sim.planning import CartesianPath, Plan
-from kr5sim.sim.log import FIELD_WIDTHS, LOG_FIELDS, RunSummary, SimLog, first_of_tick
+from kr5sim.sim.log import LOG_FIELDS, RowFile, RunSummary, SimLog, first_of_tick
 from kr5sim.sim.monitor import saturated_joints
 from kr5sim.sim.plant import Plant
 
@@ -30,19 +33,29 @@ class Recorder:
         planner_pos_error: (K,) the position error of each tick's target [m] (the plan's own, or a
             controller's, filled as it answers): logged at the first kept step of each tick (NaN
             elsewhere).
+        robot: the planner's kinematics (its joint limits and Jacobian), evaluated at the measured
+            joint angles of each tick's first step (None: `KR5()`); folder: where the kept rows spill
+            to (None: the system's temporary folder).
     """
 
-    def __init__(self, nstep: int, decimation: int, planner_pos_error: Array) -> None:
+    def __init__(
+        self,
+        nstep: int,
+        decimation: int,
+        planner_pos_error: Array,
+        robot: KR5 | None = None,
+        folder: str | None = None,
+    ) -> None:
         self.nstep, self.decimation, self.planner_pos_error = nstep, decimation, planner_pos_error
-        rows = -(-nstep // decimation)
-        self.kept = {
-            name: np.empty((rows,) if FIELD_WIDTHS[name] == 1 else (rows, FIELD_WIDTHS[name]))
-            for name in LOG_FIELDS
-        }
-        self.kept["tick"] = np.empty(rows, dtype=np.int_)
-        self.rows = 0  # kept so far
+        self.robot = KR5() if robot is None else robot
+        self.kept = RowFile(-(-nstep // decimation), folder)
         self.steps = 0  # seen so far
         self.last_tick = -1  # the tick of the last kept row
+        self.tick_seen = -1  # the tick of the last step seen
+        self.margin = np.full(6, np.inf)  # [rad] each joint's smallest distance to its nearer limit
+        self.margin_t = np.zeros(6)  # [s] when
+        self.margin_lower = np.ones(6, dtype=bool)  # the nearer limit was the lower one
+        self.sigma = (math.inf, 0.0)  # the smallest singular value of the Jacobian, when [s]
         self.sums = {"pos_err_mm": 0.0, "ori_err_deg": 0.0}  # sums of squares
         self.peaks: dict[str, Any] = {
             "pos_err_mm": 0.0,
@@ -52,11 +65,24 @@ class Recorder:
         }
         self.last: dict[str, float] = {}
 
+    @property
+    def rows(self) -> int:
+        """The rows kept so far."""
+        return self.kept.rows
+
+    def close(self) -> None:
+        """Close the row file (a log made by `log` keeps its rows)."""
+        self.kept.close()
+
     def add(self, columns: dict[str, Array]) -> dict[str, Array]:
         """Take a chunk of consecutive steps (`LOG_FIELDS` but `planner_err_mm`); returns the rows kept."""
         n = len(columns["t"])
         if n == 0:
-            return {name: value[:0] for name, value in self.kept.items()}
+            return self.kept.read(LOG_FIELDS, 0, 0)
+        tick_all = columns["tick"].astype(np.int_, copy=False)
+        at_tick = first_of_tick(tick_all, self.tick_seen)
+        self.tick_seen = int(tick_all[-1])
+        self._ticks(columns["t"][at_tick], columns["q"][at_tick])
         for name in ("pos_err_mm", "ori_err_deg"):
             self.sums[name] += float(np.sum(columns[name] ** 2))
             self.peaks[name] = max(self.peaks[name], float(columns[name].max()))
@@ -70,17 +96,32 @@ class Recorder:
         tick = kept["tick"].astype(np.int_, copy=False)
         first = first_of_tick(tick, self.last_tick)
         kept["planner_err_mm"] = np.where(first, self.planner_pos_error[tick] * 1e3, np.nan)
-        m = len(kept["t"])
-        for name in LOG_FIELDS:
-            self.kept[name][self.rows : self.rows + m] = kept[name]
-        self.rows += m
-        if m:
+        self.kept.append(kept)
+        if len(kept["t"]):
             self.last_tick = int(kept["tick"][-1])
         return kept
 
+    def _ticks(self, t: Array, q: Array) -> None:
+        """Fold the measured joint angles q (n, 6) [rad] at the ticks' first steps t (n,) [s] into the
+        joints' margins to their limits and the Jacobian's smallest singular value."""
+        if not len(t):
+            return
+        margin = joint_margins(self.robot, q)
+        k, joints = np.argmin(margin, axis=0), np.arange(6)
+        smaller = margin[k, joints] < self.margin
+        self.margin = np.where(smaller, margin[k, joints], self.margin)
+        self.margin_t = np.where(smaller, t[k], self.margin_t)
+        lo, hi = self.robot.joint_limits[:, 0], self.robot.joint_limits[:, 1]
+        at_lower = q[k, joints] - lo <= hi - q[k, joints]
+        self.margin_lower = np.where(smaller, at_lower, self.margin_lower)
+        sigma = sigma_min(self.robot, q)
+        j = int(np.argmin(sigma))
+        if sigma[j] < self.sigma[0]:
+            self.sigma = (float(sigma[j]), float(t[j]))
+
     def log(self, summary: RunSummary, path: CartesianPath) -> SimLog:
-        """The kept rows as a `SimLog`."""
-        columns: dict[str, Any] = {name: value[: self.rows] for name, value in self.kept.items()}
+        """The kept rows as a `SimLog` (its arrays are the row file's: `RowFile.arrays`)."""
+        columns: dict[str, Any] = self.kept.arrays()
         return SimLog(**columns, summary=summary, path=path)
 
     def summary(
@@ -95,6 +136,8 @@ class Recorder:
         ratio = force_peak / plant.force_limit
         saturated = saturated_joints(ratio)
         sim_time = self.last.get("t", 0.0) + plant.timestep
+        if not np.isfinite(self.margin).all():  # no step seen: the plan's start
+            self._ticks(np.zeros(1), planned.q[:1])
         return {
             "pos_err_max_mm": self.peaks["pos_err_mm"],
             "pos_err_rms_mm": float(np.sqrt(self.sums["pos_err_mm"] / steps)),
@@ -111,6 +154,11 @@ class Recorder:
             "torque_peak_ratio_per_joint": ratio.tolist(),
             "torque_saturated": bool(saturated.size),
             "torque_saturated_joints": saturated.tolist(),
+            "joint_margin_deg": np.degrees(self.margin).tolist(),
+            "joint_margin_t_s": self.margin_t.tolist(),
+            "joint_margin_side": ["lower" if lower else "upper" for lower in self.margin_lower],
+            "sigma_min": self.sigma[0],
+            "sigma_min_t_s": self.sigma[1],
             "infeasible_steps": int((~planned.feasible).sum()),
             "path": path.name,
             "planner": planned.planner,
@@ -139,6 +187,21 @@ class Recorder:
             "decimation": self.decimation,
             "contacts": {"steps": 0, "first": None, "worst": None},  # the runner's ContactWatch fills it
         }
+
+
+def joint_margins(robot: KR5, q: Array) -> Array:
+    """Each joint's distance to its nearer limit (n, 6) [rad] at joint angles q (n, 6): negative
+    beyond the limit."""
+    lo, hi = robot.joint_limits[:, 0], robot.joint_limits[:, 1]
+    out: Array = np.minimum(q - lo, hi - q)
+    return out
+
+
+def sigma_min(robot: KR5, q: Array) -> Array:
+    """The smallest singular value (n,) of the 6x6 geometric Jacobian at joint angles q (n, 6)."""
+    singular = np.linalg.svd(robot.jacobian(q), compute_uv=False)
+    out: Array = np.asarray(singular[:, -1], dtype=np.float64)
+    return out
 
 
 def _plain(value: Any) -> Any:

@@ -2,10 +2,11 @@
 qvel = 0), the control law (`kr5sim.sim.control`) turns the plan's targets into servo inputs, and
 MuJoCo's C rollout simulates them one chunk (`CHUNK_S`) at a time, checked by the monitor after each.
 
-Memory does not grow with the run's length but for the log that is kept: each chunk's inputs,
-desired poses and states are made, checked, summarised and (every `decimation`-th step) logged and
-streamed to the log files before the next. A run whose kept log would exceed `log_budget_mb` is
-refused before it starts.
+Memory does not grow with the run's length: each chunk's inputs, desired poses and states are made,
+checked, summarised and (every `decimation`-th step) kept (`RowFile`: in memory up to `SPILL_ROWS`
+rows, beyond that in an unnamed temporary file that the returned log's arrays map) and streamed to
+the log files before the next. A run whose kept rows would exceed `log_budget_mb`, or the temporary
+folder's free space, is refused before it starts.
 
 The plan carries what the run must agree with: its samples' path and control rate, and the tool it
 was planned for.
@@ -14,6 +15,8 @@ was planned for.
 from __future__ import annotations
 
 import math
+import shutil
+import tempfile
 import time
 import warnings
 from collections.abc import Callable
@@ -27,6 +30,7 @@ from numpy.typing import NDArray
 from kr5sim.checks import instance, real
 from kr5sim.errors import InputError, Kr5simWarning, SimulationError
 from kr5sim.geometry import matrix_to_quat, quat_angle
+from kr5sim.kinematics import KR5
 from kr5sim.planning import CartesianPath, Plan
 from kr5sim.sim import monitor
 from kr5sim.sim.clearance import ContactWatch, plan_clearance
@@ -35,7 +39,7 @@ from kr5sim.sim.control import check_interp
 from kr5sim.sim.controllers import Controller
 from kr5sim.sim.engines import Chunks, engine
 from kr5sim.sim.guard import TICK_BUDGET_S
-from kr5sim.sim.log import ROW_BYTES, LogFiles, SimLog, check_log_target
+from kr5sim.sim.log import ROW_BYTES, SPILL_ROWS, LogFiles, SimLog, check_log_target
 from kr5sim.sim.payload import KNOWN, Payload
 from kr5sim.sim.plant import DEFAULT_SERVO, SERVOS, Plant
 from kr5sim.sim.plant_options import PlantOptions
@@ -48,7 +52,7 @@ RATE_RANGE = (10.0, 50.0)  # [Hz] the paper's controller update rates; others ru
 SETTLE_S = 0.5  # [s] simulated after the last tick, holding the final target
 MAX_SETTLE_S = 1e6  # [s] longer is a typing mistake (11.6 days)
 CHUNK_S = 2.0  # [s] simulated per rollout call (checks, progress and log writes between chunks)
-LOG_BUDGET_MB = 1024.0  # [MB] the most a run's kept log may take in memory
+LOG_BUDGET_MB = 16384.0  # [MB] the most a run's kept log may take in its temporary file
 
 Progress = Callable[[float], None]  # told the fraction done, 0..1
 
@@ -80,7 +84,8 @@ def simulate(
         decimation: log every n-th physics step; settle: [s] simulated after the path's end.
         max_error_mm, speed_tolerance: the monitor's limits (see `kr5sim.sim.monitor`).
         log_path: write `<log_path>.csv`, `.npz`, `.json`, streamed (`.failed.*` if the run stops early).
-        progress: called with the fraction done; log_budget_mb: [MB] the most the kept log may take.
+        progress: called with the fraction done; log_budget_mb: [MB] the most the kept log may take
+            (past `SPILL_ROWS` rows it goes to an unnamed file in `tempfile.gettempdir()`: TMPDIR).
         payload, believed_payload: a load on the flange (`make_payload`), and the controller model's
             (`KNOWN`, None: unknown, or another); log_kuka: KUKA's columns in the log files too.
         controller: `precomputed` (None: the plan's targets through MuJoCo's C rollout), a name in
@@ -100,16 +105,18 @@ def simulate(
     watch = ContactWatch(arm.model, plan_clearance(planned).distance, bool(allow_collision))
     path, rate, nstep = _steps(planned, arm, settle, decimation, log_budget_mb)
     name, chosen, chunks, errors = engine(arm, planned, interp, controller, controller_options, tick_budget_s)
-    recorder = Recorder(nstep, decimation, errors)
+    robot = KR5(tool=planned.tool) if planned.tool else KR5(planned.tool_offset)  # the planner's
     with ExitStack() as stack:
+        recorder = Recorder(nstep, decimation, errors, robot)
+        stack.callback(recorder.close)
         files = None if log_base is None else stack.enter_context(LogFiles(log_base, bool(log_kuka)))
-        checks = ((max_error_mm, speed_tolerance), watch)
+        checks = ((max_error_mm, speed_tolerance, name), watch)
         problem = _roll_out(arm, chunks(nstep, CHUNK_S), path, planned, recorder, files, checks, progress)
         wall = time.perf_counter() - tic
         summary = recorder.summary(arm, planned, path, (rate, arm.servo, interp, name, chosen), wall, problem)
         summary["contacts"] = watch.summary()
         log = recorder.log(summary, path)
-        written = () if files is None else tuple(files.finish(log))
+        written = () if files is None else tuple(files.finish(log, recorder.kept.read))
     if problem:
         raise SimulationError(problem, log, written)
     return log
@@ -213,16 +220,25 @@ def _check_args(
 
 
 def _check_budget(nstep: int, decimation: int, dt: float, budget_mb: float) -> None:
-    """InputError before a run whose kept log would not fit in `budget_mb`, saying how to shorten it."""
+    """InputError before a run whose kept log would not fit in `budget_mb` or, when its rows go to a
+    temporary file (more than `SPILL_ROWS`), in the temporary folder's free space; it says how to
+    shorten the run."""
     rows = -(-nstep // decimation)
     need_mb = rows * ROW_BYTES / 1e6
-    if need_mb > budget_mb:
-        enough = math.ceil(nstep * ROW_BYTES / 1e6 / budget_mb)
+    folder = tempfile.gettempdir()
+    free_mb = shutil.disk_usage(folder).free / 1e6 if rows > SPILL_ROWS else math.inf
+    room_mb = min(budget_mb, free_mb)
+    if need_mb > room_mb:
+        room = (
+            f"over the {budget_mb:g} MB budget for the log"
+            if budget_mb <= free_mb
+            else f"more than the {free_mb:,.0f} MB free in the temporary folder {folder} (TMPDIR)"
+        )
+        enough = math.ceil(nstep * ROW_BYTES / 1e6 / max(room_mb, ROW_BYTES / 1e6))
         raise InputError(
             f"the run is {nstep:,} physics steps ({nstep * dt:,.1f} s simulated); logging every"
-            f" {decimation}. step keeps {rows:,} rows, {need_mb:,.0f} MB, over the {budget_mb:g} MB"
-            f" budget for the log: log every {enough}. step or more (decimation), or shorten the run"
-            " (its duration or speed, the settle time)"
+            f" {decimation}. step keeps {rows:,} rows, {need_mb:,.0f} MB, {room}: log every {enough}."
+            " step or more (decimation), or shorten the run (its duration or speed, the settle time)"
         )
 
 
@@ -233,19 +249,27 @@ def _roll_out(
     planned: Plan,
     recorder: Recorder,
     files: LogFiles | None,
-    checks: tuple[tuple[float, float | None], ContactWatch],
+    checks: tuple[tuple[float, float | None, str], ContactWatch],
     progress: Progress | None,
 ) -> str | None:
     """Check and keep the engine's chunks in the recorder (and the log files); returns why the run
     stopped, or None. A run that goes wrong ends at its first bad step."""
     nstep = recorder.nstep
-    limits, watch = checks
+    (max_error_mm, speed_tolerance, controller), watch = checks
     for chunk, stopped in chunks:
         t, qpos, qvel = chunk["t"], chunk["q"], chunk["qdot"]
         if len(t):
             columns = _columns(plant, chunk, path.poses_at(t))
             found = monitor.check(
-                t, qpos, qvel, columns["pos_err_mm"], plant.warnings(), planned.max_speed, *limits
+                t,
+                qpos,
+                qvel,
+                columns["pos_err_mm"],
+                plant.warnings(),
+                planned.max_speed,
+                max_error_mm,
+                speed_tolerance,
+                controller,
             )
             touching, k, collision = watch.look(chunk, columns["pos_err_mm"])
             columns.update(touching)

@@ -14,6 +14,7 @@ loads wherever kr5sim is installed) gives the fixtures `kr5_robot`, `kr5_scene`,
 `safe_name` turns user data (a task's name, a controller, a node id) into a safe file name.
 """
 
-from kr5sim.testing.checks import TrackingFailure, assert_tracks, random_lines, safe_name
+from kr5sim.files import safe_name
+from kr5sim.testing.checks import TrackingFailure, assert_tracks, random_lines
 
 __all__ = ["TrackingFailure", "assert_tracks", "random_lines", "safe_name"]

@@ -73,7 +73,7 @@ def kr5_random_paths(request: Any, kr5_robot: Any) -> list[Any]:
 def kr5_artifacts(request: Any) -> Path:
     """A folder for `assert_tracks`' plots: `--kr5-artifacts` / the test's node id (made a safe name);
     made only when a plot is written; the plots an earlier run left there are removed first."""
-    from kr5sim.testing.checks import safe_name
+    from kr5sim.files import safe_name
 
     folder = artifacts_root(request.config) / safe_name(request.node.nodeid)
     for old in folder.glob("tracking_*.png"):  # an earlier run's: a plot there is this run's failure
