@@ -48,7 +48,7 @@ def changed(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def test_the_overlay_draws_only_in_its_boxes_on_a_rendered_frame(short_run: SimLog) -> None:
     """A rendered frame with and without the overlay differs in thousands of pixels, all inside the
-    overlay's boxes (top left: text; bottom left: colour bar), and every box is changed."""
+    overlay's boxes (top right: text; bottom left: colour bar), and every box is changed."""
     scene = Scene(short_run, fps=10)
     overlay = Overlay.for_scene(scene, *SIZE, label="A: analytic")
     renderer = FrameRenderer(scene, *SIZE)
@@ -65,7 +65,8 @@ def test_the_overlay_draws_only_in_its_boxes_on_a_rendered_frame(short_run: SimL
     for box in overlay.boxes:
         assert diff[inside([box], drawn.shape)].mean() > 0.5  # the translucent box darkens it
     top, bottom = overlay.boxes
-    assert top[:2] == (overlay.margin, overlay.margin) and bottom[3] == SIZE[1] - overlay.margin
+    assert (top[1], top[2]) == (overlay.margin, SIZE[0] - overlay.margin)  # the top right corner
+    assert (bottom[0], bottom[3]) == (overlay.margin, SIZE[1] - overlay.margin)  # the bottom left
     for x0, y0, x1, y1 in overlay.number_boxes:  # the numbers are in the top box
         assert top[0] <= x0 < x1 <= top[2] and top[1] <= y0 < y1 <= top[3]
 
@@ -235,8 +236,7 @@ def contrast(a: int, b: int) -> float:
 
 def test_the_set_up_lines_come_from_the_summary(short_run: SimLog) -> None:
     lines = describe(short_run.summary)
-    assert lines[0] == "planner analytic / first3"
-    assert lines[1] == "ctrl precomputed \u00b7 servo pd-id \u00b7 50 Hz"
+    assert lines == ["planner analytic / first3", "ctrl precomputed", "servo pd-id \u00b7 50 Hz"]
     assert describe({"planner": "jacobian"}) == ["planner jacobian"]
 
 
@@ -264,7 +264,7 @@ def test_a_still_with_and_without_the_overlay_differs_only_in_its_boxes(
 
 
 def test_a_video_with_the_overlay_has_every_frame_and_shows_it(short_run: SimLog, tmp_path: Path) -> None:
-    """duration x fps frames (+-1) of the size asked; the top-left box is darker than the same video
+    """duration x fps frames (+-1) of the size asked; the top-right box is darker than the same video
     without the overlay; only the MP4s are left in the folder."""
     size = (320, 180)
     a = video.write_video(short_run, tmp_path / "a.mp4", fps=10, size=size, error_scale="auto", label="A")

@@ -162,8 +162,9 @@ def test_a_failing_encoder_leaves_no_file(tmp_path: Path) -> None:
 
 
 def test_frames_show_the_path_the_growing_trail_and_a_moving_target(short_run: SimLog) -> None:
-    """The blue path is drawn before it is traced, the trail grows frame by frame, and the white target
-    crosshair moves with the desired pose."""
+    """The blue path is drawn before it is traced and stays visible once traced (the trail, narrower,
+    shows in its dashes' gaps), the trail grows frame by frame, and the white target crosshair moves
+    with the desired pose."""
     scene = Scene(short_run, fps=10)
     renderer = video.FrameRenderer(scene, 640, 360)
     try:
@@ -181,7 +182,7 @@ def test_frames_show_the_path_the_growing_trail_and_a_moving_target(short_run: S
         return int(mask.sum())
 
     assert count(first, "green") < count(middle, "green") < count(last, "green")
-    assert count(first, "blue") > 20 and count(first, "blue") > count(last, "blue")
+    assert count(first, "blue") > 20 and count(last, "blue") > 0.8 * count(first, "blue")
     white = [np.argwhere((img > 200).all(axis=-1)).mean(axis=0) for img in (first, last)]
     assert count(first, "white") > 20 and count(last, "white") > 20
     assert np.linalg.norm(white[0] - white[1]) > 20  # pixels: the target moved along the line

@@ -222,21 +222,22 @@ def _window(shot: np.ndarray) -> np.ndarray:
 
 @functools.lru_cache(maxsize=8)
 def _reference(q_deg: tuple[float, ...], height: int, width: int) -> np.ndarray:
-    """The arm's orange as MuJoCo draws it off screen at q [deg] from the viewer's starting camera."""
+    """The arm's orange as MuJoCo draws it off screen at q [deg] from the viewer's starting camera (the
+    default camera's direction, framing the arm in a window of this shape)."""
     import mujoco
 
-    from kr5sim.kinematics import load_mjmodel, scene_xml
     from kr5sim.viz import DEFAULT_CAMERA, Camera
-    from kr5sim.viz.viewer import _view_point
+    from kr5sim.viz import viewer as _viewer
 
-    model = load_mjmodel(scene_xml())
-    data = mujoco.MjData(model)
-    data.qpos[:6] = np.radians(q_deg)
-    mujoco.mj_forward(model, data)
+    start = Camera(DEFAULT_CAMERA)
+    model, data, count, show = _viewer._content(
+        _viewer._request(None, np.radians(q_deg), 1.0, False, None, start)
+    )
+    points = _viewer.framing(model, data, count, show)
     camera = mujoco.MjvCamera()
     camera.type = mujoco.mjtCamera.mjCAMERA_FREE
-    camera.azimuth, camera.elevation, camera.distance, camera.lookat[:] = _view_point(
-        model, Camera(DEFAULT_CAMERA)
+    camera.azimuth, camera.elevation, camera.distance, camera.lookat[:] = _viewer._view_point(
+        model, start, points, width / height
     )
     with mujoco.Renderer(model, height, width) as renderer:
         renderer.update_scene(data, camera)
@@ -282,3 +283,55 @@ def test_window_plays_a_run_with_its_path_and_trail(display: str) -> None:
         return bool(masks["orange"].sum() > 3000 and masks["blue"].sum() > 100 and masks["green"].sum() > 100)
 
     _watch(display, ["--path", "circle", "--playback", "0.5", "--loop"], glfw=False, ready=ready)
+
+
+def test_a_killed_viewer_leaves_no_window(display: str) -> None:
+    """`kr5sim view` from a process that chose EGL replays in a GLFW child; killed with SIGKILL (no
+    clean-up of its own), its child ends too and the window goes (the screen is Xvfb's black again)."""
+    from PIL import ImageGrab
+
+    env = {
+        k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM", "WAYLAND_DISPLAY")
+    }
+    env["DISPLAY"] = display
+    viewer = subprocess.Popen(
+        [sys.executable, "-c", CHILD, "view", "--q", *"0 0 0 0 0 0".split(), "--exit-after", "60"],
+        env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    children: list[int] = []
+    try:
+        deadline = time.monotonic() + WAIT_S
+        while True:
+            children = _children(viewer.pid)
+            window = _window(np.asarray(ImageGrab.grab(xdisplay=display).convert("RGB")))
+            if children and window.size and _masks(window)["orange"].sum() > 3000:
+                break
+            if viewer.poll() is not None or time.monotonic() > deadline:
+                pytest.fail(f"the viewer never showed the arm (exit {viewer.poll()})")
+            time.sleep(0.3)
+        viewer.kill()
+        viewer.wait(timeout=30)
+        deadline = time.monotonic() + WAIT_S
+        while time.monotonic() < deadline:
+            running = [pid for pid in children if _running(pid)]
+            shot = np.asarray(ImageGrab.grab(xdisplay=display).convert("RGB"))
+            if not running and not shot.any():
+                break
+            time.sleep(0.3)
+        assert not running, f"the GLFW process {running} outlived its parent"
+        assert not shot.any(), "the window stayed on the screen"
+    finally:
+        if viewer.poll() is None:
+            viewer.kill()
+            viewer.wait()
+        for pid in children:
+            if _running(pid):
+                os.kill(pid, signal.SIGKILL)
+
+
+def _running(pid: int) -> bool:
+    """Whether process `pid` runs (a zombie, ended but not reaped, does not)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False

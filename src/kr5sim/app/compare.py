@@ -9,6 +9,8 @@ them share (the path, its speed, the tool, the payload ...). The files are `kr5s
 
 from __future__ import annotations
 
+import hashlib
+import re
 import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -19,12 +21,16 @@ from kr5sim.app.pipeline import run
 from kr5sim.app.sweep.spec import AXES, run_kwargs
 from kr5sim.app.text import format_table
 from kr5sim.errors import InputError, Kr5simError, Kr5simWarning, SimulationError
+from kr5sim.planning import CartesianPath
 from kr5sim.sim import SimLog
 from kr5sim.viz import check_label
 
 CONFIG_KEYS = (*AXES, "believed_payload", "label")
 NUMBERS = ("rate", "speed", "accel", "payload")  # keys whose command-line text is a number
 MAX_CONFIGS = 4  # a video pane each (2x2 at most)
+FOLDER_CHARS = re.compile(r"[^A-Za-z0-9_=.-]+")  # what a folder name from the configurations may not hold
+MAX_FOLDER = 80  # characters of such a name (a longer one is cut and ends in a digest of the whole)
+SPEED_TOLERANCE = 0.005  # a run whose peak Cartesian speed is this share off its configuration's speed
 HEADER = ("config", "planner", "controller", "servo", "rate [Hz]", "max [mm]", "rms [mm]", "max [deg]",
           "final [mm]", "speed / limit", "torque / limit", "stopped")  # fmt: skip
 
@@ -35,6 +41,7 @@ class Config:
 
     label: str
     options: dict[str, Any]
+    named: bool = False  # the label was given (label=...), not made from the values
 
 
 @dataclass(frozen=True)
@@ -95,10 +102,11 @@ def check_configs(configs: Sequence[Mapping[str, Any] | str]) -> tuple[Config, .
         if believed is not None:
             options["believed_payload"] = _believed(believed, i)
         try:
-            label = check_label(label) or _label(given, believed) or f"config {i + 1}"
+            named = check_label(label) is not None
+            label = label or _label(given, believed) or f"config {i + 1}"
         except InputError as exc:
             raise InputError(f"configuration {i + 1}: the label {exc.message}", arg="config") from None
-        out.append(Config(label, options))
+        out.append(Config(label, options, named))
     labels = [c.label for c in out]
     if len(set(labels)) < len(labels):
         raise InputError(f"two configurations are both labelled {_repeated(labels)!r}: give each its own "
@@ -160,7 +168,53 @@ def compare(configs: Sequence[Mapping[str, Any] | str], path: str = "line", **sh
             )
         except Kr5simError as exc:
             raise _named(exc, i, config) from None
-    return Comparison(str(path), checked, tuple(logs), shared)
+    used = tuple(_speed_used(i, c, log) for i, (c, log) in enumerate(zip(checked, logs, strict=True)))
+    return Comparison(str(path), used, tuple(logs), shared)
+
+
+def peak_speed(log: SimLog) -> float | None:
+    """The fastest the run's desired TCP moved along its lines and circles [m/s] (its profile or
+    schedule at the logged times; PTP moves, timed by their axes, left out), None if it has none."""
+    path = log.path
+    if not isinstance(path, CartesianPath):
+        return None
+    s, speed = path.timing(log.t)
+    cartesian = ~path.timed[path.evaluate(s)[3]]
+    return float(speed[cartesian].max()) if cartesian.any() else None
+
+
+def _speed_used(i: int, config: Config, log: SimLog) -> Config:
+    """`config`, its made label showing the speed its run used when that is not the one it asked for
+    (a short segment's ramps or `timing="feasible"` keep it lower), with a warning saying so."""
+    asked = config.options.get("speed")
+    used = peak_speed(log)
+    if not isinstance(asked, float) or used is None or abs(used - asked) <= SPEED_TOLERANCE * asked:
+        return config
+    warnings.warn(f"configuration {i + 1} ({config.label}) asked for {asked:g} m/s; its lines and circles"
+                  f" peak at {used:.3g} m/s (ramps too short to reach it, or re-timed): it is labelled by"
+                  " the speed it ran", Kr5simWarning, stacklevel=3)  # fmt: skip
+    if config.named:
+        return config
+    label = config.label.replace(f"{asked:g} m/s", f"{used:.3g} m/s (asked {asked:g})", 1)
+    return Config(label, config.options, config.named)
+
+
+def folder_name(configs: Sequence[str], path: str | Path = "line") -> str:
+    """A folder name for a comparison of `configs` (their command-line text) on `path`: the path's
+    name, then the configurations joined by "_vs_" (`circle_planner=analytic_vs_planner=jacobian-rate=10`),
+    in letters, digits and - _ = . only (a run of anything else becomes "-"), with no "..", at most
+    `MAX_FOLDER` characters (a longer name is cut and ends in 8 hex digits of the whole)."""
+
+    def safe(text: str) -> str:
+        return re.sub(r"\.{2,}", ".", FOLDER_CHARS.sub("-", text.strip())).strip("-.")
+
+    texts = [Path(str(path)).stem, *(str(c) for c in configs)]
+    compared = "_vs_".join(part for part in map(safe, texts[1:]) if part)
+    name = "_".join(part for part in (safe(texts[0]), compared) if part) or "compare"
+    if len(name) > MAX_FOLDER:
+        digest = hashlib.sha256("\0".join(texts).encode()).hexdigest()[:8]
+        name = f"{name[: MAX_FOLDER - 9].rstrip('-.')}-{digest}"
+    return name
 
 
 def _named(exc: Kr5simError, i: int, config: Config) -> Kr5simError:

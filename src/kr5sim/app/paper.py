@@ -26,6 +26,7 @@ import numpy as np
 
 from kr5sim.app.pipeline import run as run_sim
 from kr5sim.app.schema import BeyondRun, PaperReport, RunErrors, Setup, Table3Row, Table4Row, Video
+from kr5sim.files import TAG, naming, remove_stale_temporaries
 from kr5sim.kinematics import KR5
 from kr5sim.planning import CartesianPath, Plan, paper_circle, paper_line, plan, sample
 from kr5sim.viz import gl
@@ -186,6 +187,25 @@ def _setup(
 VIDEO_RUNS = [(name, planner) for name in ("line", "circle") for planner in ("analytic", "jacobian")]
 VIDEO_FILES = [f"{name}_{planner}.mp4" for name, planner in VIDEO_RUNS]
 PLOT_FILES = [f"{name}_{planner}.png" for name, planner in VIDEO_RUNS]  # each video's run, plotted
+VIDEO_ERROR_SCALE = "auto"  # the trail turns red at each run's worst error (1-2-5 steps), not at 2 mm
+
+
+def remove_leftovers(folder: Path) -> list[Path]:
+    """Remove from `folder` the temporary files of the videos' and plots' temporary files (a plot is
+    written atomically beside its job's temporary file) that a render process ended by a signal left;
+    returns them. Only those of processes that have ended, and only of kr5sim's own names."""
+    removed: list[Path] = []
+    try:
+        entries = [entry.name for entry in folder.iterdir()]
+    except OSError:
+        return removed
+    for name in (*VIDEO_FILES, *PLOT_FILES):
+        prefix, end = f"..{name}.{TAG}-", f".tmp{Path(name).suffix}"
+        for entry in entries:
+            if entry.startswith(prefix) and end in entry[len(prefix) :]:
+                outer = entry[1 : len(prefix) + entry[len(prefix) :].index(end) + len(end)]
+                removed += remove_stale_temporaries(folder / outer)
+    return removed
 
 
 def render_videos(
@@ -199,6 +219,8 @@ def render_videos(
     run` defaults: 25 Hz, 0.25 m/s, 1 m/s^2 ramps, linear, pd-id) and render each into the file at
     the same place in `paths` (temporary files: the caller renames them to `VIDEO_FILES`), and each
     run's plot (`kr5sim.plot_run`) into the file at its place in `plots` (to be `PLOT_FILES`), if given.
+    The trails' colours run to each run's worst error (`VIDEO_ERROR_SCALE`). A write that fails (a
+    full disk) raises OSError naming the file of `VIDEO_FILES` or `PLOT_FILES` it was for.
 
     The four videos are independent: `workers` processes (default: one per core, at most four)
     render them side by side, the circles (twice the frames) first, each worker on one GL context;
@@ -234,7 +256,9 @@ def _render_in_pool(
     meanwhile: Callable[[], object] | None,
 ) -> None:
     """The jobs in `workers` processes; closed and joined when all are done, terminated (SIGTERM, which
-    ends them quietly: `_start_worker`) on an error or an interrupt."""
+    ends them quietly: `_start_worker`) on an error or an interrupt. A worker ended so may leave the
+    temporary file of a plot it was writing (`kr5sim.plot_run` writes atomically, beside the job's own
+    temporary file): those are removed once the workers are gone."""
     # fork where there is one and this process has opened no GL context (a forked one would not work);
     # a forked worker needs no importable __main__ (spawn does)
     fork = "fork" in multiprocessing.get_all_start_methods() and not gl.opened()
@@ -249,9 +273,13 @@ def _render_in_pool(
         pool.close()
     except BaseException:
         pool.terminate()
-        raise
-    finally:
         pool.join()
+        for _, _, path, _, plot in jobs:  # their processes have ended: the files are stale
+            for target in (path, plot):
+                if target:
+                    remove_stale_temporaries(Path(target))
+        raise
+    pool.join()
 
 
 def _collect(
@@ -282,13 +310,16 @@ def _render_one(job: tuple[str, str, str, str, str]) -> tuple[str, Video]:
 
     name, planner, path, file, plot = job
     log = run_sim(name, planner)
-    encode_video(log, Path(path), name=Path(file), label=f"{name}, {planner}")
+    with naming(Path(path).with_name(file)):  # a failed write (a full disk) names the file, not its temporary
+        encode_video(log, Path(path), name=Path(file), label=f"{name}, {planner}",
+                     error_scale=VIDEO_ERROR_SCALE)  # fmt: skip
     video: Video = {
         "file": file,
         "pos_err_max_mm": log.summary["pos_err_max_mm"],
         "pos_err_rms_mm": log.summary["pos_err_rms_mm"],
     }
     if plot:
-        plot_run(log, plot, title=f"kr5sim paper: {name}, {planner}")
+        with naming(Path(plot).with_name(f"{name}_{planner}.png")):
+            plot_run(log, plot, title=f"kr5sim paper: {name}, {planner}")
         video["plot"] = f"{name}_{planner}.png"
     return f"{name}_{planner}", video

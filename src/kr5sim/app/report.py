@@ -24,7 +24,7 @@ from kr5sim.app.paper import (
 )
 from kr5sim.app.schema import PaperReport, Video
 from kr5sim.app.text import format_table
-from kr5sim.files import StagedSet
+from kr5sim.files import StagedSet, naming
 
 TABLE3_HEADER = [
     "steps", "paper err [mm]", "ours final [mm]", "ours max [mm]", "ratio", "paper time [s]", "ours [ms]",
@@ -154,8 +154,9 @@ BEYOND_NOTE = (
 )
 VIDEO_NOTE = (
     "`kr5sim run` defaults (25 Hz, 0.25 m/s with 1 m/s^2 ramps, linear interpolation, servo pd-id):"
-    " the desired path in blue, the end-effector's trail coloured by tracking error (green 0,"
-    " red 2 mm and above), the target as a white crosshair."
+    " the desired path as blue dashes, the end-effector's trail coloured by tracking error (green at"
+    " 0, red at the run's worst error rounded up to a 1-2-5 step: the colour bar shows it), the"
+    " target as a white crosshair."
 )
 
 
@@ -278,7 +279,7 @@ def publish(
     with StagedSet([out / name for name in (*REPORT_FILES, *VIDEO_FILES, *PLOT_FILES)]) as staged:
         temps, figure = staged.temps[:n], staged.temps[REPORT_FILES.index(FIGURE)]
         videos = render_videos(staged.temps[n : n + len(VIDEO_FILES)], progress, workers=workers,
-                               meanwhile=lambda: plot_figure5(result, figure),
+                               meanwhile=lambda: _figure(result, figure),
                                plots=staged.temps[n + len(VIDEO_FILES) :])  # fmt: skip
         _report_files(result, videos, temps, plot=False)
         return staged.commit()
@@ -294,7 +295,16 @@ def _report_files(
         result.report["videos"] = videos
     md, js, figure, page = temps
     if plot:
+        _figure(result, figure)
+    with naming(md):  # a failed write names the file (StagedSet turns the temporary's name into it)
+        md.write_text(report_markdown(result), encoding="utf-8")
+    with naming(js):
+        js.write_text(json.dumps(result.report, indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    with naming(page):
+        page.write_text(paper_page(result, png_size(figure)).render(), encoding="utf-8")
+
+
+def _figure(result: PaperResult, figure: Path) -> None:
+    """Figure 5 into `figure`; a failed write names it."""
+    with naming(figure):
         plot_figure5(result, figure)
-    md.write_text(report_markdown(result), encoding="utf-8")
-    js.write_text(json.dumps(result.report, indent=2, allow_nan=False) + "\n", encoding="utf-8")
-    page.write_text(paper_page(result, png_size(figure)).render(), encoding="utf-8")

@@ -140,7 +140,8 @@ def _pane(
     edges = np.linspace(0, size[0], len(labels) + 1).round().astype(int)
     steps = [scene.steps, *scene.ghost_steps]
     overlays = [
-        (Overlay(run, steps[j], int(edges[j + 1] - edges[j]), size[1], scale, labels[j]),
+        (Overlay(run, steps[j], int(edges[j + 1] - edges[j]), size[1], scale, labels[j],
+                 "left" if j == 0 and len(labels) > 1 else "right"),
          slice(edges[j], edges[j + 1]))
         for j, run in enumerate([log, *ghosts] if overlay else [])
     ]  # fmt: skip

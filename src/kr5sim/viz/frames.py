@@ -79,6 +79,26 @@ class FrameRenderer:
         frame: NDArray[np.uint8] = np.where(near[..., None], color, back_color)[::-1]
         return frame
 
+    def geoms(self, k: int) -> NDArray[np.int_]:
+        """Which geom of the scene's model frame k shows at each pixel, (height, width) (-1: none, or
+        the floor and the path, which are not drawn): MuJoCo's segmentation drawing of the moving part
+        (the arm, the trail and the target), from the renderer's camera."""
+        if self.context is None:
+            raise RenderError("this FrameRenderer is closed")
+        self.scene.set_frame(k)
+        self.gl.make_current()
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self.context)
+        view, option = _view(self.scene.model, MOVING_GROUPS, sky=False)
+        view.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = view.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = 1
+        colour = self._draw((view, option)).astype(np.int_)
+        segment = colour[..., 0] + colour[..., 1] * 256 + colour[..., 2] * 65536  # 0: nothing drawn
+        ids = np.full(view.ngeom + 1, -1, dtype=np.int_)
+        for g in view.geoms[: view.ngeom]:
+            if g.segid >= 0 and g.objtype == mujoco.mjtObj.mjOBJ_GEOM:
+                ids[g.segid + 1] = g.objid
+        out: NDArray[np.int_] = ids[np.minimum(segment, view.ngeom)][::-1]
+        return out
+
     def frames(self) -> Iterator[NDArray[np.uint8]]:
         """Every frame of the scene, in order."""
         for k in range(len(self.scene)):

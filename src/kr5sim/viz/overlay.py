@@ -1,9 +1,11 @@
 """Text and a colour bar drawn over each frame of a run's video (`Overlay`), and the trail's error
 colours and scale (`error_colours`; `fit_scale`: a number of mm, or "auto").
 
-Top left, in a translucent box: a label in bold (optional), the planner (/ criterion), controller,
+Top right, in a translucent box: a label in bold (optional), the planner (/ criterion), controller,
 servo and rate (the log's summary), and per frame the time [s], position [mm] and orientation [deg]
-errors at its logged step. Bottom left: the trail's colours, 0 to the scale [mm]. Text: DejaVu Sans,
+errors at its logged step. Bottom left: the trail's colours, 0 to the scale [mm]. Both corners stay
+clear of the arm at the scene's `overview` camera (the set-up is three short lines, so the box is
+narrow: at 640x360 the arm never comes within 40 px of it on the paper's line and circle). Text: DejaVu Sans,
 `font_px` high. Boxes, fixed text and bar are rasterised once (Agg); per frame only the boxes' pixels
 are blended and the numbers put together from a glyph atlas (0.1 ms a frame at 640x360).
 
@@ -37,6 +39,7 @@ BOX_RGB, BOX_ALPHA = (16.0, 18.0, 24.0), 0.72  # the boxes behind the text
 TEXT_RGB, DIM_RGB = (255.0, 255.0, 255.0), (190.0, 200.0, 215.0)  # dim: the set-up and names
 ROWS = (("t", "t", "s"), ("pos err", "pos_err_mm", "mm"), ("ori err", "ori_err_deg", "deg"))  # name, log's
 DIGITS = "0123456789.-> "  # what the numbers are made of (`number`)
+CORNERS = ("right", "left")  # the text's box: at the top right (default) or the top left
 FONTS = {"sans": "DejaVuSans.ttf", "bold": "DejaVuSans-Bold.ttf", "mono": "DejaVuSansMono.ttf"}
 
 
@@ -86,12 +89,14 @@ def check_label(label: str | None) -> str | None:
 
 
 def describe(summary: Mapping[str, Any]) -> list[str]:
-    """The overlay's lines on the run's set-up: planner (/ criterion); controller, servo and rate."""
+    """The overlay's lines on the run's set-up: planner (/ criterion); controller; servo and rate
+    (short lines: the box stays narrow, in its corner)."""
     s, rate = summary, summary.get("rate_hz")
     first = f"planner {s.get('planner') or '?'}" + (f" / {s['criterion']}" if s.get("criterion") else "")
-    parts = [f"{key} {s[name]}" for key, name in (("ctrl", "controller"), ("servo", "servo")) if s.get(name)]
-    parts += [f"{rate:g} Hz"] if isinstance(rate, int | float) else []
-    return [first, " \u00b7 ".join(parts)] if parts else [first]
+    lines = [first] + ([f"ctrl {s['controller']}"] if s.get("controller") else [])
+    last = [f"servo {s['servo']}"] if s.get("servo") else []
+    last += [f"{rate:g} Hz"] if isinstance(rate, int | float) else []
+    return lines + ([" \u00b7 ".join(last)] if last else [])
 
 
 def font_px(height: int) -> int:
@@ -210,9 +215,12 @@ class Overlay:
             (`Scene.steps`): frame k shows `log.t`, `log.pos_err_mm`, `log.ori_err_deg` at steps[k].
         width, height: the frame's (pane's) size [px]; err_scale: the trail's [mm] (a `Scene`'s
             `err_scale`), or "auto"; label: a first line in bold (for comparisons, "A: analytic").
+        corner: where the text's box goes, "right" (the top right) or "left" (the top left: for the
+            left one of two overlays side by side on one frame).
 
-    `apply(frame, k)` draws on frame k in place. `boxes`: the pixels it changes, (x0, y0, x1, y1);
-    `number_boxes`: those of the numbers that change per frame."""
+    `apply(frame, k)` draws on frame k in place. `boxes`: the pixels it changes, (x0, y0, x1, y1):
+    the text's box at the top right, the colour bar's at the bottom left; `number_boxes`: those of
+    the numbers that change per frame."""
 
     def __init__(
         self,
@@ -222,8 +230,12 @@ class Overlay:
         height: int,
         err_scale: float | str = ERR_SCALE_MM,
         label: str | None = None,
+        corner: str = "right",
     ) -> None:
         instance(log, SimLog, "log", "from kr5sim.simulate or kr5sim.run")
+        if corner not in CORNERS:
+            raise InputError(f"must be one of {', '.join(CORNERS)}, got {corner!r}", arg="corner")
+        self.corner = corner
         self.steps = np.asarray(steps, dtype=np.int_).reshape(-1)
         if not len(self.steps) or self.steps.min() < 0 or self.steps.max() >= len(log.t):
             raise InputError(f"must be logged steps, 0 to {len(log.t) - 1} (Scene.steps)", arg="steps")
@@ -254,7 +266,7 @@ class Overlay:
         return frame
 
     def _info(self, font: _Type, log: SimLog) -> tuple[_Patch, list[_Field]]:
-        """The top-left box: label, set-up, and the time and errors of each frame."""
+        """The top-right (or top-left) box: label, set-up, and the time and errors of each frame."""
         pad, line = self.pad, font.height
         lines = [(self.label, "bold", TEXT_RGB)] if self.label else []
         lines += [(text, "sans", DIM_RGB) for text in describe(log.summary)]
@@ -268,15 +280,16 @@ class Overlay:
         canvas = _Canvas(width, 2 * pad + line * (len(lines) + len(rows)))
         for i, (text, kind, rgb) in enumerate(lines):
             canvas.paint(font.mask(text, kind), pad - 1, pad + i * line, rgb)
-        limit = (min(self.margin + width, self.width), min(self.margin + canvas.alpha.shape[0], self.height))
+        x = max(self.width - self.margin - width, 0) if self.corner == "right" else self.margin
+        limit = (min(x + width, self.width), min(self.margin + canvas.alpha.shape[0], self.height))
         fields = []
         for i, (name, texts, unit) in enumerate(rows):
             y = pad + (len(lines) + i) * line
             canvas.paint(font.mask(name), pad - 1, y, DIM_RGB)
             canvas.paint(font.mask(unit), unit_x - 1, y, TEXT_RGB)
-            origin = (self.margin + number_x, self.margin + y)
+            origin = (x + number_x, self.margin + y)
             fields.append(_Field([t.rjust(chars) for t in texts], font.atlas, *origin, limit))
-        return _Patch(canvas, self.margin, self.margin, (self.width, self.height)), fields
+        return _Patch(canvas, x, self.margin, (self.width, self.height)), fields
 
     def _colour_bar(self, font: _Type) -> _Patch:
         """The bottom-left box: the trail's colours from 0 to the scale [mm], ticks at 0, half, all."""

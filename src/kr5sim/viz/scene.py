@@ -1,11 +1,12 @@
-"""What a frame shows, compiled into a render copy of the scene: the desired path as thin blue
-segments, the end-effector's trail coloured by its tracking error (green at 0 through yellow to red at
-`err_scale` mm and above: 2 mm, or fitted to the run, `kr5sim.viz.overlay.auto_error_scale`), and the
-current target on the path as a white crosshair (large enough to show around the wrist). Frames are
-taken at the simulation times k / fps, not per physics step; the trail appears by raising the alpha
-of its segments, so a frame costs no Python per segment. The floor and the path, which never change,
-are in geom group `STATIC_GROUP` (5, hidden by MuJoCo's default options): `kr5sim.viz.frames` draws
-them once per video. The text and colour bar drawn over a frame are `kr5sim.viz.overlay`'s.
+"""What a frame shows, compiled into a render copy of the scene: the desired path as blue dashes
+(wider than the trail, which shows in their gaps), the end-effector's trail coloured by its tracking
+error (green at 0 through yellow to red at `err_scale` mm and above: 2 mm, or fitted to the run,
+`kr5sim.viz.overlay.auto_error_scale`), and the current target on the path as a white crosshair
+(large enough to show around the wrist). Frames are taken at the simulation times k / fps, not per
+physics step; the trail appears by raising the alpha of its segments, so a frame costs no Python per
+segment. The floor and the path, which never change, are in geom group `STATIC_GROUP` (5, hidden by
+MuJoCo's default options): `kr5sim.viz.frames` draws them once per video. The text and colour bar
+drawn over a frame are `kr5sim.viz.overlay`'s.
 
 Curved shapes have 12 slices instead of 28 and multisampling is off: with Mesa's software renderer
 that is most of the speed-up over the scene's full quality (see `kr5sim.viz.video`).
@@ -13,7 +14,6 @@ that is most of the speed-up over the scene's full quality (see `kr5sim.viz.vide
 
 from __future__ import annotations
 
-import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
@@ -30,16 +30,7 @@ from kr5sim.sim import SimLog, add_obstacles, obstacles_of
 from kr5sim.viz.overlay import AUTO_SCALE, check_error_scale, fit_scale
 from kr5sim.viz.overlay import ERR_SCALE_MM as ERR_SCALE_MM  # the trail's colours: with the colour bar
 from kr5sim.viz.overlay import error_colours as error_colours
-from kr5sim.viz.scene_geoms import (
-    PATH_RADIUS,
-    PATH_RGBA,
-    add_ghost,
-    add_target,
-    add_trail,
-    capsule,
-    path_points,
-    place_tcp,
-)
+from kr5sim.viz.scene_geoms import add_ghost, add_path, add_target, add_trail, place_tcp
 
 Array = NDArray[np.float64]
 
@@ -196,8 +187,7 @@ class Scene:
         add_obstacles(spec, obstacles_of(log.path))  # the task's fixtures, drawn with the floor
         spec.visual.quality.offsamples = 0  # 2.5x faster than 2x multisampling in software
         spec.visual.quality.numslices, spec.visual.quality.numstacks = 12, 6  # capsules: fewer triangles
-        for i, (a, b) in enumerate(itertools.pairwise(path_points(log.path))):
-            capsule(spec.worldbody, a, b, PATH_RADIUS, PATH_RGBA, f"path{i}")
+        add_path(spec.worldbody, log.path)
         # one trail segment per frame, or per few frames on long runs (at most TRAIL_SEGMENTS)
         count = min(len(self.times), TRAIL_SEGMENTS + 1)
         knots = np.unique(np.linspace(0, len(self.times) - 1, count).round()).astype(np.int_)

@@ -1,10 +1,12 @@
-"""The geoms a render scene adds to the MJCF scene (`kr5sim.viz.scene`): the desired path, a run's
-trail, the target crosshair, a tool's rod, and other copies of the arm for comparisons. Every one is
-visual only (no contacts, no mass).
+"""The geoms a render scene adds to the MJCF scene (`kr5sim.viz.scene`): the desired path (dashed,
+wider than the trail: the trail shows in its gaps and never hides it), a run's trail, the target
+crosshair, a tool's rod, and other copies of the arm for comparisons. Every one is visual only (no
+contacts, no mass).
 """
 
 from __future__ import annotations
 
+import itertools
 from typing import Any
 
 import mujoco
@@ -20,8 +22,9 @@ Array = NDArray[np.float64]
 
 ARC_SEGMENTS = 96  # segments per full turn of a circle (a line is one segment)
 PTP_POINTS = 24  # the desired path drawn along a PTP move: its TCP's curve in this many pieces
-PATH_RADIUS = 0.002  # [m] the desired path's thickness
-TRAIL_RADIUS = 0.004  # [m] the trail's
+PATH_RADIUS = 0.008  # [m] the desired path's: about 3 px wide at the overview camera at 640x360
+PATH_DASH, PATH_GAP = 0.03, 0.04  # [m] its dashes and gaps, axis to axis (the caps add a radius each side)
+TRAIL_RADIUS = 0.005  # [m] the trail's: inside the path's dashes, seen in their gaps
 PATH_RGBA = (0.15, 0.45, 1.0, 1.0)
 TOOL_RADIUS = 0.012  # [m] the rod drawn from the flange to a tool's TCP
 TOOL_RGBA = (0.75, 0.75, 0.78, 1.0)
@@ -60,6 +63,36 @@ def path_points(path: CartesianPath) -> Array:
         s.append(offsets[k] + np.linspace(0.0, segment.length, count + 1)[1:])
     points: Array = path.evaluate(np.concatenate(s))[0][:, :3, 3]
     return points
+
+
+def dashes(points: Array, dash: float = PATH_DASH, gap: float = PATH_GAP) -> list[tuple[Array, Array]]:
+    """The pieces (a, b) [m] of the polyline `points` drawn dashed: dashes of about `dash` [m] with gaps
+    of about `gap` [m] between, stretched so that the first starts at the start and the last ends at
+    the end (a polyline shorter than a dash is one dash; one of no length, a piece from a point to
+    itself)."""
+    points = np.asarray(points, dtype=np.float64)
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(points, axis=0), axis=1) > 1e-9])
+    points = points[keep]
+    at = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+    total = float(at[-1])
+    if total <= 0.0:
+        return [(points[0], points[0])]
+    count = max(1, round((total + gap) / (dash + gap)))
+    stretch = total / (count * dash + (count - 1) * gap)
+    pieces = []
+    for k in range(count):
+        start = k * (dash + gap) * stretch
+        end = min(start + dash * stretch, total)
+        marks = np.concatenate([[start], at[(at > start) & (at < end)], [end]])
+        corners = np.stack([np.interp(marks, at, points[:, i]) for i in range(3)], axis=1)
+        pieces += list(itertools.pairwise(corners))
+    return pieces
+
+
+def add_path(world: Any, path: CartesianPath) -> None:
+    """The desired path: dashed capsules `path0`, `path1`, ... (`dashes` of `path_points`)."""
+    for i, (a, b) in enumerate(dashes(path_points(path))):
+        capsule(world, a, b, PATH_RADIUS, PATH_RGBA, f"path{i}")
 
 
 def capsule(body: Any, a: Array, b: Array, radius: float, rgba: Any, name: str) -> Any:

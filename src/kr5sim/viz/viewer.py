@@ -11,27 +11,38 @@ process started with MUJOCO_GL=glfw (the run, simulated here, is handed over in 
 folder) and waits for it. Without a display, or when GLFW cannot open a window on it, it raises
 RenderError in one line. MuJoCo's viewer draws its first frames from its default camera, before
 `launch_passive` returns and the camera asked for is set.
+
+The camera starts where it is asked (a free camera `AZ,EL,DIST,X,Y,Z`), or, for a scene camera (the
+default `overview`), looking the way that camera looks from where the whole arm, over every frame
+of the run, and the path fit in the window (`framing`, `_view_point`), whatever the task and the
+window's shape.
+
+The GLFW child dies with the process that started it (Linux: PR_SET_PDEATHSIG; elsewhere, and as a
+second check, it watches its parent's pid every frame): a killed `kr5sim view` leaves no window.
 """
 
 from __future__ import annotations
 
+import ctypes
 import json
 import math
 import os
 import pickle
 import queue
 import re
+import shutil
+import signal
 import subprocess
 import sys
 import tempfile
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from kr5sim.checks import instance, real
 from kr5sim.errors import InputError, Kr5simError, RenderError
@@ -45,6 +56,10 @@ MAX_PLAYBACK = 100.0
 SPACE, RIGHT, LEFT, BACKSPACE = 32, 262, 263, 259  # GLFW key codes
 KEYS = "Space pauses and resumes, Right and Left step one frame when paused, Backspace restarts"
 NO_DISPLAY = "use kr5sim run --video (kr5sim.write_video) instead, or run under xvfb-run"
+FIT_MARGIN = 0.9  # the framed arm and path fill at most this share of the window's half-angles
+FIT_FRAMES = 120  # frames of a run whose arm poses are framed (spread over the run, the last included)
+DEFAULT_ASPECT = 4 / 3  # width / height framed when the window's is not known
+PR_SET_PDEATHSIG = 1  # Linux's prctl option: a signal for this process when its parent dies
 
 
 @dataclass(frozen=True)
@@ -57,6 +72,7 @@ class Request:
     loop: bool
     exit_after: float | None
     camera: Camera
+    parent: int | None = None  # the pid of the process that waits for this one (the GLFW child's)
 
 
 def view(
@@ -113,7 +129,7 @@ def _play_in_child(request: Request) -> float:
     """`play` in a new Python process with MUJOCO_GL=glfw; its error, if any, raised here."""
     with tempfile.TemporaryDirectory(prefix="kr5sim-view-") as folder:
         asked, answer, errors = (Path(folder) / name for name in ("request.pickle", "result.json", "stderr"))
-        asked.write_bytes(pickle.dumps(request))
+        asked.write_bytes(pickle.dumps(replace(request, parent=os.getpid())))
         env = {**os.environ, "MUJOCO_GL": "glfw"}
         env.pop("PYOPENGL_PLATFORM", None)  # set for EGL by kr5sim.viz.gl; PyOpenGL's own choice here
         command = [sys.executable, "-m", "kr5sim.viz.viewer", str(asked), str(answer)]
@@ -132,17 +148,48 @@ def _play_in_child(request: Request) -> float:
 
 def child_main(argv: list[str]) -> int:
     """`python -m kr5sim.viz.viewer REQUEST RESULT`: play the pickled request, write
-    {"seconds": s} or {"error": message} to RESULT; exit code 0, 2 (error) or 130 (interrupted)."""
+    {"seconds": s} or {"error": message} to RESULT; exit code 0, 2 (error), 130 (interrupted) or 143
+    (the parent ended: `die_with_parent`)."""
     asked, answer = Path(argv[0]), Path(argv[1])
+    parent = None
     try:
         request = pickle.loads(asked.read_bytes())  # written by _play_in_child into a private folder
+        parent = request.parent
+        if not die_with_parent(parent):
+            raise _ParentGone
         answer.write_text(json.dumps({"seconds": play(request)}))
         return 0
+    except _ParentGone:
+        if parent is not None and os.getppid() != parent:  # its folder: the parent cannot remove it now
+            shutil.rmtree(asked.parent, ignore_errors=True)
+        return 143
     except Kr5simError as exc:
         answer.write_text(json.dumps({"error": str(exc)}))
         return 2
     except KeyboardInterrupt:
         return 130
+
+
+class _ParentGone(Exception):
+    """The process that started this one has ended (`die_with_parent`)."""
+
+
+def die_with_parent(parent: int | None) -> bool:
+    """Make this process end when `parent` (its parent's pid, None: do nothing) ends: on Linux the
+    kernel sends it SIGTERM (PR_SET_PDEATHSIG, through libc's prctl), which raises `_ParentGone` here
+    so that the window is closed on the way out; `play` also checks the pid every frame. False if the
+    parent has ended already."""
+    if parent is None:
+        return True
+    if sys.platform.startswith("linux"):
+        signal.signal(signal.SIGTERM, _parent_gone)
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+    return os.getppid() == parent  # it may have ended before prctl
+
+
+def _parent_gone(signum: int, frame: Any) -> None:
+    raise _ParentGone
 
 
 class Player:
@@ -185,7 +232,7 @@ def play(request: Request) -> float:
 
     _check_window()
     model, data, count, show = _content(request)
-    point = _view_point(model, request.camera)
+    points = framing(model, data, count, show)
     keys: queue.SimpleQueue[int] = queue.SimpleQueue()
     before = set(threading.enumerate())
     handle = mujoco.viewer.launch_passive(
@@ -195,20 +242,21 @@ def play(request: Request) -> float:
     start = last = time.monotonic()
     try:
         with handle.lock():
-            cam = handle.cam
-            cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-            cam.azimuth, cam.elevation, cam.distance = point[:3]
-            cam.lookat[:] = point[3]
+            framed = _start_camera(handle, model, request.camera, points)
         player = Player(count, FPS, request.playback, request.loop)
         while handle.is_running():
             now = time.monotonic()
             if request.exit_after is not None and now - start >= request.exit_after:
                 break
+            if request.parent is not None and os.getppid() != request.parent:
+                raise _ParentGone
             while not keys.empty():
                 player.press(keys.get())
             frame = player.advance(now - last)
             last = now
             with handle.lock():
+                if not framed:  # the window's size was not known yet: frame for it once it is
+                    framed = _start_camera(handle, model, request.camera, points)
                 show(frame)
             handle.sync()
             time.sleep(FRAME_S)
@@ -217,6 +265,21 @@ def play(request: Request) -> float:
         for thread in viewer_threads:  # the render thread: GLFW must not end under it
             thread.join(timeout=10)
     return time.monotonic() - start
+
+
+def _start_camera(handle: Any, model: Any, camera: Camera, points: NDArray[np.float64]) -> bool:
+    """Put the viewer's camera where `_view_point` says for the window's shape (`DEFAULT_ASPECT` while
+    its size is not known); whether it was known."""
+    import mujoco
+
+    port = handle.viewport
+    known = port is not None and port.width > 0 and port.height > 0
+    point = _view_point(model, camera, points, port.width / port.height if known else DEFAULT_ASPECT)
+    cam = handle.cam
+    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+    cam.azimuth, cam.elevation, cam.distance = point[:3]
+    cam.lookat[:] = point[3]
+    return bool(known)
 
 
 def _content(request: Request) -> tuple[Any, Any, int, Any]:
@@ -244,20 +307,59 @@ def _content(request: Request) -> tuple[Any, Any, int, Any]:
 ViewPoint = tuple[float, float, float, Any]  # azimuth, elevation [deg], distance [m], lookat (3,) [m]
 
 
-def _view_point(model: Any, camera: Camera) -> ViewPoint:
-    """A free camera's view: `camera` as given, or where a named one looks from (at the default free
-    camera's distance along its view)."""
+def framing(model: Any, data: Any, count: int, show: Any) -> NDArray[np.float64]:
+    """The points (n, 3) [m] the start camera frames: the corners of the bounding boxes of every geom
+    drawn but the floor (the arm, the path, the target, a task's fixtures) at `FIT_FRAMES` frames
+    spread over the `count` frames `show` puts into `data` (it is left at frame 0)."""
+    import mujoco
+
+    shown = (model.geom_type != mujoco.mjtGeom.mjGEOM_PLANE) & (model.geom_group < 3)
+    geoms = np.flatnonzero(shown)
+    centre, half = model.geom_aabb[geoms, :3], model.geom_aabb[geoms, 3:]
+    signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=np.float64)
+    corners = centre[:, None, :] + signs[None, :, :] * half[:, None, :]  # (geoms, 8, 3) in each geom
+    out = []
+    for k in np.unique(np.linspace(0, count - 1, min(count, FIT_FRAMES)).round().astype(np.int_)):
+        show(int(k))
+        rot = data.geom_xmat[geoms].reshape(-1, 3, 3)
+        out.append(
+            np.einsum("gij,gcj->gci", rot, corners).reshape(-1, 3) + np.repeat(data.geom_xpos[geoms], 8, 0)
+        )
+    show(0)
+    return np.concatenate(out)
+
+
+def _view_point(
+    model: Any, camera: Camera, points: NDArray[np.float64] | None = None, aspect: float = DEFAULT_ASPECT
+) -> ViewPoint:
+    """A free camera's view: `camera` as given; or looking the way a named one looks: from where it
+    is if `points` is None, else from where all `points` [m] fit in a window `aspect` (width / height)
+    wide, within `FIT_MARGIN` of its edges, centred."""
     if camera.name is None:
         return camera.azimuth, camera.elevation, camera.distance, np.asarray(camera.lookat)
     from kr5sim.viz.scene import camera_id
 
     cam_id = camera_id(model, camera.name)
     forward = -model.cam_mat0[cam_id].reshape(3, 3)[:, 2]
-    pos = model.cam_pos0[cam_id]
-    distance = max(float(np.dot(np.asarray(Camera(None).lookat) - pos, forward)), 0.5)
     azimuth = math.degrees(math.atan2(forward[1], forward[0]))
     elevation = math.degrees(math.asin(float(np.clip(forward[2], -1.0, 1.0))))
-    return azimuth, elevation, distance, pos + distance * forward
+    if points is None:
+        pos = model.cam_pos0[cam_id]
+        distance = max(float(np.dot(np.asarray(Camera(None).lookat) - pos, forward)), 0.5)
+        return azimuth, elevation, distance, pos + distance * forward
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    tan_v = FIT_MARGIN * math.tan(math.radians(model.vis.global_.fovy) / 2)
+    tan_h = tan_v * aspect
+    x, y, z = points @ right, points @ up, points @ forward
+    # the camera at X right, Y up, Z forward: each point within both pairs of the frustum's faces
+    a, b = np.min(z + x / tan_h), np.min(z - x / tan_h)
+    c, d = np.min(z + y / tan_v), np.min(z - y / tan_v)
+    eye_z = min((a + b) / 2, (c + d) / 2)
+    eye = tan_h * (a - b) / 2 * right + tan_v * (c - d) / 2 * up + eye_z * forward
+    distance = max(float((z.min() + z.max()) / 2 - eye_z), 0.5)
+    return azimuth, elevation, distance, eye + distance * forward
 
 
 def _check_window() -> None:

@@ -12,13 +12,15 @@ from kr5sim.app.cli.motion import add_collision, add_motion, finite_float
 from kr5sim.app.cli.render import add_frames
 from kr5sim.app.cli.simulation import add_q_start, add_settle, add_speed
 from kr5sim.app.cli.tooling import add_payload, add_tool, payload_kwargs, tool_kwargs
-from kr5sim.app.compare import CONFIG_KEYS, MAX_CONFIGS, compare, table_text
+from kr5sim.app.compare import CONFIG_KEYS, MAX_CONFIGS, compare, folder_name, table_text
 from kr5sim.app.compare_report import FILES, VIDEO, comparison_json, write_comparison
 from kr5sim.app.progress import ProgressBar
 from kr5sim.errors import InputError
 from kr5sim.files import check_folder
 from kr5sim.planning import MAX_ERROR_MM
 from kr5sim.viz import LAYOUTS, Camera, check_request, parse_error_scale, parse_size
+
+OUT_ROOT = "renders/compare"  # where a comparison goes without --out, in a folder named by it
 
 
 def add_compare(sub: Any) -> None:
@@ -45,7 +47,8 @@ def add_compare(sub: Any) -> None:
     co.add_argument("--max-error", type=finite_float, default=None, metavar="MM",
                     help="stop a run whose error exceeds this [mm]: it is shown up to there (default: never;"
                     f" run's default is {MAX_ERROR_MM:g})")  # fmt: skip
-    co.add_argument("--out", default="renders/compare", metavar="DIR", help="default renders/compare")
+    co.add_argument("--out", metavar="DIR", help=f"the folder (default: {OUT_ROOT}/NAME, NAME made of the"
+                    " path and the configurations, e.g. line_servo=pd-id_vs_servo=pd)")  # fmt: skip
     co.add_argument("--layout", default="side", choices=LAYOUTS, help="side by side (default) or overlaid")
     co.add_argument("--no-video", action="store_true", help="the plot, the table and the page only")
     add_frames(co, "auto", "a pane's size, even (default 640x360)")
@@ -53,9 +56,9 @@ def add_compare(sub: Any) -> None:
 
 
 def cmd_compare(args: argparse.Namespace) -> str:
-    out = Path(args.out)
-    if not args.out.strip() or (out.exists() and not out.is_dir()):
-        raise InputError("give a folder (it is made if missing)", arg="out", value=args.out)
+    out = Path(OUT_ROOT, folder_name(args.configs, args.path)) if args.out is None else Path(args.out)
+    if (args.out is not None and not args.out.strip()) or (out.exists() and not out.is_dir()):
+        raise InputError("give a folder (it is made if missing)", arg="out", value=str(out))
     for name in (*FILES, VIDEO):  # before anything is simulated: every file of the set can be written
         check_folder(out / name, "out")
     size, camera, scale = (

@@ -1,4 +1,9 @@
-"""`kr5sim paper`: the paper's experiments, their report (Markdown, JSON, HTML) and four videos."""
+"""`kr5sim paper`: the paper's experiments, their report (Markdown, JSON, HTML) and four videos.
+
+The folder holds one set: with --no-videos the videos and plots of an earlier run (kr5sim's names,
+`paper.VIDEO_FILES` and `paper.PLOT_FILES`) are removed once the new report is in place. A write that
+fails (a full disk) leaves no temporary file and names the file, or the folder if the error did not
+say which file."""
 
 from __future__ import annotations
 
@@ -29,19 +34,37 @@ def cmd_paper(args: argparse.Namespace) -> str:
     if not args.no_videos:
         check_request(DEFAULT_SIZE)  # a GL backend that cannot work: say so before the experiments
     result = paper.run(repeats=args.repeats)
-    if args.no_videos:
-        written = report.write_report(result, args.out)
-    else:
-        try:
-            with ProgressBar("rendering") as bar:
-                written = report.publish(result, args.out, progress=bar, workers=args.jobs)
-        except RenderError as exc:
-            raise RenderError(
-                f"{exc}; nothing in {args.out} was replaced: fix the rendering, or run kr5sim paper"
-                " --no-videos"
-            ) from None
+    try:
+        written, removed = _write(args, result)
+    except OSError as exc:
+        if exc.filename:
+            raise
+        raise OSError(exc.errno, exc.strerror, f"into {args.out}") from None
     files = ", ".join(str(p) for p in written)
+    if removed:
+        files += f"; removed the earlier run's {', '.join(p.name for p in removed)}"
     if args.json:
         say(f"kr5sim paper: wrote {files}")
         return json.dumps(result.report, indent=2, allow_nan=False)
     return report.tables_text(result.report) + f"\n\nwrote {files}"
+
+
+def _write(args: argparse.Namespace, result: paper.PaperResult) -> tuple[list[Path], list[Path]]:
+    """Write the set into --out; the files written and the earlier run's files removed (with --no-videos,
+    its videos and plots: they are not this report's)."""
+    paper.remove_leftovers(Path(args.out))
+    if args.no_videos:
+        written = report.write_report(result, args.out)
+        removed = [Path(args.out) / name for name in (*paper.VIDEO_FILES, *paper.PLOT_FILES)]
+        removed = [p for p in removed if p.is_file()]
+        for path in removed:
+            path.unlink()
+        return written, removed
+    try:
+        with ProgressBar("rendering") as bar:
+            written = report.publish(result, args.out, progress=bar, workers=args.jobs)
+    except RenderError as exc:
+        raise RenderError(
+            f"{exc}; nothing in {args.out} was replaced: fix the rendering, or run kr5sim paper --no-videos"
+        ) from None
+    return written, []

@@ -72,8 +72,9 @@ def _add_viewer_options(vw: argparse.ArgumentParser) -> None:
         "--camera",
         default="overview",
         metavar="NAME|AZ,EL,DIST,X,Y,Z",
-        help="where the free camera starts: from where a scene camera looks (default overview), or "
-        "azimuth, elevation [deg], distance [m] and the point it looks at [m]",
+        help="where the free camera starts: looking the way a scene camera looks, from where the whole arm"
+        " (over the run) and the path fit the window (default overview); or azimuth, elevation [deg],"
+        " distance [m] and the point it looks at [m]",
     )
 
 
