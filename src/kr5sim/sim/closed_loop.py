@@ -9,7 +9,9 @@ options delay the servo input by N steps and make the measurement the controller
 noisy, quantised); the drives' own loops use the true state.
 
 A controller that raises, answers NaN or the wrong shape, or takes longer than `tick_budget_s` stops
-the run at that tick, naming the controller and the reason.
+the run at that tick, naming the controller and the reason (`kr5sim.sim.guard`). A hosted controller's
+process (`kr5sim.sim.host`) is ended when the run ends; a controller in this process that leaves
+non-daemon threads running gets a warning.
 """
 
 from __future__ import annotations
@@ -27,7 +29,8 @@ from kr5sim.kinematics import KR5
 from kr5sim.planning import Plan, pose_increments
 from kr5sim.sim.control import TORQUE_FEED_FORWARD, commands, servo_ctrl, tick_index
 from kr5sim.sim.controllers import Command, Controller, Tick
-from kr5sim.sim.guard import ControllerFailure, ask, reset
+from kr5sim.sim.guard import ControllerFailure, ask, reset, threads_left, threads_of_the_process
+from kr5sim.sim.host import Hosted
 from kr5sim.sim.plant import Plant
 
 Array = NDArray[np.float64]
@@ -88,7 +91,18 @@ class ClosedLoop:
         return np.where(np.isnan(self.targets[:k]).any(axis=1), np.nan, err)
 
     def chunks(self, nstep: int, chunk: int) -> Iterator[tuple[dict[str, NDArray[Any]], str | None]]:
-        """Runs of steps: arrays t, tick, q_cmd, ctrl, q, qdot, sensors, and why the run stops (or None)."""
+        """Runs of steps: arrays t, tick, q_cmd, ctrl, q, qdot, sensors, and why the run stops (or None).
+        The controller's host is ended when they end (or are dropped)."""
+        threads = threads_of_the_process()
+        try:
+            yield from self._chunks(nstep, chunk)
+        finally:
+            if isinstance(self.controller, Hosted):
+                self.controller.end()
+            else:
+                threads_left(threads, self.name)
+
+    def _chunks(self, nstep: int, chunk: int) -> Iterator[tuple[dict[str, NDArray[Any]], str | None]]:
         plant, dt = self.plant, self.plant.timestep
         try:
             reset(self.controller, self.name)

@@ -1,6 +1,12 @@
 """Asking a controller for a tick's command, safely: its answer checked (six finite numbers, as a
 `Command`), its exceptions and its overruns turned into a `ControllerFailure` that names the
-controller, the tick and the reason."""
+controller, the tick and the reason.
+
+A hosted controller (`kr5sim.sim.host`) is asked in its own process: nothing it does escapes. One in
+this process is held as far as a process can hold its own code: any exception but KeyboardInterrupt
+(a real Ctrl-C) is its failure, SystemExit and GeneratorExit included; a hang is interrupted by SIGALRM
+where that is possible (see `_deadline`), which a controller hung in C code, or one that catches the
+alarm, defeats (its time is then checked when it returns); `threads_left` names the threads it left."""
 
 from __future__ import annotations
 
@@ -9,12 +15,15 @@ import reprlib
 import signal
 import threading
 import time
+import warnings
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from kr5sim.errors import Kr5simWarning
 from kr5sim.sim.controllers import Command, Controller, Tick
+from kr5sim.sim.host import SETUP_ENV, Hosted, HostFailure, setup_budget
 
 Array = NDArray[np.float64]
 
@@ -30,15 +39,28 @@ class _Overtime(BaseException):
 
 
 def reset(controller: Controller, name: str) -> None:
-    """The controller's `reset()`, if it has one, before a run; ControllerFailure if it raises."""
-    if not callable(getattr(controller, "reset", None)):
+    """The controller's `reset()`, if it has one, before a run, within `host.setup_budget()`;
+    ControllerFailure if it raises (anything but KeyboardInterrupt), takes longer or ends its host."""
+    where = f"controller {name!r} before tick 0: reset()"
+    if isinstance(controller, Hosted):
+        try:
+            controller.reset()
+        except HostFailure as exc:
+            raise ControllerFailure(f"{where} {exc}") from None
         return
+    budget = setup_budget()
     try:
-        controller.reset()  # type: ignore[attr-defined]
-    except Exception as exc:
-        raise ControllerFailure(
-            f"controller {name!r} before tick 0: reset() raised {type(exc).__name__}: {exc}"
-        ) from exc
+        method = getattr(controller, "reset", None)
+        if not callable(method):
+            return
+        with _deadline(budget):
+            method()
+    except _Overtime:
+        raise ControllerFailure(f"{where} took longer than {budget:g} s ({SETUP_ENV})") from None
+    except KeyboardInterrupt:
+        raise
+    except BaseException as exc:  # SystemExit, GeneratorExit and its own BaseExceptions too
+        raise ControllerFailure(f"{where} raised {type(exc).__name__}: {exc}") from exc
 
 
 def ask(controller: Controller, tick: Tick, name: str, budget: float) -> Command:
@@ -46,13 +68,20 @@ def ask(controller: Controller, tick: Tick, name: str, budget: float) -> Command
     where = f"controller {name!r} at tick {tick.k} (t = {tick.t:.3f} s)"
     tic = time.perf_counter()
     try:
-        with _deadline(budget):
-            answer = controller(tick)
+        if isinstance(controller, Hosted):
+            answer = controller.ask(tick, budget)
+        else:
+            with _deadline(budget):
+                answer = controller(tick)
+    except HostFailure as exc:
+        raise ControllerFailure(f"{where}: {exc}") from None
     except _Overtime:
         raise ControllerFailure(
             f"{where}: took longer than {budget:g} s (tick_budget_s, --tick-budget)"
         ) from None
-    except Exception as exc:
+    except KeyboardInterrupt:
+        raise
+    except BaseException as exc:  # SystemExit, GeneratorExit and its own BaseExceptions too
         raise ControllerFailure(f"{where}: raised {type(exc).__name__}: {exc}") from exc
     elapsed = time.perf_counter() - tic
     if elapsed > budget:
@@ -67,13 +96,35 @@ def ask(controller: Controller, tick: Tick, name: str, budget: float) -> Command
     )
 
 
+def threads_of_the_process() -> set[threading.Thread]:
+    """The non-daemon threads alive now (the reference for `threads_left`)."""
+    return {t for t in threading.enumerate() if t.is_alive() and not t.daemon}
+
+
+def threads_left(before: set[threading.Thread], name: str) -> None:
+    """A Kr5simWarning naming the non-daemon threads started since `before` that are still alive
+    (a controller's: they would keep the process alive after the run)."""
+    left = sorted(t.name for t in threads_of_the_process() - before)
+    if left:
+        warnings.warn(
+            f"controller {name!r} left {len(left)} thread{'s' if len(left) > 1 else ''} running"
+            f" ({', '.join(left)}): not daemon threads, they keep the process alive after the run; stop"
+            " them, make them daemons (Thread(daemon=True)) or run the controller in its own process"
+            " (kr5sim.sim.host.isolated)",
+            Kr5simWarning,
+            stacklevel=2,
+        )
+
+
 def _vector(value: Any, what: str, where: str) -> Array:
     try:
         raw = np.asarray(value)
         if raw.dtype.kind not in "iuf":  # not strings, objects, complex or booleans
             raise TypeError
         arr = raw.astype(np.float64)
-    except (TypeError, ValueError):
+    except KeyboardInterrupt:
+        raise
+    except BaseException:  # not numbers, or an object that fails to be read as any
         raise ControllerFailure(
             f"{where}: returned {reprlib.repr(value)}, not six numbers ({what})"
         ) from None

@@ -2,7 +2,9 @@
 the module importable from the working directory or given as a file path (`path/to/file.py:ATTR`).
 
 ATTR is a class (instantiated with the keyword options), a function (called with the tick and the
-keyword options) or a callable object (no options).
+keyword options) or a callable object (no options). A user's `MODULE:ATTR` is imported and made in
+its own process, the controller host (`kr5sim.sim.host`), where the platform can fork; a controller
+object passed in runs in this process (`kr5sim.sim.host.isolated` hosts it).
 """
 
 from __future__ import annotations
@@ -19,10 +21,24 @@ from typing import Any
 
 from kr5sim.errors import InputError
 from kr5sim.sim.controllers import BUILT_IN, CONTROLLERS, Controller
+from kr5sim.sim.host import Hosted, can_host, entering
 
 
 def load_controller(spec: str | Controller, **options: Any) -> tuple[Controller, str]:
-    """The controller `spec` names (or is) with its keyword options, and its name for messages."""
+    """The controller `spec` names (or is) with its keyword options, and its name for messages: a
+    user's `MODULE:ATTR` in its controller host (imported and made there; InputError if that fails
+    or takes longer than `host.setup_budget()`), the built-ins and objects in this process."""
+    if isinstance(spec, str) and spec not in BUILT_IN and ":" in spec and can_host():
+        return Hosted(functools.partial(load_in_process, spec, **options), spec).start(), spec
+    return load_in_process(spec, **options)
+
+
+def load_in_process(spec: str | Controller, **options: Any) -> tuple[Controller, str]:
+    """`load_controller`, everything in this process (a `Hosted` object as it is)."""
+    if isinstance(spec, Hosted):
+        if options:
+            raise InputError(f"controller {spec.name!r} is an object: it takes no options", arg="controller")
+        return spec, spec.name
     if not isinstance(spec, str):
         if not callable(spec):
             raise InputError(f"must be a controller's name or a callable, got {spec!r}", arg="controller")
@@ -40,6 +56,7 @@ def load_controller(spec: str | Controller, **options: Any) -> tuple[Controller,
     module = _import(module_name, spec)
     if not attr or not hasattr(module, attr):
         raise InputError(f"controller {spec!r}: {module_name} has no attribute {attr!r}", arg="controller")
+    entering("__init__")  # in a host: the import is done, the construction starts
     return _configured(getattr(module, attr), options, spec), spec
 
 
@@ -74,9 +91,9 @@ def _import(module_name: str, spec: str) -> Any:
             return importlib.import_module(module_name)
         finally:
             sys.path.remove(os.getcwd())
-    except InputError:
+    except (InputError, KeyboardInterrupt):
         raise
-    except Exception as exc:  # the user's module failed to import: say which and why
+    except BaseException as exc:  # the user's module failed to import (SystemExit too): which and why
         raise InputError(
             f"controller {spec!r}: importing {module_name} failed: {type(exc).__name__}: {exc}",
             arg="controller",
@@ -90,7 +107,7 @@ def _configured(target: Any, options: dict[str, Any], name: str) -> Controller:
     if inspect.isclass(target):
         try:
             made = target(**options)
-        except InputError:
+        except (InputError, KeyboardInterrupt):
             raise
         except TypeError as exc:
             raise InputError(
@@ -99,6 +116,10 @@ def _configured(target: Any, options: dict[str, Any], name: str) -> Controller:
         except Exception as exc:  # its own check of an option's value
             raise InputError(
                 f"controller {name!r} refused its options: {type(exc).__name__}: {exc}", arg="controller"
+            ) from exc
+        except BaseException as exc:  # SystemExit, GeneratorExit, its own BaseException
+            raise InputError(
+                f"controller {name!r}: __init__ raised {type(exc).__name__}: {exc}", arg="controller"
             ) from exc
         if not callable(made):
             raise InputError(

@@ -1,12 +1,15 @@
 """The `kr5sim` command line: a thin layer over the Python API.
 
 Errors become one line on stderr and exit code 2, with the library's argument names mapped to the
-flags that set them; warnings (`Kr5simWarning`) become one line each.
+flags that set them; warnings (`Kr5simWarning`) become one line each. Under `--json` stdout is the
+JSON's alone: while the command runs, whatever else writes to stdout (a controller's print, C code, a
+child process) goes to stderr.
 """
 
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import os
 import signal
 import sys
@@ -75,13 +78,80 @@ def error_text(exc: Kr5simError) -> str:
     return str(exc)
 
 
-# signals that end a run like Ctrl-C: through the finally blocks, so no temporary file is left
-TERMINATING = (signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT)
+# signals that end a run as Ctrl-C does: through the finally blocks, so no temporary file is left; Ctrl-C
+# itself too, so that one landing in a callback (where Python swallows its KeyboardInterrupt) still stops
+TERMINATING = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT)
 
 
 def _terminate(signum: int, frame: object) -> None:
     request_stop()  # if this exception is swallowed (a callback's), no output is committed anyway
     raise KeyboardInterrupt
+
+
+class _JsonStdout:
+    """While a `--json` command runs, stdout (file descriptor 1 and `sys.stdout`) goes to stderr; `emit`
+    writes to the real one. Nothing is changed for the other commands."""
+
+    def __init__(self, active: bool) -> None:
+        self.active, self.saved = active, -1
+        self.out: Any = sys.stdout
+
+    def __enter__(self) -> _JsonStdout:
+        global _STDOUT
+        if not self.active:
+            return self
+        _flush()
+        with contextlib.suppress(OSError):
+            self.saved = os.dup(1)
+        if self.saved >= 0:
+            try:
+                os.dup2(2, 1)
+            except OSError:  # no stderr either: the rest is dropped
+                os.dup2(os.open(os.devnull, os.O_WRONLY), 1)
+        self.out, sys.stdout = sys.stdout, sys.stderr if sys.stderr is not None else sys.stdout
+        _STDOUT = self
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        global _STDOUT
+        if not self.active:
+            return
+        _flush()
+        sys.stdout, _STDOUT = self.out, None
+        if self.saved >= 0:
+            os.dup2(self.saved, 1)
+            os.close(self.saved)
+
+    def emit(self, text: str) -> None:
+        """`text` on the real stdout."""
+        _flush()
+        if self.saved >= 0:
+            os.dup2(self.saved, 1)
+        try:
+            print(text, file=self.out, flush=True)
+        finally:
+            if self.saved >= 0:
+                os.dup2(2, 1)
+
+
+_STDOUT: _JsonStdout | None = None  # the running --json command's
+
+
+def _flush() -> None:
+    """Python's and C's buffered stdout and stderr written out."""
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            stream.flush()
+    with contextlib.suppress(Exception):
+        ctypes.CDLL(None).fflush(None)
+
+
+def emit(text: str) -> None:
+    """Print `text` on stdout: the real one while a `--json` command runs (a command's early output)."""
+    if _STDOUT is None:
+        print(text)
+    else:
+        _STDOUT.emit(text)
 
 
 def say(text: str) -> None:
@@ -91,8 +161,8 @@ def say(text: str) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the `kr5sim` console script; returns the exit code. SIGTERM, SIGHUP and SIGQUIT
-    end it like Ctrl-C from its first line to its last (the parser already loads mujoco); the
+    """Entry point of the `kr5sim` console script; returns the exit code. Ctrl-C, SIGTERM, SIGHUP and
+    SIGQUIT end it from its first line to its last (the parser already loads mujoco); the
     caller's handlers are restored on return."""
     previous = {sig: signal.signal(sig, _terminate) for sig in TERMINATING}
     request_stop(False)
@@ -151,10 +221,16 @@ def _run(args: Any) -> int:
         with warnings.catch_warnings():
             warnings.simplefilter("always", Kr5simWarning)
             warnings.showwarning = show
-            print(COMMANDS[args.command](args))
+            with _JsonStdout(bool(getattr(args, "json", False))):
+                text = COMMANDS[args.command](args)
+        if text:
+            print(text)
     except KeyboardInterrupt:
         say(f"{name}: interrupted")
         return 130
+    except SystemExit as exc:  # code run inside the command called sys.exit: it did not finish
+        say(f"{name}: error: sys.exit({exc.code!r}) was called inside the command, which did not finish")
+        return 2
     except BrokenPipeError:  # `kr5sim ... | head`: the reader left; say nothing more
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
@@ -165,7 +241,7 @@ def _run(args: Any) -> int:
         where = f" {exc.filename}" if exc.filename else ""
         say(f"{name}: error: cannot write{where}: {exc.strerror or exc}")
         return 2
-    return 0
+    return int(getattr(text, "exit_code", 0))  # a command's own (sweep: 1 when rows were lost)
 
 
 if __name__ == "__main__":

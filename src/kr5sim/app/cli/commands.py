@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from kr5sim.app.cli import kuka
+from kr5sim.app.cli import emit, kuka
 from kr5sim.app.cli.compare import cmd_compare
 from kr5sim.app.cli.loop import loop_kwargs
 from kr5sim.app.cli.paper import cmd_paper
@@ -24,6 +24,7 @@ from kr5sim.app.text import (
     clearance_text,
     format_table,
     model_summary,
+    near_warnings,
     plan_text,
     pose_text,
     run_text,
@@ -147,7 +148,7 @@ def cmd_ik(args: argparse.Namespace) -> str:
         header = ["branch", "valid", joints, "violates", "residual [m]", "manipulability"]
         text = format_table(header, rows) + f"\nsingularity: {singularity or 'none'}"
     if not res.within_limits.any():
-        print(text)
+        emit(text)
         raise UnreachableError(str(res.reason.item()))
     return text
 
@@ -168,6 +169,8 @@ def cmd_plan(args: argparse.Namespace) -> str:
     result = plan(robot, samples, args.planner, args.criterion, q_start, max_error_mm=_max_error(args))
     report = check_plan(result, args.clearance, args.allow_collision)
     clearance = clearance_summary(report, result)
+    for line in near_warnings(result.summary()):
+        warnings.warn(line, Kr5simWarning, stacklevel=2)
     if clearance["colliding_samples"]:
         warnings.warn(
             f"the plan collides at {clearance['colliding_samples']} samples (allowed: --allow-collision)",
@@ -221,6 +224,8 @@ def cmd_run(args: argparse.Namespace) -> str:
     wrote += _draw(args, log, size, camera, frames)
     if log.summary["torque_saturated"]:
         warnings.warn(saturation_text(log.summary), Kr5simWarning, stacklevel=2)
+    for line in near_warnings(log.summary):
+        warnings.warn(line, Kr5simWarning, stacklevel=2)
     if log.summary["contacts"]["steps"]:
         first = log.summary["contacts"]["first"]
         warnings.warn(
