@@ -1,5 +1,5 @@
 """The sweep engine: a run's row and status, the table streamed and sorted, dead workers, resume,
-Ctrl-C, and the same digest from one process, a pool and dask."""
+Ctrl-C, and the same digest from one worker, a pool and dask."""
 
 from __future__ import annotations
 
@@ -51,10 +51,14 @@ def dying_execute(run: dict[str, Any]) -> dict[str, Any]:
     return fake_execute(run)
 
 
-def interrupting_execute(run: dict[str, Any]) -> dict[str, Any]:
-    if run["index"] == 5:
-        raise KeyboardInterrupt
-    return fake_execute(run)
+def interrupt_at(rows: int) -> Any:
+    """A progress callback that is Ctrl-C once `rows` rows are written (the parent's interrupt)."""
+
+    def progress(done: int, total: int, row: dict[str, Any]) -> None:
+        if done == rows:
+            raise KeyboardInterrupt
+
+    return progress
 
 
 def checking_execute(run: dict[str, Any]) -> dict[str, Any]:
@@ -164,14 +168,16 @@ def test_keyboard_interrupt_is_not_a_row(monkeypatch: pytest.MonkeyPatch) -> Non
 
 
 def test_rows_are_on_disk_as_they_finish_and_sorted_at_the_end(tmp_path: Path) -> None:
+    """Each row is flushed before the next task starts (one run a task); the end sorts them."""
     out, seen = tmp_path / "t.csv", []
 
     def progress(done: int, total: int, row: dict[str, Any]) -> None:
         seen.append((done, total, row["index"]))
 
     summary = run_sweep(
-        _runs(6, check_file=str(out)), out, META, 1, execute_fn=checking_execute, progress=progress
-    )
+        _runs(6, check_file=str(results.stream_path(out))), out, META, 1, chunk=1,
+        execute_fn=checking_execute, progress=progress,
+    )  # fmt: skip
     assert seen == [(i + 1, 6, i) for i in range(6)]
     meta, rows = read_rows(out)
     assert [r["message"] for r in rows] == [str(i) for i in range(6)]  # run k saw the k rows before it
@@ -191,19 +197,23 @@ def test_a_dead_worker_costs_one_retry_then_the_run_is_an_error(tmp_path: Path, 
     summary = run_sweep(_runs(10), out, META, workers=2, chunk=2, execute_fn=dying_execute)
     _, rows = read_rows(out)
     assert [r["index"] for r in rows] == list(range(10))
-    assert [(r["status"], r["message"]) for r in rows if r["index"] == 3] == [("error", DIED)]
+    assert [(r["status"], r["message"]) for r in rows if r["index"] == 3] == [
+        ("error", f"{DIED}: exited with code 1")
+    ]
     assert all(r["status"] == "ok" for r in rows if r["index"] != 3)
     assert summary["failed_workers"] == 2 and summary["done"] == 10
 
 
 @pytest.mark.parametrize("workers", [1, 2])
 def test_ctrl_c_leaves_a_table_to_resume(tmp_path: Path, uninterrupted: str, workers: int) -> None:
+    """Ctrl-C after 5 rows keeps them; a row cut short is dropped; resume gives the same digest."""
     out = tmp_path / "t.csv"
     with pytest.raises(KeyboardInterrupt):
-        run_sweep(_runs(10), out, META, workers=workers, chunk=1, execute_fn=interrupting_execute)
-    _, before = read_rows(out)
-    assert 5 not in {r["index"] for r in before} and (workers > 1 or len(before) == 5)
-    with out.open("a") as fh:
+        run_sweep(_runs(10), out, META, workers=workers, chunk=1, execute_fn=fake_execute,
+                  progress=interrupt_at(5))  # fmt: skip
+    _, before = read_rows(results.stream_path(out))
+    assert len(before) == 5
+    with results.stream_path(out).open("a") as fh:
         fh.write("7,0000000000000007,li")  # a row cut short by a crash
     summary = run_sweep(_runs(10), out, META, workers=2, chunk=2, resume=True, execute_fn=fake_execute)
     _, after = read_rows(out)
@@ -216,7 +226,7 @@ def test_ctrl_c_leaves_a_table_to_resume(tmp_path: Path, uninterrupted: str, wor
 def test_resume_refuses_another_spec(tmp_path: Path) -> None:
     out = tmp_path / "t.csv"
     run_sweep(_runs(2), out, META, workers=1, execute_fn=fake_execute)
-    with pytest.raises(InputError, match=r"cannot resume .* spec_digest"):
+    with pytest.raises(InputError, match=r"spec_digest"):
         run_sweep(_runs(2), out, {**META, "spec_digest": "e" * 16}, resume=True, execute_fn=fake_execute)
     assert run_sweep(_runs(3), out, META, workers=1, resume=True, execute_fn=fake_execute)["skipped"] == 2
 
@@ -260,7 +270,7 @@ def test_parquet_round_trip(tmp_path: Path, uninterrupted: str) -> None:
     pytest.importorskip("pyarrow")
     out = tmp_path / "t.parquet"
     with pytest.raises(KeyboardInterrupt):
-        run_sweep(_runs(10), out, META, workers=1, execute_fn=interrupting_execute)
+        run_sweep(_runs(10), out, META, workers=1, execute_fn=fake_execute, progress=interrupt_at(5))
     assert results.stream_path(out).exists() and not out.exists()
     summary = run_sweep(_runs(10), out, META, workers=1, resume=True, execute_fn=fake_execute)
     meta, rows = read_rows(out)

@@ -16,24 +16,43 @@ def add_sweep(sub: Any) -> None:
         "sweep",
         help="evaluate methods over many tasks: a sweep spec's grid on all local cores or a Dask cluster",
         description="Expand a sweep spec (TOML: paths, random task generators with a seed, and a grid of"
-        " axes) into runs and simulate every one, on a local process pool over the usable cores (or a"
+        " axes) into runs and simulate every one, in worker processes over the usable cores (or on a"
         " Dask cluster), streaming one row per run to --out; `kr5sim sweep report RESULTS` writes the"
-        " Markdown report with plots and report.html. Exit code 2 on a bad spec.",
+        " Markdown report with plots and report.html. Every run runs in a worker process: one that"
+        " crashes or hangs costs its row only. Exit code 2 on a bad spec or an --out that exists (give"
+        " --resume or --force); 1 when rows were lost to the machine (a full disk: --resume runs them"
+        " again) or the results could not be written; 130 when stopped (Ctrl-C, SIGTERM, SIGHUP).",
     )
     sw.add_argument("spec", help="the sweep spec (TOML), or `report` followed by a results file")
     sw.add_argument("results", nargs="?", help="with `report`: the results file (.csv or .parquet)")
     sw.add_argument(
         "--out", metavar="FILE|DIR", help="results file (.csv, .parquet); with report: its folder"
     )
-    sw.add_argument("--workers", type=int, metavar="N", help="worker processes (default: the usable cores)")
+    sw.add_argument(
+        "--workers",
+        type=int,
+        metavar="N",
+        help="worker processes (default: the usable cores); with dask the tasks at a time, capped at the"
+        " usable cores (a LocalCluster) or the cluster's threads",
+    )
     sw.add_argument("--engine", default="local", choices=("local", "dask"), help="default local")
     sw.add_argument(
-        "--scheduler", metavar="ADDRESS", help="a Dask scheduler (default DASK_SCHEDULER_ADDRESS)"
+        "--scheduler",
+        metavar="ADDRESS",
+        help="with --engine dask: a Dask scheduler, tcp://HOST:PORT or tls://HOST:PORT (default"
+        " DASK_SCHEDULER_ADDRESS, else a LocalCluster)",
     )
     sw.add_argument(
         "--chunk", type=int, metavar="RUNS", help="runs per task (default: about a second of runs)"
     )
     sw.add_argument("--resume", action="store_true", help="skip the runs --out has already")
+    sw.add_argument("--force", action="store_true", help="replace an --out that exists (at the end)")
+    sw.add_argument(
+        "--progress",
+        action="store_true",
+        help="a line per finished run on stderr (default: a line redrawn on a terminal, else a line"
+        " every 5 s)",
+    )
     sw.add_argument(
         "--logs", metavar="DIR", help="also write each run's log set as DIR/RUN_ID.* (3x the time)"
     )
@@ -44,10 +63,14 @@ def add_sweep(sub: Any) -> None:
 
 
 def cmd_sweep(args: argparse.Namespace) -> str:
+    """`kr5sim sweep`: its text, an `Outcome` with exit code 1 if rows were lost or the table could not
+    be written."""
     if args.spec == "report":
         return _report(args)
     from kr5sim.app.sweep import engine, execute, spec
 
+    if not args.dry_run:
+        check_flags(args)
     sweep = spec.load_spec(args.spec)
     runs = spec.expand(sweep)
     if args.dry_run:
@@ -61,22 +84,76 @@ def cmd_sweep(args: argparse.Namespace) -> str:
                  f" {estimate['cpu_seconds']:.0f} CPU seconds"]  # fmt: skip
         return "\n".join(lines + [json.dumps(row) for row in shown])
     out = Path(args.out or Path(args.spec).with_suffix(".csv").name)
-    meta = {"name": sweep.name, "spec": str(sweep.file), "spec_digest": sweep.digest, "seed": sweep.seed}
+    meta = {"name": sweep.name, "spec": str(sweep.file), "spec_digest": sweep.digest, "seed": sweep.seed,
+            "runs": len(runs)}  # fmt: skip
     execute_fn: Any = execute.execute
     if args.logs:  # each run's log files too, named by its run_id
         Path(args.logs).mkdir(parents=True, exist_ok=True)
         runs = [{**run, "log_path": str(Path(args.logs) / run["run_id"])} for run in runs]
         execute_fn = functools.partial(execute.execute, run_kwargs=logged_kwargs)
-    outcome = engine.run_sweep(
-        runs, out, meta, workers=args.workers, engine=args.engine, scheduler=args.scheduler,
-        chunk=args.chunk, resume=args.resume, execute_fn=execute_fn,
-    )  # fmt: skip
-    if args.json:
-        return json.dumps({**outcome, "out": str(out)})
-    return (
+    from kr5sim.app.cli import say
+    from kr5sim.app.progress import RowProgress
+
+    try:
+        with RowProgress("kr5sim sweep", every_row=args.progress) as progress:
+            outcome = engine.run_sweep(
+                runs, out, meta, workers=args.workers, engine=args.engine, scheduler=args.scheduler,
+                chunk=args.chunk, resume=args.resume, force=args.force, execute_fn=execute_fn,
+                progress=progress, notify=lambda note: say(f"kr5sim sweep: {note}"),
+            )  # fmt: skip
+    except InputError as exc:
+        raise _flagged(exc) from None
+    except engine.ResultsWriteError as exc:
+        message = (f"cannot write {exc.filename}: {exc.strerror}; the sweep stopped. The rows written so"
+                   " far are kept: free space, then run the same command with --resume")  # fmt: skip
+        say(f"kr5sim sweep: error: {message}")
+        return Outcome(json.dumps({"error": message, "out": str(out)}) if args.json else "", exit_code=1)
+    text = json.dumps({**outcome, "out": str(out)}) if args.json else (
         f"{outcome['runs']} runs ({outcome['skipped']} already there) in {outcome['wall_s']:.1f} s"
         f" -> {out}\ndigest {outcome['digest']}"
-    )
+    )  # fmt: skip
+    if not outcome["lost"]:
+        return text
+    lost = outcome["lost"]  # exit 1: the table is whole but for these rows
+    say(f"kr5sim sweep: {lost} {'row was' if lost == 1 else 'rows were'} lost to the machine (a full disk,"
+        " a read-only file system, an I/O error or a lost dask worker; see their message): run the same"
+        " command with --resume to run them again")  # fmt: skip
+    return Outcome(text, exit_code=1)
+
+
+class Outcome(str):
+    """A command's text with the exit code it ends with (the command line returns `exit_code`)."""
+
+    exit_code: int
+
+    def __new__(cls, text: str, exit_code: int = 0) -> Outcome:
+        made = super().__new__(cls, text)
+        made.exit_code = exit_code
+        return made
+
+
+def check_flags(args: argparse.Namespace) -> None:
+    """The engine's flags (before the spec is loaded): InputError naming the flag."""
+    from kr5sim.app.sweep import engine
+
+    if args.resume and args.force:
+        raise InputError("--resume continues --out, --force replaces it: give one of them")
+    try:
+        engine.check_arguments(args.workers, args.engine, args.chunk, args.scheduler)
+    except InputError as exc:
+        raise _flagged(exc) from None
+
+
+FLAGS = {"workers": "--workers", "engine": "--engine", "chunk": "--chunk", "scheduler": "--scheduler",
+         "force": "--force"}  # fmt: skip
+
+
+def _flagged(exc: InputError) -> InputError:
+    """The engine's InputError in the command line's words (`--scheduler X: ...`)."""
+    if exc.arg not in FLAGS:
+        return exc
+    value = "" if exc.value is None else f" {exc.value}"
+    return InputError(f"{FLAGS[exc.arg]}{value}: {exc.message}")
 
 
 def logged_kwargs(run: dict[str, Any]) -> dict[str, Any]:
@@ -89,12 +166,20 @@ def logged_kwargs(run: dict[str, Any]) -> dict[str, Any]:
 def _report(args: argparse.Namespace) -> str:
     if not args.results:
         raise InputError("give the results file: kr5sim sweep report RESULTS.csv [--out DIR]")
-    from kr5sim.app.sweep import report, reproduce, results, spec
+    from kr5sim.app.sweep import report, reproduce, spec
 
     folder = Path(args.out or Path(args.results).with_suffix("").name + "_report")
-    meta, _ = results.read_rows(args.results)
+    rows, meta, table_path, skipped = report.read_results(args.results)
     again = None  # the worst runs' commands, their generated paths written as task files beside the report
-    if meta.get("spec") and Path(str(meta["spec"])).is_file():
+    if meta.get("spec") and _is_file(str(meta["spec"])):
         again = reproduce.reproducer(spec.expand(spec.load_spec(str(meta["spec"]))), folder)
-    written = report.report_file(args.results, folder, reproduce=again)
+    written = report.write_report(rows, meta, folder, again, table_path, skipped)
     return f"wrote {written}"
+
+
+def _is_file(name: str) -> bool:
+    """Whether `name` is a file (False for a name the system refuses: a damaged header's)."""
+    try:
+        return Path(name).is_file()
+    except (OSError, ValueError):
+        return False

@@ -1,42 +1,67 @@
-"""Run a sweep's runs on local processes or a dask cluster, streaming their rows to the table.
+"""Run a sweep's runs in worker processes (local, or on a dask cluster), streaming their rows to the table.
 
-Runs go to the workers in chunks (about a second of runs each); rows are written as chunks finish and
-sorted at the end (`results.RowWriter`). A worker that dies (a crash in MuJoCo, a user controller's
-`os._exit`) costs its chunk one retry, run by run in a fresh process: a run that kills that one too
-becomes an "error" row. Ctrl-C stops the workers and keeps what was written: resume it with
-`resume=True`.
+No run executes in the calling process: every run, the first (which times the chunk size) included,
+runs in a worker, a fork of this process that sends each run's row back as it finishes, so a run that
+ends its process (a crash in MuJoCo, a user controller's `os._exit` or segfault) costs that run only:
+it is retried once in a fresh worker, and a run that kills that one too is an "error" row naming the
+exit code or the signal. A run that takes longer than its wall-time limit (`execute.wall_limit`: its
+ticks x its tick budget, plus `execute.SLACK_S`) has its worker killed and is a "controller" row (a
+user's controller) or an "error" row. The dask engine runs the same supervisor inside each task, its
+worker a fork of the dask worker, so a hung or crashing run leaves the cluster usable. Workers end
+with the process that started them, also when it is killed (SIGKILL): PR_SET_PDEATHSIG on Linux,
+elsewhere a thread that watches the parent.
+
+Runs go to the workers in chunks (about a second of runs each); rows are written as they arrive and
+sorted at the end (`results.RowWriter`). Ctrl-C (KeyboardInterrupt) kills the workers and keeps what
+was written: resume it with `resume=True`. A write of the table that fails (a full disk) stops the
+sweep at once (`ResultsWriteError`); the rows flushed so far stay.
 """
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import faulthandler
 import importlib
+import logging
 import math
-import multiprocessing
+import multiprocessing.connection
 import os
+import re
 import signal
 import sys
+import threading
 import time
-from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
-from contextlib import ExitStack
+from collections import deque
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
-from kr5sim.app.sweep.execute import execute
-from kr5sim.app.sweep.results import RowWriter, read_rows, stream_path
+from kr5sim.app.sweep import results
+from kr5sim.app.sweep.execute import execute, failed_row, one_line, user_code, wall_limit
 from kr5sim.errors import InputError
+from kr5sim.files import stop_requested
 
 Run = dict[str, Any]
 Row = dict[str, Any]
 Execute = Callable[[Run], Row]
+Limit = Callable[[Run], float]  # a run -> the wall time [s] it may take
 Progress = Callable[[int, int, Row], None]  # (rows done, rows in all, the row just written)
+Notify = Callable[[str], None]  # a line for the user (stderr, on the command line)
 
 ENGINES = ("local", "dask")
 CHUNK_S = 1.0  # [s] of runs per chunk, by default
-RESUME_KEYS = ("spec_digest", "versions", "kr5sim_version", "mujoco_version", "numpy_version")
-DIED = "the worker process died (twice)"
+DIED = "the worker process died twice"
 DASK_NEEDS = "the dask engine needs dask.distributed: pip install 'kr5sim[sweep]'"
+ADDRESS = re.compile(r"(tcp|tls)://(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9._-]+):([0-9]{1,5})")
+ADDRESS_FORM = "tcp://HOST:PORT or tls://HOST:PORT"
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
+POLL_S = 1.0  # [s] how often a worker without PR_SET_PDEATHSIG looks for its parent
+WAKE_S = 1.0  # [s] the longest the supervisor waits without looking whether the sweep is to stop
+
+
+class ResultsWriteError(OSError):
+    """Writing the results table failed (a full disk): the sweep stopped; the rows flushed stay."""
 
 
 def usable_cores() -> int:
@@ -47,164 +72,370 @@ def usable_cores() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def _run_chunk(runs: Sequence[Run], execute_fn: Execute = execute) -> list[Row]:
-    """A worker's task: the rows of a chunk of runs."""
-    return [execute_fn(run) for run in runs]
+# -- a worker process -------------------------------------------------------------------------------
 
 
-def _died(run: Run) -> Row:
-    """The row of a run that killed its worker twice."""
-    path = run.get("path")
-    label = path.get("label") if isinstance(path, dict) else path
-    return {**run, "path": label, "status": "error", "message": DIED}
+def die_with_parent(parent: int) -> None:
+    """End this process (SIGKILL) when its parent `parent` (a pid) ends: PR_SET_PDEATHSIG on Linux, else
+    a thread that polls the parent every `POLL_S`; at once if the parent is already gone."""
+    armed = False
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            armed = ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0
+    if not armed:
+
+        def watch() -> None:
+            while os.getppid() == parent:
+                time.sleep(POLL_S)
+            os._exit(1)
+
+        threading.Thread(target=watch, name="kr5sim-parent-watch", daemon=True).start()
+    if os.getppid() != parent:
+        os._exit(1)
+
+
+def _row_of(run: Run, execute_fn: Execute) -> Row:
+    """`execute_fn(run)` in a worker: whatever it raises (a user's KeyboardInterrupt or SystemExit that
+    got past the run's guard) is that run's failure, not the worker's."""
+    try:
+        return execute_fn(run)
+    except BaseException as exc:
+        status = "controller" if user_code(run) else "error"
+        return failed_row(run, status, f"the run raised {type(exc).__name__}: {exc}".rstrip(": "))
+
+
+def _worker_main(conn: multiprocessing.connection.Connection, execute_fn: Execute, parent: int) -> None:
+    """A worker's life: chunks of runs in, one row out per run as it finishes, until None comes (or
+    its parent is gone). Ctrl-C and SIGQUIT are the parent's to handle (ignored here); SIGTERM and
+    SIGHUP end it at once, without a traceback; what user code prints goes to stderr (stdout is the
+    command's: `--json`)."""
+    code = 0
+    try:
+        die_with_parent(parent)
+        faulthandler.disable()  # a crash is the run's row ("killed by SIGSEGV"), not a dump on stderr
+        for sig in (signal.SIGINT, signal.SIGQUIT):
+            signal.signal(sig, signal.SIG_IGN)
+        with contextlib.suppress(ValueError):
+            signal.set_wakeup_fd(-1)  # a dask worker's event loop's: not this process's to wake
+        for sig in (signal.SIGTERM, signal.SIGHUP):
+            signal.signal(sig, signal.SIG_DFL)
+        with contextlib.suppress(OSError, ValueError, AttributeError):
+            os.dup2(sys.stderr.fileno(), sys.stdout.fileno())
+        while (chunk := conn.recv()) is not None:
+            for run in chunk:
+                conn.send(_row_of(run, execute_fn))
+    except BaseException:  # the parent went away (EOF), or a row would not pickle: end quietly
+        code = 1
+    finally:
+        with contextlib.suppress(BaseException):
+            sys.stderr.flush()
+        os._exit(code)
+
+
+def _cause(status: int) -> str:
+    """A worker's end in words, from its wait status."""
+    if os.WIFSIGNALED(status):
+        number = os.WTERMSIG(status)
+        try:
+            name = signal.Signals(number).name
+        except ValueError:
+            name = f"signal {number}"
+        return f"killed by {name}"
+    return f"exited with code {os.waitstatus_to_exitcode(status)}"
+
+
+class _Worker:
+    """A fork of this process that runs chunks of runs (`_worker_main`); `pending` are the runs sent
+    and not answered yet, the first of them the one running."""
+
+    def __init__(self, execute_fn: Execute) -> None:
+        if not hasattr(os, "fork"):
+            raise InputError("the sweep's workers are forks of its process: run it on Linux or macOS")
+        mine, theirs = multiprocessing.Pipe(duplex=True)
+        parent = os.getpid()
+        with contextlib.suppress(OSError, ValueError, AttributeError):
+            sys.stdout.flush()  # what this process printed is not the worker's to print again
+            sys.stderr.flush()
+        pid = os.fork()
+        if pid == 0:  # pragma: no cover (the worker; its coverage is not collected)
+            mine.close()
+            _worker_main(theirs, execute_fn, parent)
+        theirs.close()
+        self.pid, self.conn = pid, mine
+        self.pending: deque[Run] = deque()
+        self.attempt = 1
+        self.started = self.deadline = math.inf
+        self.limit_s = math.inf  # [s] the running run's own limit, once past the floor
+        self.status: int | None = None
+
+    def give(self, runs: list[Run], attempt: int, floor: float) -> None:
+        self.conn.send(runs)
+        self.pending.extend(runs)
+        self.attempt = attempt
+        self._next(floor)
+
+    def _next(self, floor: float) -> None:
+        self.started = time.monotonic()
+        self.deadline, self.limit_s = self.started + floor, math.inf
+
+    def answered(self, floor: float) -> None:
+        self.pending.popleft()
+        if self.pending:
+            self._next(floor)
+
+    def reap(self) -> str:
+        """Wait for the worker's end (it has died or is being killed); its cause in words."""
+        if self.status is None:
+            _, self.status = os.waitpid(self.pid, 0)
+        self.conn.close()
+        return _cause(self.status)
+
+    def kill(self) -> str:
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(self.pid, signal.SIGKILL)
+        return self.reap()
+
+    def quit(self) -> None:
+        """Ask an idle worker to end, and wait for it."""
+        with contextlib.suppress(OSError):
+            self.conn.send(None)
+        self.reap()
+
+
+# -- the supervisor ---------------------------------------------------------------------------------
+
+
+class Pool:
+    """`size` workers fed chunks of runs; a worker that dies costs its running run one retry in a fresh
+    worker, then the run is an "error" row; a run over its time limit has its worker killed.
+
+    `limit(run)` [s] is asked only of a run still running after `floor` seconds (None: `wall_limit`,
+    with `execute.SLACK_S` as the floor). Use it as a context manager: on leaving it the workers are
+    asked to end (killed if the block raised). `deaths` counts the workers that died.
+    """
+
+    def __init__(self, size: int, execute_fn: Execute = execute, limit: Limit | None = None) -> None:
+        from kr5sim.app.sweep.execute import SLACK_S
+
+        self.execute_fn, self.limit = execute_fn, limit or wall_limit
+        self.floor = SLACK_S if limit is None else 0.0
+        self.workers: list[_Worker | None] = [None] * size
+        self.deaths = 0
+
+    def __enter__(self) -> Pool:
+        return self
+
+    def __exit__(self, kind: object, exc: object, tb: object) -> None:
+        self.close(kill=exc is not None)
+
+    def close(self, kill: bool = False) -> None:
+        for k, worker in enumerate(self.workers):
+            if worker is not None and (kill or worker.pending):
+                worker.kill()
+            elif worker is not None:
+                worker.quit()
+            self.workers[k] = None
+
+    def run(self, chunks: Sequence[list[Run]], emit: Callable[[Row], None]) -> None:
+        """Run the chunks, calling `emit(row)` for each run as its row arrives."""
+        queue: deque[tuple[list[Run], int]] = deque((list(chunk), 1) for chunk in chunks if chunk)
+        while queue or self._busy():
+            for k, worker in enumerate(self.workers):
+                if queue and (worker is None or not worker.pending):
+                    self._give(k, worker, *queue.popleft())
+            if stop_requested():  # a SIGTERM whose KeyboardInterrupt a callback swallowed (at a fork)
+                raise KeyboardInterrupt
+            busy = self._busy()
+            wait_s = max(0.0, min(w.deadline for _, w in busy) - time.monotonic())
+            ready = multiprocessing.connection.wait([w.conn for _, w in busy], min(wait_s, WAKE_S))
+            for k, worker in busy:
+                if worker.conn in ready:
+                    self._receive(k, worker, emit, queue)
+                elif time.monotonic() >= worker.deadline:
+                    self._overtime(k, worker, emit, queue)
+
+    def _give(self, k: int, worker: _Worker | None, runs: list[Run], attempt: int) -> None:
+        """Send the runs to worker `k` (a fresh one if it has none, or if it died while idle)."""
+        try:
+            worker = self.workers[k] = worker or _Worker(self.execute_fn)
+            worker.give(runs, attempt, self.floor)
+        except OSError:  # it died between two tasks (killed from outside): not the runs' doing
+            if worker is not None:
+                worker.reap()
+            worker = self.workers[k] = _Worker(self.execute_fn)
+            worker.give(runs, attempt, self.floor)
+
+    def _busy(self) -> list[tuple[int, _Worker]]:
+        return [(k, w) for k, w in enumerate(self.workers) if w is not None and w.pending]
+
+    def _receive(self, k: int, worker: _Worker, emit: Callable[[Row], None], queue: Any) -> None:
+        while worker.pending and worker.conn.poll():
+            try:
+                row = worker.conn.recv()
+            except (EOFError, OSError):  # the worker died
+                self._died(k, worker, emit, queue)
+                return
+            worker.answered(self.floor)
+            emit(row)
+
+    def _died(self, k: int, worker: _Worker, emit: Callable[[Row], None], queue: Any) -> None:
+        cause = worker.reap()
+        if stop_requested():  # a SIGTERM to the process group: the sweep stops, this is no run's doing
+            raise KeyboardInterrupt
+        self.deaths += 1
+        run, rest = worker.pending.popleft(), list(worker.pending)
+        self.workers[k] = None
+        if rest:
+            queue.appendleft((rest, 1))
+        if worker.attempt == 1:  # once more, alone, in a fresh worker
+            fresh = self.workers[k] = _Worker(self.execute_fn)
+            fresh.give([run], 2, self.floor)
+        else:
+            emit(failed_row(run, "error", f"{DIED}: {cause}"))
+
+    def _overtime(self, k: int, worker: _Worker, emit: Callable[[Row], None], queue: Any) -> None:
+        run = worker.pending[0]
+        if math.isinf(worker.limit_s):  # past the floor: this run's own limit
+            worker.limit_s = max(self.floor, self.limit(run))
+            worker.deadline = worker.started + worker.limit_s
+            if time.monotonic() < worker.deadline:
+                return
+        worker.kill()
+        worker.pending.popleft()
+        self.workers[k] = None
+        if worker.pending:
+            queue.appendleft((list(worker.pending), 1))
+        status = "controller" if user_code(run) else "error"
+        message = (f"the run took longer than its wall time limit, {worker.limit_s:.3g} s (its ticks x its"
+                   " tick budget, plus slack): its worker process was killed")  # fmt: skip
+        emit(failed_row(run, status, message))
+
+
+# -- the engines -------------------------------------------------------------------------------------
+
+
+def check_scheduler(address: str, arg: str = "scheduler") -> str:
+    """`address` if it is a dask scheduler's (tcp://HOST:PORT or tls://HOST:PORT), else InputError."""
+    found = ADDRESS.fullmatch(address)
+    if found is None or not 0 < int(found.group(3)) < 65536:
+        raise InputError(f"give the dask scheduler's address as {ADDRESS_FORM}", arg=arg, value=address)
+    return address
+
+
+def _distributed() -> Any:
+    try:
+        return importlib.import_module("distributed")
+    except ImportError:
+        raise InputError(DASK_NEEDS) from None
+
+
+def _dask_task(chunk: list[Run], execute_fn: Execute, limit: Limit | None) -> tuple[list[Row], int]:
+    """A dask task: the chunk's rows, each run in a worker forked from the dask worker (`Pool`), and how
+    many of those died."""
+    rows: list[Row] = []
+    with Pool(1, execute_fn, limit) as pool:
+        pool.run([chunk], rows.append)
+    return rows, pool.deaths
+
+
+class _Local:
+    def __init__(self, workers: int, execute_fn: Execute, limit: Limit | None) -> None:
+        self.pool = Pool(workers, execute_fn, limit)
+
+    @property
+    def deaths(self) -> int:
+        return self.pool.deaths
+
+    def run(self, chunks: Sequence[list[Run]], emit: Callable[[Row], None]) -> None:
+        self.pool.run(chunks, emit)
+
+    def close(self, kill: bool) -> None:
+        self.pool.close(kill)
+
+
+class _Dask:
+    """Chunks as tasks on a dask cluster, at most `slots` at a time; a task that fails (its dask worker
+    or the scheduler lost) gives its runs "lost" rows."""
+
+    def __init__(self, workers: int | None, scheduler: str | None, execute_fn: Execute, limit: Limit | None,
+                 notify: Notify) -> None:  # fmt: skip
+        self.distributed = _distributed()
+        self.execute_fn, self.limit, self.deaths = execute_fn, limit, 0
+        self.stack = contextlib.ExitStack()
+        try:
+            if scheduler:
+                self.client = self.stack.enter_context(self.distributed.Client(scheduler))
+                threads = sum(self.client.nthreads().values()) or 1
+                self.slots = min(workers or threads, threads)
+                if workers and workers > threads:
+                    notify(f"dask: {threads} tasks at a time, the threads of the cluster at {scheduler}")
+            else:
+                cores = usable_cores()
+                n = min(workers or cores, cores)
+                if workers and workers > cores:
+                    notify(f"dask: a LocalCluster of {n} workers, the usable cores (not {workers})")
+                quiet = logging.ERROR  # not the workers' warnings about the tasks a stop cancels
+                cluster = self.distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                                        dashboard_address=":0",
+                                                        silence_logs=quiet)  # fmt: skip
+                self.stack.enter_context(cluster)
+                self.client = self.stack.enter_context(self.distributed.Client(cluster))
+                self.slots = n
+        except BaseException:
+            self.stack.close()
+            raise
+
+    def run(self, chunks: Sequence[list[Run]], emit: Callable[[Row], None]) -> None:
+        queue, futures = deque(chunks), dict[Any, list[Run]]()
+        done = self.distributed.as_completed()
+
+        def submit() -> None:
+            while queue and len(futures) < self.slots:
+                chunk = queue.popleft()
+                future = self.client.submit(_dask_task, chunk, self.execute_fn, self.limit, pure=False)
+                futures[future] = chunk
+                done.add(future)
+
+        try:
+            submit()
+            for future in done:
+                chunk = futures.pop(future)
+                try:
+                    rows, deaths = future.result()
+                except Exception as exc:  # its dask worker died, the scheduler is gone ...
+                    why = one_line(f"the dask task failed: {type(exc).__name__}: {exc}")
+                    rows, deaths = [failed_row(run, "lost", why) for run in chunk], 0
+                self.deaths += deaths
+                for row in rows:
+                    emit(row)
+                if stop_requested():
+                    raise KeyboardInterrupt
+                submit()
+        except BaseException:
+            with contextlib.suppress(Exception):
+                self.client.cancel(list(futures))
+            raise
+
+    def close(self, kill: bool) -> None:
+        with contextlib.suppress(Exception):
+            self.stack.close()
+
+
+@contextlib.contextmanager
+def _engine(engine: str, workers: int, scheduler: str | None, execute_fn: Execute, limit: Limit | None,
+            notify: Notify, asked: int | None) -> Iterator[_Local | _Dask]:  # fmt: skip
+    chosen = _Dask(asked, scheduler, execute_fn, limit, notify) if engine == "dask" else None
+    running: _Local | _Dask = chosen or _Local(workers, execute_fn, limit)
+    try:
+        yield running
+    except BaseException:
+        running.close(kill=True)
+        raise
+    running.close(kill=False)
 
 
 def _chunks(runs: Sequence[Run], size: int) -> list[list[Run]]:
     return [list(runs[k : k + size]) for k in range(0, len(runs), size)]
-
-
-def _context() -> Any:
-    return multiprocessing.get_context("fork" if sys.platform.startswith("linux") else "spawn")
-
-
-def _quiet_worker() -> None:
-    """A pool worker leaves Ctrl-C to the parent, which stops it (no traceback from each worker)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-def _pool(workers: int) -> ProcessPoolExecutor:
-    return ProcessPoolExecutor(max_workers=workers, mp_context=_context(), initializer=_quiet_worker)
-
-
-def _stop(pool: ProcessPoolExecutor, futures: Iterable[Future[Any]]) -> None:
-    """Cancel what has not started and end the pool's processes (ours) without waiting."""
-    for future in futures:
-        future.cancel()
-    processes = list((getattr(pool, "_processes", None) or {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
-    for process in processes:
-        if process.is_alive():
-            process.terminate()
-
-
-def _local(chunks: list[list[Run]], workers: int, execute_fn: Execute, emit: Callable[[Row], None]) -> int:
-    """Run the chunks on a process pool, at most `workers` at a time; returns how many pools broke."""
-    broken, suspects, queue = 0, [], list(reversed(chunks))
-    while queue:
-        pool = _pool(min(workers, len(queue)))
-        running: dict[Future[list[Row]], list[Run]] = {}
-        try:
-            while queue or running:
-                while queue and len(running) < workers:
-                    chunk = queue.pop()
-                    running[pool.submit(_run_chunk, chunk, execute_fn)] = chunk
-                finished, _ = wait(running, return_when=FIRST_COMPLETED)
-                lost = any(isinstance(f.exception(), BrokenProcessPool) for f in finished)
-                for future in finished if not lost else list(running):
-                    if future.done() and future.exception() is None:
-                        for row in future.result():
-                            emit(row)
-                    elif lost:  # every chunk in flight is lost with the pool
-                        suspects += running[future]
-                    else:
-                        future.result()  # raises the chunk's exception
-                    del running[future]
-                if lost:
-                    broken += 1
-                    break
-        except BaseException:
-            _stop(pool, running)
-            raise
-        pool.shutdown(wait=not lost)
-    return broken + _isolated(suspects, execute_fn, emit)
-
-
-def _isolated(runs: list[Run], execute_fn: Execute, emit: Callable[[Row], None]) -> int:
-    """Retry runs whose worker died, one by one in a process of their own; a run that kills it too is
-    an "error" row. Returns how many processes died."""
-    died, pool = 0, None
-    try:
-        for run in sorted(runs, key=lambda r: r["index"]):
-            pool = pool or _pool(1)
-            future = pool.submit(_run_chunk, [run], execute_fn)
-            try:
-                rows = future.result()
-            except BrokenProcessPool:
-                died += 1
-                pool.shutdown(wait=True)
-                pool, rows = None, [_died(run)]
-            for row in rows:
-                emit(row)
-    except BaseException:
-        if pool is not None:
-            _stop(pool, ())
-        raise
-    if pool is not None:
-        pool.shutdown(wait=True)
-    return died
-
-
-def _dask(
-    chunks: list[list[Run]],
-    workers: int,
-    scheduler: str | None,
-    execute_fn: Execute,
-    emit: Callable[[Row], None],
-) -> int:
-    """Run the chunks on a dask cluster (`scheduler`, $DASK_SCHEDULER_ADDRESS, else a LocalCluster of
-    `workers` processes); a chunk whose workers died is retried run by run, then given "error" rows."""
-    try:
-        distributed: Any = importlib.import_module("distributed")
-    except ImportError:
-        raise InputError(DASK_NEEDS) from None
-    address = scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS")
-    failed = 0
-    with ExitStack() as stack:
-        if address:
-            client = stack.enter_context(distributed.Client(address))
-        else:
-            cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                               dashboard_address=":0")  # fmt: skip
-            stack.enter_context(cluster)
-            client = stack.enter_context(distributed.Client(cluster))
-        futures = {client.submit(_run_chunk, chunk, execute_fn, pure=False): (chunk, 1) for chunk in chunks}
-        pending = distributed.as_completed(list(futures))
-        try:
-            for future in pending:
-                chunk, attempt = futures.pop(future)
-                try:
-                    rows = future.result()
-                except distributed.KilledWorker:
-                    failed += 1
-                    if attempt == 1:
-                        for run in chunk:
-                            retry = client.submit(_run_chunk, [run], execute_fn, pure=False)
-                            futures[retry] = ([run], 2)
-                            pending.add(retry)
-                        continue
-                    rows = [_died(run) for run in chunk]
-                for row in rows:
-                    emit(row)
-        except BaseException:
-            client.cancel(list(futures))
-            raise
-    return failed
-
-
-def _resumed(out: Path, meta: dict[str, Any]) -> list[Row]:
-    """The rows `out` (or its partial stream) has, refusing a table of another spec or versions."""
-    stream = stream_path(out)
-    source = stream if stream.exists() else out
-    if not source.exists():
-        return []
-    found, rows = read_rows(source)
-    for key in RESUME_KEYS:
-        if found.get(key) != meta.get(key):
-            raise InputError(
-                f"cannot resume {out}: its {key} is {found.get(key)!r}, this sweep's {meta.get(key)!r}; "
-                "run the same spec with the same versions, or write a new file"
-            )
-    return rows
 
 
 def _chunk_size(first_s: float, todo: int, workers: int) -> int:
@@ -214,17 +445,28 @@ def _chunk_size(first_s: float, todo: int, workers: int) -> int:
     return max(1, min(size, math.ceil(todo / (2 * workers))))
 
 
-def _check(workers: int | None, engine: str, chunk: int | None) -> int:
-    """The number of workers (None: the usable cores), once the arguments are checked."""
+def check_arguments(workers: int | None, engine: str, chunk: int | None, scheduler: str | None) -> str | None:
+    """Check the arguments; the dask scheduler's address (given, else $DASK_SCHEDULER_ADDRESS), if any."""
     if engine not in ENGINES:
         raise InputError(f"unknown engine {engine!r}; choose one of {', '.join(ENGINES)}", arg="engine")
     if chunk is not None and (isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1):
         raise InputError("give a whole number of runs per task, at least 1", arg="chunk", value=chunk)
-    if workers is None:
-        return usable_cores()
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise InputError("give a whole number of processes, at least 1", arg="workers", value=workers)
-    return workers
+    if engine != "dask":
+        if scheduler:
+            raise InputError("is for the dask engine: add engine='dask'", arg="scheduler", value=scheduler)
+        return None
+    _distributed()
+    if scheduler:
+        return check_scheduler(scheduler)
+    env = os.environ.get("DASK_SCHEDULER_ADDRESS", "").strip()
+    return check_scheduler(env, arg="DASK_SCHEDULER_ADDRESS") if env else None
+
+
+def _say(text: str) -> None:
+    with contextlib.suppress(OSError, ValueError, AttributeError):
+        print(text, file=sys.stderr, flush=True)
 
 
 def run_sweep(
@@ -238,51 +480,80 @@ def run_sweep(
     resume: bool = False,
     progress: Progress | None = None,
     execute_fn: Execute = execute,
+    force: bool = False,
+    notify: Notify | None = None,
+    time_limit: Limit | None = None,
 ) -> dict[str, Any]:
-    """Run `runs` (`spec.expand`'s dicts, each with a unique `index`) and write their table to `out`.
+    """Run `runs` (`spec.expand`'s dicts, each with a unique `index`) in worker processes and write
+    their table to `out`.
 
     Args:
         meta: the table's header (spec name, `spec_digest`, seed, versions, run count); `resume`
-            refuses a table whose `RESUME_KEYS` differ.
-        workers: processes (None: the usable cores; 1: in this process, no pool); with dask and no
-            scheduler, the LocalCluster's.
-        engine: "local" (a process pool) or "dask" (`scheduler`, $DASK_SCHEDULER_ADDRESS, else a
-            LocalCluster).
-        chunk: runs per task (None: about a second's, timed on the first run).
-        resume: keep the rows `out` has and run the others.
+            refuses a table whose `results.RESUME_KEYS` differ.
+        workers: worker processes (None: the usable cores); with dask, the tasks at a time (a
+            LocalCluster's workers, capped at the usable cores; on a scheduler, at its threads).
+        engine: "local" (forks of this process) or "dask" (`scheduler`, $DASK_SCHEDULER_ADDRESS, else
+            a LocalCluster); a scheduler is tcp://HOST:PORT or tls://HOST:PORT.
+        chunk: runs per task (None: about a second's, timed on the first run, in a worker).
+        resume: keep the rows `out` has (`results.resume_rows`; its notes go to `notify`) and run the
+            others; force: replace an existing `out` (else it is refused).
         progress: called after each row with (rows done, rows in all, the row).
-        execute_fn: one run to its row (picklable: a module's function).
+        execute_fn: one run to its row (picklable for dask: a module's function).
+        notify: a line for the user (default: stderr).
+        time_limit: a run to its wall-time limit [s] (None: `execute.wall_limit`, asked after
+            `execute.SLACK_S`).
     Returns:
-        {"runs", "done" (run now), "skipped" (there already), "failed_workers", "digest", "wall_s"}.
+        {"runs", "done" (run now), "skipped" (there already), "lost" (rows of status lost),
+        "failed_workers", "digest", "wall_s", "notes"}.
+    Raises:
+        ResultsWriteError: writing the table failed; the sweep stopped, the rows flushed stay.
     """
     tic = time.perf_counter()
-    workers = _check(workers, engine, chunk)
+    notify = notify or _say
+    address = check_arguments(workers, engine, chunk, scheduler)
+    if resume and force:
+        raise InputError("continues the table or replaces it, not both: drop resume or force", arg="force")
     out = Path(out)
-    previous = _resumed(out, meta) if resume else []
-    with RowWriter(out, meta, previous) as writer:
+    previous, notes = results.resume_rows(out, meta) if resume else ([], [])
+    ids = {run["index"]: run.get("run_id") for run in runs}
+    changed = [row for row in previous if ids.get(row["index"]) != row.get("run_id")]
+    if changed:  # a run's inputs changed since it ran (its controller's source was edited)
+        previous = [row for row in previous if ids.get(row["index"]) == row.get("run_id")]
+        notes = [*notes, f"{len(changed)} rows whose run changed (an edited controller) will run again"]
+    for note in notes:
+        notify(note)
+    mode = "resume" if resume else "force" if force else "new"
+    count = usable_cores() if workers is None else workers
+    with results.RowWriter(out, meta, previous, mode=mode) as writer:
         skipped = len(writer.done)
         todo = [run for run in runs if run["index"] not in writer.done]
+        lost, first = 0, list[Row]()
 
         def emit(row: Row) -> None:
-            writer.write(row)
+            nonlocal lost
+            try:
+                writer.write(row)
+            except OSError as exc:
+                where = exc.filename or getattr(writer, "stream", out)
+                raise ResultsWriteError(exc.errno, exc.strerror or str(exc), str(where)) from None
+            lost += row.get("status") == "lost"
+            if not first:
+                first.append(row)
             if progress is not None:
                 progress(len(writer.done), len(runs), row)
 
-        failed, rest = 0, todo
-        if engine == "local" and workers == 1:
-            for run in todo:
-                emit(execute_fn(run))
-            rest = []
-        elif todo and chunk is None:  # time the first run here
-            first = time.perf_counter()
-            emit(execute_fn(todo[0]))
-            chunk, rest = _chunk_size(time.perf_counter() - first, len(todo) - 1, workers), todo[1:]
-        if rest:
-            chunks = _chunks(rest, chunk or 1)
-            if engine == "dask":
-                failed = _dask(chunks, workers, scheduler, execute_fn, emit)
-            else:
-                failed = _local(chunks, workers, execute_fn, emit)
-        final = writer.finish()
-    return {"runs": len(runs), "done": len(todo), "skipped": skipped, "failed_workers": failed,
-            "digest": final["digest"], "wall_s": time.perf_counter() - tic}  # fmt: skip
+        with _engine(engine, count, address, execute_fn, time_limit, notify, workers) as running:
+            rest = todo
+            if todo and chunk is None:  # time the first run, in a worker too
+                running.run([[todo[0]]], emit)
+                took = first[0].get("wall_s") if first else None
+                first_s = took if isinstance(took, float) and math.isfinite(took) else CHUNK_S
+                chunk, rest = _chunk_size(first_s, len(todo) - 1, count), todo[1:]
+            running.run(_chunks(rest, chunk or 1), emit)
+        try:
+            final = writer.finish()
+        except OSError as exc:
+            raise ResultsWriteError(exc.errno, exc.strerror or str(exc), str(exc.filename or out)) from None
+    return {"runs": len(runs), "done": len(todo), "skipped": skipped, "lost": lost,
+            "failed_workers": running.deaths, "digest": final["digest"],
+            "wall_s": time.perf_counter() - tic, "notes": notes}  # fmt: skip

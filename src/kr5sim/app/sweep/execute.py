@@ -1,9 +1,13 @@
 """One run of a sweep, in this process: `execute(run)` is a row of the table (`results.COLUMNS`) and
-never raises (but KeyboardInterrupt): a failure is the row's `status` and `message`."""
+never raises (but KeyboardInterrupt): a failure is the row's `status` and `message`. A failure of the
+machine rather than of the run (a disk full while the run writes its `--logs` files: `ENVIRONMENTAL`)
+is status "lost": `--resume` runs it again."""
 
 from __future__ import annotations
 
+import errno
 import importlib
+import math
 import os
 import socket
 import time
@@ -15,6 +19,9 @@ from kr5sim.app.sweep.results import INPUTS, METRICS, normalize
 from kr5sim.errors import CollisionError, InputError, PlanningError, SimulationError, UnreachableError
 
 MESSAGE_CHARS = 300
+# OSError numbers that say the machine failed, not the run: disk full, quota, read-only file system, I/O
+ENVIRONMENTAL = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EIO})
+SLACK_S = 30.0  # [s] a run may take beyond its ticks' budget (the physics, the planning) before it is killed
 SIMULATION_STATUSES = (("collision:", "collision"), ("infeasible:", "infeasible"),
                        ("diverged:", "diverged"), ("controller", "controller"))  # fmt: skip
 
@@ -30,8 +37,22 @@ def _spec_run_kwargs(run: dict[str, Any]) -> dict[str, Any]:
     return kwargs
 
 
+def environmental(exc: BaseException) -> OSError | None:
+    """The OSError of `ENVIRONMENTAL` kind in `exc` or the exceptions that caused it, if any."""
+    seen: set[int] = set()
+    current: BaseException | None = exc
+    while current is not None and id(current) not in seen:
+        seen.add(id(current))
+        if isinstance(current, OSError) and current.errno in ENVIRONMENTAL:
+            return current
+        current = current.__cause__ or current.__context__
+    return None
+
+
 def status_of(exc: BaseException) -> str:
     """The row's status for a run that raised `exc` (`results.STATUSES`)."""
+    if environmental(exc) is not None:
+        return "lost"
     if isinstance(exc, UnreachableError):
         return "unreachable"
     if isinstance(exc, CollisionError):  # a PlanningError: first
@@ -70,6 +91,48 @@ def _label(definition: Any) -> str:
     if isinstance(definition, dict):
         return str(definition.get("label") or definition.get("name") or definition.get("file") or "")
     return "" if definition is None else str(definition)
+
+
+def user_code(run: dict[str, Any]) -> bool:
+    """The run's controller is the user's own (a MODULE:ATTR or FILE.py:ATTR), not a built-in."""
+    controller = run.get("controller")
+    return isinstance(controller, str) and ":" in controller
+
+
+def failed_row(run: dict[str, Any], status: str, message: str) -> dict[str, Any]:
+    """The row of a run that gave none (its process died, it ran out of time): its inputs, `status`
+    and `message`, no results, this process's provenance."""
+    row: dict[str, Any] = {"index": run.get("index"), "run_id": run.get("run_id"),
+                           "path": _label(run.get("path"))}  # fmt: skip
+    row.update({key: run.get(key) for key in INPUTS})
+    row.update(status=status, message=one_line(message))
+    if not _PROVENANCE:
+        _PROVENANCE.update(provenance())
+    row.update(_PROVENANCE)
+    return normalize(row)
+
+
+def wall_limit(run: dict[str, Any]) -> float:
+    """The wall time [s] the run may take before its process is killed: its ticks (the path's
+    duration x rate) x its tick budget (`tick_budget_s`, else `kr5sim.sim.TICK_BUDGET_S`), plus
+    `SLACK_S`; a run whose path cannot be timed here gets `SLACK_S` + 1000 ticks' budget."""
+    from kr5sim.app.pipeline import prepare
+    from kr5sim.sim import TICK_BUDGET_S
+
+    budget = run.get("tick_budget_s")
+    budget = float(budget) if isinstance(budget, int | float) and budget > 0 else TICK_BUDGET_S
+    try:
+        kwargs = _spec_run_kwargs(run)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            path = _spec_path_of(run["path"])
+            criterion = kwargs.get("criterion", "first3")
+            cartesian, _ = prepare(path, kwargs.get("speed"), None, kwargs.get("accel"), kwargs.get("tool"),
+                                   None, None, criterion)  # fmt: skip
+        ticks = math.ceil(cartesian.duration * float(kwargs.get("rate", 25.0))) + 1
+    except Exception:  # the run itself will say what is wrong with it
+        ticks = 1000
+    return SLACK_S + ticks * budget
 
 
 def provenance() -> dict[str, Any]:
