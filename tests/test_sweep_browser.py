@@ -1,5 +1,5 @@
-"""`kr5sim sweep report`'s report.html in headless Chromium (tests/browser.py): each of its four plots
-loads, shown at its PNG's size, and the page is not blank."""
+"""`kr5sim sweep report`'s report.html in headless Chromium (tests/browser.py): each of its plots loads,
+shown at its PNG's size, and the page is not blank."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from browser import CHECK, CHROMIUM, Browser, region
 from test_sweep_report import META, fake_rows
 
 from kr5sim.app.html import png_size
-from kr5sim.app.sweep.report import PLOTS, write_report
+from kr5sim.app.sweep.report import plot_names, write_report
 
 pytestmark = pytest.mark.skipif(
     CHROMIUM is None,
@@ -28,12 +28,13 @@ def browser() -> Iterator[Browser]:
 
 
 def test_sweep_page_shows_its_plots(browser: Browser, tmp_path: Path) -> None:
+    """Every plot of the page (one per varying axis too) loads, at its size, drawn."""
     write_report(fake_rows(), META, tmp_path)
     browser.open(tmp_path / "report.html")
     found = json.loads(browser.evaluate(CHECK))
     assert found["videos"] == []
     images = found["images"]
-    assert [image["src"] for image in images] == list(PLOTS)
+    assert [image["src"] for image in images] == plot_names(fake_rows())
     shot = browser.screenshot(found["height"])
     for image in images:
         size = png_size(tmp_path / image["src"])

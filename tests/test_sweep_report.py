@@ -1,5 +1,6 @@
 """The sweep report: its tables against numpy on the rows, its plots decoded, text cells as from a CSV;
-report.html's tables are report.md's, its images the plots beside it at their size, its text escaped."""
+report.html's tables are report.md's, its images the plots beside it at their size, its text escaped
+(and report.md's HTML too)."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import math
 import re
 import sys
 import types
+from html import unescape
 from html.parser import HTMLParser
 from pathlib import Path
 from typing import Any
@@ -66,10 +68,12 @@ META = {"name": "demo", "spec": "sweeps/demo.toml", "spec_digest": "abc", "seed"
 
 
 def table(md: str, heading: str) -> list[list[str]]:
-    """The body rows of the first Markdown table under `## heading`, as cells."""
+    """The body rows of the first Markdown table under `## heading`, as cells (their entities decoded)."""
     section = md.split(f"## {heading}\n", 1)[1].split("\n## ", 1)[0]
     lines = [ln for ln in section.splitlines() if ln.startswith("|")]
-    cells = [[c.strip().replace("\\|", "|") for c in re.split(r"(?<!\\)\|", ln)[1:-1]] for ln in lines]
+    cells = [
+        [unescape(c.strip().replace("\\|", "|")) for c in re.split(r"(?<!\\)\|", ln)[1:-1]] for ln in lines
+    ]
     return cells[2:]  # the header and the rule
 
 
@@ -90,10 +94,15 @@ def written(tmp_path_factory: pytest.TempPathFactory) -> tuple[list[dict[str, An
 
 
 def test_files_and_plots(written: tuple[list[dict[str, Any]], Path, str]) -> None:
-    _, md_path, md = written
+    """report.md, a plot per varying axis (rate, speed, path) besides the CDF and statuses, report.html."""
+    rows, md_path, md = written
     assert md_path.name == "report.md"
-    assert sorted(p.name for p in md_path.parent.iterdir()) == sorted(rep.REPORT_FILES)  # no temporaries
-    for name in rep.PLOTS:
+    names = ["cdf.png", "success.png", "rate.png", "speed.png", "path.png"]
+    assert rep.report_files(rows) == ["report.md", *names, "report.html"]
+    assert sorted(p.name for p in md_path.parent.iterdir()) == sorted(
+        rep.report_files(rows)
+    )  # no temporaries
+    for name in names:
         assert f"]({name})" in md
         image = iio.imread(md_path.parent / name)
         assert image.shape[:2] == (500, 800)
@@ -101,6 +110,7 @@ def test_files_and_plots(written: tuple[list[dict[str, Any]], Path, str]) -> Non
 
 
 def test_header(written: tuple[list[dict[str, Any]], Path, str]) -> None:
+    """The first lines: spec, seed, results digest, runs, versions, the wall time; no INCOMPLETE."""
     rows, _, md = written
     for text in (
         "demo",
@@ -113,9 +123,11 @@ def test_header(written: tuple[list[dict[str, Any]], Path, str]) -> None:
     ):
         assert text in md
     assert f"wall time: {sum(r['wall_s'] for r in rows):.1f} s" in md
+    assert "INCOMPLETE" not in md and "--resume" not in md
 
 
 def test_headline_equals_numpy(written: tuple[list[dict[str, Any]], Path, str]) -> None:
+    """The methods table's numbers are numpy's on the ok runs of each method."""
     rows, _, md = written
     body = table(md, "Methods")
     assert [r[0] for r in body] == [m[3] for m in METHODS]
@@ -133,6 +145,7 @@ def test_headline_equals_numpy(written: tuple[list[dict[str, Any]], Path, str]) 
 
 
 def test_failure_counts(written: tuple[list[dict[str, Any]], Path, str]) -> None:
+    """The failures table counts each status per method."""
     _, _, md = written
     header = md.split("## Failures\n", 1)[1].split("\n| ---", 1)[0].strip().splitlines()[-1]
     assert [c.strip() for c in header.strip("|").split("|")] == ["method", "collision", "diverged", "total"]
@@ -148,6 +161,7 @@ def test_failure_counts(written: tuple[list[dict[str, Any]], Path, str]) -> None
 def test_error_against_axis(
     written: tuple[list[dict[str, Any]], Path, str], heading: str, axis: str, values: tuple[float, ...]
 ) -> None:
+    """Each axis table's cell is the median max error of the method's ok runs at that value."""
     rows, _, md = written
     for cells in table(md, f"Error against {heading}"):
         label = cells[0]
@@ -158,6 +172,7 @@ def test_error_against_axis(
 
 
 def test_worst_runs(written: tuple[list[dict[str, Any]], Path, str]) -> None:
+    """The worst ok runs by max error, then the first of each failure, each with its command."""
     rows, _, md = written
     body = table(md, "Worst runs")
     ok = sorted((r for r in rows if r["status"] == "ok"), key=lambda r: -r["pos_err_max_mm"])
@@ -177,6 +192,7 @@ def test_worst_runs(written: tuple[list[dict[str, Any]], Path, str]) -> None:
 
 
 def test_reproduce_callback(tmp_path: Path) -> None:
+    """A `reproduce` callback gives the worst runs' commands."""
     rows = fake_rows()
     md = rep.write_report(
         rows, META, tmp_path, reproduce=lambda r: f"kr5sim run --task t{r['index']}.toml"
@@ -186,6 +202,7 @@ def test_reproduce_callback(tmp_path: Path) -> None:
 
 
 def test_missing_cells(tmp_path: Path) -> None:
+    """Empty, None, NaN and absent cells are not set: no crash, no flag, "missing" for a status."""
     rows = fake_rows()
     rows[0]["pos_err_rms_mm"] = math.nan
     rows[1]["pos_err_max_mm"] = ""
@@ -206,15 +223,20 @@ def test_missing_cells(tmp_path: Path) -> None:
         if r["status"] == "ok" and rep.method_label(r) == "analytic (first3)"
     ]
     assert close(body["analytic (first3)"][6], float(np.nanmedian(rms)))
-    for name in rep.PLOTS:
+    assert table(md, "Error against speed")  # its unset value a column of its own
+    assert (
+        md.split("## Error against speed", 1)[1].split("\n| ", 1)[1].startswith("method | default | 0.1 m/s")
+    )
+    for name in rep.plot_names(rows):
         assert iio.imread(tmp_path / name).shape[:2] == (500, 800)
 
 
 def test_no_ok_runs(tmp_path: Path) -> None:
+    """Without ok runs the errors are "-" and the plots say so."""
     rows = [dict(r, status="planning", pos_err_max_mm="") for r in fake_rows()[:4]]
     md = rep.write_report(rows, META, tmp_path).read_text()
     assert table(md, "Methods")[0][1:] == ["4", "0.0", "-", "-", "-", "-"]
-    for name in rep.PLOTS:
+    for name in rep.plot_names(rows):
         assert np.var(iio.imread(tmp_path / name)[..., :3].astype(float)) > 100
 
 
@@ -227,6 +249,7 @@ def as_csv_text(value: Any) -> str:
 def test_text_cells_give_the_same_report(
     written: tuple[list[dict[str, Any]], Path, str], tmp_path: Path
 ) -> None:
+    """Cells as text (as a CSV holds them) give the same report, page and plots."""
     rows, md_path, md = written
     text_rows = [{k: as_csv_text(v) for k, v in r.items()} for r in rows]
     assert text_rows[0]["rate"] == "25.0"
@@ -234,11 +257,12 @@ def test_text_cells_give_the_same_report(
     again = rep.write_report(text_rows, text_meta, tmp_path)
     assert again.read_text(encoding="utf-8") == md
     assert (tmp_path / "report.html").read_bytes() == (md_path.parent / "report.html").read_bytes()
-    for name in rep.PLOTS:
+    for name in rep.plot_names(rows):
         assert np.array_equal(iio.imread(tmp_path / name), iio.imread(md_path.parent / name))
 
 
 def test_number_and_cell() -> None:
+    """Cells to numbers and text: absent is NaN / "", numbers as %g, other text kept."""
     assert math.isnan(rep.number("")) and math.isnan(rep.number(None)) and math.isnan(rep.number("abc"))
     assert rep.number("2.5") == 2.5 and rep.number(3) == 3.0
     assert (
@@ -250,6 +274,7 @@ def test_number_and_cell() -> None:
 
 
 def test_a_failure_leaves_the_old_report(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A plot that fails leaves the earlier report's files as they were."""
     rep.write_report(fake_rows(), META, tmp_path)
     before = (tmp_path / "report.md").read_text()
 
@@ -262,18 +287,20 @@ def test_a_failure_leaves_the_old_report(tmp_path: Path, monkeypatch: pytest.Mon
         rep.write_report(fake_rows()[:10], {"name": "other"}, tmp_path)
     assert (tmp_path / "report.md").read_text() == before
     assert (tmp_path / "report.html").read_text() == page
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(rep.REPORT_FILES)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(rep.report_files(fake_rows()))
 
 
 def test_report_file_reads_the_results(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """`report_file` reads the table through the results module (`read_table`)."""
     results = types.ModuleType("kr5sim.app.sweep.results")
     seen: list[Path] = []
 
-    def read_rows(path: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    def read_table(path: Path) -> Any:
         seen.append(Path(path))
-        return META, fake_rows()
+        return types.SimpleNamespace(meta=META, rows=fake_rows(), source=Path(path), damaged=0, duplicates=0)
 
-    results.read_rows = read_rows  # type: ignore[attr-defined]
+    results.read_table = read_table  # type: ignore[attr-defined]
+    results.out_path = Path  # type: ignore[attr-defined]
     monkeypatch.setitem(sys.modules, "kr5sim.app.sweep.results", results)
     import kr5sim.app.sweep as package  # once imported, the package's attribute is what an import finds
 
@@ -338,7 +365,7 @@ def md_table(md: str, heading: str) -> list[list[str]]:
     section = md.split(f"## {heading}\n", 1)[1].split("\n## ", 1)[0]
     header = next(ln for ln in section.splitlines() if ln.startswith("|"))
     return [
-        [c.strip().replace("\\|", "|") for c in re.split(r"(?<!\\)\|", header)[1:-1]],
+        [unescape(c.strip().replace("\\|", "|")) for c in re.split(r"(?<!\\)\|", header)[1:-1]],
         *table(md, heading),
     ]
 
@@ -349,15 +376,15 @@ def check_page(folder: Path) -> Parsed:
     md = (folder / "report.md").read_text(encoding="utf-8")
     doc = (folder / "report.html").read_text(encoding="utf-8")
     page = Parsed(doc)
-    headings = [h for h in ("Methods", "Failures", "Error against rate", "Error against speed")
-                if "\n| " in md.split(f"## {h}\n", 1)[1].split("\n## ", 1)[0]]  # fmt: skip
+    sections = ["Methods", "Failures", *(h[3:] for h in md.splitlines() if h.startswith("## Error against"))]
+    headings = [h for h in sections if "\n| " in md.split(f"## {h}\n", 1)[1].split("\n## ", 1)[0]]
     *tables, worst = page.tables
     assert tables == [md_table(md, h) for h in headings]
     expected = md_table(md, "Worst runs")
     assert worst == [r[:-1] for r in expected]
     (code,) = page.pre
     assert code.splitlines()[1::2] == [r[-1].strip("`") for r in expected[1:]]
-    assert [img["src"] for img in page.images] == list(rep.PLOTS)
+    assert [img["src"] for img in page.images] == re.findall(r"!\[[^]]*\]\(([^)]+)\)", md)
     for img in page.images:
         name = str(img["src"])
         assert (folder / name).is_file() and "/" not in name and ":" not in name
@@ -368,9 +395,10 @@ def check_page(folder: Path) -> Parsed:
 
 
 def test_page_holds_the_markdowns_tables_and_plots(written: tuple[list[dict[str, Any]], Path, str]) -> None:
+    """report.html has report.md's tables (methods, failures, rate, speed, path, worst) and header."""
     rows, md_path, md = written
     page = check_page(md_path.parent)
-    assert len(page.tables) == 5 and page.tables[0][1:] == table(md, "Methods")
+    assert len(page.tables) == 6 and page.tables[0][1:] == table(md, "Methods")
     assert page.tables[0][0] == rep.HEADLINE_HEADER and [r[0] for r in page.tables[0][1:]] == [
         m[3] for m in METHODS
     ]
@@ -379,18 +407,23 @@ def test_page_holds_the_markdowns_tables_and_plots(written: tuple[list[dict[str,
 
 
 def test_page_without_failures_or_axes(tmp_path: Path) -> None:
-    rows = [dict(r, rate="", speed=None) for r in fake_rows() if r["status"] == "ok"]
+    """No failure: said so; an axis no run varies (rate, speed unset; one path): no section, no plot."""
+    rep.write_report(fake_rows(), META, tmp_path)  # an earlier report, with rate.png, speed.png, path.png
+    rows = [dict(r, rate="", speed=None, path="line") for r in fake_rows() if r["status"] == "ok"]
     rep.write_report(rows, META, tmp_path)
     page = check_page(tmp_path)
     assert len(page.tables) == 2  # methods and worst runs
-    for text in (rep.NO_FAILURE, rep.NO_AXIS.format("rate"), rep.NO_AXIS.format("speed")):
-        assert text in page.text and text in (tmp_path / "report.md").read_text()
+    md = (tmp_path / "report.md").read_text()
+    assert rep.NO_FAILURE in page.text and rep.NO_FAILURE in md and "Error against" not in md
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(rep.report_files(rows))  # old plots gone
+    assert rep.report_files(rows) == ["report.md", "cdf.png", "success.png", "report.html"]
 
 
 EVIL = "<script>alert('x')</script> & \"q\" |"
 
 
 def test_page_escapes_the_rows_text(tmp_path: Path) -> None:
+    """HTML in the rows and the meta is text on the page."""
     rows = fake_rows()
     for row in rows[40:50]:  # clik collides on p4 among these
         row.update(run_id=f"{EVIL} id", path=f"{EVIL} path", message=f"{EVIL} message")
@@ -404,3 +437,23 @@ def test_page_escapes_the_rows_text(tmp_path: Path) -> None:
     assert failed[1] == f"{EVIL} id" and failed[3] == f"{EVIL} path" and failed[6] == f"{EVIL} message"
     assert f"kr5sim run --task '{EVIL} path'" in page.pre[0].splitlines()
     assert f"Sweep {EVIL}" in page.text and f"spec: {EVIL}.toml (digest abc)" in page.text
+    md = (tmp_path / "report.md").read_text()
+    prose = re.sub(r"(`+)(?!`).+?(?<!`)\1(?!`)", "", md)  # code spans are literal: shown, not run
+    assert "<script" not in prose and "alert('x')" in prose and "&lt;script&gt;" in prose  # escaped too
+    piped = EVIL.replace("|", "\\|")  # a table's cell escapes its pipes, also in a code span (GFM)
+    assert f"`kr5sim run --task '{piped} path'`" in md  # a code span is literal: shown as it is
+
+
+def test_markdown_code_spans_hold_backticks_and_newlines(tmp_path: Path) -> None:
+    """A command or spec path with backticks or a newline stays one code span (no HTML gets out)."""
+    assert (
+        rep.md_code("a`b") == "``a`b``"
+        and rep.md_code("`x`") == "`` `x` ``"
+        and rep.md_code("a\nb") == "`a b`"
+    )
+    assert rep.md_text("<b>\nx & y") == "&lt;b&gt; x &amp; y"
+    rows = fake_rows()
+    meta = dict(META, spec="`<img src=x>`.toml")
+    md = rep.write_report(rows, meta, tmp_path, reproduce=lambda r: "kr5sim run --task '`<b>`\n'").read_text()
+    assert "- spec: `` `<img src=x>`.toml `` (digest abc)" in md
+    assert md.count("``kr5sim run --task '`<b>` '``") == len(table(md, "Worst runs"))

@@ -1,12 +1,18 @@
-"""A sweep's report: per method its success rate and error spread, the failures by kind, the error against
-rate and speed, the worst runs and their commands; Markdown, four PNGs (report_plots.py) and an HTML page
-(report_html.py), written as one set."""
+"""A sweep's report: per method its success rate, drive saturation and error spread, the failures by
+kind, the error against every input the sweep varies (rate, speed, payload, plant, path ...), the worst
+runs and their commands; Markdown, a PNG per plot (report_plots.py) and an HTML page (report_html.py),
+written as one set. A results file that is not whole (a sweep that stopped, lost rows, fewer rows than
+the runs planned) says so first, with the command that resumes it."""
 
 from __future__ import annotations
 
+import contextlib
+import functools
+import html
 import math
+import re
 import shlex
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -16,36 +22,47 @@ from numpy.typing import NDArray
 from kr5sim.files import StagedSet
 
 Row = Mapping[str, Any]
+Table = tuple[list[str], list[list[str]]]  # a table's header and body rows
 INPUTS = ("path", "planner", "criterion", "controller", "rate", "speed", "accel", "interp", "servo", "tool",
           "payload", "plant")  # fmt: skip
 NUMERIC_INPUTS = ("rate", "speed", "accel", "payload")
-PLOTS = ("cdf.png", "success.png", "rate.png", "speed.png")
-REPORT_FILES = ("report.md", *PLOTS, "report.html")
+METHOD_INPUTS = ("planner", "criterion", "controller")  # a method: these (its label, `method_label`)
+# the inputs a sweep may vary besides its methods, in the report's order, and their units
+AXES = (("rate", "Hz"), ("speed", "m/s"), ("accel", "m/s^2"), ("payload", "kg"), ("interp", ""),
+        ("servo", ""), ("tool", ""), ("plant", ""), ("path", ""))  # fmt: skip
+UNSET = {"payload": "none"}  # how an unset input is shown (else "default")
+FIXED_PLOTS = ("cdf.png", "success.png")
+PLOTS = (*FIXED_PLOTS, *(f"{axis}.png" for axis, _ in AXES))  # every plot a report may hold
 WORST = 10  # ok runs listed by their largest error
 ERR = "pos_err_max_mm"
 # the statuses, in the report's order, and their colours
 COLOURS = {"ok": "tab:green", "unreachable": "tab:gray", "planning": "tab:olive", "collision": "tab:red",
            "infeasible": "tab:orange", "diverged": "tab:purple", "controller": "tab:brown",
-           "input": "tab:pink", "error": "black"}  # fmt: skip
+           "input": "tab:pink", "error": "black", "lost": "tab:cyan"}  # fmt: skip
 STATUSES = tuple(COLOURS)
+SATURATED = "ok, saturated"  # an ok run whose drives saturated, in the worst runs and the plot
+SATURATED_COLOUR = "yellowgreen"
 HEADLINE_HEADER = ["method", "runs", "success %", "median [mm]", "p95 [mm]", "max [mm]", "median rms [mm]"]
 METHODS_NOTE = (
     "Errors are the position error's maximum along each run [mm], over the runs that succeeded"
     " (status ok); p95 is numpy's linear percentile; rms is the median of the runs' rms errors."
 )
-AXES = (("rate", "Hz"), ("speed", "m/s"))
+SATURATED_NOTE = (
+    "saturated: of the ok runs, those whose drives reached their torque limit (torque_saturated): their"
+    " error is the drives' as much as the method's."
+)
 AXIS_NOTE = "Median max error [mm] of the ok runs."
 WORST_NOTE = f"The {WORST} ok runs with the largest max error, then the first run of each failure."
-NO_FAILURE, NO_AXIS = "No run failed.", "No run sets a {}."
-ALT = {"cdf.png": "error CDF", "success.png": "success by status", "rate.png": "error against rate",
-       "speed.png": "error against speed"}  # the plots' alt texts  # fmt: skip
+NO_FAILURE, NO_RUNS = "No run failed.", "No run has finished."
+ALT = {"cdf.png": "error CDF", "success.png": "success by status",
+       **{f"{axis}.png": f"error against {axis}" for axis, _ in AXES}}  # the plots' alt texts  # fmt: skip
 
 
 def number(value: object) -> float:
     """A cell as a float: NaN for "", None, text that is not a number; numbers and numeric text as is."""
     try:
         return float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         return float("nan")
 
 
@@ -65,14 +82,43 @@ def input_text(row: Row, key: str) -> str:
 
 def status(row: Row) -> str:
     """The row's status; "missing" when absent."""
-    return cell(row.get("status")) or "missing"
+    value = row.get("status")
+    if value.__class__ is str and value in COLOURS:  # as the results give it: at once
+        return value
+    return cell(value) or "missing"
+
+
+def saturated(row: Row) -> bool:
+    """Whether the run's drives saturated (its `torque_saturated`: True, or text "true" / "1")."""
+    value = row.get("torque_saturated")
+    return value is True or cell(value).lower() in ("true", "1")
+
+
+def _key(value: object) -> object:
+    """A cell as a cache key: None when absent (None, NaN), a number or text as is, else its text."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return None
+    return value if isinstance(value, str | int | float) else str(value)
+
+
+@functools.lru_cache(maxsize=4096, typed=True)
+def _label(planner: object, crit: object, ctrl: object) -> str:
+    planner, crit, ctrl = (
+        input_text({key: v}, key) for key, v in zip(METHOD_INPUTS, (planner, crit, ctrl), strict=True)
+    )
+    label = planner + (f" ({crit})" if crit else "")
+    if ctrl:  # a controller alone is named as one: the built-in ones share the planners' names
+        label = f"{label} + {ctrl}" if label else f"controller {ctrl}"
+    return label.strip() or "default"
 
 
 def method_label(row: Row) -> str:
-    """planner, " (criterion)" when set, " + controller" when set."""
-    crit, ctrl = input_text(row, "criterion"), input_text(row, "controller")
-    label = input_text(row, "planner") or "?"
-    return label + (f" ({crit})" if crit else "") + (f" + {ctrl}" if ctrl else "")
+    """What the method sets: planner, " (criterion)", " + controller" (a controller alone: "controller
+    NAME"); "default" when it sets none of them."""
+    try:
+        return _label(row.get("planner"), row.get("criterion"), row.get("controller"))
+    except TypeError:  # a cell that is no key (a list)
+        return _label(*(_key(row.get(key)) for key in METHOD_INPUTS))
 
 
 def run_command(row: Row) -> str:
@@ -98,10 +144,39 @@ def _median(x: NDArray[np.float64]) -> float:
     return float(np.median(x)) if x.size else float("nan")
 
 
+_MEMO: list[dict[tuple[str, int], tuple[object, Any]]] = []  # while `write_report` runs: results per rows
+
+
+@contextlib.contextmanager
+def _memoized() -> Iterator[None]:
+    """Within the block, `by_method` and `varying_axes` of one rows object are computed once."""
+    _MEMO.append({})
+    try:
+        yield
+    finally:
+        _MEMO.pop()
+
+
+def _once(name: str, rows: Sequence[Row], compute: Callable[[], Any]) -> Any:
+    """`compute()`, or within `_memoized` its result for this very `rows` object (held: its id stays its)."""
+    if not _MEMO:
+        return compute()
+    held = _MEMO[-1].get((name, id(rows)))
+    if held is None or held[0] is not rows:
+        held = _MEMO[-1][name, id(rows)] = (rows, compute())
+    return held[1]
+
+
 def by_method(rows: Sequence[Row]) -> dict[str, list[Row]]:
-    groups: dict[str, list[Row]] = {}
-    for row in rows:
-        groups.setdefault(method_label(row), []).append(row)
+    """The rows by their method's label (`method_label`), in the order the methods first appear."""
+
+    def compute() -> dict[str, list[Row]]:
+        groups: dict[str, list[Row]] = {}
+        for row in rows:
+            groups.setdefault(method_label(row), []).append(row)
+        return groups
+
+    groups: dict[str, list[Row]] = _once("by_method", rows, compute)
     return groups
 
 
@@ -112,13 +187,39 @@ def _table(header: Sequence[str], body: Sequence[Sequence[str]], left: int = 1) 
     return ["| " + " | ".join(r) + " |" for r in [esc[0], rule, *esc[1:]]]
 
 
+def md_text(text: str) -> str:
+    """Text of a user's (a file's) as Markdown shows it: on one line, HTML's `&`, `<`, `>` as entities."""
+    return html.escape(" ".join(str(text).splitlines()), quote=False)
+
+
+def md_code(text: str) -> str:
+    """`text` as a Markdown code span (literal: no HTML), its fence longer than any backticks in it."""
+    text = " ".join(str(text).splitlines())
+    fence = "`" * (1 + max((len(run) for run in re.findall(r"`+", text)), default=0))
+    pad = " " if text[:1] in ("`", " ") or text[-1:] in ("`", " ") else ""
+    return f"{fence}{pad}{text}{pad}{fence}"
+
+
+def any_saturated(rows: Sequence[Row]) -> bool:
+    return any(status(r) == "ok" and saturated(r) for r in rows)
+
+
+def headline_header(rows: Sequence[Row]) -> list[str]:
+    """The methods table's header: "saturated" after "success %" when an ok run saturated."""
+    return (
+        [*HEADLINE_HEADER[:3], "saturated", *HEADLINE_HEADER[3:]] if any_saturated(rows) else HEADLINE_HEADER
+    )
+
+
 def headline_rows(rows: Sequence[Row]) -> list[list[str]]:
-    """Per method: runs, success %, median / p95 / max of the max error (ok runs), median rms error."""
-    out = []
+    """Per method: runs, success %, (the ok runs whose drives saturated,) median / p95 / max of the max
+    error (ok runs), median rms error."""
+    out, with_saturation = [], any_saturated(rows)
     for label, group in by_method(rows).items():
         err, rms = ok_errors(group), ok_errors(group, "pos_err_rms_mm")
         ok = sum(status(r) == "ok" for r in group)
-        out.append([label, str(len(group)), f"{100 * ok / len(group):.1f}", _fmt(_median(err)),
+        extra = [str(sum(status(r) == "ok" and saturated(r) for r in group))] if with_saturation else []
+        out.append([label, str(len(group)), f"{100 * ok / len(group):.1f}", *extra, _fmt(_median(err)),
                     _fmt(float(np.percentile(err, 95)) if err.size else math.nan),
                     _fmt(float(err.max()) if err.size else math.nan), _fmt(_median(rms))])  # fmt: skip
     return out
@@ -135,13 +236,74 @@ def failure_counts(rows: Sequence[Row]) -> tuple[list[str], dict[str, dict[str, 
     return kinds, counts
 
 
-def axis_medians(rows: Sequence[Row], axis: str) -> tuple[list[float], dict[str, list[float]]]:
-    """The values of `axis` (rate or speed) and per method the median max error of its ok runs at each."""
-    values = sorted({v for v in (number(r.get(axis)) for r in rows) if math.isfinite(v)})
-    return values, {
-        label: [_median(ok_errors([r for r in group if number(r.get(axis)) == v])) for v in values]
-        for label, group in by_method(rows).items()
-    }
+def axis_value(row: Row, axis: str) -> str:
+    """The row's value of `axis` as the report groups it: "" when unset; a path by its kind (its label
+    without a generator's count: "random_lines 12" is "random_lines")."""
+    return _axis_text(axis, _key(row.get(axis)))
+
+
+@functools.lru_cache(maxsize=4096, typed=True)
+def _axis_text(axis: str, value: object) -> str:
+    text = input_text({axis: value}, axis)
+    return re.sub(r" \d+$", "", text) if axis == "path" else text
+
+
+def _order(axis: str) -> Callable[[str], tuple[int, float, str]]:
+    """A sort key of `axis`'s values: unset first, then numbers by value, then text."""
+
+    def key(value: str) -> tuple[int, float, str]:
+        if not value:
+            return (0, 0.0, "")
+        x = number(value) if axis in NUMERIC_INPUTS else math.nan
+        return (1, x, "") if math.isfinite(x) else (2, 0.0, value)
+
+    return key
+
+
+def axis_values(rows: Sequence[Row], axis: str) -> list[str]:
+    """The values `axis` takes among `rows` (`axis_value`), in order (`_order`)."""
+    try:
+        cells = {r.get(axis) for r in rows}  # few: then each once through `axis_value`
+    except TypeError:  # a cell that is no key (a list)
+        cells = {_key(r.get(axis)) for r in rows}
+    return sorted({axis_value({axis: c}, axis) for c in cells}, key=_order(axis))
+
+
+def varying_axes(rows: Sequence[Row]) -> list[tuple[str, str]]:
+    """The (axis, unit) of `AXES` that take more than one value among `rows`: the report's sections."""
+    axes: list[tuple[str, str]] = _once(
+        "varying_axes", rows, lambda: [(a, unit) for a, unit in AXES if len(axis_values(rows, a)) > 1]
+    )
+    return axes
+
+
+def value_label(axis: str, unit: str, value: str) -> str:
+    """A column's header for `value` of `axis`: "25 Hz", "random_lines", "default" for unset."""
+    if not value:
+        return UNSET.get(axis, "default")
+    return f"{value} {unit}" if unit and math.isfinite(number(value)) else value
+
+
+def axis_medians(rows: Sequence[Row], axis: str) -> tuple[list[str], dict[str, list[float]]]:
+    """The values of `axis` and per method the median max error of its ok runs at each."""
+    values = axis_values(rows, axis)
+    medians = {}
+    for label, group in by_method(rows).items():
+        at: dict[str, list[Row]] = {v: [] for v in values}
+        for row in group:
+            at[axis_value(row, axis)].append(row)
+        medians[label] = [_median(ok_errors(at[v])) for v in values]
+    return values, medians
+
+
+def plot_names(rows: Sequence[Row]) -> list[str]:
+    """The report's plots: the error CDF, the runs by status, one per varying axis."""
+    return [*FIXED_PLOTS, *(f"{axis}.png" for axis, _ in varying_axes(rows))]
+
+
+def report_files(rows: Sequence[Row]) -> list[str]:
+    """The files a report of `rows` writes: report.md, its plots (none without rows), report.html."""
+    return ["report.md", *(plot_names(rows) if rows else []), "report.html"]
 
 
 def worst_runs(rows: Sequence[Row]) -> list[Row]:
@@ -155,41 +317,89 @@ def worst_runs(rows: Sequence[Row]) -> list[Row]:
     return ok[:WORST] + [first[k] for k in kinds]
 
 
-def worst_table(rows: Sequence[Row], reproduce: Callable[[Row], str]) -> tuple[list[str], list[list[str]]]:
+def worst_table(rows: Sequence[Row], reproduce: Callable[[Row], str]) -> Table:
     """The worst runs' header and rows (`worst_runs`); a row's last cell is its command, `reproduce(row)`."""
     body = []
     for rank, row in enumerate(worst_runs(rows), 1):
         kind = status(row)
         inputs = ", ".join(f"{k} {input_text(row, k)}" for k in INPUTS[4:] if input_text(row, k))
         value = f"{_fmt(number(row.get(ERR)))} mm" if kind == "ok" else cell(row.get("message")) or "-"
-        body.append([str(rank), cell(row.get("run_id")), kind, cell(row.get("path")), method_label(row),
+        shown = SATURATED if kind == "ok" and saturated(row) else kind
+        body.append([str(rank), cell(row.get("run_id")), shown, cell(row.get("path")), method_label(row),
                      inputs, value, reproduce(row)])  # fmt: skip
     return ["#", "run", "status", "path", "method", "inputs", "max error / message", "reproduce"], body
 
 
-def failure_table(rows: Sequence[Row]) -> tuple[list[str], list[list[str]]]:
+def failure_table(rows: Sequence[Row]) -> Table:
     """Per method its count of each failure (`failure_counts`) and their total; no rows if none failed."""
     kinds, counts = failure_counts(rows)
     body = [[label, *(str(c[k]) for k in kinds), str(sum(c.values()))] for label, c in counts.items()]
     return ["method", *kinds, "total"], body if kinds else []
 
 
-def axis_table(rows: Sequence[Row], axis: str, unit: str) -> tuple[list[str], list[list[str]]]:
-    """Per method the median max error [mm] at each value of `axis`; no rows if no run sets it."""
+def axis_table(rows: Sequence[Row], axis: str, unit: str) -> Table:
+    """Per method the median max error [mm] at each value of `axis`."""
     values, medians = axis_medians(rows, axis)
     body = [[label, *map(_fmt, m)] for label, m in medians.items()]
-    return ["method", *(f"{v:g} {unit}" for v in values)], body if values else []
+    return ["method", *(value_label(axis, unit, v) for v in values)], body
 
 
-def header_items(rows: Sequence[Row], meta: Mapping[str, Any], code: Callable[[str], str] = str) -> list[str]:
-    """The report's first lines (spec, seed, runs, versions) as text, the spec's path through `code`."""
+def _planned(meta: Mapping[str, Any]) -> int | None:
+    """The run count the header plans (`runs`), if it holds a whole number."""
+    runs = number(meta.get("runs"))
+    return int(runs) if math.isfinite(runs) and runs == int(runs) and runs > 0 else None
+
+
+def incomplete(rows: Sequence[Row], meta: Mapping[str, Any]) -> str:
+    """ "INCOMPLETE: ..." when the results are not a finished sweep's every run (no results digest: it
+    stopped; fewer results than planned; "lost" rows), else ""."""
+    done = sum(status(r) != "lost" for r in rows)
+    lost, planned, finished = len(rows) - done, _planned(meta), bool(cell(meta.get("digest")))
+    if finished and not lost and (planned is None or done >= planned):
+        return ""
+    total = planned if planned is not None else len(rows) if finished else None
+    text = (
+        f"INCOMPLETE: {done:,} of {total:,} planned runs"
+        if total is not None
+        else f"INCOMPLETE: {done:,} runs"
+    )
+    if not finished:
+        text += "; the sweep stopped before it finished"
+    if lost:
+        text += f"; {lost:,} {'run was' if lost == 1 else 'runs were'} lost to the machine (status lost)"
+    return text + ". The numbers below are of the runs done."
+
+
+def resume_command(meta: Mapping[str, Any], results_path: str | Path | None) -> str:
+    """The command that resumes the sweep: `kr5sim sweep SPEC --out OUT --resume`."""
+    out = str(results_path) if results_path is not None else "RESULTS"
+    out = out.removesuffix(".partial.csv")  # a stream's table (`results.out_path`)
+    spec = cell(meta.get("spec")) or "SPEC"
+    return f"kr5sim sweep {shlex.quote(spec)} --out {shlex.quote(out)} --resume"
+
+
+def header_items(
+    rows: Sequence[Row],
+    meta: Mapping[str, Any],
+    code: Callable[[str], str] = str,
+    text: Callable[[str], str] = str,
+    results_path: str | Path | None = None,
+    skipped: Sequence[str] = (),
+) -> list[str]:
+    """The report's first lines (whether it is complete and how to resume it, spec, seed, results
+    digest, runs, rows left out when read (`skipped`), versions), user text through `text` and the
+    spec's path and the command through `code`."""
     wall = sum(w for w in (number(r.get("wall_s")) for r in rows) if math.isfinite(w))
     versions = ", ".join(f"{k} {cell(v)}" for k, v in meta.items() if k.endswith("version") and cell(v))
+    seed = f"seed: {text(cell(meta.get('seed'), numeric=True)) or '-'}"
+    warning = incomplete(rows, meta)
     return [
-        f"spec: {code(cell(meta.get('spec')))} (digest {cell(meta.get('spec_digest')) or '-'})",
-        f"seed: {cell(meta.get('seed'), numeric=True) or '-'}; results digest: {cell(meta.get('digest'))}",
+        *([warning, f"resume it: {code(resume_command(meta, results_path))}"] if warning else []),
+        f"spec: {code(cell(meta.get('spec')))} (digest {text(cell(meta.get('spec_digest'))) or '-'})",
+        seed if warning else f"{seed}; results digest: {text(cell(meta.get('digest')))}",
         f"runs: {len(rows)}; wall time: {wall:.1f} s (the sum over runs)",
-        *([f"versions: {versions}"] if versions else []),
+        *(text(s) for s in skipped),
+        *([f"versions: {text(versions)}"] if versions else []),
     ]
 
 
@@ -198,26 +408,45 @@ def title(meta: Mapping[str, Any]) -> str:
     return f"Sweep {cell(meta.get('name')) or '(unnamed)'}"
 
 
-def _md_table(table: tuple[list[str], list[list[str]]], empty: str) -> list[str]:
-    return _table(*table) if table[1] else [empty]
+def _md_table(table: Table, empty: str, left: int = 1, code_last: bool = False) -> list[str]:
+    """A table's Markdown, its cells user text (`md_text`; the last a code span with `code_last`)."""
+    header, body = table
+    if not body:
+        return [empty]
+    cells = [[*map(md_text, r[:-1]), md_code(r[-1]) if code_last else md_text(r[-1])] for r in body]
+    return _table([md_text(h) for h in header], cells, left)
 
 
-def report_markdown(rows: Sequence[Row], meta: Mapping[str, Any], reproduce: Callable[[Row], str]) -> str:
-    """The report as Markdown, linking the four plots."""
-    header, worst = worst_table(rows, reproduce)
-    worst = [[*r[:-1], f"`{r[-1]}`"] for r in worst]
-    parts = [
-        f"# {title(meta)}", "", *(f"- {item}" for item in header_items(rows, meta, lambda s: f"`{s}`")), "",
-        "## Methods", "", METHODS_NOTE, "", *_table(HEADLINE_HEADER, headline_rows(rows)), "",
+def report_markdown(
+    rows: Sequence[Row],
+    meta: Mapping[str, Any],
+    reproduce: Callable[[Row], str],
+    results_path: str | Path | None = None,
+    skipped: Sequence[str] = (),
+) -> str:
+    """The report as Markdown, linking its plots (`plot_names`); text from the files escaped."""
+    items = header_items(rows, meta, md_code, md_text, results_path, skipped)
+    parts = [f"# {md_text(title(meta))}", "", *(f"- {item}" for item in items), ""]
+    if not rows:
+        return "\n".join([*parts, NO_RUNS]) + "\n"
+    note = METHODS_NOTE + (f" {SATURATED_NOTE}" if any_saturated(rows) else "")
+    parts += [
+        "## Methods", "", note, "", *_md_table((headline_header(rows), headline_rows(rows)), ""), "",
         f"![{ALT['cdf.png']}](cdf.png)", "",
         "## Failures", "", *_md_table(failure_table(rows), NO_FAILURE), "",
         f"![{ALT['success.png']}](success.png)", "",
     ]  # fmt: skip
-    for axis, unit in AXES:
-        parts += [f"## Error against {axis}", "", AXIS_NOTE, "",
-                  *_md_table(axis_table(rows, axis, unit), NO_AXIS.format(axis)), "",
-                  f"![{ALT[axis + '.png']}]({axis}.png)", ""]  # fmt: skip
-    parts += ["## Worst runs", "", WORST_NOTE, "", *_table(header, worst, left=len(header))]
+    for axis, unit in varying_axes(rows):
+        parts += [f"## Error against {axis}", "", AXIS_NOTE, "", *_md_table(axis_table(rows, axis, unit), ""),
+                  "", f"![{ALT[axis + '.png']}]({axis}.png)", ""]  # fmt: skip
+    header, worst = worst_table(rows, reproduce)
+    parts += [
+        "## Worst runs",
+        "",
+        WORST_NOTE,
+        "",
+        *_md_table((header, worst), "", len(header), code_last=True),
+    ]
     return "\n".join(parts) + "\n"
 
 
@@ -226,30 +455,54 @@ def write_report(
     meta: Mapping[str, Any],
     out_dir: str | Path,
     reproduce: Callable[[Row], str] | None = None,
+    results_path: str | Path | None = None,
+    skipped: Sequence[str] = (),
 ) -> Path:
-    """Write report.md, the four plots and report.html into `out_dir` as one set; returns report.md's
-    path. Cells may be numbers or text (as read from the CSV); `reproduce(row)` gives a run's command
-    (default `run_command`)."""
+    """Write report.md, its plots (`plot_names`) and report.html into `out_dir` as one set; returns
+    report.md's path. Cells may be numbers or text (as read from the CSV); `reproduce(row)` gives a
+    run's command (default `run_command`); `results_path` (the file read) goes into the command that
+    resumes an incomplete sweep; `skipped`: lines on rows left out when the file was read. The plots
+    of an earlier report in `out_dir` that this one has not (`PLOTS`) are removed."""
     from kr5sim.app.html import png_size
     from kr5sim.app.sweep import report_plots  # they build on this module's rows and tables
     from kr5sim.app.sweep.report_html import sweep_page
 
     out = Path(out_dir)
     rows, again = list(rows), reproduce or run_command
-    with StagedSet([out / name for name in REPORT_FILES]) as staged:
+    files = report_files(rows)
+    names = files[1:-1]
+    with _memoized(), StagedSet([out / name for name in files]) as staged:
         md, *plots, page = staged.temps
-        md.write_text(report_markdown(rows, meta, again), encoding="utf-8")
-        report_plots.plot_all(rows, *plots)
-        sizes = {name: png_size(temp) for name, temp in zip(PLOTS, plots, strict=True)}
-        page.write_text(sweep_page(rows, meta, again, sizes).render(), encoding="utf-8")
-        return staged.commit()[0]
+        md.write_text(report_markdown(rows, meta, again, results_path, skipped), encoding="utf-8")
+        if rows:
+            report_plots.plot_all(rows, dict(zip(names, plots, strict=True)))
+        sizes = {name: png_size(temp) for name, temp in zip(names, plots, strict=True)}
+        page.write_text(
+            sweep_page(rows, meta, again, sizes, results_path, skipped).render(), encoding="utf-8"
+        )
+        earlier = (out / "report.md").is_file()
+        written = staged.commit()[0]
+    for name in set(PLOTS) - set(names) if earlier else ():
+        (out / name).unlink(missing_ok=True)  # an earlier report's plot of an axis this one has not
+    return written
+
+
+def read_results(results_path: str | Path) -> tuple[list[dict[str, Any]], dict[str, Any], Path, list[str]]:
+    """The rows, meta, table path and lines on rows left out of a results file (.csv, .parquet, or the
+    stream of a sweep that stopped: `results.read_table`), as `write_report` takes them; InputError for
+    a file that is not a sweep's table."""
+    from kr5sim.app.sweep import results  # lazily: the report of given rows needs no results module
+
+    table = results.read_table(results_path)
+    left_out = ((table.damaged, "damaged row", " (cut short, or a cell not of its column's kind)"),
+                (table.duplicates, "duplicate row", " of an index read before"))  # fmt: skip
+    skipped = [f"left out: {n:,} {what}{'' if n == 1 else 's'}{why}" for n, what, why in left_out if n]
+    return table.rows, table.meta, results.out_path(table.source), skipped
 
 
 def report_file(
     results_path: str | Path, out_dir: str | Path, reproduce: Callable[[Row], str] | None = None
 ) -> Path:
-    """The report of a results table (.csv or .parquet, read by `results.read_rows`) into `out_dir`."""
-    from kr5sim.app.sweep import results  # lazily: the report of given rows needs no results module
-
-    meta, rows = results.read_rows(results_path)
-    return write_report(rows, meta, out_dir, reproduce)
+    """The report of a results file (`read_results`) into `out_dir`."""
+    rows, meta, table_path, skipped = read_results(results_path)
+    return write_report(rows, meta, out_dir, reproduce, table_path, skipped)

@@ -1,27 +1,31 @@
 """report.html of `kr5sim sweep report`: report.md's content on one self-contained page (`kr5sim.app.html`):
-the same tables from the same rows, the four plots beside the page, the worst runs' commands as code."""
+the same tables from the same rows, the plots beside the page, the worst runs' commands as code."""
 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 from kr5sim.app.html import Page
 from kr5sim.app.sweep.report import (
     ALT,
-    AXES,
     AXIS_NOTE,
-    HEADLINE_HEADER,
     METHODS_NOTE,
-    NO_AXIS,
     NO_FAILURE,
+    NO_RUNS,
+    SATURATED_NOTE,
     WORST_NOTE,
     Row,
+    Table,
+    any_saturated,
     axis_table,
     failure_table,
     header_items,
+    headline_header,
     headline_rows,
     title,
+    varying_axes,
     worst_table,
 )
 
@@ -31,16 +35,19 @@ def sweep_page(
     meta: Mapping[str, Any],
     reproduce: Callable[[Row], str],
     sizes: Mapping[str, tuple[int, int]] | None = None,
+    results_path: str | Path | None = None,
+    skipped: Sequence[str] = (),
 ) -> Page:
-    """The page of a sweep's `rows` and `meta` (as for `report_markdown`); its plots are the files PLOTS
-    beside it, of `sizes` {name: (width, height)} [px] where given (see `png_size`). The worst runs' table
-    is report.md's without its last column: their commands, `reproduce(row)`, follow as code."""
+    """The page of a sweep's `rows` and `meta` (as for `report_markdown`); its plots are the files
+    `plot_names(rows)` beside it, of `sizes` {name: (width, height)} [px] where given (see `png_size`).
+    The worst runs' table is report.md's without its last column: their commands, `reproduce(row)`,
+    follow as code."""
 
     def plot(name: str) -> None:
         width, height = (sizes or {}).get(name, (None, None))
         page.image(name, ALT[name], width, height)
 
-    def table(header_body: tuple[list[str], list[list[str]]], empty: str) -> None:
+    def table(header_body: Table, empty: str) -> None:
         header, body = header_body
         if body:
             page.table(header, body)
@@ -48,15 +55,18 @@ def sweep_page(
             page.text(empty)
 
     page = Page(f"kr5sim sweep report: {title(meta)}").heading(title(meta), level=1)
-    page.bullets(header_items(rows, meta))
-    page.heading("Methods").text(METHODS_NOTE).table(HEADLINE_HEADER, headline_rows(rows))
+    page.bullets(header_items(rows, meta, results_path=results_path, skipped=skipped))
+    if not rows:
+        return page.text(NO_RUNS)
+    note = METHODS_NOTE + (f" {SATURATED_NOTE}" if any_saturated(rows) else "")
+    page.heading("Methods").text(note).table(headline_header(rows), headline_rows(rows))
     plot("cdf.png")
     page.heading("Failures")
     table(failure_table(rows), NO_FAILURE)
     plot("success.png")
-    for axis, unit in AXES:
+    for axis, unit in varying_axes(rows):
         page.heading(f"Error against {axis}").text(AXIS_NOTE)
-        table(axis_table(rows, axis, unit), NO_AXIS.format(axis))
+        table(axis_table(rows, axis, unit), "")
         plot(f"{axis}.png")
     header, worst = worst_table(rows, reproduce)
     page.heading("Worst runs").text(WORST_NOTE).table(header[:-1], [r[:-1] for r in worst])

@@ -1,5 +1,5 @@
-"""The sweep report's four plots, each 800 x 500 px: the error CDF per method, the runs by status, the
-error against rate and against speed."""
+"""The sweep report's plots, each 800 x 500 px: the error CDF per method, the runs by status (the ok
+runs whose drives saturated apart), the error against each input the sweep varies (`varying_axes`)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,21 @@ from typing import Any
 
 import numpy as np
 
-from kr5sim.app.sweep.report import COLOURS, Row, axis_medians, by_method, failure_counts, ok_errors, status
+from kr5sim.app.sweep.report import (
+    COLOURS,
+    SATURATED,
+    SATURATED_COLOUR,
+    Row,
+    axis_medians,
+    by_method,
+    failure_counts,
+    number,
+    ok_errors,
+    saturated,
+    status,
+    value_label,
+    varying_axes,
+)
 
 FLOOR_MM = 1e-12  # exact zeros drawn at this floor on the CDF's log axis
 
@@ -54,44 +68,53 @@ def plot_cdf(rows: Sequence[Row], target: Path) -> None:
 
 
 def plot_success(rows: Sequence[Row], target: Path) -> None:
-    """Per method a bar of its runs' shares by status (ok first)."""
+    """Per method a bar of its runs' shares by status (ok first, then the ok runs that saturated)."""
     fig, ax = _figure("Runs by status, per method")
     groups = by_method(rows)
     kinds, _ = failure_counts(rows)
+
+    def shown(row: Row) -> str:
+        return SATURATED if status(row) == "ok" and saturated(row) else status(row)
+
+    shares = ["ok", *([SATURATED] if any(shown(r) == SATURATED for r in rows) else []), *kinds]
     left = np.zeros(len(groups))
-    for kind in ["ok", *kinds]:
-        share = np.array([100 * sum(status(r) == kind for r in g) / len(g) for g in groups.values()])
-        ax.barh(list(groups), share, left=left, label=kind, color=COLOURS.get(kind))
+    for kind in shares:
+        share = np.array([100 * sum(shown(r) == kind for r in g) / len(g) for g in groups.values()])
+        colour = SATURATED_COLOUR if kind == SATURATED else COLOURS.get(kind)
+        ax.barh(list(groups), share, left=left, label=kind, color=colour)
         left += share
     ax.invert_yaxis()
     ax.set_xlim(0, 100)
     ax.set_xlabel("share of runs [%]")
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=len(kinds) + 1, fontsize=9)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=len(shares), fontsize=9)
     fig.savefig(target, format="png")  # not bbox "tight": the image stays 800 x 500
 
 
 def plot_axis(rows: Sequence[Row], axis: str, unit: str, target: Path) -> None:
-    """The median max error of the ok runs against `axis`, a line per method."""
+    """The median max error of the ok runs against `axis`, a line per method: at the values on a
+    numeric x axis if all are numbers, else at evenly spaced ticks named by them."""
     fig, ax = _figure(f"Median max position error of the ok runs against {axis}")
     values, medians = axis_medians(rows, axis)
     finite = [m for ms in medians.values() for m in ms if math.isfinite(m)]
+    numeric = all(math.isfinite(number(v)) for v in values)
+    x = [number(v) for v in values] if numeric else list(range(len(values)))
     for label, ms in medians.items():
-        ax.plot(values, ms, marker="o", lw=2, label=label)
-    ax.set_xticks(values)
+        ax.plot(x, ms, marker="o", lw=2, label=label)
+    ax.set_xticks(x, [f"{v:g}" for v in x] if numeric else [value_label(axis, unit, v) for v in values])
     if finite and min(finite) > 0 and max(finite) > 100 * min(finite):
         ax.set_yscale("log")
     if finite:
         ax.legend(fontsize=9)
     else:
         _no_data(ax, f"no ok runs with a {axis}")
-    ax.set_xlabel(f"{axis} [{unit}]")
+    ax.set_xlabel(f"{axis} [{unit}]" if unit and numeric else axis)
     ax.set_ylabel("median max position error [mm]")
     fig.savefig(target, format="png")  # not bbox "tight": the image stays 800 x 500
 
 
-def plot_all(rows: Sequence[Row], cdf: Path, success: Path, rate: Path, speed: Path) -> None:
-    """The four plots into their files."""
-    plot_cdf(rows, cdf)
-    plot_success(rows, success)
-    plot_axis(rows, "rate", "Hz", rate)
-    plot_axis(rows, "speed", "m/s", speed)
+def plot_all(rows: Sequence[Row], targets: dict[str, Path]) -> None:
+    """The plots `report.plot_names(rows)` into their files, `targets` {name: file}."""
+    plot_cdf(rows, targets["cdf.png"])
+    plot_success(rows, targets["success.png"])
+    for axis, unit in varying_axes(rows):
+        plot_axis(rows, axis, unit, targets[f"{axis}.png"])
