@@ -24,7 +24,6 @@ from kr5sim.app.text import (
     clearance_text,
     format_table,
     model_summary,
-    near_warnings,
     plan_text,
     pose_text,
     run_text,
@@ -35,7 +34,7 @@ from kr5sim.app.text import (
 from kr5sim.errors import InputError, Kr5simWarning, SimulationError, UnreachableError
 from kr5sim.geometry import matrix_to_zyz, pose_to_kuka
 from kr5sim.kinematics import BRANCH_LABELS, KR5, IKResult
-from kr5sim.planning import plan, sample
+from kr5sim.planning import near_warnings, plan, sample
 from kr5sim.sim import SPEED_TOLERANCE, SimLog, check_log_target, check_plan, clearance_summary
 from kr5sim.viz import (
     Camera,
