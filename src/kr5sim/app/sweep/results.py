@@ -32,7 +32,7 @@ from pathlib import Path
 from typing import Any
 
 from kr5sim.errors import InputError
-from kr5sim.files import StagedSet, check_folder
+from kr5sim.files import StagedSet, check_folder, nesting
 
 MAGIC = "# kr5sim sweep "
 INPUTS = ("planner", "controller", "criterion", "rate", "speed", "accel", "interp", "servo", "tool",
@@ -405,19 +405,6 @@ class Table:
         return bool(self.meta.get("digest")) and not self.source.name.endswith(STREAM)
 
 
-def _depth(value: Any) -> int:
-    """How deep lists and dicts nest in `value` (0 for a scalar), without recursion."""
-    deepest, todo = 0, [(value, 0)]
-    while todo:
-        item, depth = todo.pop()
-        if isinstance(item, dict | list):
-            deepest = max(deepest, depth + 1)
-            if deepest > META_DEPTH:
-                break
-            todo += [(v, depth + 1) for v in (item.values() if isinstance(item, dict) else item)]
-    return deepest
-
-
 def _meta(text: str | bytes, where: Path) -> dict[str, Any]:
     """The header's meta (a JSON table) of the file `where`, else InputError."""
     try:
@@ -428,7 +415,7 @@ def _meta(text: str | bytes, where: Path) -> dict[str, Any]:
     if not isinstance(meta, dict):
         raise InputError(f"{where}: its header's meta is a JSON {type(meta).__name__} where a table"
                          " (an object) was expected; not a table kr5sim wrote: write a new file")  # fmt: skip
-    if _depth(meta) > META_DEPTH:
+    if nesting(meta, META_DEPTH) > META_DEPTH:
         raise InputError(f"{where}: its header's meta nests deeper than {META_DEPTH} levels;"
                          " not a table kr5sim wrote: write a new file")  # fmt: skip
     return meta
