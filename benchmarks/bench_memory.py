@@ -1,11 +1,14 @@
 """Peak memory of a simulated run against its length, each run in a fresh process.
 
-Run:  .venv/bin/python benchmarks/bench_memory.py [--decimation 100] [--cli-only | --settle-only]
+Run:  .venv/bin/python benchmarks/bench_memory.py [--decimation 100] [--cli-only | --settle-only | --stages]
 
-Two tables:
+Three tables:
 - `kr5sim run --path circle --speed S --json` (no log asked, every step kept) at 0.3, 1.2 and 4.8 M
   physics steps (S = 0.0032, 0.0008, 0.0002 m/s): the process's peak RSS when the simulation starts
   (imports, the path, the plan and its clearance check) and at the end (getrusage's ru_maxrss).
+- `--stages`: the same three runs' preparation, stage by stage (the path sampled, the analytic plan,
+  its collision screen, pd-id's tick torques), without simulating: the process's peak RSS (VmHWM)
+  after each stage, and each stage's work memory (tracemalloc's peak above what it keeps).
 - The paper's line (25 Hz, pd-id) with 0 s to 30 min of settling after it: the physics steps grow
   600-fold while the run keeps every `decimation`-th step, against a baseline process that imports
   kr5sim and builds the same plan without simulating.
@@ -51,6 +54,36 @@ else:
 print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, steps)
 """
 
+STAGES = """
+import sys, tracemalloc
+from kr5sim.app import pipeline
+from kr5sim.planning import plan, sample
+from kr5sim.sim import Plant, check_plan
+from kr5sim.sim.control import tick_torques
+
+def hwm():
+    with open("/proc/self/status") as status:
+        return next(int(line.split()[1]) / 1024 for line in status if line.startswith("VmHWM"))
+
+def stage(make):
+    tracemalloc.start()
+    out = make()
+    now, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    print(hwm(), (peak - now) / 1e6, now / 1e6, end=" ")
+    return out
+
+speed = float(sys.argv[1])
+path, robot = pipeline.prepare("circle", speed, None, None, None, None, None, "first3", "profile", None, {})
+plant = Plant(robot.tool_offset, tool=robot.tool)  # the default servo, pd-id
+print(hwm(), end=" ")
+samples = stage(lambda: sample(path, rate=25))
+planned = stage(lambda: plan(robot, samples, "analytic", "first3"))
+stage(lambda: check_plan(planned))
+stage(lambda: tick_torques(plant, planned.q, samples.t))
+print(len(samples))
+"""
+
 
 def _python(code: str, *args: str) -> list[str]:
     return subprocess.run(
@@ -72,6 +105,18 @@ def cli_table() -> None:
         )
 
 
+def stages_table() -> None:
+    """Peak RSS after each stage of `kr5sim run --path circle --speed S`'s preparation, and its work."""
+    print("the preparation of kr5sim run --path circle --speed S, stage by stage (no simulation)")
+    print("VmHWM after the stage [MB] (its work memory above what it keeps, and what it keeps [MB])")
+    names = ("sample", "plan", "check_plan", "tick_torques")
+    print(f"{'speed [m/s]':>11}  {'ticks':>7}  {'imports':>7}  " + "  ".join(f"{n:>20}" for n in names))
+    for speed in ("0.0032", "0.0008", "0.0002"):
+        values = [float(v) for v in _python(STAGES, speed)]
+        cells = [f"{values[i]:4.0f} ({values[i + 1]:4.1f}, {values[i + 2]:4.1f})" for i in range(1, 13, 3)]
+        print(f"{speed:>11}  {int(values[13]):7,}  {values[0]:7.0f}  " + "  ".join(f"{c:>20}" for c in cells))
+
+
 def settle_table(decimation: int) -> None:
     """Peak RSS of the paper's line with 0 s to 30 min of settling, every `decimation`-th step kept."""
     from kr5sim.sim.log import ROW_BYTES
@@ -91,7 +136,11 @@ def main() -> None:
     parser.add_argument("--decimation", type=int, default=100)
     parser.add_argument("--cli-only", action="store_true", help="only the kr5sim run table")
     parser.add_argument("--settle-only", action="store_true", help="only the settling table")
+    parser.add_argument("--stages", action="store_true", help="only the preparation's stages table")
     args = parser.parse_args()
+    if args.stages:
+        stages_table()
+        return
     if not args.settle_only:
         cli_table()
     if not args.cli_only:

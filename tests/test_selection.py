@@ -70,7 +70,9 @@ def test_joint4_crossing_180_deg_has_no_2pi_jump() -> None:
 
 
 def test_manipulability_picks_the_start_branch_by_eq_9() -> None:
-    """`manipulability` starts on the branch of largest sqrt(det(J J^T)), then follows by eq. 6."""
+    """`manipulability` starts on the branch of largest sqrt(det(J J^T)), then follows by eq. 6; two
+    branches that tie (a wrist flip: equal to 1e-16, which numpy's own rounding may order either way)
+    are both the largest."""
     robot = KR5()
     start = pose_from_vector([0.8, -0.4, 1, 0, 0, np.pi])
     end = pose_from_vector([0.6, 0.4, 1, 0, 0, np.pi])
@@ -84,7 +86,7 @@ def test_manipulability_picks_the_start_branch_by_eq_9() -> None:
         path = robot.follow(poses, criterion=criterion)
         assert not path.branch_change.any()
         if criterion == "manipulability":
-            assert path.slot[0] == int(np.argmax(manip))
+            assert manip[path.slot[0]] >= manip.max() - 1e-12
 
 
 def test_unreachable_sample_names_its_index() -> None:

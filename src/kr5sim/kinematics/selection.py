@@ -110,7 +110,7 @@ class BranchPath:
     singular: NDArray[np.bool_]
 
 
-TABLE_BLOCK = 4096  # samples per block of the successor table (about 10 kB of work arrays per sample)
+TABLE_BLOCK = 1024  # samples per block of the successor table: about 10 kB of work arrays per sample, 10 MB
 
 
 def _best_successors(

@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 
 from kr5sim.geometry import rotation_angle
 from kr5sim.kinematics import BRANCH_LABELS, KR5, Tool
-from kr5sim.planning.sampling import Samples
+from kr5sim.planning.sampling import Samples, blocks
 
 Array = NDArray[np.float64]
 Mask = NDArray[np.bool_]
@@ -152,19 +152,21 @@ class Plan:
     def margins(self) -> Margins:
         """The summary's `joint_margin_deg`, `joint_margin_t_s`, `joint_margin_side`, `sigma_min` and
         `sigma_min_t_s`: each joint's closest approach to a limit and the arm's to a singularity."""
-        t = self.samples.t
-        lower, upper = self.q - self.joint_limits[:, 0], self.joint_limits[:, 1] - self.q
-        margin = np.minimum(lower, upper)
-        k = np.argmin(margin, axis=0)
+        t, lo, hi = self.samples.t, self.joint_limits[:, 0], self.joint_limits[:, 1]
         joints = np.arange(6)
+        least, k = np.full(6, np.inf), np.zeros(6, dtype=np.intp)  # per joint, over the blocks so far
+        for part in blocks(len(self.q)):
+            margin = np.minimum(self.q[part] - lo, hi - self.q[part])
+            first = np.argmin(margin, axis=0)  # as argmin over all: the first smallest, or the first NaN
+            value = margin[first, joints]
+            better = (value < least) | (np.isnan(value) & ~np.isnan(least))
+            least[better], k[better] = value[better], first[better] + part.start
+        lower, upper = self.q[k, joints] - lo, hi - self.q[k, joints]
         k_sigma = int(np.argmin(self.sigma_min))
         return {
-            "joint_margin_deg": np.degrees(margin[k, joints]).tolist(),
+            "joint_margin_deg": np.degrees(least).tolist(),
             "joint_margin_t_s": t[k].tolist(),
-            "joint_margin_side": [
-                "lower" if lo <= hi else "upper"
-                for lo, hi in zip(lower[k, joints], upper[k, joints], strict=True)
-            ],
+            "joint_margin_side": ["lower" if a <= b else "upper" for a, b in zip(lower, upper, strict=True)],
             "sigma_min": float(self.sigma_min[k_sigma]),
             "sigma_min_t_s": float(t[k_sigma]),
         }
@@ -181,19 +183,28 @@ def finish(
     singular: Mask | None = None,
     task: str = "pose",
 ) -> Plan:
-    """Attach the per-sample diagnostics to joint targets q (N, 6)."""
+    """Attach the per-sample diagnostics to joint targets q (N, 6), in `blocks` of samples (FK,
+    Jacobians and their SVD, and IK where the branches are not given, held for one block at a time)."""
+    n = len(q)
+    given = slot is not None and singular is not None
     if slot is None or singular is None:
-        slot, singular = robot.classify(q)
-    change = np.zeros(len(q), dtype=bool)
-    change[1:] = slot[1:] != slot[:-1]
+        slot, singular = np.empty(n, dtype=np.int_), np.empty(n, dtype=bool)
     dt = np.diff(samples.t)
     joint_speed = np.zeros_like(q)
-    joint_speed[1:] = np.abs(np.diff(q, axis=0)) / np.where(dt > 0, dt, np.inf)[:, None]
-    ratio = (joint_speed / robot.max_speed).max(axis=-1)
-    reached = robot.fk(q)
-    sigma_min = np.linalg.svd(robot.jacobian(q), compute_uv=False)[:, -1].astype(np.float64)
-    pos_error = np.linalg.norm(reached[:, :3, 3] - samples.pose[:, :3, 3], axis=-1)
-    ori_error = rotation_angle(reached[:, :3, :3], samples.pose[:, :3, :3])
+    np.subtract(q[1:], q[:-1], out=joint_speed[1:])
+    np.abs(joint_speed, out=joint_speed)
+    joint_speed[1:] /= np.where(dt > 0, dt, np.inf)[:, None]
+    ratio, sigma_min, pos_error, ori_error = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    for part in blocks(n):
+        if not given:
+            slot[part], singular[part] = robot.classify(q[part])
+        ratio[part] = (joint_speed[part] / robot.max_speed).max(axis=-1)
+        reached, desired = robot.fk(q[part]), samples.pose[part]
+        sigma_min[part] = np.linalg.svd(robot.jacobian(q[part]), compute_uv=False)[:, -1]
+        pos_error[part] = np.linalg.norm(reached[:, :3, 3] - desired[:, :3, 3], axis=-1)
+        ori_error[part] = rotation_angle(reached[:, :3, :3], desired[:, :3, :3])
+    change = np.zeros(n, dtype=bool)
+    change[1:] = slot[1:] != slot[:-1]
     return Plan(
         planner=planner,
         criterion=criterion,

@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 import operator
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -27,7 +27,7 @@ from kr5sim.errors import InputError, PlanningError
 from kr5sim.geometry import as_array, matrix_to_rotvec, pose_error
 from kr5sim.kinematics import KR5
 from kr5sim.planning.diagnostics import Plan, finish
-from kr5sim.planning.sampling import Samples
+from kr5sim.planning.sampling import Samples, blocks
 
 Array = NDArray[np.float64]
 Columns = Sequence[Sequence[float]]  # a pose's columns x, y, z, p as float triples
@@ -49,6 +49,13 @@ def pose_increments(poses: Array) -> Array:
     return np.concatenate([angular, linear], axis=-1)
 
 
+def _increments(poses: Array) -> Iterator[tuple[int, Array]]:
+    """`pose_increments` of poses (N, 4, 4) in `blocks` of steps: (k, dx), dx (m, 6) the increments
+    to samples k + 1 .. k + m."""
+    for part in blocks(len(poses) - 1):
+        yield part.start, pose_increments(poses[part.start : part.stop + 1])
+
+
 def _singular_jacobian(q: Sequence[float], k: int) -> PlanningError:
     return PlanningError(
         f"the Jacobian at sample {k - 1}'s angles q = {np.round(np.degrees(q), 2).tolist()} deg is singular"
@@ -65,16 +72,20 @@ def plan_jacobian(robot: KR5, samples: Samples, q_start: ArrayLike) -> Plan:
     dq as the 6x6 solve, in plain floats.
     """
     tic = time.perf_counter()
-    q = [as_array(q_start, (6,), "q_start").tolist()]
-    dx = pose_increments(samples.pose).tolist()
-    for k in range(1, len(samples)):
-        prev = q[-1]
-        dq = robot.solve_jacobian_one(prev, dx[k - 1])
-        if dq is None or not all(abs(v) < MAX_STEP for v in dq):  # also catches NaN
-            raise _singular_jacobian(prev, k)
-        q.append([a + b for a, b in zip(prev, dq, strict=True)])
+    q = np.empty((len(samples), 6))
+    prev = as_array(q_start, (6,), "q_start").tolist()
+    q[0] = prev
+    for lo, dx in _increments(samples.pose):
+        rows = []
+        for k, step in enumerate(dx.tolist(), start=lo + 1):
+            dq = robot.solve_jacobian_one(prev, step)
+            if dq is None or not all(abs(v) < MAX_STEP for v in dq):  # also catches NaN
+                raise _singular_jacobian(prev, k)
+            prev = [a + b for a, b in zip(prev, dq, strict=True)]
+            rows.append(prev)
+        q[lo + 1 : lo + 1 + len(rows)] = rows
     elapsed = time.perf_counter() - tic
-    return finish(robot, "jacobian", None, samples, np.array(q), elapsed)
+    return finish(robot, "jacobian", None, samples, q, elapsed)
 
 
 def plan_pinv(
@@ -96,21 +107,21 @@ def plan_pinv(
     lo, hi = robot.joint_limits[:, 0], robot.joint_limits[:, 1]
     mid, half = (lo + hi) / 2, (hi - lo) / 2
     tic = time.perf_counter()
-    dx = pose_increments(samples.pose)
     q = np.empty((len(samples), 6))
     q[0] = as_array(q_start, (6,), "q_start")
-    for k in range(1, len(samples)):
-        _, full = robot.pose_and_jacobian_one(q[k - 1].tolist())
-        jac = full[rows]
-        try:
-            pinv = jac.T @ np.linalg.inv(jac @ jac.T)
-        except np.linalg.LinAlgError:
-            pinv = np.full(jac.T.shape, np.inf)
-        dphi = -null_gain * np.linalg.norm(dx[k - 1, 3:]) * (q[k - 1] - mid) / half
-        dq = pinv @ dx[k - 1, rows] + dphi - pinv @ (jac @ dphi)
-        if not np.all(np.abs(dq) < MAX_STEP):
-            raise PlanningError("J J^T is singular here, so eq. 15's pseudo-inverse does not exist", k)
-        q[k] = q[k - 1] + dq
+    for first, dx in _increments(samples.pose):
+        for k, step in enumerate(dx, start=first + 1):
+            _, full = robot.pose_and_jacobian_one(q[k - 1].tolist())
+            jac = full[rows]
+            try:
+                pinv = jac.T @ np.linalg.inv(jac @ jac.T)
+            except np.linalg.LinAlgError:
+                pinv = np.full(jac.T.shape, np.inf)
+            dphi = -null_gain * np.linalg.norm(step[3:]) * (q[k - 1] - mid) / half
+            dq = pinv @ step[rows] + dphi - pinv @ (jac @ dphi)
+            if not np.all(np.abs(dq) < MAX_STEP):
+                raise PlanningError("J J^T is singular here, so eq. 15's pseudo-inverse does not exist", k)
+            q[k] = q[k - 1] + dq
     elapsed = time.perf_counter() - tic
     return finish(robot, "pinv", None, samples, q, elapsed, task=task)
 
@@ -120,13 +131,19 @@ def plan_clik(robot: KR5, samples: Samples, q_start: ArrayLike, iterations: int 
     sample's starting from the last (`clik_solve`)."""
     if isinstance(iterations, bool) or not isinstance(iterations, int) or iterations < 1:
         raise InputError(f"clik iterations must be a whole number >= 1, got {iterations!r}")
-    q = [as_array(q_start, (6,), "q_start").tolist()]
+    q = np.empty((len(samples), 6))
+    prev = as_array(q_start, (6,), "q_start").tolist()
+    q[0] = prev
     tic = time.perf_counter()
-    targets = np.swapaxes(samples.pose[:, :3], 1, 2).tolist()  # each sample's columns x, y, z, p
-    for k in range(1, len(samples)):
-        q.append(clik_solve(robot, q[-1], targets[k], iterations))
+    for part in blocks(len(samples) - 1):  # samples 1.. in blocks
+        lo, hi = part.start + 1, part.stop + 1
+        rows = []
+        for target in np.swapaxes(samples.pose[lo:hi, :3], 1, 2).tolist():  # columns x, y, z, p
+            prev = clik_solve(robot, prev, target, iterations)
+            rows.append(prev)
+        q[lo:hi] = rows
     elapsed = time.perf_counter() - tic
-    return finish(robot, "clik", None, samples, np.array(q), elapsed)
+    return finish(robot, "clik", None, samples, q, elapsed)
 
 
 def clik_solve(robot: KR5, q: list[float], target: Columns, iterations: int = CLIK_ITERATIONS) -> list[float]:

@@ -25,7 +25,7 @@ from kr5sim.kinematics import KR5, check_criterion
 from kr5sim.planning import moves
 from kr5sim.planning.diagnostics import Plan, finish
 from kr5sim.planning.jacobian import plan_clik, plan_jacobian, plan_pinv
-from kr5sim.planning.sampling import Samples
+from kr5sim.planning.sampling import Samples, blocks
 
 Array = NDArray[np.float64]
 
@@ -135,9 +135,24 @@ def start_configuration(
 def plan_analytic(
     robot: KR5, samples: Samples, criterion: str = "all", q_start: ArrayLike | None = None
 ) -> Plan:
-    """Closed-form IK per sample with one branch chosen per step (see `KR5.follow`)."""
+    """Closed-form IK per sample with one branch chosen per step (see `KR5.follow`).
+
+    The path goes through `KR5.follow` in `blocks` of samples, each from the previous block's last
+    angles: the eight branches are held for one block at a time, not for the whole path, and the
+    branches are those of one call (the step into a block is the criterion's, as within one).
+    """
     check_criterion(criterion)
     tic = time.perf_counter()
-    path = robot.follow(samples.pose, q_start, criterion)
+    n = len(samples)
+    q, slot, singular = np.empty((n, 6)), np.empty(n, dtype=np.int_), np.empty(n, dtype=bool)
+    start = q_start
+    for part in blocks(n):
+        try:
+            path = robot.follow(samples.pose[part], start, criterion)
+        except UnreachableError as exc:  # its index is the block's
+            index = None if exc.index is None else exc.index + part.start
+            raise UnreachableError(exc.reason, index, exc.pose, exc.pose_text) from None
+        q[part], slot[part], singular[part] = path.q, path.slot, path.singular
+        start = q[part][-1]
     elapsed = time.perf_counter() - tic
-    return finish(robot, "analytic", criterion, samples, path.q, elapsed, path.slot, path.singular)
+    return finish(robot, "analytic", criterion, samples, q, elapsed, slot, singular)

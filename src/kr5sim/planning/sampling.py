@@ -19,6 +19,7 @@ from kr5sim.planning.path import CartesianPath
 Array = NDArray[np.float64]
 
 MAX_SAMPLES = 1_000_000  # more samples than this is a mistake (a 1 kHz clock for 16 minutes)
+BLOCK = 4096  # samples per block of sampling, planning and the plan's diagnostics (a few MB of work arrays)
 
 
 @dataclass(frozen=True)
@@ -65,8 +66,7 @@ def sample(path: CartesianPath, steps: int | None = None, rate: float | None = N
         steps = whole(steps, "steps")
         _check_count(steps + 1, f"{steps:,} steps" if steps < 1e18 else "so many steps", "steps")
         s = path.length * np.arange(steps + 1) / steps
-        t = path.time_at(s)
-        _, speed = path.timing(t)
+        t = np.empty(len(s))
     else:
         assert rate is not None
         rate = real(rate, "rate", positive=True)
@@ -74,9 +74,17 @@ def sample(path: CartesianPath, steps: int | None = None, rate: float | None = N
         _check_count(ticks + 1, f"{rate:g} Hz over {path.duration:.4g} s", "rate")
         count = max(1, int(np.ceil(ticks - 1e-9)))  # at least the start and the end
         t = np.append(np.arange(count) / rate, path.duration)
-        s, speed = path.timing(t)
-    poses, tangent, angular, seg = path.evaluate(s)
-    velocity = np.concatenate([angular, tangent], axis=-1) * speed[:, None]
+        s = np.empty(len(t))
+    n = len(t)
+    poses, velocity, seg = np.empty((n, 4, 4)), np.empty((n, 6)), np.empty(n, dtype=np.int_)
+    for part in blocks(n):  # sample by sample: blocks keep the work arrays small
+        if steps is not None:
+            t[part] = path.time_at(s[part])
+            _, speed = path.timing(t[part])
+        else:
+            s[part], speed = path.timing(t[part])
+        poses[part], tangent, angular, seg[part] = path.evaluate(s[part])
+        velocity[part] = np.concatenate([angular, tangent], axis=-1) * speed[:, None]
     return Samples(
         t=t,
         s=s,
@@ -86,6 +94,15 @@ def sample(path: CartesianPath, steps: int | None = None, rate: float | None = N
         path=path,
         rate=None if rate is None else float(rate),
     )
+
+
+def blocks(n: int) -> list[slice]:
+    """Slices of `BLOCK` samples covering 0..n, the last with at least two samples where n > 1 (one
+    pose alone goes through `KR5.ik`'s plain-float solver, which may differ in the last bits)."""
+    starts = list(range(0, n, BLOCK))
+    if len(starts) > 1 and n - starts[-1] == 1:
+        starts.pop()
+    return [slice(a, b) for a, b in zip(starts, [*starts[1:], n], strict=True)]
 
 
 def _check_count(count: float, what: str, arg: str) -> None:

@@ -17,9 +17,11 @@ the arm is too far from anything to touch it, and nothing is checked (no cost on
 
 from __future__ import annotations
 
-import dataclasses
+import os
+import tempfile
 import weakref
-from typing import Any
+from pathlib import Path
+from typing import IO, Any
 
 import mujoco
 import numpy as np
@@ -27,6 +29,7 @@ from numpy.typing import NDArray
 
 from kr5sim.checks import real
 from kr5sim.errors import CollisionError, InputError
+from kr5sim.files import naming
 from kr5sim.planning import Plan
 from kr5sim.sim.collisions import (
     CollisionChecker,
@@ -42,6 +45,8 @@ Array = NDArray[np.float64]
 SCREEN_MM = 20.0  # [mm] a step is checked where the plan's clearance is below this (+ 3 x its error)
 LEVER_MM = 1000.0  # [mm/rad] a joint's error moves the links this much per radian, at most (the reach)
 SUBSTEP_RAD = 0.005  # [rad] a plan is checked between its samples too, at steps of at most this
+BLOCK = 4096  # samples per block of a plan's collision screen
+SPILL_SAMPLES = 16384  # a plan's per-pair distances beyond this many samples go to a temporary file
 
 
 def tool_frame6(planned: Plan) -> Array:
@@ -80,24 +85,86 @@ def _between(checker: CollisionChecker, q: Array) -> CollisionReport:
     steps from the previous sample (the servos follow that line with `linear` interpolation): where
     the arm moves less than the clearance at both ends (its largest joint step over a `LEVER_MM`
     lever, plus the margin), nothing can come between and the step is not checked; elsewhere it is,
-    at `SUBSTEP_RAD` steps."""
-    report = checker.check(q)
-    move = np.abs(np.diff(q, axis=0)).max(axis=1, initial=0.0) * LEVER_MM * 1e-3
-    ends = np.minimum(report.distance[:-1], report.distance[1:])
-    distance, pair, distances = report.distance.copy(), report.pair.copy(), report.distances.copy()
-    for k in np.flatnonzero(ends < move + checker.margin):
-        n = max(2, int(np.ceil(np.abs(q[k + 1] - q[k]).max() / SUBSTEP_RAD)))
-        inside = checker.check(q[k] + np.outer(np.arange(1, n) / n, q[k + 1] - q[k]))
-        j = int(np.argmin(inside.distance))
-        if inside.distance[j] < distance[k + 1]:
-            distance[k + 1], pair[k + 1], distances[k + 1] = (
-                inside.distance[j],
-                inside.pair[j],
-                inside.distances[j],
-            )
-    return dataclasses.replace(
-        report, distance=distance, pair=pair, colliding=distance < checker.margin, distances=distances
+    at `SUBSTEP_RAD` steps.
+
+    Samples go through in blocks of `BLOCK`; the per-pair distances of more than `SPILL_SAMPLES`
+    samples go to an unnamed temporary file, which the report's `distances` maps (memory only where
+    read)."""
+    n = len(q)
+    distance = np.empty(n)
+    pair: NDArray[np.str_] | None = None
+    last: Array = np.empty(0)  # the last block's last sample's own distance
+    with _PerPair(n, len(checker.pairs)) as distances:
+        for lo in range(0, n, BLOCK):
+            hi = min(lo + BLOCK, n)
+            block = checker.check(q[lo:hi])
+            if pair is None:
+                pair = np.empty(n, dtype=block.pair.dtype)
+            distance[lo:hi], pair[lo:hi], rows = block.distance, block.pair, block.distances
+            first = max(lo - 1, 0)  # the step into this block's first sample starts in the last block
+            own = np.append(last, block.distance)  # samples first..hi's own, before the steps' checks
+            ends = np.minimum(own[:-1], own[1:])
+            move = np.abs(np.diff(q[first:hi], axis=0)).max(axis=1, initial=0.0) * LEVER_MM * 1e-3
+            for k in np.flatnonzero(ends < move + checker.margin) + first:
+                steps = max(2, int(np.ceil(np.abs(q[k + 1] - q[k]).max() / SUBSTEP_RAD)))
+                inside = checker.check(q[k] + np.outer(np.arange(1, steps) / steps, q[k + 1] - q[k]))
+                j = int(np.argmin(inside.distance))
+                if inside.distance[j] < distance[k + 1]:
+                    distance[k + 1], pair[k + 1], rows[k + 1 - lo] = (
+                        inside.distance[j],
+                        inside.pair[j],
+                        inside.distances[j],
+                    )
+            last = block.distance[-1:]
+            distances.put(lo, rows)
+        per_pair = distances.array()
+    assert pair is not None or n == 0
+    return CollisionReport(
+        distance,
+        np.empty(0, dtype=np.str_) if pair is None else pair,
+        distance < checker.margin,
+        per_pair,
+        checker.pairs,
+        checker.margin,
     )
+
+
+class _PerPair:
+    """The per-pair distances (n, p) [m] of a plan's samples, put a block at a time: in memory for up
+    to `SPILL_SAMPLES` samples, else in an unnamed temporary file in the system's temporary folder."""
+
+    def __init__(self, n: int, p: int) -> None:
+        self.shape = (n, p)
+        self.memory = np.empty(self.shape) if n <= SPILL_SAMPLES else None
+        self.file: IO[bytes] | None = None
+        self.folder = Path(tempfile.gettempdir())
+
+    def __enter__(self) -> _PerPair:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self.file is not None:
+            self.file.close()  # the array mapping it keeps its rows
+
+    def put(self, start: int, rows: Array) -> None:
+        """Rows start.. of the array."""
+        if self.memory is not None:
+            self.memory[start : start + len(rows)] = rows
+            return
+        with naming(self.folder / "kr5sim's temporary plan distances"):
+            if self.file is None:
+                self.file = tempfile.TemporaryFile(dir=self.folder)
+            os.pwrite(self.file.fileno(), np.ascontiguousarray(rows).tobytes(), start * self.shape[1] * 8)
+
+    def array(self) -> Array:
+        """The whole array: in memory, or (copy-on-write) mapping the file."""
+        if self.memory is not None:
+            return self.memory
+        if self.file is None or self.shape[1] == 0:
+            return np.empty(self.shape)
+        mapped = np.memmap(self.file, np.float64, "c", 0, self.shape)
+        out: Array = mapped.view(np.ndarray)  # a plain array; the mapping lives as its base
+        return out
 
 
 def check_plan(planned: Plan, margin_mm: float = 0.0, allow: bool = False) -> CollisionReport:

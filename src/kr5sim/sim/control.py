@@ -74,6 +74,9 @@ def tick_index(ticks: Array, t: Array, dt: float | None = None) -> NDArray[np.in
     return found
 
 
+TICK_BLOCK = 4096  # ticks per block of `tick_torques`
+
+
 def tick_derivatives(plan_q: Array, ticks: Array) -> tuple[Array, Array]:
     """The targets' velocity [rad/s] and acceleration [rad/s^2] at each tick, (K, 6) each: central
     differences for uneven spacing, at rest before the start, and zero at the end (the end pose held)."""
@@ -89,12 +92,18 @@ def tick_derivatives(plan_q: Array, ticks: Array) -> tuple[Array, Array]:
 
 
 def tick_torques(plant: Plant, plan_q: Array, ticks: Array) -> Array:
-    """`pd-id`'s inverse-dynamics torque [N m] of the planned motion at each tick, (K, 6)."""
+    """`pd-id`'s inverse-dynamics torque [N m] of the planned motion at each tick, (K, 6), worked out
+    `TICK_BLOCK` ticks at a time (each block with the neighbours its differences need), so that its
+    working memory does not grow with the run."""
     if len(plan_q) == 1:  # nothing moves: hold the pose against gravity
-        qdot = qacc = np.zeros_like(plan_q)
-    else:
-        qdot, qacc = tick_derivatives(plan_q, ticks)
-    return plant.inverse_dynamics(plan_q, qdot, qacc)
+        return plant.inverse_dynamics(plan_q, np.zeros_like(plan_q), np.zeros_like(plan_q))
+    out = np.empty_like(plan_q)
+    for lo in range(0, len(plan_q), TICK_BLOCK):
+        hi = min(lo + TICK_BLOCK, len(plan_q))
+        a, b = max(lo - 1, 0), min(hi + 1, len(plan_q))
+        qdot, qacc = tick_derivatives(plan_q[a:b], ticks[a:b])
+        out[lo:hi] = plant.inverse_dynamics(plan_q[lo:hi], qdot[lo - a : hi - a], qacc[lo - a : hi - a])
+    return out
 
 
 class ControlLaw:
