@@ -249,15 +249,11 @@ def _overlap(a: np.ndarray, b: np.ndarray) -> float:
     return float((a & b).sum() / max((a | b).sum(), 1))
 
 
-def _centre(mask: np.ndarray) -> np.ndarray:
-    rows, cols = np.nonzero(mask)
-    return np.array([cols.mean(), rows.mean()])
-
-
 def test_window_shows_the_arm_where_its_joints_put_it(display: str) -> None:
     """The arm turned by A1 one way, then the other: each time the window's orange (the arm) is where
     MuJoCo draws it off screen from the same camera (a black window, one without the arm or with
-    another camera fails), the two far apart, and no trail is drawn for a pose."""
+    another camera fails), the two pictures different (the start camera frames each pose, so the arm
+    stays in the middle: its two masks barely overlap), and no trail is drawn for a pose."""
     shots = []
     for theta1 in (60.0, -60.0):
         q = [theta1, -20.0, 10.0, 0.0, 30.0, 0.0]
@@ -270,7 +266,7 @@ def test_window_shows_the_arm_where_its_joints_put_it(display: str) -> None:
         masks = _masks(window)
         assert masks["green"].sum() < 100  # at most the end-effector's site: no trail
         shots.append(masks["orange"])
-    assert np.linalg.norm(_centre(shots[0]) - _centre(shots[1])) > 80
+    assert _overlap(shots[0], shots[1]) < 0.3  # two poses, two pictures (the camera frames each arm)
 
 
 def test_window_plays_a_run_with_its_path_and_trail(display: str) -> None:
