@@ -455,7 +455,11 @@ def check_arguments(workers: int | None, engine: str, chunk: int | None, schedul
         raise InputError("give a whole number of processes, at least 1", arg="workers", value=workers)
     if engine != "dask":
         if scheduler:
-            raise InputError("is for the dask engine: add engine='dask'", arg="scheduler", value=scheduler)
+            raise InputError(
+                "is the dask engine's scheduler: ask for the dask engine too",
+                arg="scheduler",
+                value=scheduler,
+            )
         return None
     _distributed()
     if scheduler:
