@@ -31,8 +31,20 @@ MAX_CONFIGS = 4  # a video pane each (2x2 at most)
 FOLDER_CHARS = re.compile(r"[^A-Za-z0-9_=.-]+")  # what a folder name from the configurations may not hold
 MAX_FOLDER = 80  # characters of such a name (a longer one is cut and ends in a digest of the whole)
 SPEED_TOLERANCE = 0.005  # a run whose peak Cartesian speed is this share off its configuration's speed
-HEADER = ("config", "planner", "controller", "servo", "rate [Hz]", "max [mm]", "rms [mm]", "max [deg]",
-          "final [mm]", "speed / limit", "torque / limit", "stopped")  # fmt: skip
+HEADER = (
+    "config",
+    "planner",
+    "controller",
+    "servo",
+    "rate [Hz]",
+    "max [mm]",
+    "rms [mm]",
+    "max [deg]",
+    "final [mm]",
+    "speed / limit",
+    "torque / limit",
+    "stopped",
+)
 
 
 @dataclass(frozen=True)
@@ -61,14 +73,20 @@ class Comparison:
 def parse_config(text: str) -> dict[str, Any]:
     """`planner=jacobian,rate=10,label=eq. 14` -> {"planner": "jacobian", "rate": 10.0, "label": ...}."""
     if not isinstance(text, str) or not text.strip():
-        raise InputError("give KEY=VALUE pairs joined by commas, e.g. planner=jacobian,rate=10",
-                         arg="config", value=repr(text))  # fmt: skip
+        raise InputError(
+            "give KEY=VALUE pairs joined by commas, e.g. planner=jacobian,rate=10",
+            arg="config",
+            value=repr(text),
+        )
     out: dict[str, Any] = {}
     for part in text.split(","):
         key, sep, value = (s.strip() for s in part.partition("="))
         if not sep or not key or not value:
-            raise InputError(f"{part.strip()!r} is not KEY=VALUE (keys: {', '.join(CONFIG_KEYS)})",
-                             arg="config", value=text)  # fmt: skip
+            raise InputError(
+                f"{part.strip()!r} is not KEY=VALUE (keys: {', '.join(CONFIG_KEYS)})",
+                arg="config",
+                value=text,
+            )
         if key in out:
             raise InputError(f"{key} is given twice", arg="config", value=text)
         out[key] = _number(key, value, text) if key in NUMBERS and value != "none" else value
@@ -86,8 +104,10 @@ def check_configs(configs: Sequence[Mapping[str, Any] | str]) -> tuple[Config, .
     """Two to `MAX_CONFIGS` configurations (mappings or `parse_config` text), checked like a sweep's
     axes; a configuration without a label is named by what sets it apart, labels are unique."""
     if isinstance(configs, str | Mapping) or not 2 <= len(configs) <= MAX_CONFIGS:
-        raise InputError(f"compare 2 to {MAX_CONFIGS} configurations, e.g. planner=analytic and "
-                         "planner=jacobian", arg="config")  # fmt: skip
+        raise InputError(
+            f"compare 2 to {MAX_CONFIGS} configurations, e.g. planner=analytic and planner=jacobian",
+            arg="config",
+        )
     here = Path.cwd() / "compare"  # a tool or plant file is read relative to the working folder
     out = []
     for i, config in enumerate(configs):
@@ -109,8 +129,10 @@ def check_configs(configs: Sequence[Mapping[str, Any] | str]) -> tuple[Config, .
         out.append(Config(label, options, named))
     labels = [c.label for c in out]
     if len(set(labels)) < len(labels):
-        raise InputError(f"two configurations are both labelled {_repeated(labels)!r}: give each its own "
-                         "label=NAME", arg="config")  # fmt: skip
+        raise InputError(
+            f"two configurations are both labelled {_repeated(labels)!r}: give each its own label=NAME",
+            arg="config",
+        )
     return tuple(out)
 
 
@@ -129,8 +151,10 @@ def _believed(value: Any, i: int) -> Any:
     try:
         return float(value)
     except (TypeError, ValueError):
-        raise InputError(f"configuration {i + 1}: believed_payload must be known, none or a mass [kg], "
-                         f"got {value!r}", arg="config") from None  # fmt: skip
+        raise InputError(
+            f"configuration {i + 1}: believed_payload must be known, none or a mass [kg], got {value!r}",
+            arg="config",
+        ) from None
 
 
 def _label(given: Mapping[str, Any], believed: Any) -> str:
@@ -190,9 +214,13 @@ def _speed_used(i: int, config: Config, log: SimLog) -> Config:
     used = peak_speed(log)
     if not isinstance(asked, float) or used is None or abs(used - asked) <= SPEED_TOLERANCE * asked:
         return config
-    warnings.warn(f"configuration {i + 1} ({config.label}) asked for {asked:g} m/s; its lines and circles"
-                  f" peak at {used:.3g} m/s (ramps too short to reach it, or re-timed): it is labelled by"
-                  " the speed it ran", Kr5simWarning, stacklevel=3)  # fmt: skip
+    warnings.warn(
+        f"configuration {i + 1} ({config.label}) asked for {asked:g} m/s; its lines and circles"
+        f" peak at {used:.3g} m/s (ramps too short to reach it, or re-timed): it is labelled by"
+        " the speed it ran",
+        Kr5simWarning,
+        stacklevel=3,
+    )
     if config.named:
         return config
     label = config.label.replace(f"{asked:g} m/s", f"{used:.3g} m/s (asked {asked:g})", 1)
@@ -238,13 +266,22 @@ def table_rows(comparison: Comparison) -> list[dict[str, Any]]:
     for config, log in zip(comparison.configs, comparison.logs, strict=True):
         s = log.summary
         stopped = s.get("stopped")
-        rows.append({
-            "label": config.label, "planner": s["planner"], "controller": s["controller"],
-            "servo": s["servo"], "rate_hz": s["rate_hz"], "pos_err_max_mm": s["pos_err_max_mm"],
-            "pos_err_rms_mm": s["pos_err_rms_mm"], "ori_err_max_deg": s["ori_err_max_deg"],
-            "pos_err_final_mm": s["pos_err_final_mm"], "joint_speed_peak_ratio": s["joint_speed_peak_ratio"],
-            "torque_peak_ratio": s["torque_peak_ratio"], "stopped": stopped,
-        })  # fmt: skip
+        rows.append(
+            {
+                "label": config.label,
+                "planner": s["planner"],
+                "controller": s["controller"],
+                "servo": s["servo"],
+                "rate_hz": s["rate_hz"],
+                "pos_err_max_mm": s["pos_err_max_mm"],
+                "pos_err_rms_mm": s["pos_err_rms_mm"],
+                "ori_err_max_deg": s["ori_err_max_deg"],
+                "pos_err_final_mm": s["pos_err_final_mm"],
+                "joint_speed_peak_ratio": s["joint_speed_peak_ratio"],
+                "torque_peak_ratio": s["torque_peak_ratio"],
+                "stopped": stopped,
+            }
+        )
     return rows
 
 
@@ -253,9 +290,19 @@ def table_cells(comparison: Comparison) -> list[list[str]]:
     cells = []
     for r in table_rows(comparison):
         numbers = [r["pos_err_max_mm"], r["pos_err_rms_mm"], r["ori_err_max_deg"], r["pos_err_final_mm"]]
-        cells.append([r["label"], r["planner"], r["controller"], r["servo"], f"{r['rate_hz']:g}",
-                      *(f"{v:.3f}" for v in numbers), f"{r['joint_speed_peak_ratio']:.2f}",
-                      f"{r['torque_peak_ratio']:.2f}", _why(r["stopped"])])  # fmt: skip
+        cells.append(
+            [
+                r["label"],
+                r["planner"],
+                r["controller"],
+                r["servo"],
+                f"{r['rate_hz']:g}",
+                *(f"{v:.3f}" for v in numbers),
+                f"{r['joint_speed_peak_ratio']:.2f}",
+                f"{r['torque_peak_ratio']:.2f}",
+                _why(r["stopped"]),
+            ]
+        )
     return cells
 
 

@@ -30,8 +30,13 @@ def comparison_json(comparison: Comparison) -> str:
     """{"path", "shared": {...}, "configs": [{"label", "options"}], "rows": [...], "summaries": [...]}
     as JSON (a payload or tool as its summary, a progress callback left out)."""
     configs = [{"label": c.label, "options": _jsonable(c.options)} for c in comparison.configs]
-    out = {"path": comparison.path, "shared": _jsonable(comparison.shared), "configs": configs,
-           "rows": table_rows(comparison), "summaries": [log.summary for log in comparison.logs]}  # fmt: skip
+    out = {
+        "path": comparison.path,
+        "shared": _jsonable(comparison.shared),
+        "configs": configs,
+        "rows": table_rows(comparison),
+        "summaries": [log.summary for log in comparison.logs],
+    }
     return json.dumps(out, indent=2, allow_nan=False, default=str)
 
 
@@ -72,8 +77,16 @@ def write_comparison(
         )
         temps[JSON].write_text(comparison_json(comparison) + "\n", encoding="utf-8")
         if video:
-            encode_comparison(comparison.logs, comparison.labels, temps[VIDEO], layout, size=size,
-                              progress=progress, name=out / VIDEO, **render)  # fmt: skip
+            encode_comparison(
+                comparison.logs,
+                comparison.labels,
+                temps[VIDEO],
+                layout,
+                size=size,
+                progress=progress,
+                name=out / VIDEO,
+                **render,
+            )
         frame = video_size(len(comparison.logs), layout, size) if video else None
         _page(comparison, temps[PLOT], layout, frame).write(temps[PAGE])
         written = staged.commit()
@@ -91,6 +104,10 @@ def _page(comparison: Comparison, plot: Path, layout: str, frame: tuple[int, int
         width, height = frame
         where = "side by side" if layout == "side" else "overlaid (the first opaque, the others translucent)"
         page.video(VIDEO, width, height, caption=f"{', '.join(comparison.labels)}: {where}")
-    page.image(PLOT, "tracking error against time, every run", *png_size(plot),
-               caption="position and orientation error against time")  # fmt: skip
+    page.image(
+        PLOT,
+        "tracking error against time, every run",
+        *png_size(plot),
+        caption="position and orientation error against time",
+    )
     return page

@@ -311,8 +311,9 @@ def _render_one(job: tuple[str, str, str, str, str]) -> tuple[str, Video]:
     name, planner, path, file, plot = job
     log = run_sim(name, planner)
     with naming(Path(path).with_name(file)):  # a failed write (a full disk) names the file, not its temporary
-        encode_video(log, Path(path), name=Path(file), label=f"{name}, {planner}",
-                     error_scale=VIDEO_ERROR_SCALE)  # fmt: skip
+        encode_video(
+            log, Path(path), name=Path(file), label=f"{name}, {planner}", error_scale=VIDEO_ERROR_SCALE
+        )
     video: Video = {
         "file": file,
         "pos_err_max_mm": log.summary["pos_err_max_mm"],

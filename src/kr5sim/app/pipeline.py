@@ -133,8 +133,11 @@ def prepare(
         cartesian = retime(base, speed, accel)
     if timing == "feasible":
         if cartesian.timed.any():
-            raise InputError("re-times lines and circles: PTP moves are timed by their axes' limits already",
-                             arg="timing", value=timing)  # fmt: skip
+            raise InputError(
+                "re-times lines and circles: PTP moves are timed by their axes' limits already",
+                arg="timing",
+                value=timing,
+            )
         cartesian = feasible(cartesian, robot, q_start, criterion)
     return cartesian, robot
 
@@ -184,8 +187,9 @@ def run(
             f"run takes no option {unknown[0]!r} (simulate's: {', '.join(sorted(SIMULATE_OPTIONS))})"
         )
     timing, override = options.pop("timing", "profile"), options.pop("override", None)
-    cartesian, robot = prepare(path, speed, duration, accel, tool, tool_offset, q_start, criterion, timing,
-                               override, options)  # fmt: skip
+    cartesian, robot = prepare(
+        path, speed, duration, accel, tool, tool_offset, q_start, criterion, timing, override, options
+    )
     samples = sample(cartesian, rate=rate)
     planned = plan(robot, samples, planner, criterion, q_start, max_error_mm=max_error_mm)
     check_plan(planned, options.pop("clearance_mm", 0.0), bool(options.get("allow_collision", False)))

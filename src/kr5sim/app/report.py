@@ -27,12 +27,24 @@ from kr5sim.app.text import format_table
 from kr5sim.files import StagedSet, naming
 
 TABLE3_HEADER = [
-    "steps", "paper err [mm]", "ours final [mm]", "ours max [mm]", "ratio", "paper time [s]", "ours [ms]",
+    "steps",
+    "paper err [mm]",
+    "ours final [mm]",
+    "ours max [mm]",
+    "ratio",
+    "paper time [s]",
+    "ours [ms]",
     "speed-up",
-]  # fmt: skip
+]
 TABLE4_HEADER = [
-    "criterion", "paper line [s]", "ours [ms]", "speed-up", "paper circle [s]", "ours [ms]", "speed-up",
-]  # fmt: skip
+    "criterion",
+    "paper line [s]",
+    "ours [ms]",
+    "speed-up",
+    "paper circle [s]",
+    "ours [ms]",
+    "speed-up",
+]
 
 
 def table3_rows(report: PaperReport, name: str) -> list[list[str]]:
@@ -131,18 +143,23 @@ def differences(report: PaperReport) -> list[str]:
         f" branches give {min(by_start.values()):.2f}-{max(by_start.values()):.2f} mm at 100 steps. The"
         " paper does not state its start configuration, so we cannot tell whether that is the cause.",
         "- **The open-loop error is "
-        + ("largest at the end of the path** in every run: the final and the maximum error coincide."
-           if at_end else "not always largest at the end**: see the final and maximum columns.")
+        + (
+            "largest at the end of the path** in every run: the final and the maximum error coincide."
+            if at_end
+            else "not always largest at the end**: see the final and maximum columns."
+        )
         + " The paper reports one error per run; we take it to be the final one.",
         f"- **Times are {min(speedups):.0f}-{max(speedups):.0f}x (Table 3) and {min(t4):.0f}-{max(t4):.0f}x"
         " (Table 4) shorter**: the paper ran MATLAB on an i7-3770 (2012); we time numpy code on one"
         " core here, IK batched over all samples. Speed-ups depend on the machine. The four criteria"
         f" take {min(t4_all) * 1e3:.2f}-{max(t4_all) * 1e3:.2f} ms here (the paper: 4.32-4.47 s).",
         f"- **The analytic error is {analytic:.1e} mm**, "
-        + (f"of the same order as the paper's {PAPER_ANALYTIC_ERROR_MM:.0e} mm: rounding only."
-           if analytic < 10 * PAPER_ANALYTIC_ERROR_MM
-           else f"above the paper's {PAPER_ANALYTIC_ERROR_MM:.0e} mm.")
-    ]  # fmt: skip
+        + (
+            f"of the same order as the paper's {PAPER_ANALYTIC_ERROR_MM:.0e} mm: rounding only."
+            if analytic < 10 * PAPER_ANALYTIC_ERROR_MM
+            else f"above the paper's {PAPER_ANALYTIC_ERROR_MM:.0e} mm."
+        ),
+    ]
     return out
 
 
@@ -178,10 +195,15 @@ def setup_text(rep: PaperReport) -> str:
 def beyond_rows(rep: PaperReport) -> list[list[str]]:
     """clik and pinv on both paths: errors [mm], orientation error [deg], time [ms]."""
     return [
-        [key.replace("_", " "), f"{v['error_final_mm']:.2e}", f"{v['error_max_mm']:.2e}",
-         f"{v['ori_err_max_deg']:.2f}", f"{v['time_s'] * 1e3:.2f}"]
+        [
+            key.replace("_", " "),
+            f"{v['error_final_mm']:.2e}",
+            f"{v['error_max_mm']:.2e}",
+            f"{v['ori_err_max_deg']:.2f}",
+            f"{v['time_s'] * 1e3:.2f}",
+        ]
         for key, v in rep["beyond_paper"].items()
-    ]  # fmt: skip
+    ]
 
 
 def video_stats(video: Video) -> str:
@@ -278,9 +300,13 @@ def publish(
     out, n = Path(out_dir), len(REPORT_FILES)
     with StagedSet([out / name for name in (*REPORT_FILES, *VIDEO_FILES, *PLOT_FILES)]) as staged:
         temps, figure = staged.temps[:n], staged.temps[REPORT_FILES.index(FIGURE)]
-        videos = render_videos(staged.temps[n : n + len(VIDEO_FILES)], progress, workers=workers,
-                               meanwhile=lambda: _figure(result, figure),
-                               plots=staged.temps[n + len(VIDEO_FILES) :])  # fmt: skip
+        videos = render_videos(
+            staged.temps[n : n + len(VIDEO_FILES)],
+            progress,
+            workers=workers,
+            meanwhile=lambda: _figure(result, figure),
+            plots=staged.temps[n + len(VIDEO_FILES) :],
+        )
         _report_files(result, videos, temps, plot=False)
         return staged.commit()
 

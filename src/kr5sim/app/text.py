@@ -71,9 +71,12 @@ def axes_text(theta: np.ndarray) -> str:
     axes = np.round(theta_to_kuka_axes(theta), 6) + 0.0
     deg = np.round(np.rad2deg(theta), 6) + 0.0
     return (
-        "axes A1..A6 [deg] " + " ".join(f"{v:g}" for v in axes)
-        + "   (DH theta1..6 [deg] " + " ".join(f"{v:g}" for v in deg) + ")"
-    )  # fmt: skip
+        "axes A1..A6 [deg] "
+        + " ".join(f"{v:g}" for v in axes)
+        + "   (DH theta1..6 [deg] "
+        + " ".join(f"{v:g}" for v in deg)
+        + ")"
+    )
 
 
 def model_summary(robot: KR5) -> str:

@@ -100,9 +100,13 @@ def chain_one(q: Sequence[float], dh: DH) -> tuple[list[Vec], list[Vec], tuple[V
         p0, p1, p2 = p0 + bi * z0, p1 + bi * z1, p2 + bi * z2
         x0, x1, x2 = c * x0 + s * y0, c * x1 + s * y1, c * x2 + s * y2
         y0, y1, y2, z0, z1, z2 = (
-            ca * w0 + sa * z0, ca * w1 + sa * z1, ca * w2 + sa * z2,
-            ca * z0 - sa * w0, ca * z1 - sa * w1, ca * z2 - sa * w2,
-        )  # fmt: skip
+            ca * w0 + sa * z0,
+            ca * w1 + sa * z1,
+            ca * w2 + sa * z2,
+            ca * z0 - sa * w0,
+            ca * z1 - sa * w1,
+            ca * z2 - sa * w2,
+        )
         p0, p1, p2 = p0 + ai * x0, p1 + ai * x1, p2 + ai * x2
     return axes, origins, ((x0, x1, x2), (y0, y1, y2), (z0, z1, z2), (p0, p1, p2))
 
@@ -123,11 +127,13 @@ def beyond(frame: tuple[Vec, Vec, Vec, Vec], rest: Rest | None) -> tuple[Vec, Ve
     (t0, t1, t2), (lx, ly) = rest
     end = (p[0] + lx * x[0] + ly * y[0], p[1] + lx * x[1] + ly * y[1], p[2] + lx * x[2] + ly * y[2])
     tx, ty, tz = (
-        (t0[k] * x[0] + t1[k] * y[0] + t2[k] * z[0],
-         t0[k] * x[1] + t1[k] * y[1] + t2[k] * z[1],
-         t0[k] * x[2] + t1[k] * y[2] + t2[k] * z[2])
+        (
+            t0[k] * x[0] + t1[k] * y[0] + t2[k] * z[0],
+            t0[k] * x[1] + t1[k] * y[1] + t2[k] * z[1],
+            t0[k] * x[2] + t1[k] * y[2] + t2[k] * z[2],
+        )
         for k in range(3)
-    )  # fmt: skip
+    )
     return tx, ty, tz, end
 
 

@@ -184,9 +184,16 @@ def _pose_error_floats(desired: Columns, actual: Columns) -> list[float]:
     v1 = xa[2] * xd[0] - xa[0] * xd[2] + ya[2] * yd[0] - ya[0] * yd[2] + za[2] * zd[0] - za[0] * zd[2]
     v2 = xa[0] * xd[1] - xa[1] * xd[0] + ya[0] * yd[1] - ya[1] * yd[0] + za[0] * zd[1] - za[1] * zd[0]
     trace = (
-        xa[0] * xd[0] + xa[1] * xd[1] + xa[2] * xd[2] + ya[0] * yd[0] + ya[1] * yd[1] + ya[2] * yd[2]
-        + za[0] * zd[0] + za[1] * zd[1] + za[2] * zd[2]
-    )  # fmt: skip
+        xa[0] * xd[0]
+        + xa[1] * xd[1]
+        + xa[2] * xd[2]
+        + ya[0] * yd[0]
+        + ya[1] * yd[1]
+        + ya[2] * yd[2]
+        + za[0] * zd[0]
+        + za[1] * zd[1]
+        + za[2] * zd[2]
+    )
     cos = (trace - 1.0) / 2.0
     if cos < 0.0:  # beyond 90 deg: the general (robust) formula
         general: list[float] = pose_error(_matrix(desired), _matrix(actual)).tolist()

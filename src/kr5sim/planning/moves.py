@@ -31,9 +31,14 @@ def runs(samples: Samples) -> list[tuple[bool, NDArray[np.int_]]]:
 def subset(samples: Samples, idx: NDArray[np.int_]) -> Samples:
     """The samples at indices idx (the same path and rate)."""
     return Samples(
-        samples.t[idx], samples.s[idx], samples.pose[idx], samples.velocity[idx], samples.segment[idx],
-        samples.path, samples.rate,
-    )  # fmt: skip
+        samples.t[idx],
+        samples.s[idx],
+        samples.pose[idx],
+        samples.velocity[idx],
+        samples.segment[idx],
+        samples.path,
+        samples.rate,
+    )
 
 
 def joint_targets(

@@ -174,10 +174,22 @@ class ClosedLoop:
         previous = self.q0 if j == 0 else self.targets[j - 1]
         span = 0.0 if j == 0 else float(self.ticks[j] - self.ticks[j - 1])
         tick = Tick(
-            j, now, measured_at, float(self.ticks[j]), q, qdot, self.desired[j].copy(), self.twist[j].copy(),
-            then, self.increments[j].copy(), previous.copy(), span, self.interp == "hold",
-            self.its_robot, self.plant.inverse_dynamics,
-        )  # fmt: skip
+            j,
+            now,
+            measured_at,
+            float(self.ticks[j]),
+            q,
+            qdot,
+            self.desired[j].copy(),
+            self.twist[j].copy(),
+            then,
+            self.increments[j].copy(),
+            previous.copy(),
+            span,
+            self.interp == "hold",
+            self.its_robot,
+            self.plant.inverse_dynamics,
+        )
         answer = ask(self.controller, tick, self.name, self.budget)
         self.targets[j] = answer.q
         self._feed_forward(j, answer, previous, span)
@@ -236,8 +248,14 @@ class ClosedLoop:
 def _stack(rows: list[tuple[Any, ...]]) -> dict[str, NDArray[Any]]:
     names = ("t", "tick", "q_cmd", "ctrl", "q", "qdot", "sensors")
     if not rows:
-        return {"t": np.empty(0), "tick": np.empty(0, dtype=np.int_), "q_cmd": np.empty((0, 6)),
-                "ctrl": np.empty((0, 6)), "q": np.empty((0, 6)), "qdot": np.empty((0, 6)),
-                "sensors": np.empty((0, 0))}  # fmt: skip
+        return {
+            "t": np.empty(0),
+            "tick": np.empty(0, dtype=np.int_),
+            "q_cmd": np.empty((0, 6)),
+            "ctrl": np.empty((0, 6)),
+            "q": np.empty((0, 6)),
+            "qdot": np.empty((0, 6)),
+            "sensors": np.empty((0, 0)),
+        }
     columns = [np.array(column) for column in zip(*rows, strict=True)]
     return dict(zip(names, columns, strict=True))

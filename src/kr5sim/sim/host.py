@@ -152,8 +152,21 @@ class Hosted:
         if tick.robot is not self.robot:
             self._send(("robot", tick.robot))
             self.robot = tick.robot
-        fields = (tick.k, tick.t, tick.t_measured, tick.t_target, tick.q, tick.qdot, tick.desired, tick.twist,
-                  tick.desired_measured, tick.increment, tick.previous, tick.dt, tick.hold)  # fmt: skip
+        fields = (
+            tick.k,
+            tick.t,
+            tick.t_measured,
+            tick.t_target,
+            tick.q,
+            tick.qdot,
+            tick.desired,
+            tick.twist,
+            tick.desired_measured,
+            tick.increment,
+            tick.previous,
+            tick.dt,
+            tick.hold,
+        )
         reply = self._reply(budget, "tick_budget_s, --tick-budget", ("tick", fields), tick.inverse_dynamics)
         if reply[0] == "raised":
             raise HostFailure(f"raised {reply[1]}")
@@ -380,8 +393,23 @@ def _serve(pipe: Connection, controller: Controller) -> None:
                 answer = None  # what reset() returns is not asked for
             else:
                 k, t, t_measured, t_target, q, qdot, desired, twist, then, dx, previous, dt, hold = request[1]
-                tick = Tick(k, t, t_measured, t_target, q, qdot, desired, twist, then, dx, previous, dt, hold,
-                            robot, _Dynamics(pipe))  # fmt: skip
+                tick = Tick(
+                    k,
+                    t,
+                    t_measured,
+                    t_target,
+                    q,
+                    qdot,
+                    desired,
+                    twist,
+                    then,
+                    dx,
+                    previous,
+                    dt,
+                    hold,
+                    robot,
+                    _Dynamics(pipe),
+                )
                 answer = controller(tick)
         except BaseException as exc:  # anything it raises is its failure
             pipe.send(("raised", _described(exc)))

@@ -29,10 +29,24 @@ from kr5sim.planning import CartesianPath
 Array = NDArray[np.float64]
 
 LOG_FIELDS = (
-    "t", "tick", "q_cmd", "ctrl", "q", "qdot", "force", "ee_pos", "ee_quat",
-    "desired_pos", "desired_quat", "pos_err_mm", "ori_err_deg", "planner_err_mm",
-    "contacts", "contact_depth_mm", "contact_force_n",
-)  # fmt: skip
+    "t",
+    "tick",
+    "q_cmd",
+    "ctrl",
+    "q",
+    "qdot",
+    "force",
+    "ee_pos",
+    "ee_quat",
+    "desired_pos",
+    "desired_quat",
+    "pos_err_mm",
+    "ori_err_deg",
+    "planner_err_mm",
+    "contacts",
+    "contact_depth_mm",
+    "contact_force_n",
+)
 
 
 class RunSummary(TypedDict):
@@ -273,9 +287,14 @@ def csv_header(kuka: bool = False) -> str:
 # The KUKA view of each logged step, after the SI columns: the measured joints as axis values A1..A6
 # [deg] and the measured TCP (the `ee` site) as X, Y, Z [mm], A, B, C [deg] in the base frame.
 KUKA_COLUMNS = (
-    *(f"kuka_A{i}_deg" for i in range(1, 7)), "kuka_X_mm", "kuka_Y_mm", "kuka_Z_mm",
-    "kuka_A_deg", "kuka_B_deg", "kuka_C_deg",
-)  # fmt: skip
+    *(f"kuka_A{i}_deg" for i in range(1, 7)),
+    "kuka_X_mm",
+    "kuka_Y_mm",
+    "kuka_Z_mm",
+    "kuka_A_deg",
+    "kuka_B_deg",
+    "kuka_C_deg",
+)
 
 
 def kuka_columns(columns: dict[str, Array]) -> tuple[Array, Array]:
@@ -290,10 +309,24 @@ def kuka_columns(columns: dict[str, Array]) -> tuple[Array, Array]:
 
 
 FIELD_WIDTHS = {
-    "t": 1, "tick": 1, "q_cmd": 6, "ctrl": 6, "q": 6, "qdot": 6, "force": 6, "ee_pos": 3, "ee_quat": 4,
-    "desired_pos": 3, "desired_quat": 4, "pos_err_mm": 1, "ori_err_deg": 1, "planner_err_mm": 1,
-    "contacts": 1, "contact_depth_mm": 1, "contact_force_n": 1,
-}  # fmt: skip
+    "t": 1,
+    "tick": 1,
+    "q_cmd": 6,
+    "ctrl": 6,
+    "q": 6,
+    "qdot": 6,
+    "force": 6,
+    "ee_pos": 3,
+    "ee_quat": 4,
+    "desired_pos": 3,
+    "desired_quat": 4,
+    "pos_err_mm": 1,
+    "ori_err_deg": 1,
+    "planner_err_mm": 1,
+    "contacts": 1,
+    "contact_depth_mm": 1,
+    "contact_force_n": 1,
+}
 ROW_BYTES = 8 * sum(FIELD_WIDTHS.values())  # one logged step in the `RowFile`
 
 

@@ -74,20 +74,26 @@ def encode_comparison(
     file messages speak of; `overlay`: each run's text and colour bar on the frames."""
     logs = [instance(log, SimLog, "logs", "from kr5sim.run or kr5sim.compare") for log in logs]
     if not 2 <= len(logs) <= 4 or len(labels) != len(logs):
-        raise InputError(f"give 2 to 4 runs and a label each, got {len(logs)} runs and {len(labels)} labels",
-                         arg="logs")  # fmt: skip
+        raise InputError(
+            f"give 2 to 4 runs and a label each, got {len(logs)} runs and {len(labels)} labels", arg="logs"
+        )
     if layout not in LAYOUTS:
         raise InputError(f"must be one of {', '.join(LAYOUTS)}, got {layout!r}", arg="layout")
     if layout == "overlay" and len(logs) > 2:
-        raise InputError(f"overlays two runs (a third translucent arm could not be told apart), got"
-                         f" {len(logs)}: use side for 3 or 4", arg="layout")  # fmt: skip
+        raise InputError(
+            f"overlays two runs (a third translucent arm could not be told apart), got"
+            f" {len(logs)}: use side for 3 or 4",
+            arg="layout",
+        )
     size, camera = check_size_arg(size), instance(camera, Camera, "camera")
     whole = video_size(len(logs), layout, size)
     if whole[0] > MAX_VIDEO[0] or whole[1] > MAX_VIDEO[1]:
         most = "x".join(map(str, MAX_VIDEO))
-        raise InputError(f"{len(logs)} panes of {size[0]}x{size[1]} make a {whole[0]}x{whole[1]} video, more"
-                         f" than {most} (what browsers and players decode): give a smaller size",
-                         arg="size")  # fmt: skip
+        raise InputError(
+            f"{len(logs)} panes of {size[0]}x{size[1]} make a {whole[0]}x{whole[1]} video, more"
+            f" than {most} (what browsers and players decode): give a smaller size",
+            arg="size",
+        )
     scale = fit_scale(logs, error_scale)
     if layout == "side":
         panes = [
@@ -99,8 +105,7 @@ def encode_comparison(
         panes = [_pane(logs[0], marked, fps, size, camera, scale, overlay, ghosts=logs[1:])]
     count = max(len(pane.renderer.scene) for pane in panes)
     try:
-        encode_frames(_tiled(panes, count), count, path, fps, whole, progress,
-                      name=name or path)  # fmt: skip
+        encode_frames(_tiled(panes, count), count, path, fps, whole, progress, name=name or path)
     finally:
         for pane in panes:
             pane.renderer.close()
@@ -140,11 +145,20 @@ def _pane(
     edges = np.linspace(0, size[0], len(labels) + 1).round().astype(int)
     steps = [scene.steps, *scene.ghost_steps]
     overlays = [
-        (Overlay(run, steps[j], int(edges[j + 1] - edges[j]), size[1], scale, labels[j],
-                 "left" if j == 0 and len(labels) > 1 else "right"),
-         slice(edges[j], edges[j + 1]))
+        (
+            Overlay(
+                run,
+                steps[j],
+                int(edges[j + 1] - edges[j]),
+                size[1],
+                scale,
+                labels[j],
+                "left" if j == 0 and len(labels) > 1 else "right",
+            ),
+            slice(edges[j], edges[j + 1]),
+        )
         for j, run in enumerate([log, *ghosts] if overlay else [])
-    ]  # fmt: skip
+    ]
     return _Pane(renderer, overlays)
 
 

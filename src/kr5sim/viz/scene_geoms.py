@@ -126,8 +126,14 @@ def add_target(world: Any, position: Array) -> None:
     """The target: a white crosshair (a mocap body), large enough to show around the wrist it sits in."""
     target = world.add_body(name="target", mocap=True, pos=position)
     for axis in np.eye(3) * TARGET_HALF:
-        target.add_geom(type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[*-axis, *axis], size=[0.005, 0, 0],
-                        rgba=TARGET_RGBA, contype=0, conaffinity=0)  # fmt: skip
+        target.add_geom(
+            type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+            fromto=[*-axis, *axis],
+            size=[0.005, 0, 0],
+            rgba=TARGET_RGBA,
+            contype=0,
+            conaffinity=0,
+        )
 
 
 def add_ghost(spec: Any, prefix: str) -> None:

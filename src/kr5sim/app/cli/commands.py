@@ -160,9 +160,18 @@ def cmd_plan(args: argparse.Namespace) -> str:
     q_start = kuka.q_start(args)
     tool = tool_kwargs(args)
     path, robot = prepare(
-        args.path, args.speed, None, args.accel, tool.get("tool"), tool.get("tool_offset"), q_start,
-        args.criterion, args.timing, args.override, builtin_accel=None,
-    )  # fmt: skip
+        args.path,
+        args.speed,
+        None,
+        args.accel,
+        tool.get("tool"),
+        tool.get("tool_offset"),
+        q_start,
+        args.criterion,
+        args.timing,
+        args.override,
+        builtin_accel=None,
+    )
     steps = args.steps if args.steps is not None or args.rate is not None else 100
     samples = sample(path, steps=steps, rate=args.rate)
     result = plan(robot, samples, args.planner, args.criterion, q_start, max_error_mm=_max_error(args))

@@ -44,11 +44,20 @@ def add_compare(sub: Any) -> None:
     add_settle(co)
     add_q_start(co)
     co.add_argument("--kuka", action="store_true", help="read --q-start as A1..A6 [deg]")
-    co.add_argument("--max-error", type=finite_float, default=None, metavar="MM",
-                    help="stop a run whose error exceeds this [mm]: it is shown up to there (default: never;"
-                    f" run's default is {MAX_ERROR_MM:g})")  # fmt: skip
-    co.add_argument("--out", metavar="DIR", help=f"the folder (default: {OUT_ROOT}/NAME, NAME made of the"
-                    " path and the configurations, e.g. line_servo=pd-id_vs_servo=pd)")  # fmt: skip
+    co.add_argument(
+        "--max-error",
+        type=finite_float,
+        default=None,
+        metavar="MM",
+        help="stop a run whose error exceeds this [mm]: it is shown up to there (default: never;"
+        f" run's default is {MAX_ERROR_MM:g})",
+    )
+    co.add_argument(
+        "--out",
+        metavar="DIR",
+        help=f"the folder (default: {OUT_ROOT}/NAME, NAME made of the"
+        " path and the configurations, e.g. line_servo=pd-id_vs_servo=pd)",
+    )
     co.add_argument("--layout", default="side", choices=LAYOUTS, help="side by side (default) or overlaid")
     co.add_argument("--no-video", action="store_true", help="the plot, the table and the page only")
     add_frames(co, "auto", "a pane's size, even (default 640x360)")
@@ -69,17 +78,34 @@ def cmd_compare(args: argparse.Namespace) -> str:
     if not args.no_video:
         check_request(size, camera=camera, fps=args.fps)  # before anything is simulated
     shared: dict[str, Any] = {
-        "speed": args.speed, "duration": args.duration, "accel": args.accel, "q_start": kuka.q_start(args),
-        "max_error_mm": args.max_error, "timing": args.timing, "override": args.override,
-        "clearance_mm": args.clearance, "allow_collision": args.allow_collision, "settle": args.settle,
-        **tool_kwargs(args), **payload_kwargs(args),
-    }  # fmt: skip
+        "speed": args.speed,
+        "duration": args.duration,
+        "accel": args.accel,
+        "q_start": kuka.q_start(args),
+        "max_error_mm": args.max_error,
+        "timing": args.timing,
+        "override": args.override,
+        "clearance_mm": args.clearance,
+        "allow_collision": args.allow_collision,
+        "settle": args.settle,
+        **tool_kwargs(args),
+        **payload_kwargs(args),
+    }
     with ProgressBar("simulating") as bar:
         comparison = compare(args.configs, args.path, progress=bar, **shared)
     with ProgressBar("rendering") as bar:
-        written = write_comparison(comparison, out, layout=args.layout, video=not args.no_video, fps=args.fps,
-                                   size=size, camera=camera, error_scale=scale, overlay=not args.no_overlay,
-                                   progress=bar)  # fmt: skip
+        written = write_comparison(
+            comparison,
+            out,
+            layout=args.layout,
+            video=not args.no_video,
+            fps=args.fps,
+            size=size,
+            camera=camera,
+            error_scale=scale,
+            overlay=not args.no_overlay,
+            progress=bar,
+        )
     if args.json:
         return json.dumps(json.loads(comparison_json(comparison)), allow_nan=False)
     return table_text(comparison) + f"\n\nwrote {', '.join(str(p) for p in written)}"

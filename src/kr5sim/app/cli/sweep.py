@@ -80,12 +80,19 @@ def cmd_sweep(args: argparse.Namespace) -> str:
         ]
         if args.json:
             return json.dumps({"estimate": estimate, "first": shown})
-        lines = [f"{estimate['runs']} runs, about {estimate['seconds_per_run'] * 1e3:.0f} ms each:"
-                 f" {estimate['cpu_seconds']:.0f} CPU seconds"]  # fmt: skip
+        lines = [
+            f"{estimate['runs']} runs, about {estimate['seconds_per_run'] * 1e3:.0f} ms each:"
+            f" {estimate['cpu_seconds']:.0f} CPU seconds"
+        ]
         return "\n".join(lines + [json.dumps(row) for row in shown])
     out = Path(args.out or Path(args.spec).with_suffix(".csv").name)
-    meta = {"name": sweep.name, "spec": str(sweep.file), "spec_digest": sweep.digest, "seed": sweep.seed,
-            "runs": len(runs)}  # fmt: skip
+    meta = {
+        "name": sweep.name,
+        "spec": str(sweep.file),
+        "spec_digest": sweep.digest,
+        "seed": sweep.seed,
+        "runs": len(runs),
+    }
     execute_fn: Any = execute.execute
     if args.logs:  # each run's log files too, named by its run_id
         Path(args.logs).mkdir(parents=True, exist_ok=True)
@@ -97,27 +104,44 @@ def cmd_sweep(args: argparse.Namespace) -> str:
     try:
         with RowProgress("kr5sim sweep", every_row=args.progress) as progress:
             outcome = engine.run_sweep(
-                runs, out, meta, workers=args.workers, engine=args.engine, scheduler=args.scheduler,
-                chunk=args.chunk, resume=args.resume, force=args.force, execute_fn=execute_fn,
-                progress=progress, notify=lambda note: say(f"kr5sim sweep: {note}"),
-            )  # fmt: skip
+                runs,
+                out,
+                meta,
+                workers=args.workers,
+                engine=args.engine,
+                scheduler=args.scheduler,
+                chunk=args.chunk,
+                resume=args.resume,
+                force=args.force,
+                execute_fn=execute_fn,
+                progress=progress,
+                notify=lambda note: say(f"kr5sim sweep: {note}"),
+            )
     except InputError as exc:
         raise _flagged(exc) from None
     except engine.ResultsWriteError as exc:
-        message = (f"cannot write {exc.filename}: {exc.strerror}; the sweep stopped. The rows written so"
-                   " far are kept: free space, then run the same command with --resume")  # fmt: skip
+        message = (
+            f"cannot write {exc.filename}: {exc.strerror}; the sweep stopped. The rows written so"
+            " far are kept: free space, then run the same command with --resume"
+        )
         say(f"kr5sim sweep: error: {message}")
         return Outcome(json.dumps({"error": message, "out": str(out)}) if args.json else "", exit_code=1)
-    text = json.dumps({**outcome, "out": str(out)}) if args.json else (
-        f"{outcome['runs']} runs ({outcome['skipped']} already there) in {outcome['wall_s']:.1f} s"
-        f" -> {out}\ndigest {outcome['digest']}"
-    )  # fmt: skip
+    text = (
+        json.dumps({**outcome, "out": str(out)})
+        if args.json
+        else (
+            f"{outcome['runs']} runs ({outcome['skipped']} already there) in {outcome['wall_s']:.1f} s"
+            f" -> {out}\ndigest {outcome['digest']}"
+        )
+    )
     if not outcome["lost"]:
         return text
     lost = outcome["lost"]  # exit 1: the table is whole but for these rows
-    say(f"kr5sim sweep: {lost} {'row was' if lost == 1 else 'rows were'} lost to the machine (a full disk,"
+    say(
+        f"kr5sim sweep: {lost} {'row was' if lost == 1 else 'rows were'} lost to the machine (a full disk,"
         " a read-only file system, an I/O error or a lost dask worker; see their message): run the same"
-        " command with --resume to run them again")  # fmt: skip
+        " command with --resume to run them again"
+    )
     return Outcome(text, exit_code=1)
 
 
@@ -144,8 +168,13 @@ def check_flags(args: argparse.Namespace) -> None:
         raise _flagged(exc) from None
 
 
-FLAGS = {"workers": "--workers", "engine": "--engine", "chunk": "--chunk", "scheduler": "--scheduler",
-         "force": "--force"}  # fmt: skip
+FLAGS = {
+    "workers": "--workers",
+    "engine": "--engine",
+    "chunk": "--chunk",
+    "scheduler": "--scheduler",
+    "force": "--force",
+}
 
 
 def _flagged(exc: InputError) -> InputError:

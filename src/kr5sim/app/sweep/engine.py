@@ -306,8 +306,10 @@ class Pool:
         if worker.pending:
             queue.appendleft((list(worker.pending), 1))
         status = "controller" if user_code(run) else "error"
-        message = (f"the run took longer than its wall time limit, {worker.limit_s:.3g} s (its ticks x its"
-                   " tick budget, plus slack): its worker process was killed")  # fmt: skip
+        message = (
+            f"the run took longer than its wall time limit, {worker.limit_s:.3g} s (its ticks x its"
+            " tick budget, plus slack): its worker process was killed"
+        )
         emit(failed_row(run, status, message))
 
 
@@ -357,8 +359,14 @@ class _Dask:
     """Chunks as tasks on a dask cluster, at most `slots` at a time; a task that fails (its dask worker
     or the scheduler lost) gives its runs "lost" rows."""
 
-    def __init__(self, workers: int | None, scheduler: str | None, execute_fn: Execute, limit: Limit | None,
-                 notify: Notify) -> None:  # fmt: skip
+    def __init__(
+        self,
+        workers: int | None,
+        scheduler: str | None,
+        execute_fn: Execute,
+        limit: Limit | None,
+        notify: Notify,
+    ) -> None:
         self.distributed = _distributed()
         self.execute_fn, self.limit, self.deaths = execute_fn, limit, 0
         self.stack = contextlib.ExitStack()
@@ -375,9 +383,13 @@ class _Dask:
                 if workers and workers > cores:
                     notify(f"dask: a LocalCluster of {n} workers, the usable cores (not {workers})")
                 quiet = logging.ERROR  # not the workers' warnings about the tasks a stop cancels
-                cluster = self.distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                                        dashboard_address=":0",
-                                                        silence_logs=quiet)  # fmt: skip
+                cluster = self.distributed.LocalCluster(
+                    n_workers=n,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=":0",
+                    silence_logs=quiet,
+                )
                 self.stack.enter_context(cluster)
                 self.client = self.stack.enter_context(self.distributed.Client(cluster))
                 self.slots = n
@@ -422,8 +434,15 @@ class _Dask:
 
 
 @contextlib.contextmanager
-def _engine(engine: str, workers: int, scheduler: str | None, execute_fn: Execute, limit: Limit | None,
-            notify: Notify, asked: int | None) -> Iterator[_Local | _Dask]:  # fmt: skip
+def _engine(
+    engine: str,
+    workers: int,
+    scheduler: str | None,
+    execute_fn: Execute,
+    limit: Limit | None,
+    notify: Notify,
+    asked: int | None,
+) -> Iterator[_Local | _Dask]:
     chosen = _Dask(asked, scheduler, execute_fn, limit, notify) if engine == "dask" else None
     running: _Local | _Dask = chosen or _Local(workers, execute_fn, limit)
     try:
@@ -558,6 +577,13 @@ def run_sweep(
             final = writer.finish()
         except OSError as exc:
             raise ResultsWriteError(exc.errno, exc.strerror or str(exc), str(exc.filename or out)) from None
-    return {"runs": len(runs), "done": len(todo), "skipped": skipped, "lost": lost,
-            "failed_workers": running.deaths, "digest": final["digest"],
-            "wall_s": time.perf_counter() - tic, "notes": notes}  # fmt: skip
+    return {
+        "runs": len(runs),
+        "done": len(todo),
+        "skipped": skipped,
+        "lost": lost,
+        "failed_workers": running.deaths,
+        "digest": final["digest"],
+        "wall_s": time.perf_counter() - tic,
+        "notes": notes,
+    }

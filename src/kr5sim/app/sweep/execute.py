@@ -22,8 +22,12 @@ MESSAGE_CHARS = 300
 # OSError numbers that say the machine failed, not the run: disk full, quota, read-only file system, I/O
 ENVIRONMENTAL = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EIO})
 SLACK_S = 30.0  # [s] a run may take beyond its ticks' budget (the physics, the planning) before it is killed
-SIMULATION_STATUSES = (("collision:", "collision"), ("infeasible:", "infeasible"),
-                       ("diverged:", "diverged"), ("controller", "controller"))  # fmt: skip
+SIMULATION_STATUSES = (
+    ("collision:", "collision"),
+    ("infeasible:", "infeasible"),
+    ("diverged:", "diverged"),
+    ("controller", "controller"),
+)
 
 
 def _spec_path_of(definition: Any) -> Any:
@@ -102,8 +106,11 @@ def user_code(run: dict[str, Any]) -> bool:
 def failed_row(run: dict[str, Any], status: str, message: str) -> dict[str, Any]:
     """The row of a run that gave none (its process died, it ran out of time): its inputs, `status`
     and `message`, no results, this process's provenance."""
-    row: dict[str, Any] = {"index": run.get("index"), "run_id": run.get("run_id"),
-                           "path": _label(run.get("path"))}  # fmt: skip
+    row: dict[str, Any] = {
+        "index": run.get("index"),
+        "run_id": run.get("run_id"),
+        "path": _label(run.get("path")),
+    }
     row.update({key: run.get(key) for key in INPUTS})
     row.update(status=status, message=one_line(message))
     if not _PROVENANCE:
@@ -127,8 +134,16 @@ def wall_limit(run: dict[str, Any]) -> float:
             warnings.simplefilter("ignore")
             path = _spec_path_of(run["path"])
             criterion = kwargs.get("criterion", "first3")
-            cartesian, _ = prepare(path, kwargs.get("speed"), None, kwargs.get("accel"), kwargs.get("tool"),
-                                   None, None, criterion)  # fmt: skip
+            cartesian, _ = prepare(
+                path,
+                kwargs.get("speed"),
+                None,
+                kwargs.get("accel"),
+                kwargs.get("tool"),
+                None,
+                None,
+                criterion,
+            )
         ticks = math.ceil(cartesian.duration * float(kwargs.get("rate", 25.0))) + 1
     except Exception:  # the run itself will say what is wrong with it
         ticks = 1000
@@ -142,8 +157,13 @@ def provenance() -> dict[str, Any]:
 
     import kr5sim
 
-    return {"host": socket.gethostname(), "pid": os.getpid(), "kr5sim_version": kr5sim.__version__,
-            "mujoco_version": mujoco.__version__, "numpy_version": numpy.__version__}  # fmt: skip
+    return {
+        "host": socket.gethostname(),
+        "pid": os.getpid(),
+        "kr5sim_version": kr5sim.__version__,
+        "mujoco_version": mujoco.__version__,
+        "numpy_version": numpy.__version__,
+    }
 
 
 _PROVENANCE: dict[str, Any] = {}
@@ -160,8 +180,11 @@ def execute(
     `status` and `message` (and a SimulationError's log, if any, its summary's columns)."""
     from kr5sim.app.pipeline import run as kr5sim_run
 
-    row: dict[str, Any] = {"index": run.get("index"), "run_id": run.get("run_id"),
-                           "path": _label(run.get("path"))}  # fmt: skip
+    row: dict[str, Any] = {
+        "index": run.get("index"),
+        "run_id": run.get("run_id"),
+        "path": _label(run.get("path")),
+    }
     row.update({key: run.get(key) for key in INPUTS})
     summary: dict[str, Any] | None = None
     tic = time.perf_counter()

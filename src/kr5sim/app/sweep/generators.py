@@ -172,16 +172,26 @@ def random_circles(
         if not _reachable(robot, np.stack([pose_from_vector(_vector(p, rot)) for p in points])):
             return None
         center_, normal_ = [float(c) for c in center], [float(n) for n in normal]
-        return {"kind": "circle", "center": center_, "radius": float(radius), "normal": normal_,
-                "start": _vector(points[0], rot), "label": ""}  # fmt: skip
+        return {
+            "kind": "circle",
+            "center": center_,
+            "radius": float(radius),
+            "normal": normal_,
+            "start": _vector(points[0], rot),
+            "label": "",
+        }
 
     return _labelled(draw_paths(rng, count, draw, "circles"), "random_circles")
 
 
 def _through(
-    robot: KR5, own: np.random.Generator, q: np.ndarray, lengths: tuple[float, float], box: np.ndarray | None,
+    robot: KR5,
+    own: np.random.Generator,
+    q: np.ndarray,
+    lengths: tuple[float, float],
+    box: np.ndarray | None,
     at_end: bool,
-) -> tuple[Definition, float] | None:  # fmt: skip
+) -> tuple[Definition, float] | None:
     """A line with orientation held through FK(q), at a random fraction of it (or at its end), and the
     distance [m] from its start to FK(q); None if an end leaves the box or is unreachable."""
     pose = robot.fk(q)
@@ -236,8 +246,12 @@ def limit_lines(rng: np.random.Generator, count: int, table: dict[str, Any], rob
         found = _through(robot, own, q, lengths, box, at_end=True)
         if found is None:
             return None
-        return {**found[0], "joint": joint + 1, "limit_margin_deg": float(np.degrees(gap)),
-                "q_end": [float(v) for v in q]}  # fmt: skip
+        return {
+            **found[0],
+            "joint": joint + 1,
+            "limit_margin_deg": float(np.degrees(gap)),
+            "q_end": [float(v) for v in q],
+        }
 
     return _labelled(draw_paths(rng, count, draw, "limit lines"), "limit_lines")
 
@@ -271,8 +285,16 @@ def path_of(definition: dict[str, Any]) -> CartesianPath | str:
     if kind == "circle":
         d = definition
         sweep = float(d.get("sweep", 2 * np.pi))
-        return circle(d["center"], d["radius"], d["normal"], pose_from_vector(d["start"]), BUILD_SPEED,
-                      sweep, accel=BUILD_ACCEL, name=label)  # fmt: skip
+        return circle(
+            d["center"],
+            d["radius"],
+            d["normal"],
+            pose_from_vector(d["start"]),
+            BUILD_SPEED,
+            sweep,
+            accel=BUILD_ACCEL,
+            name=label,
+        )
     raise InputError(f"a path definition's kind is builtin, task, line or circle, got {kind!r}", arg="kind")
 
 

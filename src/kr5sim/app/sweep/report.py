@@ -23,22 +23,52 @@ from kr5sim.files import StagedSet
 
 Row = Mapping[str, Any]
 Table = tuple[list[str], list[list[str]]]  # a table's header and body rows
-INPUTS = ("path", "planner", "criterion", "controller", "rate", "speed", "accel", "interp", "servo", "tool",
-          "payload", "plant")  # fmt: skip
+INPUTS = (
+    "path",
+    "planner",
+    "criterion",
+    "controller",
+    "rate",
+    "speed",
+    "accel",
+    "interp",
+    "servo",
+    "tool",
+    "payload",
+    "plant",
+)
 NUMERIC_INPUTS = ("rate", "speed", "accel", "payload")
 METHOD_INPUTS = ("planner", "criterion", "controller")  # a method: these (its label, `method_label`)
 # the inputs a sweep may vary besides its methods, in the report's order, and their units
-AXES = (("rate", "Hz"), ("speed", "m/s"), ("accel", "m/s^2"), ("payload", "kg"), ("interp", ""),
-        ("servo", ""), ("tool", ""), ("plant", ""), ("path", ""))  # fmt: skip
+AXES = (
+    ("rate", "Hz"),
+    ("speed", "m/s"),
+    ("accel", "m/s^2"),
+    ("payload", "kg"),
+    ("interp", ""),
+    ("servo", ""),
+    ("tool", ""),
+    ("plant", ""),
+    ("path", ""),
+)
 UNSET = {"payload": "none"}  # how an unset input is shown (else "default")
 FIXED_PLOTS = ("cdf.png", "success.png")
 PLOTS = (*FIXED_PLOTS, *(f"{axis}.png" for axis, _ in AXES))  # every plot a report may hold
 WORST = 10  # ok runs listed by their largest error
 ERR = "pos_err_max_mm"
 # the statuses, in the report's order, and their colours
-COLOURS = {"ok": "tab:green", "unreachable": "tab:gray", "planning": "tab:olive", "collision": "tab:red",
-           "infeasible": "tab:orange", "diverged": "tab:purple", "controller": "tab:brown",
-           "input": "tab:pink", "error": "black", "lost": "tab:cyan"}  # fmt: skip
+COLOURS = {
+    "ok": "tab:green",
+    "unreachable": "tab:gray",
+    "planning": "tab:olive",
+    "collision": "tab:red",
+    "infeasible": "tab:orange",
+    "diverged": "tab:purple",
+    "controller": "tab:brown",
+    "input": "tab:pink",
+    "error": "black",
+    "lost": "tab:cyan",
+}
 STATUSES = tuple(COLOURS)
 SATURATED = "ok, saturated"  # an ok run whose drives saturated, in the worst runs and the plot
 SATURATED_COLOUR = "yellowgreen"
@@ -54,8 +84,11 @@ SATURATED_NOTE = (
 AXIS_NOTE = "Median max error [mm] of the ok runs."
 WORST_NOTE = f"The {WORST} ok runs with the largest max error, then the first run of each failure."
 NO_FAILURE, NO_RUNS = "No run failed.", "No run has finished."
-ALT = {"cdf.png": "error CDF", "success.png": "success by status",
-       **{f"{axis}.png": f"error against {axis}" for axis, _ in AXES}}  # the plots' alt texts  # fmt: skip
+ALT = {
+    "cdf.png": "error CDF",
+    "success.png": "success by status",
+    **{f"{axis}.png": f"error against {axis}" for axis, _ in AXES},
+}  # the plots' alt texts
 
 
 def number(value: object) -> float:
@@ -219,9 +252,18 @@ def headline_rows(rows: Sequence[Row]) -> list[list[str]]:
         err, rms = ok_errors(group), ok_errors(group, "pos_err_rms_mm")
         ok = sum(status(r) == "ok" for r in group)
         extra = [str(sum(status(r) == "ok" and saturated(r) for r in group))] if with_saturation else []
-        out.append([label, str(len(group)), f"{100 * ok / len(group):.1f}", *extra, _fmt(_median(err)),
-                    _fmt(float(np.percentile(err, 95)) if err.size else math.nan),
-                    _fmt(float(err.max()) if err.size else math.nan), _fmt(_median(rms))])  # fmt: skip
+        out.append(
+            [
+                label,
+                str(len(group)),
+                f"{100 * ok / len(group):.1f}",
+                *extra,
+                _fmt(_median(err)),
+                _fmt(float(np.percentile(err, 95)) if err.size else math.nan),
+                _fmt(float(err.max()) if err.size else math.nan),
+                _fmt(_median(rms)),
+            ]
+        )
     return out
 
 
@@ -325,8 +367,18 @@ def worst_table(rows: Sequence[Row], reproduce: Callable[[Row], str]) -> Table:
         inputs = ", ".join(f"{k} {input_text(row, k)}" for k in INPUTS[4:] if input_text(row, k))
         value = f"{_fmt(number(row.get(ERR)))} mm" if kind == "ok" else cell(row.get("message")) or "-"
         shown = SATURATED if kind == "ok" and saturated(row) else kind
-        body.append([str(rank), cell(row.get("run_id")), shown, cell(row.get("path")), method_label(row),
-                     inputs, value, reproduce(row)])  # fmt: skip
+        body.append(
+            [
+                str(rank),
+                cell(row.get("run_id")),
+                shown,
+                cell(row.get("path")),
+                method_label(row),
+                inputs,
+                value,
+                reproduce(row),
+            ]
+        )
     return ["#", "run", "status", "path", "method", "inputs", "max error / message", "reproduce"], body
 
 
@@ -431,14 +483,32 @@ def report_markdown(
         return "\n".join([*parts, NO_RUNS]) + "\n"
     note = METHODS_NOTE + (f" {SATURATED_NOTE}" if any_saturated(rows) else "")
     parts += [
-        "## Methods", "", note, "", *_md_table((headline_header(rows), headline_rows(rows)), ""), "",
-        f"![{ALT['cdf.png']}](cdf.png)", "",
-        "## Failures", "", *_md_table(failure_table(rows), NO_FAILURE), "",
-        f"![{ALT['success.png']}](success.png)", "",
-    ]  # fmt: skip
+        "## Methods",
+        "",
+        note,
+        "",
+        *_md_table((headline_header(rows), headline_rows(rows)), ""),
+        "",
+        f"![{ALT['cdf.png']}](cdf.png)",
+        "",
+        "## Failures",
+        "",
+        *_md_table(failure_table(rows), NO_FAILURE),
+        "",
+        f"![{ALT['success.png']}](success.png)",
+        "",
+    ]
     for axis, unit in varying_axes(rows):
-        parts += [f"## Error against {axis}", "", AXIS_NOTE, "", *_md_table(axis_table(rows, axis, unit), ""),
-                  "", f"![{ALT[axis + '.png']}]({axis}.png)", ""]  # fmt: skip
+        parts += [
+            f"## Error against {axis}",
+            "",
+            AXIS_NOTE,
+            "",
+            *_md_table(axis_table(rows, axis, unit), ""),
+            "",
+            f"![{ALT[axis + '.png']}]({axis}.png)",
+            "",
+        ]
     header, worst = worst_table(rows, reproduce)
     parts += [
         "## Worst runs",
@@ -494,8 +564,10 @@ def read_results(results_path: str | Path) -> tuple[list[dict[str, Any]], dict[s
     from kr5sim.app.sweep import results  # lazily: the report of given rows needs no results module
 
     table = results.read_table(results_path)
-    left_out = ((table.damaged, "damaged row", " (cut short, or a cell not of its column's kind)"),
-                (table.duplicates, "duplicate row", " of an index read before"))  # fmt: skip
+    left_out = (
+        (table.damaged, "damaged row", " (cut short, or a cell not of its column's kind)"),
+        (table.duplicates, "duplicate row", " of an index read before"),
+    )
     skipped = [f"left out: {n:,} {what}{'' if n == 1 else 's'}{why}" for n, what, why in left_out if n]
     return table.rows, table.meta, results.out_path(table.source), skipped
 

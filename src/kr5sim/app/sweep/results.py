@@ -35,17 +35,49 @@ from kr5sim.errors import InputError
 from kr5sim.files import StagedSet, check_folder, nesting
 
 MAGIC = "# kr5sim sweep "
-INPUTS = ("planner", "controller", "criterion", "rate", "speed", "accel", "interp", "servo", "tool",
-          "payload", "plant")  # fmt: skip
-METRICS = ("pos_err_max_mm", "pos_err_rms_mm", "pos_err_final_mm", "ori_err_max_deg", "planner_err_max_mm",
-           "joint_speed_peak_ratio", "torque_peak_ratio", "torque_saturated", "infeasible_steps",
-           "path_duration_s", "sim_time_s", "contact_steps")  # fmt: skip
+INPUTS = (
+    "planner",
+    "controller",
+    "criterion",
+    "rate",
+    "speed",
+    "accel",
+    "interp",
+    "servo",
+    "tool",
+    "payload",
+    "plant",
+)
+METRICS = (
+    "pos_err_max_mm",
+    "pos_err_rms_mm",
+    "pos_err_final_mm",
+    "ori_err_max_deg",
+    "planner_err_max_mm",
+    "joint_speed_peak_ratio",
+    "torque_peak_ratio",
+    "torque_saturated",
+    "infeasible_steps",
+    "path_duration_s",
+    "sim_time_s",
+    "contact_steps",
+)
 PROVENANCE = ("wall_s", "host", "pid", "kr5sim_version", "mujoco_version", "numpy_version")
 COLUMNS = ("index", "run_id", "path", *INPUTS, "status", "message", *METRICS, *PROVENANCE)
 DIGESTED = tuple(c for c in COLUMNS if c not in PROVENANCE)
 # "lost": no result of the run, but of its surroundings (a full disk, a lost worker): it runs again
-STATUSES = ("ok", "unreachable", "planning", "collision", "infeasible", "diverged", "controller", "input",
-            "error", "lost")  # fmt: skip
+STATUSES = (
+    "ok",
+    "unreachable",
+    "planning",
+    "collision",
+    "infeasible",
+    "diverged",
+    "controller",
+    "input",
+    "error",
+    "lost",
+)
 LOST = "lost"
 
 INTS = {"index", "pid", "infeasible_steps", "contact_steps"}
@@ -162,8 +194,11 @@ def versions() -> dict[str, str]:
 
     import kr5sim
 
-    return {"kr5sim_version": kr5sim.__version__, "mujoco_version": mujoco.__version__,
-            "numpy_version": numpy.__version__}  # fmt: skip
+    return {
+        "kr5sim_version": kr5sim.__version__,
+        "mujoco_version": mujoco.__version__,
+        "numpy_version": numpy.__version__,
+    }
 
 
 def stamped(meta: dict[str, Any]) -> dict[str, Any]:
@@ -327,8 +362,11 @@ class RowWriter:
         if self._fd is None:
             raise InputError(f"the writer of {self.path} is closed")
         if not isinstance(row["index"], int) or row["index"] < 0 or row["status"] not in STATUSES:
-            raise InputError(f"a row needs an index (an int >= 0) and a status of {', '.join(STATUSES)};"
-                             f" got index {row['index']!r}, status {row['status']!r}", arg="row")  # fmt: skip
+            raise InputError(
+                f"a row needs an index (an int >= 0) and a status of {', '.join(STATUSES)};"
+                f" got index {row['index']!r}, status {row['status']!r}",
+                arg="row",
+            )
         before = self.rows.get(row["index"])
         if not self._keep(row):
             return
@@ -410,14 +448,20 @@ def _meta(text: str | bytes, where: Path) -> dict[str, Any]:
     try:
         meta = json.loads(text)
     except (ValueError, RecursionError):  # JSONDecodeError is a ValueError; nesting thousands deep
-        raise InputError(f"{where}: its header's meta is not JSON (or nests too deep); not a table"
-                         " kr5sim wrote whole: write a new file") from None  # fmt: skip
+        raise InputError(
+            f"{where}: its header's meta is not JSON (or nests too deep); not a table"
+            " kr5sim wrote whole: write a new file"
+        ) from None
     if not isinstance(meta, dict):
-        raise InputError(f"{where}: its header's meta is a JSON {type(meta).__name__} where a table"
-                         " (an object) was expected; not a table kr5sim wrote: write a new file")  # fmt: skip
+        raise InputError(
+            f"{where}: its header's meta is a JSON {type(meta).__name__} where a table"
+            " (an object) was expected; not a table kr5sim wrote: write a new file"
+        )
     if nesting(meta, META_DEPTH) > META_DEPTH:
-        raise InputError(f"{where}: its header's meta nests deeper than {META_DEPTH} levels;"
-                         " not a table kr5sim wrote: write a new file")  # fmt: skip
+        raise InputError(
+            f"{where}: its header's meta nests deeper than {META_DEPTH} levels;"
+            " not a table kr5sim wrote: write a new file"
+        )
     return meta
 
 
@@ -498,8 +542,9 @@ def _read_csv(path: Path) -> Table:
                     yield _record(pending)
                 pending = fields
         except csv.Error as exc:
-            raise InputError(f"{path}: line {reader.line_num + 2}: {exc}; the file is damaged:"
-                             " write a new file (--force)") from None  # fmt: skip
+            raise InputError(
+                f"{path}: line {reader.line_num + 2}: {exc}; the file is damaged: write a new file (--force)"
+            ) from None
         if pending is not None:
             yield None if cut else _record(pending)
 

@@ -225,8 +225,9 @@ def _methods(data: dict[str, Any], file: Path) -> tuple[dict[str, Any], ...]:
     ok = isinstance(tables, list) and all(isinstance(t, dict) for t in tables)
     if not ok or ("methods" in data and not tables):
         raise InputError(f"{file}: methods: must be one or more [[methods]] tables, got {tables!r}")
-    return tuple({k: _value(k, v, file, f"methods[{i}].{k}") for k, v in t.items()}
-                 for i, t in enumerate(tables))  # fmt: skip
+    return tuple(
+        {k: _value(k, v, file, f"methods[{i}].{k}") for k, v in t.items()} for i, t in enumerate(tables)
+    )
 
 
 def _axes(data: dict[str, Any], file: Path) -> dict[str, tuple[Any, ...]]:
@@ -370,8 +371,9 @@ def expand(spec: Spec) -> list[dict[str, Any]]:
             seen.add(rid)
             runs.append({"index": len(runs), **run, "run_id": rid})
     if dropped:
-        warnings.warn(f"{spec.file}: {dropped} runs repeat earlier ones; each is kept once", Kr5simWarning,
-                      stacklevel=2)  # fmt: skip
+        warnings.warn(
+            f"{spec.file}: {dropped} runs repeat earlier ones; each is kept once", Kr5simWarning, stacklevel=2
+        )
     return runs
 
 
