@@ -191,3 +191,29 @@ def test_blocked_tick_torques_equal_one_block(monkeypatch: pytest.MonkeyPatch, b
     assert np.array_equal(control.tick_torques(plant, plan_q, ticks), whole)
     qdot, qacc = control.tick_derivatives(plan_q, ticks)
     assert np.array_equal(whole, plant.inverse_dynamics(plan_q, qdot, qacc))
+
+
+def test_a_dropped_plan_releases_its_clearance_and_its_spilled_file(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The screen's kept report goes with its plan: the cache entry and the spilled file's mapping
+    are gone once the plan is collected (they used to stay until 64 plans had been screened)."""
+    import gc
+    import os
+
+    def spilled_files() -> int:
+        return sum(1 for fd in os.listdir("/proc/self/fd") if "(deleted)" in _link(fd))
+
+    def _link(fd: str) -> str:
+        try:
+            return os.readlink(f"/proc/self/fd/{fd}")
+        except OSError:
+            return ""
+
+    before = spilled_files()
+    planned = descent()
+    report = in_blocks(monkeypatch, 8, lambda p=planned: plan_clearance(p, 0.0))
+    assert isinstance(report.distances.base, np.memmap)
+    assert any(ref() is planned for ref, _ in clearance._REPORTS.values())
+    del planned, report
+    gc.collect()
+    assert clearance._REPORTS == {}
+    assert spilled_files() <= before

@@ -20,6 +20,7 @@ from __future__ import annotations
 import os
 import tempfile
 import weakref
+from collections.abc import Callable
 from pathlib import Path
 from typing import IO, Any
 
@@ -62,21 +63,33 @@ def tool_frame6(planned: Plan) -> Array:
 _REPORTS: dict[tuple[int, float], tuple[weakref.ref[Plan], CollisionReport]] = {}
 
 
+def _forget(key: tuple[int, float]) -> Callable[[weakref.ref[Plan]], None]:
+    """A weak reference's callback: drop the plan's report (and its spilled file) when the plan goes."""
+
+    def drop(ref: weakref.ref[Plan]) -> None:
+        entry = _REPORTS.get(key)
+        if entry is not None and entry[0] is ref:
+            del _REPORTS[key]
+
+    return drop
+
+
 def plan_clearance(planned: Plan, margin_mm: float = 0.0) -> CollisionReport:
     """Each sample's closest distance [m] and pair, against the path's obstacles, the floor and the
     arm itself, over the sample and the motion from the previous one, with a margin [mm]. Kept per
-    plan and margin (a plan checked, then simulated, is measured once)."""
+    plan and margin while the plan lives (a plan checked, then simulated, is measured once)."""
     margin = real(margin_mm, "clearance_mm") * 1e-3
     if margin < 0:
         raise InputError(f"must be >= 0 mm, got {margin_mm:g}", arg="clearance_mm")
-    hit = _REPORTS.get((id(planned), margin))
+    key = (id(planned), margin)
+    hit = _REPORTS.get(key)
     if hit is not None and hit[0]() is planned:
         return hit[1]
     obstacles = obstacles_of(planned.samples.path)
     report = _between(CollisionChecker(tool_frame6(planned), obstacles, margin), planned.q)
     if len(_REPORTS) >= 64:
         _REPORTS.clear()
-    _REPORTS[(id(planned), margin)] = (weakref.ref(planned), report)
+    _REPORTS[key] = (weakref.ref(planned, _forget(key)), report)
     return report
 
 
