@@ -88,12 +88,18 @@ def test_compare_refuses(
 def test_compare_without_a_video_removes_an_earlier_one(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    out_dir = tmp_path / "cmp"
-    out_dir.mkdir()
-    (out_dir / "compare.mp4").write_bytes(b"an earlier comparison's video")
-    code, _, err = run_cli(capsys, "compare", "rate=25", "rate=50", "--no-video", "--out", str(out_dir))
-    assert code == 0, err
+    """An earlier comparison's video (its compare.json beside it) goes; a compare.mp4 that no
+    comparison wrote there stays."""
+    out_dir, other = tmp_path / "cmp", tmp_path / "other"
+    for folder in (out_dir, other):
+        folder.mkdir()
+        (folder / "compare.mp4").write_bytes(b"a video")
+    (out_dir / "compare.json").write_text("{}")
+    for folder in (out_dir, other):
+        code, _, err = run_cli(capsys, "compare", "rate=25", "rate=50", "--no-video", "--out", str(folder))
+        assert code == 0, err
     assert not (out_dir / "compare.mp4").exists()
+    assert (other / "compare.mp4").read_bytes() == b"a video"
 
 
 def test_compare_names_the_configuration_of_a_bad_option(

@@ -46,7 +46,10 @@ def fake_render(paths, progress=None, workers=None, meanwhile=None, plots=()):  
         meanwhile()
     for p in (*paths, *plots):
         Path(p).write_bytes(b"a video or a plot")
-    return {}
+    return {
+        video[:-4]: {"file": video, "plot": plot, "pos_err_max_mm": 0.0, "pos_err_rms_mm": 0.0}
+        for video, plot in zip(paper.VIDEO_FILES, paper.PLOT_FILES, strict=True)
+    }
 
 
 def test_paper_without_videos_leaves_one_set(
@@ -64,6 +67,20 @@ def test_paper_without_videos_leaves_one_set(
     assert {p.name for p in out.iterdir()} == {*report.REPORT_FILES, "notes.txt"}
     assert "removed the earlier run's line_analytic.mp4" in capsys.readouterr().out
     assert "videos" not in (out / "report.json").read_text()
+
+
+def test_paper_without_videos_keeps_files_it_did_not_write(
+    tmp_path: Path, capsys: Capture, fast_paper: None
+) -> None:
+    """Files that only share the videos' and plots' names (no earlier report lists them) stay."""
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "circle_jacobian.png").write_text("my notes")
+    (out / "line_analytic.mp4").write_text("my video")
+    assert main(["paper", "--out", str(out), "--repeats", "1", "--no-videos"]) == 0
+    assert (out / "circle_jacobian.png").read_text() == "my notes"
+    assert (out / "line_analytic.mp4").read_text() == "my video"
+    assert "removed" not in capsys.readouterr().out
 
 
 def no_space(*args: object, **kwargs: object) -> None:
@@ -290,3 +307,19 @@ def alive(pid: int) -> bool:
     except OSError:
         return False
     return state != "Z"
+
+
+def test_configurations_that_differ_only_in_dropped_characters_get_their_own_folders() -> None:
+    """Labels in other scripts, slashes against colons, odd bytes: each comparison its own folder
+    (a digest of the texts ends a name whose texts had characters the name cannot hold)."""
+    pairs = [
+        (["planner=analytic,label=日本"], ["planner=analytic,label=中国"]),
+        (["controller=a/b.py:X"], ["controller=a:b.py:X"]),
+    ]
+    for one, other in pairs:
+        assert folder_name(one) != folder_name(other)
+    odd = folder_name(["controller=c\udcff.py:Laggy,label=" + "y" * 90])  # a file name's undecodable byte
+    assert len(odd) <= MAX_FOLDER and ".." not in odd
+    assert folder_name(["planner=analytic", "planner=jacobian,rate=10"], "circle") == (
+        "circle_planner=analytic_vs_planner=jacobian-rate=10"
+    )

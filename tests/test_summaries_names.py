@@ -54,9 +54,11 @@ def test_hostile_names_become_plain_names(text: str) -> None:
 
 
 def test_safe_name_keeps_plain_names_and_long_names_apart() -> None:
-    """A plain name is kept as it is; two long names that differ only at their end stay different."""
+    """A plain name is kept as it is; names that differ only where characters were replaced, or only
+    at their end past the length, stay different."""
     assert safe_name("tracking_line_analytic") == "tracking_line_analytic"
-    assert safe_name("random line 0 (seed 3)") == "random_line_0_seed_3"
+    assert safe_name("random line 0 (seed 3)").startswith("random_line_0_seed_3_")
+    assert safe_name("a b") != safe_name("a/b") != safe_name("a_b") == "a_b"
     a, b = safe_name("y" * 300 + "a"), safe_name("y" * 300 + "b")
     assert a != b and len(a) == len(b) == SAFE_NAME_LENGTH
 

@@ -9,6 +9,7 @@ import pytest
 from PIL import Image
 
 import kr5sim
+from kr5sim.files import safe_name
 from kr5sim.testing import TrackingFailure, assert_tracks, random_lines
 
 pytest_plugins = ["pytester"]
@@ -100,7 +101,7 @@ def test_a_failure_names_the_controller_and_its_plot_survives(pytester) -> None:
     )
     output = result.stdout.str()
     assert "raise TrackingFailure" not in output and "kr5sim/testing/checks.py" not in output
-    folder = pytester.path / "kr5-artifacts" / "test_user.py_test_jacobian_controller"
+    folder = pytester.path / "kr5-artifacts" / safe_name("test_user.py::test_jacobian_controller")
     plot = folder / "tracking_line_jacobian.png"
     assert f"plot: {plot}" in output and plot.stat().st_size > 1000
     node, run = _png_title(plot).split("\n")
@@ -114,7 +115,7 @@ def test_kr5_artifacts_option_moves_the_plots_and_a_pass_clears_them(pytester, t
     pytester.makepyfile(test_user=USER_TESTS)
     target = tmp_path / "kept"
     pytester.runpytest("-p", "no:cacheprovider", f"--kr5-artifacts={target}").assert_outcomes(failed=1)
-    plot = target / "test_user.py_test_jacobian_controller" / "tracking_line_jacobian.png"
+    plot = target / safe_name("test_user.py::test_jacobian_controller") / "tracking_line_jacobian.png"
     assert plot.is_file() and not (pytester.path / "kr5-artifacts").exists()
     pytester.makepyfile(test_user=USER_TESTS.replace("max_mm=1.0", "max_mm=100.0"))
     pytester.runpytest("-p", "no:cacheprovider", f"--kr5-artifacts={target}").assert_outcomes(passed=1)
@@ -126,5 +127,5 @@ def test_the_ini_option_names_the_folder_under_the_rootdir(pytester) -> None:
     pytester.makeini("[pytest]\nkr5_artifacts = plots/here\n")
     pytester.makepyfile(test_user=USER_TESTS)
     pytester.runpytest("-p", "no:cacheprovider").assert_outcomes(failed=1)
-    folder = pytester.path / "plots" / "here" / "test_user.py_test_jacobian_controller"
+    folder = pytester.path / "plots" / "here" / safe_name("test_user.py::test_jacobian_controller")
     assert [p.name for p in folder.iterdir()] == ["tracking_line_jacobian.png"]

@@ -148,14 +148,16 @@ def safe_name(text: object, max_length: int = SAFE_NAME_LENGTH) -> str:
     ASCII letters, digits, "-" and "." are kept; every run of other characters (path separators,
     spaces, NUL, non-ASCII, "_" itself) becomes one "_"; leading dots and underscores at either end
     are dropped, so the name is never "..", hidden or empty ("unnamed"). A name longer than
-    `max_length` is cut and ends in 8 hex digits of the whole text's SHA-1, so two long names that
-    differ stay apart.
+    `max_length` is cut and ends in 8 hex digits of the whole text's SHA-1, and so does the name of a
+    text that had other characters than those and "_", so two texts that differ give two names.
     """
     raw = str(text)
     name = re.sub(r"[^A-Za-z0-9.-]+", "_", raw).strip("_").lstrip(".")
+    digest = hashlib.sha1(raw.encode("utf-8", "surrogatepass")).hexdigest()[:8]
     if len(name) > max_length:
-        digest = hashlib.sha1(raw.encode("utf-8", "surrogatepass")).hexdigest()[:8]
         name = name[: max_length - 9] + "_" + digest
+    elif name != raw.strip("_") and re.search(r"[^A-Za-z0-9._-]", raw):
+        name = (name or "unnamed")[: max_length - 9] + "_" + digest  # "a b" and "a/b" stay apart
     return name or "unnamed"
 
 

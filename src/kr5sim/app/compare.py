@@ -29,6 +29,9 @@ CONFIG_KEYS = (*AXES, "believed_payload", "label")
 NUMBERS = ("rate", "speed", "accel", "payload")  # keys whose command-line text is a number
 MAX_CONFIGS = 4  # a video pane each (2x2 at most)
 FOLDER_CHARS = re.compile(r"[^A-Za-z0-9_=.-]+")  # what a folder name from the configurations may not hold
+LOSSY_CHARS = re.compile(
+    r"[^A-Za-z0-9_=.,-]|\.\."
+)  # a text with these may share its folder name with another
 MAX_FOLDER = 80  # characters of such a name (a longer one is cut and ends in a digest of the whole)
 SPEED_TOLERANCE = 0.005  # a run whose peak Cartesian speed is this share off its configuration's speed
 HEADER = (
@@ -231,7 +234,8 @@ def folder_name(configs: Sequence[str], path: str | Path = "line") -> str:
     """A folder name for a comparison of `configs` (their command-line text) on `path`: the path's
     name, then the configurations joined by "_vs_" (`circle_planner=analytic_vs_planner=jacobian-rate=10`),
     in letters, digits and - _ = . only (a run of anything else becomes "-"), with no "..", at most
-    `MAX_FOLDER` characters (a longer name is cut and ends in 8 hex digits of the whole)."""
+    `MAX_FOLDER` characters (a longer name is cut and ends in 8 hex digits of the whole, and so does a
+    name from texts with other characters than those and ",": "label=日本" and "label=中国" differ)."""
 
     def safe(text: str) -> str:
         return re.sub(r"\.{2,}", ".", FOLDER_CHARS.sub("-", text.strip())).strip("-.")
@@ -239,9 +243,11 @@ def folder_name(configs: Sequence[str], path: str | Path = "line") -> str:
     texts = [Path(str(path)).stem, *(str(c) for c in configs)]
     compared = "_vs_".join(part for part in map(safe, texts[1:]) if part)
     name = "_".join(part for part in (safe(texts[0]), compared) if part) or "compare"
+    digest = hashlib.sha256("\0".join(texts).encode("utf-8", "surrogatepass")).hexdigest()[:8]
     if len(name) > MAX_FOLDER:
-        digest = hashlib.sha256("\0".join(texts).encode()).hexdigest()[:8]
         name = f"{name[: MAX_FOLDER - 9].rstrip('-.')}-{digest}"
+    elif any(LOSSY_CHARS.search(text) for text in texts):  # two texts could give one name: tell them apart
+        name = f"{name[: MAX_FOLDER - 9]}-{digest}"
     return name
 
 

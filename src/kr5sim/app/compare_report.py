@@ -68,6 +68,7 @@ def write_comparison(
     from kr5sim.viz import encode_comparison, plot_errors, video_size  # the renderer loads when used
 
     out = Path(out_dir)
+    earlier_video = not video and (out / JSON).is_file() and (out / VIDEO).is_file()  # a set of ours
     names = [*FILES, VIDEO] if video else list(FILES)
     with StagedSet([out / name for name in names]) as staged:
         temps = dict(zip(names, staged.temps, strict=True))
@@ -90,7 +91,7 @@ def write_comparison(
         frame = video_size(len(comparison.logs), layout, size) if video else None
         _page(comparison, temps[PLOT], layout, frame).write(temps[PAGE])
         written = staged.commit()
-    if not video:  # an earlier set's video is not this comparison's
+    if earlier_video:  # an earlier comparison's video (its compare.json was there) is not this one's
         (out / VIDEO).unlink(missing_ok=True)
     return written
 

@@ -15,7 +15,7 @@ from kr5sim.app import paper, report
 from kr5sim.app.cli import say
 from kr5sim.app.progress import ProgressBar
 from kr5sim.errors import InputError, RenderError
-from kr5sim.files import check_folder
+from kr5sim.files import check_folder, read_bytes
 from kr5sim.viz import DEFAULT_SIZE, check_request
 
 
@@ -54,11 +54,10 @@ def _write(args: argparse.Namespace, result: paper.PaperResult) -> tuple[list[Pa
     its videos and plots: they are not this report's)."""
     paper.remove_leftovers(Path(args.out))
     if args.no_videos:
+        removed = _earlier_videos(Path(args.out))
         written = report.write_report(result, args.out)
-        removed = [Path(args.out) / name for name in (*paper.VIDEO_FILES, *paper.PLOT_FILES)]
-        removed = [p for p in removed if p.is_file()]
         for path in removed:
-            path.unlink()
+            path.unlink(missing_ok=True)
         return written, removed
     try:
         with ProgressBar("rendering") as bar:
@@ -68,3 +67,19 @@ def _write(args: argparse.Namespace, result: paper.PaperResult) -> tuple[list[Pa
             f"{exc}; nothing in {args.out} was replaced: fix the rendering, or run kr5sim paper --no-videos"
         ) from None
     return written, []
+
+
+def _earlier_videos(out: Path) -> list[Path]:
+    """The videos and plots that the report.json already in `out` lists (an earlier `kr5sim paper`
+    wrote them): only those are removed, never a file of the same name that kr5sim did not write."""
+    try:
+        earlier = json.loads(read_bytes(out / "report.json", "the earlier report.json"))
+    except (InputError, ValueError, RecursionError):
+        return []
+    videos = earlier.get("videos") if isinstance(earlier, dict) else None
+    names = set()
+    for video in videos.values() if isinstance(videos, dict) else ():
+        if isinstance(video, dict):
+            names.update(str(video.get(key)) for key in ("file", "plot") if video.get(key))
+    ours = (*paper.VIDEO_FILES, *paper.PLOT_FILES)
+    return [out / name for name in ours if name in names and (out / name).is_file()]
