@@ -257,3 +257,20 @@ def test_the_title_names_the_setup_and_a_stop(line_log: SimLog) -> None:
     assert text.splitlines()[0] == "my run"
     assert "line: analytic (first3), controller precomputed, servo pd-id, 25 Hz, linear" in text
     assert text.endswith("stopped: diverged: at t = 1.000 s")
+
+
+def test_a_long_log_is_drawn_from_its_buckets_peaks(line_log: SimLog) -> None:
+    """Drawn from buckets, a log keeps its first and last rows and every series' peaks: the largest
+    error, speed and torque ratio and each joint's extreme angles are those of the whole line_log."""
+    from kr5sim.kinematics import read_model_facts
+
+    speed = read_model_facts().max_speed
+    limit = line_log.summary["torque_limit_nm"]
+    keep = plots.plotted_rows(line_log, speed, limit, ([5],), buckets=20)
+    assert len(keep) < len(line_log) / 3 and keep[0] == 0 and keep[-1] == len(line_log) - 1 and 5 in keep
+    assert np.all(np.diff(keep) > 0)
+    for series in (line_log.pos_err_mm, line_log.ori_err_deg, np.abs(line_log.qdot / speed).max(axis=1),
+                   np.abs(line_log.force / limit).max(axis=1), *line_log.q.T, *(-line_log.q).T):  # fmt: skip
+        assert np.nanmax(series[keep]) == np.nanmax(series)
+    every = plots.plotted_rows(line_log, speed, limit, buckets=len(line_log))
+    assert np.array_equal(every, np.arange(len(line_log)))

@@ -8,6 +8,7 @@ of the KR5's MJCF (`read_model_facts`) and the drive torque limits in the summar
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,6 +36,7 @@ LIMIT_COLOUR = "tab:red"  # the limit lines (no joint is drawn in red)
 WORST_COLOUR = "#cc00cc"  # the worst moment's vertical line (no data is drawn in magenta)
 TWIN_LABEL_PT = 64  # [pt] the twin axis' tick labels and label, right of the error panel
 MOST_TICK_MARKS = 150  # more control ticks than this: every n-th is marked
+PLOT_BUCKETS = 4000  # a longer log is drawn from buckets of rows: each keeps its first row and extremes
 LEGEND: dict[str, Any] = {
     "loc": "upper left",
     "bbox_to_anchor": (1.0, 1.0),
@@ -107,29 +109,62 @@ class RunSeries:
 
 
 def run_series(log: SimLog) -> RunSeries:
-    """The series of `plot_run` for a log with at least one step."""
+    """The series of `plot_run` for a log with at least one step (a long log's rows `plotted_rows`)."""
     if not len(log):
         raise InputError("the log has no steps to plot", arg="log")
     facts = read_model_facts()
-    m = len(log)
     torque_limit = log.summary.get("torque_limit_nm")
-    torque = ratio(log.force, torque_limit, m)
-    rows, every = thinned(tick_starts(log.tick))
+    ticks, every = thinned(tick_starts(log.tick))
+    worst = worst_step(log.pos_err_mm)
+    keep = plotted_rows(log, facts.max_speed, torque_limit, (ticks, [worst]))
+    m = len(keep)
+    torque = ratio(log.force[keep], torque_limit, m)
     return RunSeries(
-        t=log.t,
-        pos_mm=log.pos_err_mm,
-        ori_deg=log.ori_err_deg,
-        planner_mm=log.planner_err_mm,
-        tick_rows=rows,
+        t=log.t[keep],
+        pos_mm=log.pos_err_mm[keep],
+        ori_deg=log.ori_err_deg[keep],
+        planner_mm=log.planner_err_mm[keep],
+        tick_rows=np.searchsorted(keep, ticks),
         tick_every=every,
-        angle=range_fraction(log.q, facts.joint_limits),
-        speed=ratio(log.qdot, facts.max_speed, m),
+        angle=range_fraction(log.q[keep], facts.joint_limits),
+        speed=ratio(log.qdot[keep], facts.max_speed, m),
         torque=torque,
         limits_deg=np.degrees(facts.joint_limits),
         max_speed_deg_s=np.degrees(facts.max_speed),
         torque_limit_nm=np.full(6, np.nan) if torque is None else np.asarray(torque_limit, dtype=np.float64),
-        worst=worst_step(log.pos_err_mm),
+        worst=int(np.searchsorted(keep, worst)),
     )
+
+
+def plotted_rows(
+    log: SimLog, max_speed: Array, torque_limit: Any, also: Sequence[Any] = (), buckets: int = PLOT_BUCKETS
+) -> NDArray[np.int_]:
+    """The rows a plot draws: all of a log of at most 3 x `buckets` rows; of a longer one, `buckets`
+    even buckets, each with its first row and the rows of its largest position and orientation
+    error, speed and torque ratio and each joint's smallest and largest angle (so every peak and
+    limit the full log reaches is drawn), and the rows `also` names. The log is read a bucket at a
+    time: a plot's memory does not grow with the run (the curves have at most ~17 points a bucket)."""
+    m = len(log)
+    if m <= 3 * buckets:
+        return np.arange(m)
+    edges = np.linspace(0, m, buckets + 1).astype(np.int_)
+    limit = np.asarray(torque_limit, dtype=np.float64) if torque_limit is not None else None
+    torques = limit is not None and limit.shape == (6,) and bool((limit > 0).all())
+    keep = [edges[:-1], np.array([m - 1]), *(np.asarray(rows, dtype=np.int_) for rows in also)]
+    for lo, hi in itertools.pairwise(edges):
+        q = np.asarray(log.q[lo:hi])
+        speed = (np.abs(np.asarray(log.qdot[lo:hi])) / max_speed).max(axis=1)
+        peaks = [
+            worst_step(np.asarray(log.pos_err_mm[lo:hi])),
+            worst_step(np.asarray(log.ori_err_deg[lo:hi])),
+            worst_step(speed),
+            *(worst_step(-q[:, j]) for j in range(6)),
+            *(worst_step(q[:, j]) for j in range(6)),
+        ]
+        if torques:
+            peaks.append(worst_step((np.abs(np.asarray(log.force[lo:hi])) / limit).max(axis=1)))
+        keep.append(lo + np.asarray(peaks, dtype=np.int_))
+    return np.unique(np.concatenate(keep))
 
 
 def new_figure(heights: Sequence[float]) -> tuple[Figure, list[Axes]]:
