@@ -274,3 +274,12 @@ def test_a_long_log_is_drawn_from_its_buckets_peaks(line_log: SimLog) -> None:
         assert np.nanmax(series[keep]) == np.nanmax(series)
     every = plots.plotted_rows(line_log, speed, limit, buckets=len(line_log))
     assert np.array_equal(every, np.arange(len(line_log)))
+
+
+def test_a_dollar_in_a_label_or_a_title_is_drawn_as_typed(line_log: SimLog) -> None:
+    """ "cost $5 or $6" in a label or a title is text, not matplotlib's maths (which drops the $)."""
+    fig = plan_plots.errors_figure([line_log], ["cost $5 or $6"], title="a $x$ title")
+    texts = [*fig.axes[0].get_legend().get_texts(), fig._suptitle]  # type: ignore[union-attr]
+    for text in texts:
+        shown, maths = text._preprocess_math(text.get_text())
+        assert not maths and "$" in shown

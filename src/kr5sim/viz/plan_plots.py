@@ -24,6 +24,7 @@ from kr5sim.viz.plots import (
     mark_worst,
     new_figure,
     outside_legend,
+    plain,
     range_fraction,
     ratio_panel,
     rug,
@@ -139,7 +140,7 @@ def plan_figure(plan: Plan, title: str | None = None) -> Figure:
     axes[2].set_xlabel("time t [s]")
     outside_legend(axes[0])
     axes[0].set_xlim(float(s.t[0]), float(s.t[-1]) if len(s.t) > 1 else float(s.t[0]) + 1.0)
-    fig.suptitle(plan_title(plan, title), fontsize=10)
+    fig.suptitle(plain(plan_title(plan, title)), fontsize=10)
     return fig
 
 
@@ -170,7 +171,7 @@ def errors_figure(logs: Sequence[SimLog], labels: Sequence[str], title: str | No
                 color=colour,
                 lw=1.2,
                 alpha=0.9,
-                label=f"{label}: max {peak:.3g} {unit}, rms {rms(values):.3g} {unit}",
+                label=plain(f"{label}: max {peak:.3g} {unit}, rms {rms(values):.3g} {unit}"),
             )
     axes[0].set_ylabel("position error [mm]")
     axes[1].set_ylabel("orientation error [deg]")
@@ -181,7 +182,7 @@ def errors_figure(logs: Sequence[SimLog], labels: Sequence[str], title: str | No
     axes[0].set_xlim(min(float(log.t[0]) for log in logs), max(float(log.t[-1]) for log in logs))
     paths = sorted({str(log.summary.get("path", "?")) for log in logs})
     lines = ([title] if title else []) + [f"tracking error of {len(logs)} runs of {', '.join(paths)}"]
-    fig.suptitle("\n".join(lines), fontsize=10)
+    fig.suptitle(plain("\n".join(lines)), fontsize=10)
     return fig
 
 

@@ -293,7 +293,12 @@ def run_title(summary: Any, title: str | None) -> str:
         f" torque {s.get('torque_peak_ratio', float('nan')):.2f}x the limits"
     )
     stopped = f"\nstopped: {s['stopped']}" if s.get("stopped") else ""
-    return "\n".join(([title] if title else []) + [setup, numbers]) + stopped
+    return plain("\n".join(([title] if title else []) + [setup, numbers]) + stopped)
+
+
+def plain(text: str) -> str:
+    """`text` as matplotlib draws it literally (a "$" in a user's name or label is not maths)."""
+    return text.replace("$", r"\$")
 
 
 def run_figure(log: SimLog, title: str | None = None) -> Figure:
