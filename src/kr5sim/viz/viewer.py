@@ -142,7 +142,13 @@ def _play_in_child(request: Request) -> float:
             raise KeyboardInterrupt
         if done.returncode or "seconds" not in result:
             last = (errors.read_text(errors="replace").strip().splitlines() or ["no message"])[-1]
-            raise RenderError(f"the viewer stopped with exit code {done.returncode} ({last.strip()})")
+            code = done.returncode
+            how = (
+                f"was killed by {signal.Signals(-code).name}"
+                if code < 0
+                else f"stopped with exit code {code}"
+            )
+            raise RenderError(f"the viewer {how} ({last.strip()})")
         return float(result["seconds"])
 
 
