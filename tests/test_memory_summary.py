@@ -95,6 +95,11 @@ def test_a_q_start_next_to_a_limit_shows_in_the_run() -> None:
     assert summary["joint_margin_t_s"][2] == 0.0 and summary["joint_margin_side"][2] == "lower"
 
 
+def _message(found: tuple[int, monitor.Stop] | None) -> str:
+    """The message of what `monitor.check` found ("" for nothing)."""
+    return "" if found is None else found[1].message
+
+
 def test_monitor_names_a_controller_in_the_loop() -> None:
     """With a controller other than the plan's targets, infeasible and diverged messages name it and say
     to check it; the precomputed run's messages stay as they were."""
@@ -103,28 +108,28 @@ def test_monitor_names_a_controller_in_the_loop() -> None:
     qpos, qvel, err = np.zeros((10, 6)), np.zeros((10, 6)), np.full(10, 3.0)
     fast = qvel.copy()
     fast[4, 2] = 1.5 * max_speed[2]
-    _, message = monitor.check(t, qpos, fast, err, [], max_speed, controller="mine") or (0, "")
+    message = _message(monitor.check(t, qpos, fast, err, [], max_speed, controller="mine"))
     assert message == (
         "infeasible: controller 'mine' in the loop drove joint 3 to 342 deg/s at t = 0.008 s, 1.50x the"
         " KR5's maximum 228 deg/s; check the controller (or slow the path down)"
     )
     off = err.copy()
     off[5] = 120.0
-    _, message = monitor.check(t, qpos, qvel, off, [], max_speed, controller="mine") or (0, "")
+    message = _message(monitor.check(t, qpos, qvel, off, [], max_speed, controller="mine"))
     assert message == (
         "diverged: controller 'mine' in the loop drove the end-effector 120.0 mm off the path at"
         " t = 0.010 s (limit 100 mm); check the controller (or slow the path down)"
     )
     bad = qpos.copy()
     bad[2, 0] = np.nan
-    _, message = monitor.check(t, bad, qvel, err, [], max_speed, controller="mine") or (0, "")
+    message = _message(monitor.check(t, bad, qvel, err, [], max_speed, controller="mine"))
     assert message.endswith(
         "at t = 0.004 s with controller 'mine' in the loop; check the controller (or slow the path down)"
     )
     for default in (None, "precomputed"):
-        _, message = monitor.check(t, qpos, fast, err, [], max_speed, controller=default) or (0, "")
+        message = _message(monitor.check(t, qpos, fast, err, [], max_speed, controller=default))
         assert message.endswith("; slow the path down (a lower speed or a longer duration)")
-        _, message = monitor.check(t, qpos, qvel, off, [], max_speed, controller=default) or (0, "")
+        message = _message(monitor.check(t, qpos, qvel, off, [], max_speed, controller=default))
         assert message == "diverged: the end-effector is 120.0 mm off the path at t = 0.010 s (limit 100 mm)"
 
 

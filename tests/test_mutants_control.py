@@ -148,6 +148,11 @@ def calm() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.zeros((10, 6)), np.full((10, 6), 0.5) * MAX_SPEED, np.full(10, 3.0)
 
 
+def found_at(found: tuple[int, monitor.Stop] | None) -> tuple[int | None, str]:
+    """The row and message of what `monitor.check` found, (None, "") for nothing."""
+    return (None, "") if found is None else (found[0], found[1].message)
+
+
 def test_monitor_passes_a_calm_chunk_and_names_the_first_bad_step() -> None:
     """No problem gives None; each kind of problem is found at its first row, with its numbers."""
     qpos, qvel, err = calm()
@@ -158,23 +163,23 @@ def test_monitor_passes_a_calm_chunk_and_names_the_first_bad_step() -> None:
     bad = qpos.copy()
     bad[6, 2] = np.nan
     bad[8, 0] = np.inf
-    assert monitor.check(T, bad, qvel, err, [], MAX_SPEED) == (
+    assert found_at(monitor.check(T, bad, qvel, err, [], MAX_SPEED)) == (
         6,
         "diverged: the simulation state is not finite at t = 0.012 s",
     )
     spinning = qvel.copy()
     spinning[7, 1] = np.nan  # a velocity alone that is not finite
-    assert monitor.check(T, qpos, spinning, err, [], MAX_SPEED, speed_tolerance=None) == (
+    assert found_at(monitor.check(T, qpos, spinning, err, [], MAX_SPEED, speed_tolerance=None)) == (
         7,
         "diverged: the simulation state is not finite at t = 0.014 s",
     )
     both = monitor.check(T, qpos, qvel, err, ["A x 1", "B x 2"], MAX_SPEED)
-    assert both is not None and both[1].endswith("0.018 s: A x 1, B x 2")
+    assert both is not None and both[1].message.endswith("0.018 s: A x 1, B x 2")
     fast = qvel.copy()
     fast[4, 0] = 1.2 * MAX_SPEED[0]  # 1.2x on A1, 1.5x on A3 in the same row: A3 is named
     fast[4, 2] = 1.5 * MAX_SPEED[2]
     fast[7, 5] = 3.0 * MAX_SPEED[5]
-    row, message = monitor.check(T, qpos, fast, err, [], MAX_SPEED) or (None, "")
+    row, message = found_at(monitor.check(T, qpos, fast, err, [], MAX_SPEED))
     assert row == 4
     assert message.startswith(
         "infeasible: joint 3 moves at 342 deg/s at t = 0.008 s, 1.50x the KR5's maximum"
@@ -182,12 +187,12 @@ def test_monitor_passes_a_calm_chunk_and_names_the_first_bad_step() -> None:
     assert message.endswith(" 228 deg/s; slow the path down (a lower speed or a longer duration)")
     off = err.copy()
     off[[5, 9]] = [100.5, 250.0]
-    assert monitor.check(T, qpos, qvel, off, [], MAX_SPEED) == (
+    assert found_at(monitor.check(T, qpos, qvel, off, [], MAX_SPEED)) == (
         5,
         "diverged: the end-effector is 100.5 mm off the path at t = 0.010 s (limit 100 mm)",
     )
     assert monitor.check(T, qpos, qvel, off, [], MAX_SPEED, max_error_mm=300.0) is None
-    assert monitor.check(T, qpos, qvel, err, ["mjWARN_BADQACC x 1"], MAX_SPEED) == (
+    assert found_at(monitor.check(T, qpos, qvel, err, ["mjWARN_BADQACC x 1"], MAX_SPEED)) == (
         9,
         "diverged: MuJoCo warnings by t = 0.018 s: mjWARN_BADQACC x 1",
     )
@@ -201,7 +206,7 @@ def test_monitor_reports_the_earliest_of_several_problems() -> None:
     qvel[3, 4] = 2.0 * MAX_SPEED[4]
     assert monitor.check(T, qpos, qvel, err, ["W x 2"], MAX_SPEED)[0] == 3  # type: ignore[index]
     found = monitor.check(T, qpos, qvel, err, ["W x 2"], MAX_SPEED, speed_tolerance=None)
-    assert found is not None and found[0] == 5 and "500.0 mm" in found[1]
+    assert found is not None and found[0] == 5 and "500.0 mm" in found[1].message
     found = monitor.check(T, qpos, qvel, err, [], MAX_SPEED, speed_tolerance=2.5)
     assert found is not None and found[0] == 5
 

@@ -19,6 +19,10 @@ from kr5sim.app.sweep.execute import execute, status_of
 from kr5sim.app.sweep.results import COLUMNS, RowWriter, digest, read_rows
 from kr5sim.errors import (
     CollisionError,
+    ContactError,
+    ControllerError,
+    DivergedError,
+    InfeasibleError,
     InputError,
     PlanningError,
     SimulationError,
@@ -102,11 +106,11 @@ def uninterrupted(tmp_path_factory: pytest.TempPathFactory) -> str:
         (UnreachableError("outside the shell", 3), "unreachable"),
         (CollisionError("the arm hits the floor", 2), "collision"),
         (PlanningError("singular Jacobian", 1), "planning"),
-        (SimulationError("collision: link3 hits floor at t = 1 s"), "collision"),
-        (SimulationError("infeasible: joint 2 moves at 400 deg/s"), "infeasible"),
-        (SimulationError("diverged: the state is not finite"), "diverged"),
-        (SimulationError("controller 'mine' at tick 3: raised"), "controller"),
-        (SimulationError("something else"), "error"),
+        (ContactError("collision: link3 hits floor at t = 1 s"), "collision"),
+        (InfeasibleError("infeasible: joint 2 moves at 400 deg/s"), "infeasible"),
+        (DivergedError("diverged: the state is not finite"), "diverged"),
+        (ControllerError("controller 'mine' at tick 3: raised"), "controller"),
+        (SimulationError("diverged: a plain SimulationError, whatever its words"), "error"),
         (InputError("bad rate", arg="rate"), "input"),
         (RuntimeError("boom\n  with a second line " + "x" * 400), "error"),
     ],
@@ -140,7 +144,7 @@ def test_a_simulation_error_keeps_the_summary_of_its_log(monkeypatch: pytest.Mon
         }
 
     def failing(*args: Any, **kwargs: Any) -> None:
-        raise SimulationError("diverged: the end-effector is 12.5 mm off", Log())
+        raise DivergedError("diverged: the end-effector is 12.5 mm off", Log())
 
     monkeypatch.setattr("kr5sim.app.pipeline.run", failing)
     row = execute(_runs(1)[0], path_of=local_path_of, run_kwargs=local_run_kwargs)

@@ -16,6 +16,10 @@ _gl.configure()  # before anything imports mujoco: it reads MUJOCO_GL on import
 
 from kr5sim.errors import (
     CollisionError,
+    ContactError,
+    ControllerError,
+    DivergedError,
+    InfeasibleError,
     InputError,
     Kr5simError,
     Kr5simWarning,
@@ -162,7 +166,11 @@ __all__ = [
     "Circle",
     "CollisionError",
     "Command",
+    "ContactError",
+    "ControllerError",
+    "DivergedError",
     "IKResult",
+    "InfeasibleError",
     "InputError",
     "Kr5simError",
     "Kr5simWarning",

@@ -65,20 +65,134 @@ class PlanningError(Kr5simError):
 
 class CollisionError(PlanningError):
     """A planned sample where the arm collides with the floor, an obstacle or itself (or comes closer
-    than the clearance margin)."""
+    than the clearance margin): the plan's collision screen, before anything is simulated. A contact
+    in the simulation itself is a `ContactError`."""
 
 
 class SimulationError(Kr5simError):
-    """The simulation diverged or became infeasible.
+    """A simulation stopped early; its subclasses say why (catch this for any of them).
 
     Attributes:
+        status: the sweep's status word for it (`"error"` here; each subclass has its own).
         log: the `SimLog` of what was simulated until then (None if nothing was).
         written: the log files written for it, if any.
+        t: the simulated time [s] it stopped at (None if not known).
+        tick: the control tick in force then (None if not known, or before the first).
     """
 
-    def __init__(self, message: str, log: Any = None, written: tuple[Any, ...] = ()) -> None:
-        self.log, self.written = log, written
+    status = "error"
+
+    def __init__(
+        self,
+        message: str,
+        log: Any = None,
+        written: tuple[Any, ...] = (),
+        *,
+        t: float | None = None,
+        tick: int | None = None,
+    ) -> None:
+        self.log, self.written, self.t, self.tick = log, written, t, tick
         super().__init__(message)
+
+
+class DivergedError(SimulationError):
+    """The simulation diverged: its state is not finite, MuJoCo warned (it resets an unstable state),
+    or the end-effector strayed beyond `max_error_mm` from the path.
+
+    Attributes:
+        error_mm: the end-effector's distance from the path [mm] then (None for the other two causes).
+    """
+
+    status = "diverged"
+
+    def __init__(
+        self,
+        message: str,
+        log: Any = None,
+        written: tuple[Any, ...] = (),
+        *,
+        t: float | None = None,
+        tick: int | None = None,
+        error_mm: float | None = None,
+    ) -> None:
+        self.error_mm = error_mm
+        super().__init__(message, log, written, t=t, tick=tick)
+
+
+class InfeasibleError(SimulationError):
+    """A joint ran faster than `speed_tolerance` times the KR5's maximum speed.
+
+    Attributes:
+        joint: the fastest joint then, numbered 1-6 (as the message names it).
+        ratio: its speed over its maximum speed.
+    """
+
+    status = "infeasible"
+
+    def __init__(
+        self,
+        message: str,
+        log: Any = None,
+        written: tuple[Any, ...] = (),
+        *,
+        t: float | None = None,
+        tick: int | None = None,
+        joint: int | None = None,
+        ratio: float | None = None,
+    ) -> None:
+        self.joint, self.ratio = joint, ratio
+        super().__init__(message, log, written, t=t, tick=tick)
+
+
+class ContactError(SimulationError):
+    """The simulated arm touched the floor, an obstacle or itself while contacts were not allowed
+    (`allow_collision`). A collision found in the plan, before the simulation, is a `CollisionError`.
+
+    Attributes:
+        pair: the two geoms in contact, as "A/B"; depth_mm: their penetration [mm]; force_n: the
+            largest normal force then [N].
+    """
+
+    status = "collision"
+
+    def __init__(
+        self,
+        message: str,
+        log: Any = None,
+        written: tuple[Any, ...] = (),
+        *,
+        t: float | None = None,
+        tick: int | None = None,
+        pair: str | None = None,
+        depth_mm: float | None = None,
+        force_n: float | None = None,
+    ) -> None:
+        self.pair, self.depth_mm, self.force_n = pair, depth_mm, force_n
+        super().__init__(message, log, written, t=t, tick=tick)
+
+
+class ControllerError(SimulationError):
+    """The controller in the loop failed: it raised, overran its tick budget, answered something that
+    is not six finite numbers, or its host process died (`.tick` None: before tick 0, in `reset()`).
+
+    Attributes:
+        controller: the controller's name.
+    """
+
+    status = "controller"
+
+    def __init__(
+        self,
+        message: str,
+        log: Any = None,
+        written: tuple[Any, ...] = (),
+        *,
+        t: float | None = None,
+        tick: int | None = None,
+        controller: str | None = None,
+    ) -> None:
+        self.controller = controller
+        super().__init__(message, log, written, t=t, tick=tick)
 
 
 class RenderError(Kr5simError):

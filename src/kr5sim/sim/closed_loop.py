@@ -9,9 +9,9 @@ options delay the servo input by N steps and make the measurement the controller
 noisy, quantised); the drives' own loops use the true state.
 
 A controller that raises, answers NaN or the wrong shape, or takes longer than `tick_budget_s` stops
-the run at that tick, naming the controller and the reason (`kr5sim.sim.guard`). A hosted controller's
-process (`kr5sim.sim.host`) is ended when the run ends; a controller in this process that leaves
-non-daemon threads running gets a warning.
+the run at that tick, naming the controller and the reason (`kr5sim.sim.guard`): a `ControllerError`.
+A hosted controller's process (`kr5sim.sim.host`) is ended when the run ends; a controller in this
+process that leaves non-daemon threads running gets a warning.
 """
 
 from __future__ import annotations
@@ -25,12 +25,14 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from kr5sim.errors import ControllerError
 from kr5sim.kinematics import KR5
 from kr5sim.planning import Plan, pose_increments
 from kr5sim.sim.control import TORQUE_FEED_FORWARD, commands, servo_ctrl, tick_index
 from kr5sim.sim.controllers import Command, Controller, Tick
 from kr5sim.sim.guard import ControllerFailure, ask, reset, threads_left, threads_of_the_process
 from kr5sim.sim.host import Hosted
+from kr5sim.sim.monitor import Stop
 from kr5sim.sim.plant import Plant
 
 Array = NDArray[np.float64]
@@ -90,7 +92,7 @@ class ClosedLoop:
         err: Array = np.linalg.norm(reached - self.desired[:k, :3, 3], axis=1)
         return np.where(np.isnan(self.targets[:k]).any(axis=1), np.nan, err)
 
-    def chunks(self, nstep: int, chunk: int) -> Iterator[tuple[dict[str, NDArray[Any]], str | None]]:
+    def chunks(self, nstep: int, chunk: int) -> Iterator[tuple[dict[str, NDArray[Any]], Stop | None]]:
         """Runs of steps: arrays t, tick, q_cmd, ctrl, q, qdot, sensors, and why the run stops (or None).
         The controller's host is ended when they end (or are dropped)."""
         threads = threads_of_the_process()
@@ -102,12 +104,12 @@ class ClosedLoop:
             else:
                 threads_left(threads, self.name)
 
-    def _chunks(self, nstep: int, chunk: int) -> Iterator[tuple[dict[str, NDArray[Any]], str | None]]:
+    def _chunks(self, nstep: int, chunk: int) -> Iterator[tuple[dict[str, NDArray[Any]], Stop | None]]:
         plant, dt = self.plant, self.plant.timestep
         try:
             reset(self.controller, self.name)
         except ControllerFailure as exc:
-            yield _stack([]), str(exc)
+            yield _stack([]), self._stop(exc)
             return
         plant.reset(self.q0)
         t_all = np.arange(nstep, dtype=np.float64) * dt
@@ -123,7 +125,7 @@ class ClosedLoop:
             try:
                 q_cmd, qd_cmd, tau = self._tick_commands(i, t_all[start:end])
             except ControllerFailure as exc:
-                yield _stack(rows), str(exc)
+                yield _stack(rows), self._stop(exc)
                 return
             logged_tick = np.minimum(tick_of[start:end], self.planned_ticks - 1)  # the plan's tick in force
             rows += self._step(t_all[start:end], logged_tick, q_cmd, qd_cmd, tau)
@@ -131,6 +133,10 @@ class ClosedLoop:
             if len(rows) >= chunk or start >= nstep:
                 yield _stack(rows), None
                 rows = []
+
+    def _stop(self, failure: ControllerFailure) -> Stop:
+        """The run's stop for the controller's failure, at its tick and time."""
+        return Stop(ControllerError, str(failure), failure.t, failure.tick, {"controller": self.name})
 
     def _tick_commands(self, i: int, t: Array) -> tuple[Array, Array, Array | None]:
         """Ask the controller what tick i's steps at times t need; their commands, speeds and torques."""

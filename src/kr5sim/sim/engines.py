@@ -18,11 +18,13 @@ from kr5sim.planning import Plan
 from kr5sim.sim.closed_loop import ClosedLoop
 from kr5sim.sim.control import ControlLaw
 from kr5sim.sim.controllers import Controller, Replay
+from kr5sim.sim.host import MAX_BUDGET_S
 from kr5sim.sim.load_controller import load_controller
+from kr5sim.sim.monitor import Stop
 from kr5sim.sim.plant import Plant
 
 Array = NDArray[np.float64]
-Chunks = Iterator[tuple[dict[str, NDArray[Any]], str | None]]  # runs of steps, and why the run stops there
+Chunks = Iterator[tuple[dict[str, NDArray[Any]], Stop | None]]  # runs of steps, and why the run stops there
 
 
 def engine(
@@ -36,7 +38,8 @@ def engine(
     """The controller's name and options, its run's chunks (a function of the step count and the
     chunks' length [s]) and its targets' position error per tick [m] (filled as the run goes). The
     `analytic` controller takes the plan's criterion unless its options name one."""
-    real(budget_s, "tick_budget_s", positive=True)
+    if real(budget_s, "tick_budget_s", positive=True) > MAX_BUDGET_S:
+        raise InputError(f"at most {MAX_BUDGET_S:g} s (a day) per tick", arg="tick_budget_s", value=budget_s)
     if controller is None or controller == "precomputed":
         if options:
             raise InputError("the precomputed controller takes no options", arg="controller_options")
@@ -57,9 +60,9 @@ def engine(
     target_error = np.full(len(planned.samples), np.nan)
 
     def chunks(nstep: int, seconds: float) -> Chunks:
-        for columns, problem in loop.chunks(nstep, max(1, round(seconds / plant.timestep))):
+        for columns, stop in loop.chunks(nstep, max(1, round(seconds / plant.timestep))):
             target_error[:] = loop.target_error
-            yield columns, problem
+            yield columns, stop
 
     return name, dict(options or {}), chunks, target_error
 

@@ -31,7 +31,13 @@ TICK_BUDGET_S = 1.0  # [s] of wall time a controller may take for one tick
 
 
 class ControllerFailure(Exception):
-    """A controller's answer (or its absence) that stops the run; the message names the tick."""
+    """A controller's answer (or its absence) that stops the run; the message names the controller and
+    the tick. `tick` and `t` [s]: the tick asked and the simulated time then (tick None: in `reset()`,
+    before tick 0, at t = 0)."""
+
+    def __init__(self, message: str, tick: int | None = None, t: float | None = 0.0) -> None:
+        self.tick, self.t = tick, t
+        super().__init__(message)
 
 
 class _Overtime(BaseException):
@@ -66,6 +72,15 @@ def reset(controller: Controller, name: str) -> None:
 def ask(controller: Controller, tick: Tick, name: str, budget: float) -> Command:
     """The controller's answer as a checked Command, or ControllerFailure saying what went wrong."""
     where = f"controller {name!r} at tick {tick.k} (t = {tick.t:.3f} s)"
+    try:
+        return _ask(controller, tick, where, budget)
+    except ControllerFailure as exc:
+        exc.tick, exc.t = tick.k, tick.t
+        raise
+
+
+def _ask(controller: Controller, tick: Tick, where: str, budget: float) -> Command:
+    """`ask` but the failure's tick and time."""
     tic = time.perf_counter()
     try:
         if isinstance(controller, Hosted):

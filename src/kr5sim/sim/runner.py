@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from kr5sim.checks import instance, real
-from kr5sim.errors import InputError, Kr5simWarning, SimulationError
+from kr5sim.errors import ContactError, InputError, Kr5simWarning
 from kr5sim.geometry import matrix_to_quat, quat_angle
 from kr5sim.kinematics import KR5
 from kr5sim.planning import CartesianPath, Plan
@@ -40,6 +40,7 @@ from kr5sim.sim.controllers import Controller
 from kr5sim.sim.engines import Chunks, engine
 from kr5sim.sim.guard import TICK_BUDGET_S
 from kr5sim.sim.log import ROW_BYTES, SPILL_ROWS, LogFiles, SimLog, check_log_target
+from kr5sim.sim.monitor import Stop
 from kr5sim.sim.payload import KNOWN, Payload
 from kr5sim.sim.plant import DEFAULT_SERVO, SERVOS, Plant
 from kr5sim.sim.plant_options import PlantOptions
@@ -94,9 +95,11 @@ def simulate(
         allow_collision: record the arm's contacts (floor, the path's obstacles, itself) and go on,
             instead of stopping at the first (`kr5sim.sim.clearance`).
     Raises:
-        SimulationError: the state not finite, the end-effector beyond `max_error_mm`, a joint faster
-            than `speed_tolerance` times its maximum, a MuJoCo warning, a contact, or the controller
-            failed; the log until then is on the exception (and written, with `log_path`).
+        SimulationError: the run stopped, with the log until then on the exception (and written, with
+            `log_path`) and the simulated time and tick it stopped at (`.t`, `.tick`), as one of:
+            DivergedError (the state not finite, a MuJoCo warning, the end-effector beyond
+            `max_error_mm`), InfeasibleError (a joint faster than `speed_tolerance` times its
+            maximum), ContactError (a contact) or ControllerError (the controller failed).
     """
     tic = time.perf_counter()
     _check_args(planned, interp, decimation, settle, max_error_mm, speed_tolerance, log_budget_mb, progress)
@@ -111,14 +114,15 @@ def simulate(
         stack.callback(recorder.close)
         files = None if log_base is None else stack.enter_context(LogFiles(log_base, bool(log_kuka)))
         checks = ((max_error_mm, speed_tolerance, name), watch)
-        problem = _roll_out(arm, chunks(nstep, CHUNK_S), path, planned, recorder, files, checks, progress)
+        stop = _roll_out(arm, chunks(nstep, CHUNK_S), path, planned, recorder, files, checks, progress)
         wall = time.perf_counter() - tic
-        summary = recorder.summary(arm, planned, path, (rate, arm.servo, interp, name, chosen), wall, problem)
+        setup = (rate, arm.servo, interp, name, chosen)
+        summary = recorder.summary(arm, planned, path, setup, wall, None if stop is None else stop.message)
         summary["contacts"] = watch.summary()
         log = recorder.log(summary, path)
         written = () if files is None else tuple(files.finish(log, recorder.kept.read))
-    if problem:
-        raise SimulationError(problem, log, written)
+    if stop is not None:
+        raise stop.error(log, written)
     return log
 
 
@@ -251,7 +255,7 @@ def _roll_out(
     files: LogFiles | None,
     checks: tuple[tuple[float, float | None, str], ContactWatch],
     progress: Progress | None,
-) -> str | None:
+) -> Stop | None:
     """Check and keep the engine's chunks in the recorder (and the log files); returns why the run
     stopped, or None. A run that goes wrong ends at its first bad step."""
     nstep = recorder.nstep
@@ -270,11 +274,12 @@ def _roll_out(
                 max_error_mm,
                 speed_tolerance,
                 controller,
+                chunk["tick"],
             )
             touching, k, collision = watch.look(chunk, columns["pos_err_mm"])
             columns.update(touching)
             if k is not None and (found is None or k < found[0]):
-                found = (k, str(collision))
+                found = (k, _contact(watch, chunk, k, str(collision)))
             end = len(t) if found is None else found[0] + 1  # the log ends at the first bad step ...
             while end and not (np.isfinite(qpos[end - 1]).all() and np.isfinite(qvel[end - 1]).all()):
                 end -= 1  # ... or, if that is not finite, at the last finite one
@@ -284,11 +289,21 @@ def _roll_out(
                 files.append(kept)
             if found is not None:
                 return found[1]
-        if stopped:
+        if stopped is not None:
             return stopped
         if progress:
             progress(recorder.steps / nstep)
     return None
+
+
+def _contact(watch: ContactWatch, chunk: dict[str, NDArray[Any]], k: int, message: str) -> Stop:
+    """The stop at the chunk's row k, where the watch found the first contact (`message`)."""
+    data = next(
+        {"pair": pair, "depth_mm": depth, "force_n": force}
+        for row, _, pair, depth, force in watch.pending
+        if row == k
+    )
+    return Stop(ContactError, message, float(chunk["t"][k]), int(chunk["tick"][k]), data)
 
 
 def _columns(plant: Plant, chunk: dict[str, NDArray[Any]], desired: Array) -> dict[str, Array]:

@@ -226,8 +226,8 @@ def cmd_run(args: argparse.Namespace) -> str:
     except SimulationError as exc:  # the run up to where it stopped is drawn too
         if exc.log is None or not outputs:
             raise
-        shown = _draw(args, exc.log, size, camera, frames)
-        raise SimulationError(str(exc), exc.log, (*exc.written, *shown)) from None
+        exc.written = (*exc.written, *_draw(args, exc.log, size, camera, frames))
+        raise
     wrote = [f"{base}.csv, {base}.npz, {base}.json"] if base is not None else []
     wrote += _draw(args, log, size, camera, frames)
     if log.summary["torque_saturated"]:

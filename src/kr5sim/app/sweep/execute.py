@@ -22,12 +22,6 @@ MESSAGE_CHARS = 300
 # OSError numbers that say the machine failed, not the run: disk full, quota, read-only file system, I/O
 ENVIRONMENTAL = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EIO})
 SLACK_S = 30.0  # [s] a run may take beyond its ticks' budget (the physics, the planning) before it is killed
-SIMULATION_STATUSES = (
-    ("collision:", "collision"),
-    ("infeasible:", "infeasible"),
-    ("diverged:", "diverged"),
-    ("controller", "controller"),
-)
 
 
 def _spec_path_of(definition: Any) -> Any:
@@ -63,9 +57,8 @@ def status_of(exc: BaseException) -> str:
         return "collision"
     if isinstance(exc, PlanningError):
         return "planning"
-    if isinstance(exc, SimulationError):
-        text = str(exc)
-        return next((status for prefix, status in SIMULATION_STATUSES if text.startswith(prefix)), "error")
+    if isinstance(exc, SimulationError):  # its kind's word: DivergedError "diverged", ...
+        return exc.status
     if isinstance(exc, InputError):
         return "input"
     return "error"
