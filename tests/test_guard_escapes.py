@@ -315,10 +315,22 @@ def test_sys_exit_or_a_hang_at_import_from_the_api(escapes: Path) -> None:
     assert gone(host_pid(escapes))
 
 
-def test_the_setup_budget_must_be_a_positive_number(escapes: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setenv(SETUP_ENV, "soon")
-    with pytest.raises(InputError, match=f"{SETUP_ENV} must be a positive number of seconds, got 'soon'"):
+@pytest.mark.parametrize("text", ["soon", "0", "1e7", "nan"])
+def test_the_setup_budget_must_be_a_positive_number(
+    escapes: Path, monkeypatch: pytest.MonkeyPatch, text: str
+) -> None:
+    """KR5SIM_CONTROLLER_SETUP_S is a number of seconds above 0 and at most a day (the pipe's timer
+    overflows past ~24 days: a traceback before), else an InputError naming it."""
+    monkeypatch.setenv(SETUP_ENV, text)
+    with pytest.raises(InputError, match=f"{SETUP_ENV} must be a number of seconds, above 0 and at most"):
         kr5sim.run("line", rate=10, controller="escapes.py:sys_exit")
+
+
+@pytest.mark.parametrize("budget", [3e6, 1e300])
+def test_a_tick_budget_over_a_day_is_refused(budget: float) -> None:
+    """A tick budget beyond a day is refused before anything runs (it overflowed the timers)."""
+    with pytest.raises(InputError, match=r"tick_budget_s=.*at most 86400 s"):
+        kr5sim.run("line", rate=10, controller="analytic", tick_budget_s=budget)
 
 
 # --------------------------------------------------------------------------- a controller in this process

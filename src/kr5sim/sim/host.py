@@ -41,6 +41,7 @@ from kr5sim.sim.controllers import Command, Controller, Tick
 
 SETUP_BUDGET_S = 10.0  # [s] a hosted controller's import and construction, and each reset()
 SETUP_ENV = "KR5SIM_CONTROLLER_SETUP_S"  # the environment variable that sets it
+MAX_BUDGET_S = 86_400.0  # [s] the longest budget (a day): the pipe's and the alarm's timers hold ~24 days
 END_GRACE_S = 1.0  # [s] a child asked to end has this long before it is killed
 PR_SET_PDEATHSIG = 1  # prctl(2): the signal the child gets when its parent dies
 
@@ -66,8 +67,10 @@ def setup_budget() -> float:
         value = float(text)
     except ValueError:
         value = math.nan
-    if not value > 0:
-        raise InputError(f"{SETUP_ENV} must be a positive number of seconds, got {text!r}")
+    if not 0 < value <= MAX_BUDGET_S:
+        raise InputError(
+            f"{SETUP_ENV} must be a number of seconds, above 0 and at most {MAX_BUDGET_S:g}: {text!r}"
+        )
     return value
 
 

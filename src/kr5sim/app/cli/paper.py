@@ -77,7 +77,7 @@ def _earlier_videos(out: Path) -> list[Path]:
     except (InputError, ValueError, RecursionError):
         return []
     videos = earlier.get("videos") if isinstance(earlier, dict) else None
-    names = set()
+    names: set[str] = set()
     for video in videos.values() if isinstance(videos, dict) else ():
         if isinstance(video, dict):
             names.update(str(video.get(key)) for key in ("file", "plot") if video.get(key))
