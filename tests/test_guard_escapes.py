@@ -114,6 +114,17 @@ def spawns(tick):
     return _track(tick)
 
 
+def escapes_its_group(tick):
+    if tick.k == 3:
+        import subprocess
+
+        own = subprocess.Popen(["sleep", "301"], start_new_session=True)  # a session of its own
+        grandchild = subprocess.Popen(["sh", "-c", "sleep 302 & echo $!"], stdout=subprocess.PIPE)
+        orphan = grandchild.stdout.readline().decode().strip()  # its parent (sh) exits at once
+        Path("spawned.txt").write_text(f"{own.pid} {orphan}")
+    return _track(tick)
+
+
 class SlowInit:
     def __init__(self):
         time.sleep(60)
@@ -404,6 +415,24 @@ class WithTorques:
         return kr5sim.Command(q, tau=tick.inverse_dynamics(q[None], zero, zero)[0])
 
 
+class HugeDynamics(WithTorques):
+    """Asks the parent for the inverse dynamics of 20,000 rows at tick 2."""
+
+    def __call__(self, tick: Tick) -> object:
+        if tick.k == 2:
+            rows = np.zeros((20_000, 6))
+            tick.inverse_dynamics(rows, rows, rows)
+        return super().__call__(tick)
+
+
+def test_a_hosted_controller_cannot_spend_the_parents_time_unbounded() -> None:
+    """Inverse dynamics asked of the parent are bounded per call (the tick budget cannot stop the
+    parent's own work): 20,000 rows are refused, the run stops at that tick naming the limit."""
+    plan = kr5sim.plan(kr5sim.KR5(), kr5sim.sample(kr5sim.load_path("line"), rate=10), "analytic")
+    with pytest.raises(kr5sim.SimulationError, match=r"tick 2 .*at most 10,000 rows of inverse dynamics"):
+        simulate(plan, "pd-id", controller=isolated(HugeDynamics(), "huge"))
+
+
 def test_a_hosted_controller_runs_as_it_does_in_this_process() -> None:
     """The same controller (its inverse dynamics asked of the parent) gives the same run, bit for bit."""
     plan = kr5sim.plan(kr5sim.KR5(), kr5sim.sample(kr5sim.load_path("line"), rate=10), "analytic")
@@ -418,6 +447,15 @@ def test_the_processes_a_controller_starts_end_with_its_host(escapes: Path) -> N
     kr5sim.run("line", rate=10, controller="escapes.py:spawns", settle=0.0)
     assert gone(host_pid(escapes))
     assert gone(int((escapes / "spawned.txt").read_text(encoding="utf-8")))
+
+
+def test_processes_that_leave_the_hosts_group_end_with_it_too(escapes: Path) -> None:
+    """A subprocess in a session of its own, and an orphan whose parent exited, are still below the
+    host (a subreaper) and killed at the run's end."""
+    kr5sim.run("line", rate=10, controller="escapes.py:escapes_its_group", settle=0.0)
+    assert gone(host_pid(escapes))
+    for pid in (escapes / "spawned.txt").read_text(encoding="utf-8").split():
+        assert gone(int(pid)), pid
 
 
 def test_an_isolated_object_is_held_as_a_file_is(escapes: Path) -> None:

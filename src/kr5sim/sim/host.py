@@ -43,7 +43,9 @@ SETUP_BUDGET_S = 10.0  # [s] a hosted controller's import and construction, and 
 SETUP_ENV = "KR5SIM_CONTROLLER_SETUP_S"  # the environment variable that sets it
 MAX_BUDGET_S = 86_400.0  # [s] the longest budget (a day): the pipe's and the alarm's timers hold ~24 days
 END_GRACE_S = 1.0  # [s] a child asked to end has this long before it is killed
+MAX_DYNAMICS_ROWS = 10_000  # a hosted controller's inverse-dynamics call answered by the parent, at most
 PR_SET_PDEATHSIG = 1  # prctl(2): the signal the child gets when its parent dies
+PR_SET_CHILD_SUBREAPER = 36  # prctl(2): orphans below the child become its children (not init's)
 
 _PIPE: Connection | None = None  # in a host's child: its end of the pipe
 
@@ -252,6 +254,12 @@ def _dynamics(dynamics: Callable[..., Any] | None, args: tuple[Any, ...]) -> tup
     """The parent's answer to the child's inverse-dynamics call."""
     if dynamics is None:
         return ("raised", "RuntimeError: no inverse dynamics outside a tick")
+    rows = np.shape(args[0])[0] if args and np.ndim(args[0]) == 2 else 1
+    if rows > MAX_DYNAMICS_ROWS:  # the parent's time and memory, which the tick budget cannot stop
+        return (
+            "raised",
+            f"ValueError: at most {MAX_DYNAMICS_ROWS:,} rows of inverse dynamics a call, not {rows:,}",
+        )
     try:
         return ("answer", dynamics(*args))
     except Exception as exc:
@@ -295,10 +303,37 @@ def _reap(pid: int, grace: float) -> int | None:
 
 
 def _kill_all(pid: int) -> None:
-    """SIGKILL to the child and its process group (the processes it started)."""
+    """SIGKILL to the child, its process group and every process below it (also one that started a
+    session of its own), found before any is killed."""
+    below = descendants(pid)
     for kill in (os.kill, os.killpg):
         with contextlib.suppress(OSError):
             kill(pid, signal.SIGKILL)
+    for other in below:
+        with contextlib.suppress(OSError):
+            os.kill(other, signal.SIGKILL)
+
+
+def descendants(pid: int) -> list[int]:
+    """The processes below `pid` (children, theirs ...), from Linux's /proc (elsewhere: none)."""
+    children: dict[int, list[int]] = {}
+    with contextlib.suppress(OSError):
+        for name in os.listdir("/proc"):
+            if not name.isdigit():
+                continue
+            try:
+                with open(f"/proc/{name}/stat", "rb") as stat:
+                    text = stat.read()
+            except OSError:  # it has just ended
+                continue
+            parent = int(text[text.rindex(b")") + 2 :].split()[1])  # after "pid (name) state"
+            children.setdefault(parent, []).append(int(name))
+    found, todo = [], [pid]
+    while todo:
+        for child in children.get(todo.pop(), []):
+            found.append(child)
+            todo.append(child)
+    return found
 
 
 def _end(pid: int, pipe: Connection, owner: int) -> None:
@@ -326,6 +361,9 @@ def _child(pipe: Connection, build: Callable[[], tuple[Controller, str]], parent
             _serve(pipe, made[0])
     except BaseException:  # the pipe broke: the parent is gone or ended it
         code = 70
+    for below in descendants(os.getpid()):  # what the controller started, its own sessions too
+        with contextlib.suppress(OSError):
+            os.kill(below, signal.SIGKILL)
     _exit(code)
 
 
@@ -371,6 +409,7 @@ def _detach(parent: int) -> None:
     if sys.platform.startswith("linux"):
         with contextlib.suppress(Exception):
             ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+            ctypes.CDLL(None).prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0)  # orphans below it stay found
     if os.getppid() != parent:  # the parent died before the line above
         os._exit(0)
     with contextlib.suppress(OSError):
