@@ -88,6 +88,18 @@ def _terminate(signum: int, frame: object) -> None:
     raise KeyboardInterrupt
 
 
+def _hold_closed_stderr() -> None:
+    """A closed file descriptor 2 (`2>&-`) opened on the null device: what goes to stderr is dropped,
+    as it was, and the descriptors opened next do not take its number."""
+    try:
+        os.fstat(2)
+    except OSError:
+        fd = os.open(os.devnull, os.O_WRONLY)
+        if fd != 2:
+            os.dup2(fd, 2)
+            os.close(fd)
+
+
 class _JsonStdout:
     """While a `--json` command runs, stdout (file descriptor 1 and `sys.stdout`) goes to stderr; `emit`
     writes to the real one. Nothing is changed for the other commands."""
@@ -101,6 +113,7 @@ class _JsonStdout:
         if not self.active:
             return self
         _flush()
+        _hold_closed_stderr()  # else fd 1's copy would land on fd 2, and stderr's lines on stdout
         with contextlib.suppress(OSError):
             self.saved = os.dup(1)
         if self.saved >= 0:
