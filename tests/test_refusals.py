@@ -162,3 +162,27 @@ def test_a_speed_and_a_duration_together_are_refused() -> None:
     """`run(speed=..., duration=...)` says to choose one instead of silently taking the duration."""
     with pytest.raises(InputError, match="not both"):
         run("line", speed=0.1, duration=2.0)
+
+
+def test_an_error_a_stop_caused_is_the_stop(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A signal that lands inside an import makes it fail (`ImportError: initialization failed`):
+    with the stop requested, that is exit 130 and "interrupted", not a traceback; without, it is raised."""
+    from kr5sim.app.cli import commands
+    from kr5sim.files import request_stop
+
+    def broken(args: object) -> str:
+        request_stop()
+        raise ImportError("initialization failed")
+
+    monkeypatch.setitem(commands.COMMANDS, "info", broken)
+    assert main(["info"]) == 130
+    assert capsys.readouterr().err.strip() == "kr5sim info: interrupted"
+
+    def bug(args: object) -> str:
+        raise ImportError("a real bug")
+
+    monkeypatch.setitem(commands.COMMANDS, "info", bug)
+    with pytest.raises(ImportError, match="a real bug"):
+        main(["info"])

@@ -214,6 +214,11 @@ def _parse_and_run(argv: Sequence[str] | None) -> int:
     except KeyboardInterrupt:
         say("kr5sim: interrupted")
         return 130
+    except Exception:  # an import the stop broke (`ImportError: initialization failed`) is the stop
+        if not stop_requested():
+            raise
+        say("kr5sim: interrupted")
+        return 130
     if args.command is None:
         parser.print_help()
         return 2
@@ -251,9 +256,17 @@ def _run(args: Any) -> int:
         say(f"{name}: error: {error_text(exc)}")
         return 2
     except OSError as exc:  # a file or folder that cannot be written
+        if stop_requested():
+            say(f"{name}: interrupted")
+            return 130
         where = f" {exc.filename}" if exc.filename else ""
         say(f"{name}: error: cannot write{where}: {exc.strerror or exc}")
         return 2
+    except Exception:  # what a stop broke on its way (an import it interrupted) is the stop
+        if not stop_requested():
+            raise
+        say(f"{name}: interrupted")
+        return 130
     return int(getattr(text, "exit_code", 0))  # a command's own (sweep: 1 when rows were lost)
 
 
