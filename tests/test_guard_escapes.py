@@ -133,6 +133,14 @@ class SlowInit:
         return _track(tick)
 
 
+class InterruptInit:
+    def __init__(self):
+        raise KeyboardInterrupt
+
+    def __call__(self, tick):
+        return _track(tick)
+
+
 class ExitInit:
     def __init__(self):
         sys.exit(4)
@@ -172,6 +180,7 @@ AT_TICK_3 = [
 IN_SETUP = [
     ("SlowInit", f"its __init__ took longer than {SETUP_BUDGET} s ({SETUP_ENV})"),
     ("ExitInit", "__init__ raised SystemExit: 4"),
+    ("InterruptInit", "its __init__ raised KeyboardInterrupt"),
 ]
 IN_RESET = [
     ("SlowReset", f"before tick 0: reset() took longer than {SETUP_BUDGET} s ({SETUP_ENV})"),
@@ -474,3 +483,20 @@ def test_an_isolated_object_is_held_as_a_file_is(escapes: Path) -> None:
         with pytest.raises(SimulationError, match=r"'leaves' at tick 2 .*ended its process \(exit code 11\)"):
             simulate(plan, controller=hosted)
         assert not hosted.running
+
+
+class LongWinded:
+    """Raises at tick 2 with a message of two lines and 5,000 characters."""
+
+    def __call__(self, tick: Tick) -> object:
+        if tick.k == 2:
+            raise ValueError("line one\nline two " + "x" * 5000)
+        return tick.previous
+
+
+def test_a_controllers_failure_is_one_bounded_line() -> None:
+    """However the controller words its exception, the failure is one line of at most 500 characters."""
+    with pytest.raises(kr5sim.SimulationError) as caught:
+        kr5sim.run("line", rate=10, controller=LongWinded())
+    text = str(caught.value)
+    assert "\n" not in text and len(text) <= 500 and "line one line two" in text and text.endswith("...")

@@ -28,6 +28,7 @@ from kr5sim.sim.host import SETUP_ENV, Hosted, HostFailure, setup_budget
 Array = NDArray[np.float64]
 
 TICK_BUDGET_S = 1.0  # [s] of wall time a controller may take for one tick
+FAILURE_CHARS = 500  # a controller's failure is said in one line of at most this many characters
 
 
 class ControllerFailure(Exception):
@@ -37,7 +38,8 @@ class ControllerFailure(Exception):
 
     def __init__(self, message: str, tick: int | None = None, t: float | None = 0.0) -> None:
         self.tick, self.t = tick, t
-        super().__init__(message)
+        text = " ".join(str(message).split())  # one line, however the controller's own message reads
+        super().__init__(text if len(text) <= FAILURE_CHARS else text[: FAILURE_CHARS - 3] + "...")
 
 
 class _Overtime(BaseException):

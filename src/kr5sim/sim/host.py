@@ -137,6 +137,9 @@ class Hosted:
             raise InputError(f"controller {self.name!r}: {where} {exc}", arg="controller") from None
         if reply[0] == "input":
             self.end()
+            if reply[1] is None:  # what its setup raised that the loader does not word (a KeyboardInterrupt)
+                where = "its __init__" if self.phase == "__init__" else "its import"
+                raise InputError(f"controller {self.name!r}: {where} raised {reply[3]}", arg="controller")
             raise InputError(reply[1], arg=reply[2])
         return self
 
@@ -377,7 +380,7 @@ def _made(pipe: Connection, build: Callable[[], tuple[Controller, str]]) -> tupl
     except InputError as exc:
         pipe.send(("input", exc.message, exc.arg))
     except BaseException as exc:  # a KeyboardInterrupt it raised itself
-        pipe.send(("input", f"setting the controller up raised {_described(exc)}", "controller"))
+        pipe.send(("input", None, "controller", _described(exc)))  # the parent words it with the phase
     finally:
         _PIPE = None
     return None
