@@ -4,6 +4,7 @@ named after a hostile task name lands inside its folder and nowhere else."""
 from __future__ import annotations
 
 import dataclasses
+import json
 import re
 from pathlib import Path
 
@@ -98,3 +99,23 @@ def test_a_hostile_task_name_plots_inside_plot_dir(
         assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and f"plot: {plot}" in str(failure.value)
     made = sorted(p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*"))
     assert made[:2] == ["a", "a/plots"] and all(m.startswith("a/plots/") for m in made[2:]) and len(made) == 4
+
+
+def test_a_hostile_task_name_is_one_plain_line_in_the_summaries(tmp_path: Path) -> None:
+    """A task name with a line break, a terminal escape, NUL and a right-to-left override prints as
+    escapes on the summary's one line, in `plan` and `run` alike."""
+    from kr5sim.app.text import shown
+
+    name = "a\nb\x1b[31m\x00\u202eevil é"
+    assert shown(name) == "a\\nb\\x1b[31m\\x00\\u202eevil é"
+    task = tmp_path / "t.toml"
+    task.write_text(
+        f"name = {json.dumps(name)}\nstart = [0.9, 0, 1.0, 0, 90, 0]\nspeed = 0.1\n"
+        '[[moves]]\ntype = "line"\nto = [0.9, 0.1, 1.0, 0, 90, 0]\n',
+        encoding="utf-8",
+    )
+    log = kr5sim.run(str(task), rate=10)
+    from kr5sim.app.text import run_text
+
+    first = run_text(log.summary).splitlines()[0]
+    assert "a\\nb\\x1b[31m" in first and "\x1b" not in first

@@ -15,6 +15,17 @@ from kr5sim.planning import NEAR_LIMIT_DEG, NEAR_SINGULAR, CartesianPath, Plan, 
 from kr5sim.sim import RunSummary
 
 
+def shown(text: Any) -> str:
+    """`text` (a name from a user's file) safe for one line of a terminal: control characters, line
+    breaks and the bidirectional overrides written as escapes (\\n, \\x1b, \\u202e)."""
+    return "".join(
+        c
+        if c.isprintable() and not (0x202A <= ord(c) <= 0x202E or 0x2066 <= ord(c) <= 0x2069)
+        else c.encode("unicode_escape").decode("ascii")
+        for c in str(text)
+    )
+
+
 def format_table(header: list[str] | None, rows: list[list[str]], left: int = 0) -> str:
     """A plain-text table: the first `left` columns left-aligned (text), the others right-aligned
     (numbers); with no header, no rule either (a list of keys and values)."""
@@ -128,7 +139,7 @@ def model_summary(robot: KR5) -> str:
 def plan_text(plan: Plan) -> str:
     """A short terminal summary of a plan; infeasible steps and limit violations are listed."""
     s = plan.summary()
-    path_name = s["path"] or "path"
+    path_name = shown(s["path"] or "path")
     how = f"{s['planner']}" + (f" ({s['criterion']})" if s["criterion"] else "") + f", task {s['task']}"
     rows = [
         ("path", f"{path_name}: {s['samples']} samples over {s['duration_s']:.3f} s"),
@@ -248,7 +259,7 @@ def run_text(s: RunSummary) -> str:
     joints = ", ".join(str(j) for j in s["torque_saturated_joints"])
     saturated = f"YES, joints {joints}: at their torque limits" if s["torque_saturated"] else "no"
     rows = [
-        ("run", f"{s['path']} at {s['speed_m_s']:g} m/s ({s['path_duration_s']:.2f} s), {how}"),
+        ("run", f"{shown(s['path'])} at {s['speed_m_s']:g} m/s ({s['path_duration_s']:.2f} s), {how}"),
         ("control", f"{s['rate_hz']:g} Hz, {s['interp']} interpolation, servo {s['servo']}, plant {plant}"),
         ("tool", tool_text(s.get("tool"))),
         ("payload", payload_text(s)),
