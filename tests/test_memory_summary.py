@@ -1,6 +1,6 @@
-"""The run's streamed summary against whole-array computations, its joint margins and the Jacobian's
-smallest singular value at the ticks, the controller named in the monitor's messages, and the kept
-rows in an unnamed temporary file (the log's arrays map it)."""
+"""The run's streamed summary against whole-array computations, its joint margins at every step and
+the Jacobian's smallest singular value at the ticks and between them, the controller named in the
+monitor's messages, and the kept rows in an unnamed temporary file (the log's arrays map it)."""
 
 from __future__ import annotations
 
@@ -17,16 +17,22 @@ import pytest
 from kr5sim import KR5, SimulationError, run, simulate
 from kr5sim.errors import InputError
 from kr5sim.planning import line, paper_line, plan, sample
+from kr5sim.planning.diagnostics import SIGMA_REFINE
 from kr5sim.sim import SimLog, log, monitor, runner
 from kr5sim.sim.log import RowFile, first_of_tick
 from kr5sim.sim.recorder import joint_margins, sigma_min
 
 
 def whole_array_summary(simlog: SimLog, robot: KR5) -> dict[str, Any]:
-    """The summary's streamed numbers computed at once from a log of every physics step."""
+    """The summary's streamed numbers computed at once from a log of every physics step: the margins
+    over every step, sigma_min over every step where that is below `SIGMA_REFINE` (else at the ticks)."""
     at_tick = first_of_tick(simlog.tick)
-    t, q = simlog.t[at_tick], simlog.q[at_tick]
+    t, q = simlog.t, simlog.q
     margin, sigma = joint_margins(robot, q), sigma_min(robot, q)
+    if sigma.min() >= SIGMA_REFINE:
+        sigma, sigma_t = sigma[at_tick], t[at_tick]
+    else:
+        sigma_t = t
     return {
         "pos_err_max_mm": simlog.pos_err_mm.max(),
         "pos_err_rms_mm": np.sqrt(np.mean(simlog.pos_err_mm**2)),
@@ -42,7 +48,7 @@ def whole_array_summary(simlog: SimLog, robot: KR5) -> dict[str, Any]:
             margin.argmin(axis=0), np.arange(6)
         ],
         "sigma_min": sigma.min(),
-        "sigma_min_t_s": t[sigma.argmin()],
+        "sigma_min_t_s": sigma_t[sigma.argmin()],
     }
 
 

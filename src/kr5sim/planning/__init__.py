@@ -8,10 +8,12 @@ paths from TOML files and builds the paper's two.
 from kr5sim.planning.diagnostics import (
     NEAR_LIMIT_DEG,
     NEAR_SINGULAR,
+    SIGMA_REFINE,
     Margins,
     Plan,
     PlanSummary,
     near_warnings,
+    sigma_floor,
 )
 from kr5sim.planning.jacobian import CLIK_ITERATIONS, clik_solve, dls_step, pose_increments
 from kr5sim.planning.path import CartesianPath, Path, Schedule, circle, lasting, line, retime
@@ -34,6 +36,7 @@ __all__ = [
     "OBSTACLE_SHAPES",
     "PLANNERS",
     "PTP",
+    "SIGMA_REFINE",
     "CartesianPath",
     "Circle",
     "JointTrajectory",
@@ -62,6 +65,7 @@ __all__ = [
     "ptp_trajectory",
     "retime",
     "sample",
+    "sigma_floor",
     "start_configuration",
     "timing_report",
 ]

@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 
 from kr5sim.geometry import rotation_angle
 from kr5sim.kinematics import BRANCH_LABELS, KR5, Tool
-from kr5sim.planning.sampling import Samples, blocks
+from kr5sim.planning.sampling import BLOCK, Samples, blocks
 
 Array = NDArray[np.float64]
 Mask = NDArray[np.bool_]
@@ -32,6 +32,19 @@ NEAR_LIMIT_DEG = 5.0
 # from axis 1; the paper's line stays at 0.32 or more, its circle at 0.26 or more. clik starts
 # damping at 0.04 (`DLS_SIGMA`), just below.
 NEAR_SINGULAR = 0.05
+# Between two samples (a plan: the servos follow the straight joint-space line between them) or two
+# control ticks (a run: the logged physics steps between them), sigma_min is computed as well where
+# it may fall below this, so a reported sigma_min below it is the smallest over every configuration
+# checked, not only at the samples. "May fall" is `sigma_floor`: sigma_min changes by at most
+# sum_i |dsigma/dq_i| |dq_i| along a joint motion (Weyl: a singular value moves by at most the
+# Jacobian's change), so on a stretch from sigma a to sigma b with joint travel dq it stays above
+# (a + b - slope . |dq|) / 2. A fixed threshold on the ends alone does not do: at the KR5's maximum
+# speeds sigma_min can change by 6.7 per second (0.67 between two ticks at 10 Hz), so 0.2 at both ends
+# says nothing at 10 Hz; the joints' own travel bounds it, at any rate and also where the measured arm
+# is faster than its maximum speeds. 0.2 (4 x NEAR_SINGULAR) keeps the work small: the paper's line
+# (0.32 or more) and circle (0.26 or more) have no stretch to refine at 25 Hz.
+SIGMA_REFINE = 0.2
+SUBSTEPS = 16  # interpolated configurations per refined stretch of a plan (ends excluded: 15)
 
 
 class Margins(TypedDict):
@@ -41,7 +54,7 @@ class Margins(TypedDict):
     joint_margin_deg: list[float]  # per joint, its smallest distance to its nearer limit [deg]; < 0 outside
     joint_margin_t_s: list[float]  # when [s]
     joint_margin_side: list[str]  # which limit was the nearer then: "lower" or "upper" (DH theta's range)
-    sigma_min: float  # the smallest singular value of the 6x6 Jacobian over the plan
+    sigma_min: float  # the smallest singular value of the 6x6 Jacobian over the plan (`SIGMA_REFINE`)
     sigma_min_t_s: float  # when [s]
 
 
@@ -94,6 +107,9 @@ class Plan:
         task: "pose", or "position" for pinv's reduced task.
         tool_offset: b6 of the robot it was planned for [m] (its TCP's distance along axis 6).
         tool: the robot's `Tool` (its TCP): the simulation puts its `ee` site there.
+        sigma_between, sigma_between_t_s: the smallest sigma_min at configurations interpolated
+            between the samples, and when [s] (`sigma_interpolated`; inf, 0 where none was needed);
+            `margins` takes it with the samples' (a plan whose q is replaced keeps the old one).
     """
 
     planner: str
@@ -116,6 +132,8 @@ class Plan:
     task: str = "pose"
     tool_offset: float = 0.0
     tool: Tool | None = None
+    sigma_between: float = np.inf  # the smallest sigma_min at interpolated configurations (`finish`)
+    sigma_between_t_s: float = 0.0  # when [s] (the interpolated time)
 
     @property
     def labels(self) -> list[str]:
@@ -163,12 +181,17 @@ class Plan:
             least[better], k[better] = value[better], first[better] + part.start
         lower, upper = self.q[k, joints] - lo, hi - self.q[k, joints]
         k_sigma = int(np.argmin(self.sigma_min))
+        sigma, sigma_t = float(self.sigma_min[k_sigma]), float(t[k_sigma])
+        if self.sigma_between < sigma:
+            sigma, sigma_t = self.sigma_between, self.sigma_between_t_s
+        # Between two samples each joint moves on a straight line, monotonically: its distance to a
+        # limit is smallest at one of the two ends, so the samples' margins are the whole plan's.
         return {
             "joint_margin_deg": np.degrees(least).tolist(),
             "joint_margin_t_s": t[k].tolist(),
             "joint_margin_side": ["lower" if a <= b else "upper" for a, b in zip(lower, upper, strict=True)],
-            "sigma_min": float(self.sigma_min[k_sigma]),
-            "sigma_min_t_s": float(t[k_sigma]),
+            "sigma_min": sigma,
+            "sigma_min_t_s": sigma_t,
         }
 
 
@@ -200,11 +223,12 @@ def finish(
             slot[part], singular[part] = robot.classify(q[part])
         ratio[part] = (joint_speed[part] / robot.max_speed).max(axis=-1)
         reached, desired = robot.fk(q[part]), samples.pose[part]
-        sigma_min[part] = np.linalg.svd(robot.jacobian(q[part]), compute_uv=False)[:, -1]
+        sigma_min[part] = _sigma(robot, q[part])
         pos_error[part] = np.linalg.norm(reached[:, :3, 3] - desired[:, :3, 3], axis=-1)
         ori_error[part] = rotation_angle(reached[:, :3, :3], desired[:, :3, :3])
     change = np.zeros(n, dtype=bool)
     change[1:] = slot[1:] != slot[:-1]
+    between, between_t = sigma_interpolated(robot, samples.t, q, sigma_min)
     return Plan(
         planner=planner,
         criterion=criterion,
@@ -226,7 +250,71 @@ def finish(
         task=task,
         tool_offset=robot.tool_offset,
         tool=robot.tool,
+        sigma_between=between,
+        sigma_between_t_s=between_t,
     )
+
+
+def sigma_slopes(robot: KR5) -> Array:
+    """A bound (6,) on |d sigma_min / d q_i| [1/rad] of the robot's Jacobian, per joint: twice the
+    largest seen over 1024 seeded random configurations within the limits (a sampled bound, not a
+    proof: 50000 configurations give at most 0, 0.98, 0.62, 0.29, 0.74, 0 for b6 = 0 to 0.3 m, within
+    1.1 to 1.7 x the 1024's; axis 1 turns the whole Jacobian, and axis 6 too while the TCP is on it,
+    which changes no singular value). Computed once per tool (50 ms)."""
+    key = robot.tool.frame6.tobytes()
+    if key not in _SLOPES:
+        _SLOPES[key] = _slopes(robot)
+    return _SLOPES[key]
+
+
+_SLOPES: dict[bytes, Array] = {}  # `sigma_slopes` by the tool's frame6 (the only part of KR5 that varies)
+
+
+def _slopes(robot: KR5) -> Array:
+    """`sigma_slopes` by forward differences."""
+    lo, hi = robot.joint_limits[:, 0], robot.joint_limits[:, 1]
+    q = np.random.default_rng(0).uniform(lo, hi, (1024, 6))
+    base, step, slope = _sigma(robot, q), 1e-6, np.zeros(6)
+    for i in range(6):
+        moved = q.copy()
+        moved[:, i] += step
+        slope[i] = np.abs(_sigma(robot, moved) - base).max() / step
+    out: Array = 2 * slope
+    return out
+
+
+def sigma_floor(robot: KR5, a: Array, b: Array, travel: Array) -> Array:
+    """A lower bound (n,) on sigma_min along joint motions from sigma_min a (n,) to b (n,) with joint
+    travel (n, 6) [rad] (each joint's path length): (a + b - slopes . travel) / 2 (`SIGMA_REFINE`)."""
+    out: Array = (a + b - travel @ sigma_slopes(robot)) / 2
+    return out
+
+
+def sigma_interpolated(robot: KR5, t: Array, q: Array, sigma: Array) -> tuple[float, float]:
+    """The smallest sigma_min (and its time [s], interpolated) at `SUBSTEPS` - 1 configurations on the
+    straight joint-space line between consecutive samples q (N, 6) at t (N,) [s], on each stretch
+    whose `sigma_floor` is below `SIGMA_REFINE` (inf, 0 where none is)."""
+    if len(q) < 2:
+        return np.inf, 0.0
+    floor = sigma_floor(robot, sigma[:-1], sigma[1:], np.abs(np.diff(q, axis=0)))
+    starts = np.flatnonzero(floor < SIGMA_REFINE)
+    best, when = np.inf, 0.0
+    s = np.arange(1, SUBSTEPS) / SUBSTEPS  # (S,) fractions of the stretch
+    for first in range(0, len(starts), BLOCK // SUBSTEPS):
+        k = starts[first : first + BLOCK // SUBSTEPS]
+        between = q[k, None, :] + s[None, :, None] * (q[k + 1] - q[k])[:, None, :]  # (m, S, 6)
+        values = _sigma(robot, between.reshape(-1, 6))
+        j = int(np.argmin(values))
+        if values[j] < best:
+            i, f = divmod(j, len(s))
+            best, when = float(values[j]), float(t[k[i]] + s[f] * (t[k[i] + 1] - t[k[i]]))
+    return best, when
+
+
+def _sigma(robot: KR5, q: Array) -> Array:
+    """The smallest singular value (n,) of the Jacobian at joint angles q (n, 6) [rad]."""
+    out: Array = np.asarray(np.linalg.svd(robot.jacobian(q), compute_uv=False)[:, -1], dtype=np.float64)
+    return out
 
 
 def near_warnings(summary: Mapping[str, Any]) -> list[str]:

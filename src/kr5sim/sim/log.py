@@ -67,7 +67,8 @@ class RunSummary(TypedDict):
     torque_peak_ratio_per_joint: list[float]
     torque_saturated: bool
     torque_saturated_joints: list[int]
-    # measured at each control tick's first physics step, on the planner's kinematics:
+    # measured on the planner's kinematics: the margins at every physics step, sigma_min at each control
+    # tick's first step and, where it may come below `SIGMA_REFINE` (0.2), at every step between ticks:
     joint_margin_deg: list[float]  # (6,) each joint's smallest distance to its nearer limit; < 0 outside
     joint_margin_t_s: list[float]  # (6,) when [s]
     joint_margin_side: list[str]  # (6,) which limit was the nearer then: "lower" or "upper"

@@ -1,6 +1,7 @@
 """What a run keeps while it goes: the running figures of its summary (maxima, sums of squares, the last
-step, the joints' margins to their limits and the Jacobian's smallest singular value at the control
-ticks), which take the same memory however long the run, and every `decimation`-th step for its log,
+step, the joints' margins to their limits over every physics step, and the Jacobian's smallest
+singular value at the control ticks and, where it may come near `SIGMA_REFINE`, at every step between
+them), which take the same memory however long the run, and every `decimation`-th step for its log,
 in a `RowFile` (in memory up to `SPILL_ROWS` rows, beyond that in an unnamed temporary file).
 """
 
@@ -14,12 +15,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from kr5sim.kinematics import KR5
-from kr5sim.planning import CartesianPath, Plan
+from kr5sim.planning import SIGMA_REFINE, CartesianPath, Plan, sigma_floor
 from kr5sim.sim.log import LOG_FIELDS, RowFile, RunSummary, SimLog, first_of_tick
 from kr5sim.sim.monitor import saturated_joints
 from kr5sim.sim.plant import Plant
 
 Array = NDArray[np.float64]
+SIGMA_ROWS = 4096  # steps whose Jacobians are held at once between two ticks (1.2 MB)
 Setup = tuple[
     float, str, str, str, dict[str, Any]
 ]  # rate [Hz], servo, interpolation, controller, its options
@@ -34,7 +36,9 @@ class Recorder:
             controller's, filled as it answers): logged at the first kept step of each tick (NaN
             elsewhere).
         robot: the planner's kinematics (its joint limits and Jacobian), evaluated at the measured
-            joint angles of each tick's first step (None: `KR5()`); folder: where the kept rows spill
+            joint angles: the margins at every step, sigma_min at each tick's first step and, where
+            `sigma_floor` of two neighbouring ticks is below `SIGMA_REFINE`, at every step between
+            them (None: `KR5()`); folder: where the kept rows spill
             to (None: the system's temporary folder).
     """
 
@@ -56,6 +60,7 @@ class Recorder:
         self.margin_t = np.zeros(6)  # [s] when
         self.margin_lower = np.ones(6, dtype=bool)  # the nearer limit was the lower one
         self.sigma = (math.inf, 0.0)  # the smallest singular value of the Jacobian, when [s]
+        self.tail_t, self.tail_q = np.empty(0), np.empty((0, 6))  # the steps from the last tick's first
         self.sums = {"pos_err_mm": 0.0, "ori_err_deg": 0.0}  # sums of squares
         self.peaks: dict[str, Any] = {
             "pos_err_mm": 0.0,
@@ -82,7 +87,8 @@ class Recorder:
         tick_all = columns["tick"].astype(np.int_, copy=False)
         at_tick = first_of_tick(tick_all, self.tick_seen)
         self.tick_seen = int(tick_all[-1])
-        self._ticks(columns["t"][at_tick], columns["q"][at_tick])
+        self._margins(columns["t"], columns["q"])
+        self._sigma(columns["t"], columns["q"], at_tick)
         for name in ("pos_err_mm", "ori_err_deg"):
             self.sums[name] += float(np.sum(columns[name] ** 2))
             self.peaks[name] = max(self.peaks[name], float(columns[name].max()))
@@ -101,11 +107,9 @@ class Recorder:
             self.last_tick = int(kept["tick"][-1])
         return kept
 
-    def _ticks(self, t: Array, q: Array) -> None:
-        """Fold the measured joint angles q (n, 6) [rad] at the ticks' first steps t (n,) [s] into the
-        joints' margins to their limits and the Jacobian's smallest singular value."""
-        if not len(t):
-            return
+    def _margins(self, t: Array, q: Array) -> None:
+        """Fold the measured joint angles q (n, 6) [rad] at steps t (n,) [s] into the joints' margins to
+        their limits (the first smallest kept)."""
         margin = joint_margins(self.robot, q)
         k, joints = np.argmin(margin, axis=0), np.arange(6)
         smaller = margin[k, joints] < self.margin
@@ -114,10 +118,54 @@ class Recorder:
         lo, hi = self.robot.joint_limits[:, 0], self.robot.joint_limits[:, 1]
         at_lower = q[k, joints] - lo <= hi - q[k, joints]
         self.margin_lower = np.where(smaller, at_lower, self.margin_lower)
-        sigma = sigma_min(self.robot, q)
-        j = int(np.argmin(sigma))
-        if sigma[j] < self.sigma[0]:
-            self.sigma = (float(sigma[j]), float(t[j]))
+
+    def _sigma(self, t: Array, q: Array, at_tick: NDArray[np.bool_], last: bool = False) -> None:
+        """Fold sigma_min at the steps t (n,) [s], q (n, 6) [rad] (`at_tick`: a tick's first step) into
+        the smallest: at each tick, and at every step between two ticks whose `sigma_floor` (from the
+        joints' travel between them) is below `SIGMA_REFINE`. The steps from the last tick on wait for
+        the next chunk (its next tick), or, `last`, are checked against the last tick alone."""
+        held = np.zeros(len(self.tail_t), dtype=bool)
+        held[:1] = True  # the tail starts at a tick's first step
+        t, q, at_tick = (
+            np.concatenate([self.tail_t, t]),
+            np.concatenate([self.tail_q, q]),
+            np.concatenate([held, at_tick]),
+        )
+        if not len(t):
+            return
+        at_tick[0] = True  # steps before any tick (none in a run) are taken as from one
+        starts = np.flatnonzero(at_tick)
+        sigma = sigma_min(self.robot, q[starts])
+        self._fold(sigma, t[starts])
+        travel = np.concatenate([np.zeros((1, 6)), np.cumsum(np.abs(np.diff(q, axis=0)), axis=0)])
+        stop, a, b = starts[1:], sigma[:-1], sigma[1:]  # the stretches between ticks: rows start+1:stop
+        moved = travel[starts[1:]] - travel[starts[:-1]]  # (stretches, 6) each joint's path length
+        if (
+            last
+        ):  # the steps after the last tick, no tick at their end: sigma_floor(a, a, 2 dq) = a - slopes . dq
+            stop, a, b = np.append(stop, len(t)), np.append(a, sigma[-1]), np.append(b, sigma[-1])
+            moved = np.vstack([moved, 2 * (travel[-1] - travel[starts[-1]])])
+        refine = sigma_floor(self.robot, a, b, moved) < SIGMA_REFINE
+        mark = np.zeros(len(t) + 1, dtype=np.int_)  # +1 where a refined stretch starts, -1 past its end
+        np.add.at(mark, starts[: len(stop)][refine] + 1, 1)
+        np.add.at(mark, stop[refine], -1)
+        rows = np.flatnonzero(np.cumsum(mark)[: len(t)] > 0)
+        for first in range(0, len(rows), SIGMA_ROWS):
+            part = rows[first : first + SIGMA_ROWS]
+            self._fold(sigma_min(self.robot, q[part]), t[part])
+        keep = len(t) if last else starts[-1]
+        self.tail_t, self.tail_q = t[keep:], q[keep:]
+
+    def end(self) -> None:
+        """The run is over: fold sigma_min at the steps after its last tick (`summary` does it)."""
+        self._sigma(np.empty(0), np.empty((0, 6)), np.empty(0, dtype=bool), last=True)
+
+    def _fold(self, sigma: Array, t: Array) -> None:
+        """Keep the smallest of sigma (n,) at t (n,) [s] if it is below the smallest so far."""
+        if len(sigma):
+            j = int(np.argmin(sigma))
+            if sigma[j] < self.sigma[0]:
+                self.sigma = (float(sigma[j]), float(t[j]))
 
     def log(self, summary: RunSummary, path: CartesianPath) -> SimLog:
         """The kept rows as a `SimLog` (its arrays are the row file's: `RowFile.arrays`)."""
@@ -136,8 +184,10 @@ class Recorder:
         ratio = force_peak / plant.force_limit
         saturated = saturated_joints(ratio)
         sim_time = self.last.get("t", 0.0) + plant.timestep
+        self.end()
         if not np.isfinite(self.margin).all():  # no step seen: the plan's start
-            self._ticks(np.zeros(1), planned.q[:1])
+            self._margins(np.zeros(1), planned.q[:1])
+            self._sigma(np.zeros(1), planned.q[:1], np.ones(1, dtype=bool), last=True)
         return {
             "pos_err_max_mm": self.peaks["pos_err_mm"],
             "pos_err_rms_mm": float(np.sqrt(self.sums["pos_err_mm"] / steps)),
