@@ -8,6 +8,7 @@ import json
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -119,3 +120,18 @@ def test_a_hostile_task_name_is_one_plain_line_in_the_summaries(tmp_path: Path) 
 
     first = run_text(log.summary).splitlines()[0]
     assert "a\\nb\\x1b[31m" in first and "\x1b" not in first
+
+
+def test_a_speed_the_ramps_cannot_reach_is_said_as_reached() -> None:
+    """`run --speed 100` on the line (1 m/s^2 ramps): the summary keeps the asked speed and gives the
+    profile's peak, sqrt(length x accel); the text says the peak and what was asked."""
+    from kr5sim.app.text import run_text
+
+    log = kr5sim.run("line", speed=100.0, rate=10)
+    s = log.summary
+    assert s["speed_m_s"] == 100.0
+    assert s["speed_peak_m_s"] == pytest.approx(np.sqrt(log.path.length * 1.0), rel=1e-12)
+    assert "line at 0.908 m/s, the most its ramps reach of the 100 asked" in run_text(s).splitlines()[0]
+    plain = kr5sim.run("line", rate=10).summary
+    assert plain["speed_peak_m_s"] == plain["speed_m_s"] == 0.25
+    assert "line at 0.25 m/s (" in run_text(plain)

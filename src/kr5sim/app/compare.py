@@ -200,14 +200,10 @@ def compare(configs: Sequence[Mapping[str, Any] | str], path: str = "line", **sh
 
 
 def peak_speed(log: SimLog) -> float | None:
-    """The fastest the run's desired TCP moved along its lines and circles [m/s] (its profile or
-    schedule at the logged times; PTP moves, timed by their axes, left out), None if it has none."""
+    """The fastest the run's desired TCP moves along its lines and circles [m/s] (`CartesianPath.
+    peak_speed`: PTP moves, timed by their axes, left out), None if it has none."""
     path = log.path
-    if not isinstance(path, CartesianPath):
-        return None
-    s, speed = path.timing(log.t)
-    cartesian = ~path.timed[path.evaluate(s)[3]]
-    return float(speed[cartesian].max()) if cartesian.any() else None
+    return path.peak_speed if isinstance(path, CartesianPath) else None
 
 
 def _speed_used(i: int, config: Config, log: SimLog) -> Config:

@@ -26,6 +26,14 @@ def shown(text: Any) -> str:
     )
 
 
+def pace_text(s: Mapping[str, Any]) -> str:
+    """The run's speed: as asked, or what its lines and circles reach when the ramps keep them slower."""
+    asked, peak = s["speed_m_s"], s.get("speed_peak_m_s")
+    if peak is None or peak >= asked * (1 - 5e-3):
+        return f"{asked:g} m/s"
+    return f"{peak:.3g} m/s, the most its ramps reach of the {asked:g} asked"
+
+
 def format_table(header: list[str] | None, rows: list[list[str]], left: int = 0) -> str:
     """A plain-text table: the first `left` columns left-aligned (text), the others right-aligned
     (numbers); with no header, no rule either (a list of keys and values)."""
@@ -259,7 +267,7 @@ def run_text(s: RunSummary) -> str:
     joints = ", ".join(str(j) for j in s["torque_saturated_joints"])
     saturated = f"YES, joints {joints}: at their torque limits" if s["torque_saturated"] else "no"
     rows = [
-        ("run", f"{shown(s['path'])} at {s['speed_m_s']:g} m/s ({s['path_duration_s']:.2f} s), {how}"),
+        ("run", f"{shown(s['path'])} at {pace_text(s)} ({s['path_duration_s']:.2f} s), {how}"),
         ("control", f"{s['rate_hz']:g} Hz, {s['interp']} interpolation, servo {s['servo']}, plant {plant}"),
         ("tool", tool_text(s.get("tool"))),
         ("payload", payload_text(s)),

@@ -184,6 +184,21 @@ class CartesianPath:
         return _frozen(np.concatenate([[0.0], np.cumsum(self.durations)[:-1]]))
 
     @property
+    def peak_speed(self) -> float | None:
+        """The fastest the TCP moves along the path's lines and circles [m/s] (a profile's ramps may
+        keep a short segment below its speed; the schedule's table if re-timed); None if it has
+        none (PTP moves only, timed by their axes)."""
+        moving = ~self.timed
+        if not moving.any():
+            return None
+        if self.schedule is not None:
+            seg = self.evaluate(self.schedule.s)[3]
+            return float(self.schedule.sdot[moving[seg]].max())
+        if self.accels is None:
+            return float(self.speeds[moving].max())
+        return float(profiles.peak_speed(self.lengths, self.speeds, self.accels)[moving].max())
+
+    @property
     def duration(self) -> float:
         """Total travel time [s]."""
         if self.schedule is not None:

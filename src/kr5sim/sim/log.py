@@ -83,7 +83,8 @@ class RunSummary(TypedDict):
     rate_hz: float
     interp: str
     servo: str
-    speed_m_s: float
+    speed_m_s: float  # the speed the path asks for (its fastest segment's)
+    speed_peak_m_s: float | None  # the fastest its lines and circles reach (ramps too short: less)
     path_duration_s: float
     timing: str  # "profile" (the path's own speed profile) or "feasible" (re-timed within the limits)
     requested_duration_s: float  # [s] the duration the path's own profile asks for

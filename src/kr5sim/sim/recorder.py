@@ -219,6 +219,7 @@ class Recorder:
             "interp": interp,
             "servo": servo,
             "speed_m_s": float(path.speeds.max()),
+            "speed_peak_m_s": path.peak_speed,
             "path_duration_s": path.duration,
             "timing": "profile" if path.schedule is None else "feasible",
             "requested_duration_s": dataclasses.replace(path, schedule=None).duration,
