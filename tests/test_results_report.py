@@ -154,7 +154,8 @@ def test_saturated_drives_are_counted_per_method() -> None:
     md = rep.report_markdown(rows, {**META, "digest": "x"}, rep.run_command)
     methods = md.split("## Methods")[1].split("## Failures")[0]
     assert (
-        "| method | runs | success % | saturated | median [mm] |" in methods and rep.SATURATED_NOTE in methods
+        "| method | runs | success % | saturated | median \\[mm\\] |" in methods
+        and rep.SATURATED_NOTE in methods
     )
     assert (
         "| controller my_ik.py:AdaptiveDLS | 8 | 100.0 | 2 |" in methods

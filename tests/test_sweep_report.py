@@ -68,13 +68,20 @@ META = {"name": "demo", "spec": "sweeps/demo.toml", "spec_digest": "abc", "seed"
 
 
 def table(md: str, heading: str) -> list[list[str]]:
-    """The body rows of the first Markdown table under `## heading`, as cells (their entities decoded)."""
+    """The body rows of the first Markdown table under `## heading`, as cells (their entities and, but
+    in code spans, their backslash escapes decoded, as Markdown shows them)."""
     section = md.split(f"## {heading}\n", 1)[1].split("\n## ", 1)[0]
     lines = [ln for ln in section.splitlines() if ln.startswith("|")]
-    cells = [
-        [unescape(c.strip().replace("\\|", "|")) for c in re.split(r"(?<!\\)\|", ln)[1:-1]] for ln in lines
-    ]
+    cells = [[md_shown(c.strip()) for c in re.split(r"(?<!\\)\|", ln)[1:-1]] for ln in lines]
     return cells[2:]  # the header and the rule
+
+
+def md_shown(cell: str) -> str:
+    """A Markdown table cell's text as shown: a code span's text (but `\\|`) as it is, else its
+    backslash-escaped ASCII punctuation and its entities decoded."""
+    if cell.startswith("`"):
+        return unescape(cell.replace("\\|", "|"))
+    return unescape(re.sub(r"\\([!-/:-@\[-`{-~])", r"\1", cell))
 
 
 def ok_errors(rows: list[dict[str, Any]], label: str, key: str = "pos_err_max_mm") -> np.ndarray:
@@ -297,7 +304,9 @@ def test_report_file_reads_the_results(tmp_path: Path, monkeypatch: pytest.Monke
 
     def read_table(path: Path) -> Any:
         seen.append(Path(path))
-        return types.SimpleNamespace(meta=META, rows=fake_rows(), source=Path(path), damaged=0, duplicates=0)
+        return types.SimpleNamespace(
+            meta=META, rows=fake_rows(), source=Path(path), damaged=0, duplicates=0, cut=False
+        )
 
     results.read_table = read_table  # type: ignore[attr-defined]
     results.out_path = Path  # type: ignore[attr-defined]
@@ -365,7 +374,7 @@ def md_table(md: str, heading: str) -> list[list[str]]:
     section = md.split(f"## {heading}\n", 1)[1].split("\n## ", 1)[0]
     header = next(ln for ln in section.splitlines() if ln.startswith("|"))
     return [
-        [unescape(c.strip().replace("\\|", "|")) for c in re.split(r"(?<!\\)\|", header)[1:-1]],
+        [md_shown(c.strip()) for c in re.split(r"(?<!\\)\|", header)[1:-1]],
         *table(md, heading),
     ]
 

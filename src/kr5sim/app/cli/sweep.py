@@ -8,7 +8,9 @@ import json
 from pathlib import Path
 from typing import Any
 
-from kr5sim.errors import InputError
+from kr5sim.errors import InputError, Kr5simError
+
+NO_SPEC = "the reproduce commands are left out: the spec named in the results no longer loads"
 
 
 def add_sweep(sub: Any) -> None:
@@ -32,15 +34,17 @@ def add_sweep(sub: Any) -> None:
         "--workers",
         type=int,
         metavar="N",
-        help="worker processes (default: the usable cores); with dask the tasks at a time, capped at the"
-        " usable cores (a LocalCluster) or the cluster's threads",
+        help="worker processes (default: the usable cores; at most 4x the usable cores and the runs, at"
+        " most 4096 asked); with dask the tasks at a time, capped at the usable cores (a LocalCluster)"
+        " or the cluster's threads",
     )
     sw.add_argument("--engine", default="local", choices=("local", "dask"), help="default local")
     sw.add_argument(
         "--scheduler",
         metavar="ADDRESS",
-        help="with --engine dask: a Dask scheduler, tcp://HOST:PORT or tls://HOST:PORT (default"
-        " DASK_SCHEDULER_ADDRESS, else a LocalCluster)",
+        help="with --engine dask: a Dask scheduler, tcp://HOST:PORT or tls://HOST:PORT (tls with dask's"
+        " TLS configuration; default DASK_SCHEDULER_ADDRESS, else a LocalCluster), reached within 10 s"
+        " before anything is written",
     )
     sw.add_argument(
         "--chunk", type=int, metavar="RUNS", help="runs per task (default: about a second of runs)"
@@ -54,7 +58,9 @@ def add_sweep(sub: Any) -> None:
         " every 5 s)",
     )
     sw.add_argument(
-        "--logs", metavar="DIR", help="also write each run's log set as DIR/RUN_ID.* (3x the time)"
+        "--logs",
+        metavar="DIR",
+        help="also write each run's log set as DIR/RUN_ID.* (3x the time); DIR must be writable",
     )
     sw.add_argument(
         "--dry-run", action="store_true", help="print the run count, the CPU time estimate, the first rows"
@@ -94,9 +100,10 @@ def cmd_sweep(args: argparse.Namespace) -> str:
         "runs": len(runs),
     }
     execute_fn: Any = execute.execute
-    if args.logs:  # each run's log files too, named by its run_id
-        Path(args.logs).mkdir(parents=True, exist_ok=True)
-        runs = [{**run, "log_path": str(Path(args.logs) / run["run_id"])} for run in runs]
+    logs = Path(args.logs) if args.logs else None
+    if logs is not None:  # each run's log files too, named by its run_id; the folder made once checked
+        check_logs(logs)
+        runs = [{**run, "log_path": str(logs / run["run_id"])} for run in runs]
         execute_fn = functools.partial(execute.execute, run_kwargs=logged_kwargs)
     from kr5sim.app.cli import say
     from kr5sim.app.progress import RowProgress
@@ -116,6 +123,7 @@ def cmd_sweep(args: argparse.Namespace) -> str:
                 execute_fn=execute_fn,
                 progress=progress,
                 notify=lambda note: say(f"kr5sim sweep: {note}"),
+                logs=logs,
             )
     except InputError as exc:
         raise _flagged(exc) from None
@@ -156,6 +164,19 @@ class Outcome(str):
         return made
 
 
+def check_logs(folder: Path) -> None:
+    """InputError (`--logs DIR: ...`) unless `folder` is, or can be made, a folder this process can
+    write in; nothing is created (the engine makes it once the sweep is not refused)."""
+    from kr5sim.files import check_folder
+
+    if folder.exists() and not folder.is_dir():
+        raise InputError(f"--logs {folder}: exists and is not a folder; give a folder for the runs' logs")
+    try:
+        check_folder(folder / "probe", "--logs")
+    except InputError as exc:
+        raise InputError(f"--logs {folder}: {exc.message}: give a folder you can write in") from None
+
+
 def check_flags(args: argparse.Namespace) -> None:
     """The engine's flags (before the spec is loaded): InputError naming the flag."""
     from kr5sim.app.sweep import engine
@@ -173,6 +194,7 @@ FLAGS = {
     "engine": "--engine",
     "chunk": "--chunk",
     "scheduler": "--scheduler",
+    "logs": "--logs",
     "force": "--force",
 }
 
@@ -196,14 +218,24 @@ def _report(args: argparse.Namespace) -> str:
     if not args.results:
         raise InputError("give the results file: kr5sim sweep report RESULTS.csv [--out DIR]")
     from kr5sim.app.sweep import report, reproduce, spec
+    from kr5sim.app.sweep.execute import one_line
 
     folder = Path(args.out or Path(args.results).with_suffix("").name + "_report")
     rows, meta, table_path, skipped = report.read_results(args.results)
     again = None  # the worst runs' commands, their generated paths written as task files beside the report
     if meta.get("spec") and _is_file(str(meta["spec"])):
-        again = reproduce.reproducer(spec.expand(spec.load_spec(str(meta["spec"]))), folder)
+        try:
+            again = reproduce.reproducer(spec.expand(spec.load_spec(str(meta["spec"]))), folder)
+        except Kr5simError as exc:  # only the commands need the spec: the report is made without them
+            skipped = [*skipped, f"{NO_SPEC} ({one_line(str(exc))})"]
+            again = _no_command
     written = report.write_report(rows, meta, folder, again, table_path, skipped)
     return f"wrote {written}"
+
+
+def _no_command(row: Any) -> str:
+    """A worst run's reproduce cell when the spec no longer loads (`NO_SPEC`)."""
+    return "(the spec no longer loads)"
 
 
 def _is_file(name: str) -> bool:

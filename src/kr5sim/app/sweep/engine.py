@@ -14,11 +14,14 @@ elsewhere a thread that watches the parent.
 Runs go to the workers in chunks (about a second of runs each); rows are written as they arrive and
 sorted at the end (`results.RowWriter`). Ctrl-C (KeyboardInterrupt) kills the workers and keeps what
 was written: resume it with `resume=True`. A write of the table that fails (a full disk) stops the
-sweep at once (`ResultsWriteError`); the rows flushed so far stay.
+sweep at once (`ResultsWriteError`, naming the file, also for the header); the rows flushed so far stay.
+The engine starts first (a dask scheduler reached, a LocalCluster started, with the stopping signals
+deferred until it is up), then the table is opened: a cluster that cannot be reached leaves no file.
 """
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import ctypes
 import faulthandler
@@ -40,7 +43,7 @@ from typing import Any
 from kr5sim.app.sweep import results
 from kr5sim.app.sweep.execute import execute, failed_row, one_line, user_code, wall_limit
 from kr5sim.errors import InputError
-from kr5sim.files import stop_requested
+from kr5sim.files import request_stop, stop_requested
 
 Run = dict[str, Any]
 Row = dict[str, Any]
@@ -58,6 +61,13 @@ ADDRESS_FORM = "tcp://HOST:PORT or tls://HOST:PORT"
 PR_SET_PDEATHSIG = 1  # linux/prctl.h
 POLL_S = 1.0  # [s] how often a worker without PR_SET_PDEATHSIG looks for its parent
 WAKE_S = 1.0  # [s] the longest the supervisor waits without looking whether the sweep is to stop
+PER_CORE = 4  # the local engine runs at most this many worker processes per usable core
+MAX_WORKERS = 4096  # --workers above this is refused (either engine)
+CONNECT_S = 10.0  # [s] how long the dask engine tries to reach a scheduler
+TLS_NEEDS = (
+    "tls:// needs dask's TLS configuration (distributed.comm.tls.ca-file, .client.cert and .client.key"
+    " in the dask config, or DASK_DISTRIBUTED__COMM__TLS__CA_FILE ...), and none is set"
+)
 
 
 class ResultsWriteError(OSError):
@@ -341,8 +351,18 @@ def _dask_task(chunk: list[Run], execute_fn: Execute, limit: Limit | None) -> tu
 
 
 class _Local:
-    def __init__(self, workers: int, execute_fn: Execute, limit: Limit | None) -> None:
-        self.pool = Pool(workers, execute_fn, limit)
+    """Forks of this process: `workers` of them (None: the usable cores), at most `PER_CORE` x the
+    usable cores (with a note) and at most `runs`."""
+
+    def __init__(
+        self, workers: int | None, execute_fn: Execute, limit: Limit | None, notify: Notify, runs: int
+    ) -> None:
+        cores = usable_cores()
+        size = cores if workers is None else min(workers, PER_CORE * cores)
+        self.size = max(1, min(size, runs))
+        if workers is not None and workers > size and self.size == size:  # not when the runs are fewer
+            notify(f"{size} worker processes, {PER_CORE}x the usable cores (not {workers})")
+        self.pool = Pool(self.size, execute_fn, limit)
 
     @property
     def deaths(self) -> int:
@@ -372,7 +392,7 @@ class _Dask:
         self.stack = contextlib.ExitStack()
         try:
             if scheduler:
-                self.client = self.stack.enter_context(self.distributed.Client(scheduler))
+                self.client = self.stack.enter_context(self._connect(scheduler))
                 threads = sum(self.client.nthreads().values()) or 1
                 self.slots = min(workers or threads, threads)
                 if workers and workers > threads:
@@ -383,19 +403,48 @@ class _Dask:
                 if workers and workers > cores:
                     notify(f"dask: a LocalCluster of {n} workers, the usable cores (not {workers})")
                 quiet = logging.ERROR  # not the workers' warnings about the tasks a stop cancels
-                cluster = self.distributed.LocalCluster(
-                    n_workers=n,
-                    threads_per_worker=1,
-                    processes=True,
-                    dashboard_address=":0",
-                    silence_logs=quiet,
-                )
+                with _deferred_stops():  # a stop mid-start leaves processes that cannot close quietly
+                    cluster = self.distributed.LocalCluster(
+                        n_workers=n,
+                        threads_per_worker=1,
+                        processes=True,
+                        dashboard_address=":0",
+                        silence_logs=quiet,
+                    )
                 self.stack.enter_context(cluster)
+                if stop_requested():  # it came while the cluster started: closed whole now
+                    raise KeyboardInterrupt
                 self.client = self.stack.enter_context(self.distributed.Client(cluster))
                 self.slots = n
-        except BaseException:
-            self.stack.close()
+        except BaseException as exc:
+            stopped = isinstance(exc, KeyboardInterrupt) or stop_requested()
+            if stopped:
+                _quiet_shutdown()  # a cluster stopped while it starts cannot close cleanly: say nothing
+            with contextlib.suppress(Exception):
+                self.stack.close()
+            if stopped:
+                _end_children()
             raise
+
+    @property
+    def size(self) -> int:
+        return int(self.slots)
+
+    def _connect(self, scheduler: str) -> Any:
+        """A Client of the scheduler at `scheduler` (tried for `CONNECT_S`), else InputError: "cannot
+        reach the dask scheduler at ADDRESS: why". tls:// takes dask's TLS configuration (its
+        distributed.comm.tls keys); without one it is refused at once."""
+        reach = f"cannot reach the dask scheduler at {scheduler}"
+        try:
+            if scheduler.startswith("tls://"):
+                context = self.distributed.Security().get_connection_args("client").get("ssl_context")
+                if context is None:
+                    raise InputError(f"{reach}: {TLS_NEEDS}")
+            return self.distributed.Client(scheduler, timeout=CONNECT_S)
+        except InputError:
+            raise
+        except Exception as exc:  # refused, timed out, a bad TLS file ...
+            raise InputError(f"{reach}: {one_line(str(exc) or type(exc).__name__)}") from None
 
     def run(self, chunks: Sequence[list[Run]], emit: Callable[[Row], None]) -> None:
         queue, futures = deque(chunks), dict[Any, list[Run]]()
@@ -429,22 +478,78 @@ class _Dask:
             raise
 
     def close(self, kill: bool) -> None:
-        with contextlib.suppress(Exception):
+        if kill and stop_requested():
+            _quiet_shutdown()
+        with _deferred_stops(), contextlib.suppress(Exception):  # a stop mid-close would hang at exit
             self.stack.close()
+
+
+STOPS = ("SIGINT", "SIGTERM", "SIGHUP", "SIGQUIT")  # the signals that stop a sweep
+
+
+@contextlib.contextmanager
+def _deferred_stops() -> Iterator[None]:
+    """In the main thread: the stopping signals only `request_stop` during the block (the caller checks
+    `stop_requested` after it), their handlers restored after; elsewhere, nothing changes."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    numbers = [getattr(signal, name) for name in STOPS if hasattr(signal, name)]
+    previous = {number: signal.signal(number, lambda *_: request_stop()) for number in numbers}
+    try:
+        yield
+    finally:
+        for number, handler in previous.items():
+            signal.signal(number, signal.SIG_DFL if handler is None else handler)
+
+
+QUIETED = ("distributed", "tornado", "asyncio")  # the loggers a stopped dask engine silences
+
+
+def _quiet_shutdown() -> None:
+    """After a stop (Ctrl-C, SIGTERM) of the dask engine: distributed's (and its event loop's) loggers
+    say nothing more, and its exit-time `close_clusters` runs without printing a traceback (a
+    LocalCluster stopped half-started fails its own asserts while closing)."""
+    for name in list(logging.root.manager.loggerDict):
+        if name.split(".")[0] in QUIETED:
+            logging.getLogger(name).disabled = True
+    for name in QUIETED:
+        logging.getLogger(name).disabled = True
+    spec = sys.modules.get("distributed.deploy.spec")
+    close = getattr(spec, "close_clusters", None)
+    if close is not None:
+        atexit.unregister(close)
+        atexit.register(_quietly, close)
+
+
+def _quietly(call: Callable[[], object]) -> None:
+    """`call()`, whatever it raises dropped, then `_end_children` (at exit, after a stop)."""
+    with contextlib.suppress(BaseException):
+        call()
+    _end_children()
+
+
+def _end_children() -> None:
+    """Kill this process's multiprocessing children (a stopped LocalCluster's worker processes, still
+    starting: left alone they print a traceback when this process's semaphores are gone) and reap them."""
+    for child in multiprocessing.active_children():
+        with contextlib.suppress(Exception):
+            child.kill()
+            child.join(1.0)
 
 
 @contextlib.contextmanager
 def _engine(
     engine: str,
-    workers: int,
+    workers: int | None,
     scheduler: str | None,
     execute_fn: Execute,
     limit: Limit | None,
     notify: Notify,
-    asked: int | None,
+    runs: int,
 ) -> Iterator[_Local | _Dask]:
-    chosen = _Dask(asked, scheduler, execute_fn, limit, notify) if engine == "dask" else None
-    running: _Local | _Dask = chosen or _Local(workers, execute_fn, limit)
+    chosen = _Dask(workers, scheduler, execute_fn, limit, notify) if engine == "dask" else None
+    running: _Local | _Dask = chosen or _Local(workers, execute_fn, limit, notify, runs)
     try:
         yield running
     except BaseException:
@@ -472,6 +577,8 @@ def check_arguments(workers: int | None, engine: str, chunk: int | None, schedul
         raise InputError("give a whole number of runs per task, at least 1", arg="chunk", value=chunk)
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise InputError("give a whole number of processes, at least 1", arg="workers", value=workers)
+    if workers is not None and workers > MAX_WORKERS:
+        raise InputError(f"give at most {MAX_WORKERS:,} processes", arg="workers", value=workers)
     if engine != "dask":
         if scheduler:
             raise InputError(
@@ -485,6 +592,12 @@ def check_arguments(workers: int | None, engine: str, chunk: int | None, schedul
         return check_scheduler(scheduler)
     env = os.environ.get("DASK_SCHEDULER_ADDRESS", "").strip()
     return check_scheduler(env, arg="DASK_SCHEDULER_ADDRESS") if env else None
+
+
+def _write_error(exc: OSError, where: Path) -> ResultsWriteError:
+    """`exc` as the sweep's ResultsWriteError, naming its file (else `where`: a write to an open file
+    names none)."""
+    return ResultsWriteError(exc.errno, exc.strerror or str(exc), str(exc.filename or where))
 
 
 def _say(text: str) -> None:
@@ -506,6 +619,7 @@ def run_sweep(
     force: bool = False,
     notify: Notify | None = None,
     time_limit: Limit | None = None,
+    logs: Path | None = None,
 ) -> dict[str, Any]:
     """Run `runs` (`spec.expand`'s dicts, each with a unique `index`) in worker processes and write
     their table to `out`.
@@ -513,10 +627,13 @@ def run_sweep(
     Args:
         meta: the table's header (spec name, `spec_digest`, seed, versions, run count); `resume`
             refuses a table whose `results.RESUME_KEYS` differ.
-        workers: worker processes (None: the usable cores); with dask, the tasks at a time (a
-            LocalCluster's workers, capped at the usable cores; on a scheduler, at its threads).
+        workers: worker processes (None: the usable cores; at most `MAX_WORKERS`), capped at
+            `PER_CORE` x the usable cores (with a note) and at the runs; with dask, the tasks at a time
+            (a LocalCluster's workers, capped at the usable cores; on a scheduler, at its threads).
         engine: "local" (forks of this process) or "dask" (`scheduler`, $DASK_SCHEDULER_ADDRESS, else
-            a LocalCluster); a scheduler is tcp://HOST:PORT or tls://HOST:PORT.
+            a LocalCluster); a scheduler is tcp://HOST:PORT or tls://HOST:PORT (with dask's TLS
+            configuration), reached before the table is opened: InputError "cannot reach the dask
+            scheduler at ADDRESS: why" after at most `CONNECT_S`, and no file is left.
         chunk: runs per task (None: about a second's, timed on the first run, in a worker).
         resume: keep the rows `out` has (`results.resume_rows`; its notes go to `notify`) and run the
             others; force: replace an existing `out` (else it is refused).
@@ -525,6 +642,8 @@ def run_sweep(
         notify: a line for the user (default: stderr).
         time_limit: a run to its wall-time limit [s] (None: `execute.wall_limit`, asked after
             `execute.SLACK_S`).
+        logs: the folder of the runs' log files (`--logs`), made once the table is open (a sweep
+            refused before that creates nothing).
     Returns:
         {"runs", "done" (run now), "skipped" (there already), "lost" (rows of status lost),
         "failed_workers", "digest", "wall_s", "notes"}.
@@ -540,43 +659,54 @@ def run_sweep(
     previous, notes = results.resume_rows(out, meta) if resume else ([], [])
     ids = {run["index"]: run.get("run_id") for run in runs}
     changed = [row for row in previous if ids.get(row["index"]) != row.get("run_id")]
-    if changed:  # a run's inputs changed since it ran (its controller's source was edited)
+    if changed:  # a run's inputs changed since it ran (a file it reads by name was edited)
         previous = [row for row in previous if ids.get(row["index"]) == row.get("run_id")]
-        notes = [*notes, f"{len(changed)} rows whose run changed (an edited controller) will run again"]
+        why = "an edited controller, task, tool or plant file"
+        notes = [*notes, f"{len(changed)} rows whose run changed ({why}) will run again"]
     for note in notes:
         notify(note)
     mode = "resume" if resume else "force" if force else "new"
-    count = usable_cores() if workers is None else workers
-    with results.RowWriter(out, meta, previous, mode=mode) as writer:
-        skipped = len(writer.done)
-        todo = [run for run in runs if run["index"] not in writer.done]
-        lost, first = 0, list[Row]()
+    results.check_mode(out, mode)  # before a cluster is started for nothing
+    with _engine(engine, workers, address, execute_fn, time_limit, notify, len(runs)) as running:
+        try:  # once the engine is up (a cluster that cannot be reached leaves no file)
+            writer = results.RowWriter(out, meta, previous, mode=mode)
+        except OSError as exc:  # a full disk at the header: the file it was writing
+            raise _write_error(exc, out) from None
+        with writer:
+            if logs is not None:
+                try:
+                    logs.mkdir(parents=True, exist_ok=True)
+                except OSError as exc:
+                    raise InputError(
+                        f"cannot make the folder: {exc.strerror or exc}", arg="logs", value=str(logs)
+                    ) from None
+            skipped = len(writer.done)
+            todo = [run for run in runs if run["index"] not in writer.done]
+            lost, first = 0, list[Row]()
 
-        def emit(row: Row) -> None:
-            nonlocal lost
-            try:
-                writer.write(row)
-            except OSError as exc:
-                where = exc.filename or getattr(writer, "stream", out)
-                raise ResultsWriteError(exc.errno, exc.strerror or str(exc), str(where)) from None
-            lost += row.get("status") == "lost"
-            if not first:
-                first.append(row)
-            if progress is not None:
-                progress(len(writer.done), len(runs), row)
+            def emit(row: Row) -> None:
+                nonlocal lost
+                try:
+                    writer.write(row)
+                except OSError as exc:
+                    raise _write_error(exc, writer.stream) from None
+                lost += row.get("status") == "lost"
+                if not first:
+                    first.append(row)
+                if progress is not None:
+                    progress(len(writer.done), len(runs), row)
 
-        with _engine(engine, count, address, execute_fn, time_limit, notify, workers) as running:
             rest = todo
             if todo and chunk is None:  # time the first run, in a worker too
                 running.run([[todo[0]]], emit)
                 took = first[0].get("wall_s") if first else None
                 first_s = took if isinstance(took, float) and math.isfinite(took) else CHUNK_S
-                chunk, rest = _chunk_size(first_s, len(todo) - 1, count), todo[1:]
+                chunk, rest = _chunk_size(first_s, len(todo) - 1, running.size), todo[1:]
             running.run(_chunks(rest, chunk or 1), emit)
-        try:
-            final = writer.finish()
-        except OSError as exc:
-            raise ResultsWriteError(exc.errno, exc.strerror or str(exc), str(exc.filename or out)) from None
+            try:
+                final = writer.finish()
+            except OSError as exc:
+                raise _write_error(exc, out) from None
     return {
         "runs": len(runs),
         "done": len(todo),

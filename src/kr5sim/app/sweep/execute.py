@@ -1,7 +1,7 @@
 """One run of a sweep, in this process: `execute(run)` is a row of the table (`results.COLUMNS`) and
 never raises (but KeyboardInterrupt): a failure is the row's `status` and `message`. A failure of the
-machine rather than of the run (a disk full while the run writes its `--logs` files: `ENVIRONMENTAL`)
-is status "lost": `--resume` runs it again."""
+machine rather than of the run (a disk full or a read-only file system while the run writes its
+`--logs` files: `ENVIRONMENTAL`, `unwritable_logs`) is status "lost": `--resume` runs it again."""
 
 from __future__ import annotations
 
@@ -47,9 +47,16 @@ def environmental(exc: BaseException) -> OSError | None:
     return None
 
 
+def unwritable_logs(exc: BaseException) -> bool:
+    """`exc` is the refusal of a run's own log target (`--logs`) whose folder became unwritable (a file
+    system remounted read-only mid-sweep): the machine's failure, not the run's."""
+    return isinstance(exc, InputError) and exc.arg == "log_path" and "not writable" in exc.message
+
+
 def status_of(exc: BaseException) -> str:
-    """The row's status for a run that raised `exc` (`results.STATUSES`)."""
-    if environmental(exc) is not None:
+    """The row's status for a run that raised `exc` (`results.STATUSES`): "lost" for the machine's
+    failures (`environmental`, `unwritable_logs`), which `--resume` runs again."""
+    if environmental(exc) is not None or unwritable_logs(exc):
         return "lost"
     if isinstance(exc, UnreachableError):
         return "unreachable"

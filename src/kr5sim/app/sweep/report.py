@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from kr5sim.errors import InputError
 from kr5sim.files import StagedSet
 
 Row = Mapping[str, Any]
@@ -220,9 +221,17 @@ def _table(header: Sequence[str], body: Sequence[Sequence[str]], left: int = 1) 
     return ["| " + " | ".join(r) + " |" for r in [esc[0], rule, *esc[1:]]]
 
 
+# what starts a link, image, emphasis or code span; a "_" inside a word (my_ik) cannot, and stays
+MD_PUNCTUATION = re.compile(r"([\\`*\[\]~]|(?<![^\W_])_|_(?![^\W_]))")
+
+
 def md_text(text: str) -> str:
-    """Text of a user's (a file's) as Markdown shows it: on one line, HTML's `&`, `<`, `>` as entities."""
-    return html.escape(" ".join(str(text).splitlines()), quote=False)
+    """Text of a user's (a file's) as Markdown shows it: on one line, HTML's `&`, `<`, `>` as entities,
+    and Markdown's backslash, backtick, `*`, `[`, `]`, `~` and a `_` not inside a word backslash-escaped,
+    so no link, image, emphasis or code span starts in it (`|` is escaped by the tables, where it
+    matters)."""
+    escaped = html.escape(" ".join(str(text).splitlines()), quote=False)
+    return MD_PUNCTUATION.sub(r"\\\1", escaped)
 
 
 def md_code(text: str) -> str:
@@ -564,6 +573,8 @@ def read_results(results_path: str | Path) -> tuple[list[dict[str, Any]], dict[s
     from kr5sim.app.sweep import results  # lazily: the report of given rows needs no results module
 
     table = results.read_table(results_path)
+    if table.cut and not table.meta and table.source.stat().st_size == 0:  # no byte of a header
+        raise InputError(f"{table.source} is empty: not a kr5sim sweep's results (.csv or .parquet)")
     left_out = (
         (table.damaged, "damaged row", " (cut short, or a cell not of its column's kind)"),
         (table.duplicates, "duplicate row", " of an index read before"),

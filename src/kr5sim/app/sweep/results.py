@@ -270,6 +270,16 @@ def _acquire(lock: Path, out: Path) -> int:
         os.close(fd)
 
 
+def check_mode(path: Path, mode: str) -> None:
+    """InputError if `mode` is "new" and the table `path` or its stream exists (`RowWriter`'s refusal,
+    which a caller may ask before starting work)."""
+    for existing in (path, stream_path(path)):
+        if mode == "new" and existing.exists():
+            raise InputError(
+                f"{existing} exists: pass --resume to continue it or --force to replace it", arg="out"
+            )
+
+
 class RowWriter:
     """Rows of `path`'s table (.csv, or .parquet with pyarrow) as they finish; `finish` writes `path`.
 
@@ -312,11 +322,7 @@ class RowWriter:
 
     def _start(self, rows: Iterable[dict[str, Any]]) -> None:
         """Refuse what the mode refuses, then write the stream's header and resumed rows whole."""
-        for existing in (self.path, self.stream):
-            if self.mode == "new" and existing.exists():
-                raise InputError(
-                    f"{existing} exists: pass --resume to continue it or --force to replace it", arg="out"
-                )
+        check_mode(self.path, self.mode)
         for row in rows:
             if self.mode != "resume":
                 raise InputError("rows already done are kept with mode='resume' only", arg="rows")

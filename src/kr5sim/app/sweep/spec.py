@@ -39,8 +39,10 @@ Axis names (in [axes], [[methods]] and [fixed]): `AXES` (a name -> its checker; 
 line there). A name may appear in only one of the three. Numbers are stored as floats (25 and 25.0 are
 one run); a `tool` or `plant` TOML file is made absolute, relative to the spec file, and so is a
 controller's .py file: it is checked when the spec loads without running it (a regular file whose
-source parses and binds the name at its top level), and a run's `run_id` includes the sha256 of its
-bytes, so editing the controller gives its runs new ids. Sizes are checked before any work: the spec
+source parses and binds the name at its top level). A run's `run_id` includes the sha256 of every
+file it reads by name (its controller's .py file, its task file, its tool and plant .toml files),
+computed once per file when the spec loads, so editing one of them gives the runs that read it new ids
+(`--resume` runs them again). Sizes are checked before any work: the spec
 file (a regular file of at most `MAX_SPEC_BYTES`, nested at most `MAX_SPEC_DEPTH` deep) and the run
 count (paths x methods x the axes' product, at most `MAX_RUNS`, counted before a path is drawn).
 Generators use `KR5(tool=fixed tool)` if [fixed] has a tool, else `KR5()`: with another tool, a
@@ -201,7 +203,9 @@ class Spec:
     methods: tuple[dict[str, Any], ...]
     axes: dict[str, tuple[Any, ...]]
     fixed: dict[str, Any]
-    sources: dict[str, str] = field(default_factory=dict)  # file.py:ATTR -> sha256 of the file
+    # each file a run reads by name -> the sha256 of its bytes: a controller by its file.py:ATTR, a task,
+    # tool or plant file by its absolute path
+    sources: dict[str, str] = field(default_factory=dict)
 
 
 def _value(key: str, value: Any, file: Path, where: str) -> Any:
@@ -281,8 +285,9 @@ def _paths(data: dict[str, Any], file: Path, seed: int, robot: KR5) -> tuple[dic
 
 
 def _source_digest(source: Path) -> str:
-    """The sha256 of a controller's source file (a run's identity includes it)."""
-    return hashlib.sha256(read_bytes(source, "the controller's source", MAX_SPEC_BYTES)).hexdigest()
+    """The sha256 of a file a run reads by name (a controller's source, a task, tool or plant file): a
+    run's identity includes it."""
+    return hashlib.sha256(read_bytes(source, "a file the sweep's runs read", MAX_SPEC_BYTES)).hexdigest()
 
 
 def _read(file: Path) -> tuple[bytes, dict[str, Any]]:
@@ -330,29 +335,54 @@ def load_spec(path: str | Path) -> Spec:
     _count(data, len(methods), axes, file)
     robot = KR5(tool=fixed["tool"]) if "tool" in fixed else KR5()
     paths = _paths(data, file, seed, robot)
-    controllers = {
-        *(m.get("controller") for m in methods),
-        *axes.get("controller", ()),
-        fixed.get("controller"),
-    }
-    sources = {}
-    for value in sorted(c for c in controllers if isinstance(c, str)):
-        source = controller_file(value)
-        if source is not None:
-            sources[value] = _source_digest(source)
+    named = sorted(_named_files(paths, methods, axes, fixed))
+    sources = {value: _source_digest(source) for value, source in named}
     return Spec(name, seed, file, hashlib.sha256(raw).hexdigest(), paths, methods, axes, fixed, sources)
 
 
+FILE_KEYS = ("tool", "plant")  # the axes whose value may be a .toml file (made absolute)
+
+
+def _files_of(run: dict[str, Any]) -> list[str]:
+    """The task, tool and plant files a run reads by name (absolute paths, as the spec keeps them)."""
+    path = run.get("path")
+    named = [path["file"]] if isinstance(path, dict) and path.get("kind") == "task" else []
+    named += [run[k] for k in FILE_KEYS if isinstance(run.get(k), str) and run[k].endswith(".toml")]
+    return [str(name) for name in named]
+
+
+def _named_files(
+    paths: tuple[dict[str, Any], ...],
+    methods: tuple[dict[str, Any], ...],
+    axes: dict[str, tuple[Any, ...]],
+    fixed: dict[str, Any],
+) -> set[tuple[str, Path]]:
+    """Every file the spec's runs read by name: (its key in `Spec.sources`, the file)."""
+    tables = [*methods, fixed, *({k: v} for k, values in axes.items() for v in values)]
+    named = {(name, Path(name)) for path in paths for name in _files_of({"path": path})}
+    for table in tables:
+        named.update((name, Path(name)) for name in _files_of(table))
+        controller = table.get("controller")
+        source = controller_file(controller) if isinstance(controller, str) else None
+        if source is not None:
+            named.add((str(controller), source))
+    return named
+
+
 def run_id(run: dict[str, Any], sources: dict[str, str] | None = None) -> str:
-    """The first 16 hex of sha256 of the run's canonical JSON, without `index` and `run_id`; with a
-    user controller (`file.py:ATTR`), the sha256 of its file's bytes too (`sources`, `Spec.sources`;
-    read from the file if not given), so editing the controller changes the runs' ids."""
+    """The first 16 hex of sha256 of the run's canonical JSON, without `index` and `run_id`, and of the
+    sha256 of each file it reads by name (`sources`, `Spec.sources`, computed once at load; read from
+    the file if not given): a user controller's (`file.py:ATTR`), its task file's, its tool and plant
+    .toml files', so editing one of them changes the ids of the runs that read it."""
     body = {k: v for k, v in run.items() if k not in ("index", "run_id")}
+    known = sources or {}
     controller = body.get("controller")
     source = controller_file(controller) if isinstance(controller, str) else None
     if source is not None:
-        known = (sources or {}).get(str(controller))
-        body["controller_source"] = known or _source_digest(source)
+        body["controller_source"] = known.get(str(controller)) or _source_digest(source)
+    files = _files_of(body)
+    if files:  # only then: the ids of runs that read no file stay those of earlier versions
+        body["file_sources"] = {name: known.get(name) or _source_digest(Path(name)) for name in files}
     text = json.dumps(body, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
