@@ -81,6 +81,7 @@ class SimulationError(Kr5simError):
     """
 
     status = "error"
+    data: tuple[str, ...] = ()  # the subclass's own attributes, given as keywords (all None by default)
 
     def __init__(
         self,
@@ -90,8 +91,14 @@ class SimulationError(Kr5simError):
         *,
         t: float | None = None,
         tick: int | None = None,
+        **data: Any,
     ) -> None:
+        unknown = sorted(set(data) - set(self.data))
+        if unknown:
+            raise TypeError(f"{type(self).__name__} takes no data {unknown[0]!r} (its data: {self.data})")
         self.log, self.written, self.t, self.tick = log, written, t, tick
+        for name in self.data:
+            setattr(self, name, data.get(name))
         super().__init__(message)
 
 
@@ -104,19 +111,8 @@ class DivergedError(SimulationError):
     """
 
     status = "diverged"
-
-    def __init__(
-        self,
-        message: str,
-        log: Any = None,
-        written: tuple[Any, ...] = (),
-        *,
-        t: float | None = None,
-        tick: int | None = None,
-        error_mm: float | None = None,
-    ) -> None:
-        self.error_mm = error_mm
-        super().__init__(message, log, written, t=t, tick=tick)
+    data = ("error_mm",)
+    error_mm: float | None
 
 
 class InfeasibleError(SimulationError):
@@ -128,20 +124,9 @@ class InfeasibleError(SimulationError):
     """
 
     status = "infeasible"
-
-    def __init__(
-        self,
-        message: str,
-        log: Any = None,
-        written: tuple[Any, ...] = (),
-        *,
-        t: float | None = None,
-        tick: int | None = None,
-        joint: int | None = None,
-        ratio: float | None = None,
-    ) -> None:
-        self.joint, self.ratio = joint, ratio
-        super().__init__(message, log, written, t=t, tick=tick)
+    data = ("joint", "ratio")
+    joint: int | None
+    ratio: float | None
 
 
 class ContactError(SimulationError):
@@ -154,21 +139,10 @@ class ContactError(SimulationError):
     """
 
     status = "collision"
-
-    def __init__(
-        self,
-        message: str,
-        log: Any = None,
-        written: tuple[Any, ...] = (),
-        *,
-        t: float | None = None,
-        tick: int | None = None,
-        pair: str | None = None,
-        depth_mm: float | None = None,
-        force_n: float | None = None,
-    ) -> None:
-        self.pair, self.depth_mm, self.force_n = pair, depth_mm, force_n
-        super().__init__(message, log, written, t=t, tick=tick)
+    data = ("pair", "depth_mm", "force_n")
+    pair: str | None
+    depth_mm: float | None
+    force_n: float | None
 
 
 class ControllerError(SimulationError):
@@ -180,19 +154,8 @@ class ControllerError(SimulationError):
     """
 
     status = "controller"
-
-    def __init__(
-        self,
-        message: str,
-        log: Any = None,
-        written: tuple[Any, ...] = (),
-        *,
-        t: float | None = None,
-        tick: int | None = None,
-        controller: str | None = None,
-    ) -> None:
-        self.controller = controller
-        super().__init__(message, log, written, t=t, tick=tick)
+    data = ("controller",)
+    controller: str | None
 
 
 class RenderError(Kr5simError):
