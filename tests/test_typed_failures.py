@@ -168,3 +168,16 @@ def test_the_typed_failures_are_exported() -> None:
         assert getattr(kr5sim, name) is getattr(kr5sim.errors, name) and name in kr5sim.__all__
         assert issubclass(getattr(kr5sim, name), SimulationError)
     assert issubclass(CollisionError, PlanningError) and not issubclass(CollisionError, SimulationError)
+
+
+def test_a_controller_that_fails_its_own_setup_is_a_controller_row() -> None:
+    """At run time an InputError about the controller is its own import or __init__ failing (the
+    spec's file and class were checked when it loaded): the row's status is `controller`; other
+    InputErrors stay `input`."""
+    from kr5sim.app.sweep.execute import status_of
+
+    assert (
+        status_of(kr5sim.InputError("its __init__ raised RuntimeError: boom", arg="controller"))
+        == "controller"
+    )
+    assert status_of(kr5sim.InputError("must be > 0", arg="rate")) == "input"

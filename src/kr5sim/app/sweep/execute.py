@@ -66,8 +66,8 @@ def status_of(exc: BaseException) -> str:
         return "planning"
     if isinstance(exc, SimulationError):  # its kind's word: DivergedError "diverged", ...
         return exc.status
-    if isinstance(exc, InputError):
-        return "input"
+    if isinstance(exc, InputError):  # about the controller at run time: its own import or __init__
+        return "controller" if exc.arg == "controller" else "input"  # (the spec's file was checked)
     return "error"
 
 
