@@ -8,13 +8,21 @@ VENV_MIN ?= .venv-min
 
 .PHONY: demo test test-min test-plain lint mutate bench clean
 
+RUN_STAMP := $(VENV)/.installed-run
+
+$(RUN_STAMP): pyproject.toml  # what the main job needs: a plain install (pip says what it fetches)
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --progress-bar off --upgrade pip
+	$(BIN)/python -m pip install --progress-bar off -e .
+	touch $(RUN_STAMP)
+
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test,dev,sweep]'
-	touch $(STAMP)
+	touch $(STAMP) $(RUN_STAMP)
 
-demo: $(STAMP)  ## the main job
+demo: $(RUN_STAMP)  ## the main job (a plain install: no test or developer tools)
 	$(BIN)/kr5sim paper
 
 test: $(STAMP)  ## the whole test suite
