@@ -37,6 +37,7 @@ from typing import Any, NoReturn
 import numpy as np
 
 from kr5sim.errors import InputError
+from kr5sim.processes import become_subreaper, descendants, die_with_parent
 from kr5sim.sim.controllers import Command, Controller, Tick
 
 SETUP_BUDGET_S = 10.0  # [s] a hosted controller's import and construction, and each reset()
@@ -44,8 +45,6 @@ SETUP_ENV = "KR5SIM_CONTROLLER_SETUP_S"  # the environment variable that sets it
 MAX_BUDGET_S = 86_400.0  # [s] the longest budget (a day): the pipe's and the alarm's timers hold ~24 days
 END_GRACE_S = 1.0  # [s] a child asked to end has this long before it is killed
 MAX_DYNAMICS_ROWS = 10_000  # a hosted controller's inverse-dynamics call answered by the parent, at most
-PR_SET_PDEATHSIG = 1  # prctl(2): the signal the child gets when its parent dies
-PR_SET_CHILD_SUBREAPER = 36  # prctl(2): orphans below the child become its children (not init's)
 
 _PIPE: Connection | None = None  # in a host's child: its end of the pipe
 
@@ -317,28 +316,6 @@ def _kill_all(pid: int) -> None:
             os.kill(other, signal.SIGKILL)
 
 
-def descendants(pid: int) -> list[int]:
-    """The processes below `pid` (children, theirs ...), from Linux's /proc (elsewhere: none)."""
-    children: dict[int, list[int]] = {}
-    with contextlib.suppress(OSError):
-        for name in os.listdir("/proc"):
-            if not name.isdigit():
-                continue
-            try:
-                with open(f"/proc/{name}/stat", "rb") as stat:
-                    text = stat.read()
-            except OSError:  # it has just ended
-                continue
-            parent = int(text[text.rindex(b")") + 2 :].split()[1])  # after "pid (name) state"
-            children.setdefault(parent, []).append(int(name))
-    found, todo = [], [pid]
-    while todo:
-        for child in children.get(todo.pop(), []):
-            found.append(child)
-            todo.append(child)
-    return found
-
-
 def _end(pid: int, pipe: Connection, owner: int) -> None:
     """End a child (the finalizer of its `Hosted`, also at exit): ask it to exit, then reap it."""
     if os.getpid() != owner:  # a fork of the parent: the child is not this process's to end
@@ -409,11 +386,8 @@ def _detach(parent: int) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     for sig in (signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT, signal.SIGALRM):
         signal.signal(sig, signal.SIG_DFL)
-    if sys.platform.startswith("linux"):
-        with contextlib.suppress(Exception):
-            ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
-            ctypes.CDLL(None).prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0)  # orphans below it stay found
-    if os.getppid() != parent:  # the parent died before the line above
+    become_subreaper()  # orphans below it stay found (`descendants`)
+    if not die_with_parent(parent):  # the parent died before it was armed
         os._exit(0)
     with contextlib.suppress(OSError):
         os.dup2(2, 1)

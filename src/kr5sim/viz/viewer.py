@@ -23,7 +23,6 @@ second check, it watches its parent's pid every frame): a killed `kr5sim view` l
 
 from __future__ import annotations
 
-import ctypes
 import json
 import math
 import os
@@ -44,6 +43,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from kr5sim import processes
 from kr5sim.checks import instance, real
 from kr5sim.errors import InputError, Kr5simError, RenderError
 from kr5sim.sim import SimLog
@@ -59,7 +59,6 @@ NO_DISPLAY = "use kr5sim run --video (kr5sim.write_video) instead, or run under 
 FIT_MARGIN = 0.9  # the framed arm and path fill at most this share of the window's half-angles
 FIT_FRAMES = 120  # frames of a run whose arm poses are framed (spread over the run, the last included)
 DEFAULT_ASPECT = 4 / 3  # width / height framed when the window's is not known
-PR_SET_PDEATHSIG = 1  # Linux's prctl option: a signal for this process when its parent dies
 
 
 @dataclass(frozen=True)
@@ -187,11 +186,8 @@ def die_with_parent(parent: int | None) -> bool:
     parent has ended already."""
     if parent is None:
         return True
-    if sys.platform.startswith("linux"):
-        signal.signal(signal.SIGTERM, _parent_gone)
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
-    return os.getppid() == parent  # it may have ended before prctl
+    signal.signal(signal.SIGTERM, _parent_gone)
+    return processes.die_with_parent(parent, signal.SIGTERM)  # it may have ended before
 
 
 def _parent_gone(signum: int, frame: Any) -> None:

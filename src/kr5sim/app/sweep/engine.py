@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import atexit
 import contextlib
-import ctypes
 import faulthandler
 import importlib
 import logging
@@ -44,6 +43,7 @@ from kr5sim.app.sweep import results
 from kr5sim.app.sweep.execute import execute, failed_row, one_line, user_code, wall_limit
 from kr5sim.errors import InputError
 from kr5sim.files import request_stop, stop_requested
+from kr5sim.processes import die_with_parent
 
 Run = dict[str, Any]
 Row = dict[str, Any]
@@ -58,8 +58,6 @@ DIED = "the worker process died twice"
 DASK_NEEDS = "the dask engine needs dask.distributed: pip install 'kr5sim[sweep]'"
 ADDRESS = re.compile(r"(tcp|tls)://(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9._-]+):([0-9]{1,5})")
 ADDRESS_FORM = "tcp://HOST:PORT or tls://HOST:PORT"
-PR_SET_PDEATHSIG = 1  # linux/prctl.h
-POLL_S = 1.0  # [s] how often a worker without PR_SET_PDEATHSIG looks for its parent
 WAKE_S = 1.0  # [s] the longest the supervisor waits without looking whether the sweep is to stop
 PER_CORE = 4  # the local engine runs at most this many worker processes per usable core
 MAX_WORKERS = 4096  # --workers above this is refused (either engine)
@@ -85,25 +83,6 @@ def usable_cores() -> int:
 # -- a worker process -------------------------------------------------------------------------------
 
 
-def die_with_parent(parent: int) -> None:
-    """End this process (SIGKILL) when its parent `parent` (a pid) ends: PR_SET_PDEATHSIG on Linux, else
-    a thread that polls the parent every `POLL_S`; at once if the parent is already gone."""
-    armed = False
-    if sys.platform.startswith("linux"):
-        with contextlib.suppress(OSError, AttributeError):
-            armed = ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0
-    if not armed:
-
-        def watch() -> None:
-            while os.getppid() == parent:
-                time.sleep(POLL_S)
-            os._exit(1)
-
-        threading.Thread(target=watch, name="kr5sim-parent-watch", daemon=True).start()
-    if os.getppid() != parent:
-        os._exit(1)
-
-
 def _row_of(run: Run, execute_fn: Execute) -> Row:
     """`execute_fn(run)` in a worker: whatever it raises (a user's KeyboardInterrupt or SystemExit that
     got past the run's guard) is that run's failure, not the worker's."""
@@ -121,7 +100,8 @@ def _worker_main(conn: multiprocessing.connection.Connection, execute_fn: Execut
     command's: `--json`)."""
     code = 0
     try:
-        die_with_parent(parent)
+        if not die_with_parent(parent, watch=True):  # SIGKILL with it, else a thread that watches
+            os._exit(1)
         faulthandler.disable()  # a crash is the run's row ("killed by SIGSEGV"), not a dump on stderr
         for sig in (signal.SIGINT, signal.SIGQUIT):
             signal.signal(sig, signal.SIG_IGN)
