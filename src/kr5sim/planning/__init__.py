@@ -12,8 +12,10 @@ from kr5sim.planning.diagnostics import (
     Margins,
     Plan,
     PlanSummary,
+    joint_margins,
     near_warnings,
     sigma_floor,
+    smallest_singular,
 )
 from kr5sim.planning.jacobian import CLIK_ITERATIONS, clik_solve, dls_step, pose_increments
 from kr5sim.planning.path import CartesianPath, Path, Schedule, circle, lasting, line, retime
@@ -52,6 +54,7 @@ __all__ = [
     "clik_solve",
     "dls_step",
     "feasible",
+    "joint_margins",
     "lasting",
     "line",
     "load_path",
@@ -66,6 +69,7 @@ __all__ = [
     "retime",
     "sample",
     "sigma_floor",
+    "smallest_singular",
     "start_configuration",
     "timing_report",
 ]

@@ -140,6 +140,10 @@ class Plan:
         """Branch label per sample ("none" where the configuration matches no branch)."""
         return [BRANCH_LABELS[s] if s >= 0 else "none" for s in self.slot]
 
+    def planner_robot(self) -> KR5:
+        """A new `KR5` with the tool it was planned for (each call its own: a controller may keep one)."""
+        return KR5(tool=self.tool) if self.tool else KR5(self.tool_offset)
+
     def summary(self) -> PlanSummary:
         """The plan's headline numbers as JSON-ready values (errors in mm and deg)."""
         pos_mm = self.pos_error * 1e3
@@ -174,7 +178,7 @@ class Plan:
         joints = np.arange(6)
         least, k = np.full(6, np.inf), np.zeros(6, dtype=np.intp)  # per joint, over the blocks so far
         for part in blocks(len(self.q)):
-            margin = np.minimum(self.q[part] - lo, hi - self.q[part])
+            margin = joint_margins(self.q[part], self.joint_limits)
             first = np.argmin(margin, axis=0)  # as argmin over all: the first smallest, or the first NaN
             value = margin[first, joints]
             better = (value < least) | (np.isnan(value) & ~np.isnan(least))
@@ -223,7 +227,7 @@ def finish(
             slot[part], singular[part] = robot.classify(q[part])
         ratio[part] = (joint_speed[part] / robot.max_speed).max(axis=-1)
         reached, desired = robot.fk(q[part]), samples.pose[part]
-        sigma_min[part] = _sigma(robot, q[part])
+        sigma_min[part] = smallest_singular(robot, q[part])
         pos_error[part] = np.linalg.norm(reached[:, :3, 3] - desired[:, :3, 3], axis=-1)
         ori_error[part] = rotation_angle(reached[:, :3, :3], desired[:, :3, :3])
     change = np.zeros(n, dtype=bool)
@@ -274,11 +278,11 @@ def _slopes(robot: KR5) -> Array:
     """`sigma_slopes` by forward differences."""
     lo, hi = robot.joint_limits[:, 0], robot.joint_limits[:, 1]
     q = np.random.default_rng(0).uniform(lo, hi, (1024, 6))
-    base, step, slope = _sigma(robot, q), 1e-6, np.zeros(6)
+    base, step, slope = smallest_singular(robot, q), 1e-6, np.zeros(6)
     for i in range(6):
         moved = q.copy()
         moved[:, i] += step
-        slope[i] = np.abs(_sigma(robot, moved) - base).max() / step
+        slope[i] = np.abs(smallest_singular(robot, moved) - base).max() / step
     out: Array = 2 * slope
     return out
 
@@ -303,7 +307,7 @@ def sigma_interpolated(robot: KR5, t: Array, q: Array, sigma: Array) -> tuple[fl
     for first in range(0, len(starts), BLOCK // SUBSTEPS):
         k = starts[first : first + BLOCK // SUBSTEPS]
         between = q[k, None, :] + s[None, :, None] * (q[k + 1] - q[k])[:, None, :]  # (m, S, 6)
-        values = _sigma(robot, between.reshape(-1, 6))
+        values = smallest_singular(robot, between.reshape(-1, 6))
         j = int(np.argmin(values))
         if values[j] < best:
             i, f = divmod(j, len(s))
@@ -311,9 +315,17 @@ def sigma_interpolated(robot: KR5, t: Array, q: Array, sigma: Array) -> tuple[fl
     return best, when
 
 
-def _sigma(robot: KR5, q: Array) -> Array:
-    """The smallest singular value (n,) of the Jacobian at joint angles q (n, 6) [rad]."""
+def smallest_singular(robot: KR5, q: Array) -> Array:
+    """The smallest singular value (n,) of the 6x6 geometric Jacobian at joint angles q (n, 6) [rad]
+    (a plan's and a run's `sigma_min`)."""
     out: Array = np.asarray(np.linalg.svd(robot.jacobian(q), compute_uv=False)[:, -1], dtype=np.float64)
+    return out
+
+
+def joint_margins(q: Array, limits: Array) -> Array:
+    """Each joint's distance to its nearer limit (n, 6) [rad] at joint angles q (n, 6), limits (6, 2):
+    negative beyond it (a plan's and a run's `joint_margin_deg`, in radians)."""
+    out: Array = np.minimum(q - limits[:, 0], limits[:, 1] - q)
     return out
 
 

@@ -26,7 +26,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from kr5sim.errors import ControllerError
-from kr5sim.kinematics import KR5
 from kr5sim.planning import Plan, pose_increments
 from kr5sim.sim.control import TORQUE_FEED_FORWARD, commands, servo_ctrl, tick_index
 from kr5sim.sim.controllers import Command, Controller, Tick
@@ -59,8 +58,8 @@ class ClosedLoop:
         self.planned_ticks = len(self.samples)
         self._clock(len(self.samples))
         self.q0 = planned.q[0].copy()
-        self.robot = KR5(tool=planned.tool) if planned.tool else KR5(planned.tool_offset)
-        self.its_robot = KR5(tool=planned.tool) if planned.tool else KR5(planned.tool_offset)  # its own
+        self.robot = planned.planner_robot()
+        self.its_robot = planned.planner_robot()  # the controller's own
         self.options = plant.options
         self.rng = self.options.measurement_rng()
         self.delay = self.options.measurement_delay_steps

@@ -15,7 +15,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from kr5sim.kinematics import KR5
-from kr5sim.planning import SIGMA_REFINE, CartesianPath, Plan, sigma_floor
+from kr5sim.planning import SIGMA_REFINE, CartesianPath, Plan, sigma_floor, smallest_singular
+from kr5sim.planning import joint_margins as planning_margins
 from kr5sim.sim.log import LOG_FIELDS, RowFile, RunSummary, SimLog, first_of_tick
 from kr5sim.sim.monitor import saturated_joints
 from kr5sim.sim.plant import Plant
@@ -241,18 +242,14 @@ class Recorder:
 
 
 def joint_margins(robot: KR5, q: Array) -> Array:
-    """Each joint's distance to its nearer limit (n, 6) [rad] at joint angles q (n, 6): negative
-    beyond the limit."""
-    lo, hi = robot.joint_limits[:, 0], robot.joint_limits[:, 1]
-    out: Array = np.minimum(q - lo, hi - q)
-    return out
+    """Each joint's distance to its nearer limit (n, 6) [rad] at joint angles q (n, 6) (the planner's
+    `joint_margins` with the robot's limits)."""
+    return planning_margins(q, robot.joint_limits)
 
 
 def sigma_min(robot: KR5, q: Array) -> Array:
-    """The smallest singular value (n,) of the 6x6 geometric Jacobian at joint angles q (n, 6)."""
-    singular = np.linalg.svd(robot.jacobian(q), compute_uv=False)
-    out: Array = np.asarray(singular[:, -1], dtype=np.float64)
-    return out
+    """The smallest singular value (n,) of the 6x6 geometric Jacobian at q (n, 6) (`smallest_singular`)."""
+    return smallest_singular(robot, q)
 
 
 def _plain(value: Any) -> Any:

@@ -30,7 +30,6 @@ from numpy.typing import NDArray
 from kr5sim.checks import instance, real
 from kr5sim.errors import ContactError, InputError, Kr5simWarning
 from kr5sim.geometry import matrix_to_quat, quat_angle
-from kr5sim.kinematics import KR5
 from kr5sim.planning import CartesianPath, Plan
 from kr5sim.sim import monitor
 from kr5sim.sim.clearance import ContactWatch, plan_clearance
@@ -108,7 +107,7 @@ def simulate(
     watch = ContactWatch(arm.model, plan_clearance(planned).distance, bool(allow_collision))
     path, rate, nstep = _steps(planned, arm, settle, decimation, log_budget_mb)
     name, chosen, chunks, errors = engine(arm, planned, interp, controller, controller_options, tick_budget_s)
-    robot = KR5(tool=planned.tool) if planned.tool else KR5(planned.tool_offset)  # the planner's
+    robot = planned.planner_robot()
     with ExitStack() as stack:
         recorder = Recorder(nstep, decimation, errors, robot)
         stack.callback(recorder.close)
