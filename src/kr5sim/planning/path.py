@@ -192,7 +192,7 @@ class CartesianPath:
         if not moving.any():
             return None
         if self.schedule is not None:
-            seg = self.evaluate(self.schedule.s)[3]
+            seg = self._segment_of(self.schedule.s)
             return float(self.schedule.sdot[moving[seg]].max())
         if self.accels is None:
             return float(self.speeds[moving].max())
@@ -228,13 +228,19 @@ class CartesianPath:
         s = np.clip(s, 0.0, self.length)
         if self.schedule is not None:
             return self.schedule.time_at(s)
-        offsets = self._ends
-        seg = np.clip(np.searchsorted(offsets, s, side="right") - 1, 0, len(self.segments) - 1)
+        offsets, seg = self._ends, self._segment_of(s)
         start = self._starts[seg]
         sigma = s - offsets[seg]
         inside = np.where(self.timed[seg], sigma, profiles.time_at(sigma, *self._per_sample(seg)))
         out: Array = start + inside
         return out
+
+    def _segment_of(self, s: Array) -> NDArray[np.int_]:
+        """The segment index of each distance s (n,) [m] along the path."""
+        seg: NDArray[np.int_] = np.clip(
+            np.searchsorted(self._ends, s, side="right") - 1, 0, len(self.segments) - 1
+        )
+        return seg
 
     def _per_sample(self, seg: NDArray[np.int_]) -> tuple[Array, Array, Array | None]:
         """Length, speed and acceleration of each sample's segment."""
@@ -244,8 +250,7 @@ class CartesianPath:
     def evaluate(self, s: Array) -> tuple[Array, Array, Array, NDArray[np.int_]]:
         """Poses, tangents, angular rates per metre and segment index at distances s (n,) [m]."""
         s = np.clip(np.asarray(s, dtype=np.float64), 0.0, self.length)
-        offsets = self._ends
-        seg = np.clip(np.searchsorted(offsets, s, side="right") - 1, 0, len(self.segments) - 1)
+        offsets, seg = self._ends, self._segment_of(s)
         poses, tangent, rate = np.empty((len(s), 4, 4)), np.empty((len(s), 3)), np.empty((len(s), 3))
         order = np.argsort(seg, kind="stable")  # the samples of each segment together: one call each
         for idx in np.split(order, np.flatnonzero(np.diff(seg[order])) + 1) if len(s) else ():
