@@ -26,7 +26,7 @@ import io
 import json
 import math
 import os
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, KeysView
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -358,8 +358,9 @@ class RowWriter:
             self._lock = None
 
     @property
-    def done(self) -> set[int]:
-        return set(self.rows)
+    def done(self) -> KeysView[int]:
+        """The indexes written (a live view: no copy per row, which made a long sweep quadratic)."""
+        return self.rows.keys()
 
     def write(self, row: dict[str, Any]) -> None:
         """Append one row to the stream, in one write; a write that fails leaves the stream as it was.
