@@ -177,7 +177,7 @@ def cmd_plan(args: argparse.Namespace) -> str:
     result = plan(robot, samples, args.planner, args.criterion, q_start, max_error_mm=_max_error(args))
     report = check_plan(result, args.clearance, args.allow_collision)
     clearance = clearance_summary(report, result)
-    for line in near_warnings(result.summary()):
+    for line in near_warnings(result.summary()) if args.json else ():  # the text has them already
         warnings.warn(line, Kr5simWarning, stacklevel=2)
     if clearance["colliding_samples"]:
         warnings.warn(
@@ -232,7 +232,7 @@ def cmd_run(args: argparse.Namespace) -> str:
     wrote += _draw(args, log, size, camera, frames)
     if log.summary["torque_saturated"]:
         warnings.warn(saturation_text(log.summary), Kr5simWarning, stacklevel=2)
-    for line in near_warnings(log.summary):
+    for line in near_warnings(log.summary) if args.json else ():  # the text has them already
         warnings.warn(line, Kr5simWarning, stacklevel=2)
     if log.summary["contacts"]["steps"]:
         first = log.summary["contacts"]["first"]
