@@ -19,9 +19,8 @@ from typing import Any
 
 from kr5sim.app.pipeline import run
 from kr5sim.app.sweep.spec import AXES, run_kwargs
-from kr5sim.app.text import format_table
+from kr5sim.app.text import PACE_TOLERANCE, format_table
 from kr5sim.errors import InputError, Kr5simError, Kr5simWarning, SimulationError
-from kr5sim.planning import CartesianPath
 from kr5sim.sim import SimLog
 from kr5sim.viz import check_label
 
@@ -33,7 +32,6 @@ LOSSY_CHARS = re.compile(
     r"[^A-Za-z0-9_=.,-]|\.\."
 )  # a text with these may share its folder name with another
 MAX_FOLDER = 80  # characters of such a name (a longer one is cut and ends in a digest of the whole)
-SPEED_TOLERANCE = 0.005  # a run whose peak Cartesian speed is this share off its configuration's speed
 HEADER = (
     "config",
     "planner",
@@ -200,10 +198,10 @@ def compare(configs: Sequence[Mapping[str, Any] | str], path: str = "line", **sh
 
 
 def peak_speed(log: SimLog) -> float | None:
-    """The fastest the run's desired TCP moves along its lines and circles [m/s] (`CartesianPath.
-    peak_speed`: PTP moves, timed by their axes, left out), None if it has none."""
-    path = log.path
-    return path.peak_speed if isinstance(path, CartesianPath) else None
+    """The fastest the run's desired TCP moves along its lines and circles [m/s] (the summary's
+    `speed_peak_m_s`: PTP moves, timed by their axes, left out), None if it has none."""
+    peak = log.summary.get("speed_peak_m_s")
+    return None if peak is None else float(peak)
 
 
 def _speed_used(i: int, config: Config, log: SimLog) -> Config:
@@ -211,7 +209,7 @@ def _speed_used(i: int, config: Config, log: SimLog) -> Config:
     (a short segment's ramps or `timing="feasible"` keep it lower), with a warning saying so."""
     asked = config.options.get("speed")
     used = peak_speed(log)
-    if not isinstance(asked, float) or used is None or abs(used - asked) <= SPEED_TOLERANCE * asked:
+    if not isinstance(asked, float) or used is None or abs(used - asked) <= PACE_TOLERANCE * asked:
         return config
     warnings.warn(
         f"configuration {i + 1} ({config.label}) asked for {asked:g} m/s; its lines and circles"

@@ -26,10 +26,13 @@ def shown(text: Any) -> str:
     )
 
 
+PACE_TOLERANCE = 0.005  # a run whose lines and circles peak this share under the asked speed says so
+
+
 def pace_text(s: Mapping[str, Any]) -> str:
     """The run's speed: as asked, or what its lines and circles reach when the ramps keep them slower."""
     asked, peak = s["speed_m_s"], s.get("speed_peak_m_s")
-    if peak is None or peak >= asked * (1 - 5e-3):
+    if peak is None or peak >= asked * (1 - PACE_TOLERANCE):
         return f"{asked:g} m/s"
     return f"{peak:.3g} m/s, the most its ramps reach of the {asked:g} asked"
 

@@ -128,7 +128,9 @@ def _plot(log: SimLog, worst: int, limit: float, folder: Path) -> Path:
 
 def _draw(ax: Any, log: SimLog, worst: int, limit: float, title: str) -> None:
     """The error curve, the limit, the worst moment and the title (user text, so "$" is no maths)."""
-    ax.set_title(title.replace("$", r"\$"), fontsize=8)
+    from kr5sim.viz.plots import plain  # a $ in a name is text (the plotting layer loads when used)
+
+    ax.set_title(plain(title), fontsize=8)
     ax.plot(log.t, log.pos_err_mm, lw=1, label="TCP error")
     ax.axhline(limit, color="red", lw=1, ls="--", label=f"limit {limit:g} mm")
     ax.plot(
