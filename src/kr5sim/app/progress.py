@@ -7,8 +7,10 @@ from __future__ import annotations
 import math
 import sys
 import time
+from typing import TypeVar
 
 WIDTH = 30
+_Bar = TypeVar("_Bar", bound="ProgressBar")
 
 
 class ProgressBar:
@@ -33,7 +35,7 @@ class ProgressBar:
             _write("\n")
             self.shown = False
 
-    def __enter__(self) -> ProgressBar:
+    def __enter__(self: _Bar) -> _Bar:
         return self
 
     def __exit__(self, *_: object) -> None:
@@ -72,7 +74,7 @@ def duration_text(seconds: float) -> str:
     return f"{hours}h{minutes:02d}m" if hours else f"{minutes}m{secs:02d}s" if minutes else f"{secs}s"
 
 
-class RowProgress:
+class RowProgress(ProgressBar):
     """A sweep's progress on stderr, called with (rows done, rows in all, the row just written):
     on a terminal one line redrawn (after `delay` seconds); otherwise a plain line every `PLAIN_S`
     seconds, both with the rows done of all, the rate of this session's rows and the time left;
@@ -80,12 +82,11 @@ class RowProgress:
     `done()` ends the terminal's line."""
 
     def __init__(self, label: str, every_row: bool = False, delay: float = 1.0) -> None:
-        self.label, self.every_row, self.delay = label, every_row, delay
+        super().__init__(label, delay)
+        self.every_row, self.last, self.terminal = every_row, self.start, _terminal()
         self.already: int | None = None  # rows there before the first call (a resumed sweep's)
-        self.start = self.last = time.perf_counter()
-        self.terminal, self.shown = _terminal(), False
 
-    def __call__(self, done: int, total: int, row: dict[str, object]) -> None:
+    def __call__(self, done: int, total: int, row: dict[str, object]) -> None:  # type: ignore[override]
         now = time.perf_counter()
         if self.already is None:
             self.already = done - 1
@@ -116,14 +117,3 @@ class RowProgress:
     def _line(self, text: str) -> None:
         self.done()
         _write(text + "\n")
-
-    def done(self) -> None:
-        if self.shown:
-            _write("\n")
-            self.shown = False
-
-    def __enter__(self) -> RowProgress:
-        return self
-
-    def __exit__(self, *_: object) -> None:
-        self.done()
