@@ -61,3 +61,9 @@ def instance(value: Any, kind: type[T], arg: str, hint: str = "") -> T:
         where = f" ({hint})" if hint else ""
         raise InputError(f"must be a {kind.__name__}{where}, got {type(value).__name__}", arg=arg)
     return value
+
+
+def one_line(text: object, limit: int) -> str:
+    """`text` on one line, at most `limit` characters (cut with an ellipsis)."""
+    flat = " ".join(str(text).split())
+    return flat if len(flat) <= limit else flat[: limit - 3] + "..."

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from kr5sim.checks import one_line
 from kr5sim.errors import Kr5simWarning
 from kr5sim.sim.controllers import Command, Controller, Tick
 from kr5sim.sim.host import SETUP_ENV, Hosted, HostFailure, setup_budget
@@ -38,8 +39,7 @@ class ControllerFailure(Exception):
 
     def __init__(self, message: str, tick: int | None = None, t: float | None = 0.0) -> None:
         self.tick, self.t = tick, t
-        text = " ".join(str(message).split())  # one line, however the controller's own message reads
-        super().__init__(text if len(text) <= FAILURE_CHARS else text[: FAILURE_CHARS - 3] + "...")
+        super().__init__(one_line(message, FAILURE_CHARS))  # however the controller's own message reads
 
 
 class _Overtime(BaseException):

@@ -15,6 +15,7 @@ import warnings
 from collections.abc import Callable
 from typing import Any
 
+from kr5sim import checks
 from kr5sim.app.sweep.results import INPUTS, METRICS, normalize
 from kr5sim.errors import CollisionError, InputError, PlanningError, SimulationError, UnreachableError
 
@@ -72,9 +73,8 @@ def status_of(exc: BaseException) -> str:
 
 
 def one_line(text: str, limit: int = MESSAGE_CHARS) -> str:
-    """`text` on one line, at most `limit` characters (cut with an ellipsis)."""
-    text = " ".join(str(text).split())
-    return text if len(text) <= limit else text[: limit - 3] + "..."
+    """`text` on one line, at most `limit` characters (a row's message: `MESSAGE_CHARS`)."""
+    return checks.one_line(text, limit)
 
 
 def summary_columns(summary: dict[str, Any] | None) -> dict[str, Any]:
