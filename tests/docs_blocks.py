@@ -3,8 +3,8 @@
 Rules (docs/development.md, "Code blocks are tests"):
 - `python` blocks of one page run in document order in one Python process, sharing their names.
 - `sh` blocks run with bash (`set -euo pipefail`), with the checkout's `kr5sim` on the PATH.
-- `toml` blocks are parsed; one preceded by `<!-- docs: file NAME -->` is also written to NAME, so the
-  blocks after it can use it.
+- `toml` blocks are parsed. A `toml` or `python` block preceded by `<!-- docs: file NAME -->` is
+  written to NAME (a python one is then not run but compiled), so the blocks after it can use it.
 - A `text` block right after a `python` or `sh` block is that block's printed output: each of its lines
   must appear, in order, in what the block printed, its numbers within a tolerance (`...` matches any
   text). Other `text` blocks (usage synopses, file listings) are not run.
@@ -225,6 +225,8 @@ def run_page(page: Page, folder: Path, timeout: float = 600.0) -> None:
                 _check_toml(block, folder)
             elif block.lang == "sh":
                 _run_sh(block, folder, env, timeout)
+            elif block.lang == "python" and block.file:
+                _write_file(block, folder)
             elif block.lang == "python":
                 if python is None:
                     python = subprocess.Popen(
@@ -258,9 +260,20 @@ def _check_toml(block: Block, folder: Path) -> None:
     except tomllib.TOMLDecodeError as exc:
         raise AssertionError(f"{block.where}: the TOML block does not parse: {exc}") from None
     if block.file:
-        target = folder / block.file
-        target.parent.mkdir(parents=True, exist_ok=True)
-        target.write_text(block.code, encoding="utf-8")
+        _write_file(block, folder)
+
+
+def _write_file(block: Block, folder: Path) -> None:
+    """Write a block to its `docs: file` name (a Python file must compile)."""
+    assert block.file is not None
+    if block.lang == "python":
+        try:
+            compile(block.code, block.where, "exec")
+        except SyntaxError as exc:
+            raise AssertionError(f"{block.where}: the Python file {block.file} does not compile: {exc}") from None
+    target = folder / block.file
+    target.parent.mkdir(parents=True, exist_ok=True)
+    target.write_text(block.code, encoding="utf-8")
 
 
 def _run_sh(block: Block, folder: Path, env: dict[str, str], timeout: float) -> None:
