@@ -39,6 +39,7 @@ def folder(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFact
     return out
 
 
+@pytest.mark.slow
 def test_compare_page_plays_its_video(browser: Browser, folder: Path) -> None:
     browser.open(folder / "report.html")
     found = json.loads(browser.evaluate(CHECK))

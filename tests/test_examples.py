@@ -10,12 +10,14 @@ from pathlib import Path
 
 import imageio
 import imageio.v3 as iio
+import pytest
 
 from kr5sim import load_path
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
+@pytest.mark.slow
 def test_python_example_plans_simulates_and_renders(tmp_path: Path) -> None:
     """examples/plan_simulate_render.py writes a still and a video of the requested size."""
     env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}

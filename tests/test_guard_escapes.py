@@ -250,6 +250,7 @@ def cli_cases() -> list[object]:
 
 
 @pytest.mark.parametrize(("attr", "said"), cli_cases())
+@pytest.mark.slow
 def test_each_escape_is_one_error_line_from_the_cli(escapes: Path, attr: str, said: str) -> None:
     """`kr5sim run --controller escapes.py:ATTR` exits 2 with one line naming the controller, the phase
     and the reason, and its host process is gone."""

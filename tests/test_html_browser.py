@@ -69,6 +69,7 @@ def checked(browser: Browser, paper_folder: Path) -> tuple[dict[str, Any], np.nd
         time.sleep(0.1)
 
 
+@pytest.mark.slow
 def test_report_plays_its_videos_and_shows_its_images(
     checked: tuple[dict[str, Any], np.ndarray], paper_folder: Path
 ) -> None:

@@ -108,6 +108,7 @@ def test_ideal_plant_repeats_exactly(capsys: pytest.CaptureFixture[str]) -> None
     assert c["RT_l"] == pytest.approx(0.0, abs=1e-9)
 
 
+@pytest.mark.slow
 def test_realistic_plant_is_seeded_and_writes_its_set(tmp_path: Path) -> None:
     """The realistic plant's report repeats for a seed, differs for another, and is written whole."""
     small = {"cycles": 2, "speeds_pct": (100.0,), "loads_kg": (0.5,)}

@@ -186,6 +186,7 @@ VIEWS = [
 
 
 @pytest.mark.parametrize(("path", "options"), VIEWS)
+@pytest.mark.slow
 def test_the_viewers_start_camera_frames_the_whole_arm_and_path(path: str, options: dict[str, Any]) -> None:
     """At the window shapes 16:9, 4:3 and 1:1, from the view `kr5sim view` starts with (the default
     `overview` camera's direction): the arm's pixels over the whole run (segmentation, off screen)

@@ -94,6 +94,7 @@ def test_concurrent_writers_of_one_log_leave_one_whole_set(tmp_path: Path) -> No
     assert sorted(p.name for p in tmp_path.iterdir()) == ["shared.csv", "shared.json", "shared.npz"]
 
 
+@pytest.mark.slow
 def test_a_full_disk_while_encoding_keeps_the_earlier_video(tmp_path: Path) -> None:
     """With writes failing past 30 kB (as on a full disk), `run --video` exits 2 naming the video, and
     the earlier good video is unchanged; no temporary file is left."""
@@ -168,6 +169,7 @@ def test_an_interrupted_paper_keeps_the_earlier_report_and_videos(
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT])
+@pytest.mark.slow
 def test_signals_during_a_render_leave_no_temporary_file(tmp_path: Path, sig: signal.Signals) -> None:
     """SIGTERM, SIGHUP and SIGQUIT while a video renders: exit 130, the earlier video intact, nothing else."""
     (tmp_path / "v.mp4").write_bytes(b"an earlier video")
@@ -188,6 +190,7 @@ def test_signals_during_a_render_leave_no_temporary_file(tmp_path: Path, sig: si
     assert (tmp_path / "v.mp4").read_bytes() == b"an earlier video"
 
 
+@pytest.mark.slow
 def test_a_closed_stderr_changes_nothing_but_the_messages(tmp_path: Path) -> None:
     """With stderr closed, a still is rendered (exit 0) and a bad option still exits 2."""
 

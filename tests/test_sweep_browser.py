@@ -28,6 +28,7 @@ def browser() -> Iterator[Browser]:
     assert chromium.close() == [], "Chromium processes were left running"
 
 
+@pytest.mark.slow
 def test_sweep_page_shows_its_plots(browser: Browser, tmp_path: Path) -> None:
     """Every plot of the page (one per varying axis too) loads, at its size, drawn."""
     write_report(fake_rows(), META, tmp_path)

@@ -291,6 +291,7 @@ def test_the_same_digest_from_one_process_and_a_pool(tmp_path: Path, uninterrupt
 # -- the extras ------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_dask_gives_the_same_digest(tmp_path: Path, uninterrupted: str) -> None:
     pytest.importorskip("distributed")
     fake = run_sweep(_runs(10), tmp_path / "f.csv", META, workers=2, engine="dask", execute_fn=fake_execute)

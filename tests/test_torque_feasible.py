@@ -81,6 +81,7 @@ def test_within_drives_leaves_a_gentle_move() -> None:
     assert within_drives(move, f, f.force_limit, robot=ROBOT) is move
 
 
+@pytest.mark.slow
 def test_fifty_random_moves_within_the_share() -> None:
     """Over 50 seeded random PTP moves at 100 %, every fitted move asks at most 90 % of a drive."""
     f = inverse_dynamics(rate=50.0)

@@ -60,6 +60,7 @@ def _fresh_frames(scene: Scene, camera: Camera) -> list[np.ndarray]:
 
 
 @pytest.mark.parametrize("camera", [Camera(), FREE], ids=["overview", "free"])
+@pytest.mark.slow
 def test_layered_frames_on_a_shared_context_equal_whole_frames_on_fresh_ones(
     runs: list[SimLog], camera: Camera
 ) -> None:
@@ -91,6 +92,7 @@ def test_a_translucent_geom_makes_every_frame_drawn_whole(runs: list[SimLog]) ->
         renderer.close()
 
 
+@pytest.mark.slow
 def test_a_video_is_the_same_file_after_other_videos_in_the_process(
     tmp_path: Path, runs: list[SimLog]
 ) -> None:
@@ -135,6 +137,7 @@ FAKE_RENDER = """
 """
 
 
+@pytest.mark.slow
 def test_the_paper_command_ends_its_render_workers_quietly(tmp_path: Path) -> None:
     """`kr5sim paper` (twice, in one process, with the CLI's signal handlers installed as `main`
     does) prints no traceback from its pool workers: they end on their own, not by the CLI's SIGTERM

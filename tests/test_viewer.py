@@ -261,6 +261,7 @@ def _overlap(a: np.ndarray, b: np.ndarray) -> float:
     return float((a & b).sum() / max((a | b).sum(), 1))
 
 
+@pytest.mark.slow
 def test_window_shows_the_arm_where_its_joints_put_it(display: str) -> None:
     """The arm turned by A1 one way, then the other: each time the window's orange (the arm) is where
     MuJoCo draws it off screen from the same camera (a black window, one without the arm or with
@@ -281,6 +282,7 @@ def test_window_shows_the_arm_where_its_joints_put_it(display: str) -> None:
     assert _overlap(shots[0], shots[1]) < 0.3  # two poses, two pictures (the camera frames each arm)
 
 
+@pytest.mark.slow
 def test_window_plays_a_run_with_its_path_and_trail(display: str) -> None:
     """`kr5sim view --path circle` from a process that chose EGL: replayed with GLFW, the window shows
     the arm, the desired circle in blue where the trail (green, drawn over the path) has not yet
@@ -293,6 +295,7 @@ def test_window_plays_a_run_with_its_path_and_trail(display: str) -> None:
     _watch(display, ["--path", "circle", "--playback", "0.5", "--loop"], glfw=False, ready=ready)
 
 
+@pytest.mark.slow
 def test_a_killed_viewer_leaves_no_window(display: str) -> None:
     """`kr5sim view` from a process that chose EGL replays in a GLFW child; killed with SIGKILL (no
     clean-up of its own), its child ends too and the window goes (the screen is Xvfb's black again)."""
