@@ -112,8 +112,12 @@ def read_page(path: Path) -> Page:
             i += 1
         i += 1
         if lang not in KNOWN:
-            raise ValueError(f"{path}:{start}: a code block needs one of {KNOWN} as its language, not {lang!r}")
-        block = Block(page.path, start, lang, "\n".join(body) + "\n", pending.get("skip"), pending.get("file"))
+            raise ValueError(
+                f"{path}:{start}: a code block needs one of {KNOWN} as its language, not {lang!r}"
+            )
+        block = Block(
+            page.path, start, lang, "\n".join(body) + "\n", pending.get("skip"), pending.get("file")
+        )
         if "rtol" in pending:
             block.rtol = float(pending["rtol"])
         pending = {}
@@ -270,7 +274,9 @@ def _write_file(block: Block, folder: Path) -> None:
         try:
             compile(block.code, block.where, "exec")
         except SyntaxError as exc:
-            raise AssertionError(f"{block.where}: the Python file {block.file} does not compile: {exc}") from None
+            raise AssertionError(
+                f"{block.where}: the Python file {block.file} does not compile: {exc}"
+            ) from None
     target = folder / block.file
     target.parent.mkdir(parents=True, exist_ok=True)
     target.write_text(block.code, encoding="utf-8")

@@ -2,7 +2,6 @@
 pages are the ones mkdocs.yml lists."""
 
 import pytest
-
 from docs_blocks import DEFAULT_RTOL, ROOT, Block, check_output, doc_pages, line_matches, read_page, run_page
 
 PAGES = [read_page(path) for path in doc_pages()]
@@ -10,8 +9,11 @@ PAGES = [read_page(path) for path in doc_pages()]
 
 @pytest.mark.parametrize(
     "page",
-    [pytest.param(page, marks=[pytest.mark.slow] if page.slow else [], id=str(page.path.relative_to(ROOT)))
-     for page in PAGES if any(b.lang != "text" and b.skip is None for b in page.blocks)],
+    [
+        pytest.param(page, marks=[pytest.mark.slow] if page.slow else [], id=str(page.path.relative_to(ROOT)))
+        for page in PAGES
+        if any(b.lang != "text" and b.skip is None for b in page.blocks)
+    ],
 )
 def test_every_block_of_the_page_runs(page, tmp_path):
     """The page's python, sh and toml blocks run in order, and print what their output blocks show."""
@@ -22,7 +24,9 @@ def test_a_skipped_block_says_where_it_runs_instead():
     """A block kept from running names the reason; only the make targets CI runs itself are skipped."""
     skipped = [block for page in PAGES for block in page.blocks if block.skip is not None]
     for block in skipped:
-        assert "make " in block.code or "pip install" in block.code, f"{block.where}: only make/pip blocks are skipped"
+        assert "make " in block.code or "pip install" in block.code, (
+            f"{block.where}: only make/pip blocks are skipped"
+        )
         assert len(block.skip) > 10, f"{block.where}: say why it is skipped and where it runs"
 
 
@@ -40,7 +44,7 @@ def test_a_wrong_number_in_an_output_block_fails(tmp_path):
     """A block whose shown output quotes a number it does not print fails, naming the line."""
     block = Block(ROOT / "README.md", 1, "python", "print('error 2.0 mm')\n")
     block.output = Block(ROOT / "README.md", 4, "text", "error 3.0 mm\n")
-    with pytest.raises(AssertionError, match="error 3.0 mm"):
+    with pytest.raises(AssertionError, match=r"error 3\.0 mm"):
         check_output(block, "error 2.0 mm\n")
     check_output(block, "something else\nerror 3.01 mm\n")
 

@@ -1,4 +1,4 @@
-"""The code's shape holds: the README's layout lists every module,
+"""The code's shape holds: the docs' layout page lists every module,
 only the rendering layer touches OpenGL, only the app prints, and the repository stands alone."""
 
 from __future__ import annotations
@@ -22,9 +22,9 @@ def _rel(path: Path) -> str:
 
 
 def _layout_tree() -> set[str]:
-    """The modules the README's layout tree names, as paths inside src/kr5sim/."""
-    readme = (ROOT / "README.md").read_text(encoding="utf-8")
-    start = readme.index("\nsrc/kr5sim/\n", readme.index("\n## Layout"))
+    """The modules the layout page's tree (docs/layout.md) names, as paths inside src/kr5sim/."""
+    readme = (ROOT / "docs" / "layout.md").read_text(encoding="utf-8")
+    start = readme.index("\nsrc/kr5sim/\n")
     listed, stack = set(), []  # stack: (indent, folder) of the folders above the current line
     for line in readme[start + 1 :].splitlines()[1:]:
         if not line.startswith("  "):
@@ -41,14 +41,14 @@ def _layout_tree() -> set[str]:
     return listed
 
 
-def test_readme_layout_lists_every_module_and_nothing_else() -> None:
-    """Every module of the package is named in the README's layout tree (a subpackage's __init__ by
+def test_the_layout_page_lists_every_module_and_nothing_else() -> None:
+    """Every module of the package is named in docs/layout.md's tree (a subpackage's __init__ by
     its folder), and every module named there exists."""
     listed = _layout_tree()
     modules = {_rel(p) for p in MODULES}
     expected = {m for m in modules if not (m.endswith("/__init__.py") and m.count("/") == 1)}
-    assert expected - listed == set(), "modules missing from the README's layout"
-    assert listed - modules == set(), "the README's layout names modules that do not exist"
+    assert expected - listed == set(), "modules missing from docs/layout.md"
+    assert listed - modules == set(), "docs/layout.md names modules that do not exist"
 
 
 def _calls(module: Path) -> list[str]:
