@@ -1,32 +1,53 @@
-# kr5sim: `make demo` runs the main job, `make test` runs the whole test suite.
-# Both create .venv on first use (python3 >= 3.10 with venv and pip is all they need).
+# kr5sim: `make demo` runs the main job, `make test` runs the test suite (the cases not marked slow).
+# Both create .venv on first use (python3 >= 3.10 with venv and pip is all they need); `make
+# system-deps` installs the system packages the tests and the viewer use (apt).
 PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 VENV_MIN ?= .venv-min
 
-.PHONY: demo test test-min test-plain lint mutate bench clean
+.PHONY: demo test test-slow test-all test-min test-plain system-deps docs lint mutate bench clean
 
 RUN_STAMP := $(VENV)/.installed-run
 
 $(RUN_STAMP): pyproject.toml  # what the main job needs: a plain install (pip says what it fetches)
+	@echo "demo: installing kr5sim and what it needs into $(VENV) (about a minute on a fresh machine)"
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --progress-bar off --upgrade pip
 	$(BIN)/python -m pip install --progress-bar off -e .
+	$(BIN)/python -c 'import kr5sim.experiment'  # fails here, not in the job, if the install did not work
 	touch $(RUN_STAMP)
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml  # the test, developer and docs tools and the extras the tests cover
+	@echo "test: installing kr5sim with its test, dev, docs, sweep and mink extras into $(VENV)"
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test,dev,sweep,mink]'
+	$(BIN)/python -m pip install --progress-bar off --upgrade pip
+	$(BIN)/python -m pip install --progress-bar off -e '.[test,dev,docs,sweep,mink]'
+	$(BIN)/python -c 'import kr5sim, pytest, xdist, mkdocs, nbclient'
 	touch $(STAMP) $(RUN_STAMP)
 
 demo: $(RUN_STAMP)  ## the main job (a plain install: no test or developer tools)
-	$(BIN)/kr5sim paper
+	$(BIN)/kr5sim paper --out renders/paper
+	@echo
+	@echo "demo: open renders/paper/report.html in a browser (file://$(CURDIR)/renders/paper/report.html)"
+	@echo "demo: \`. $(VENV)/bin/activate\` puts kr5sim on your PATH (or run $(BIN)/kr5sim)"
 
-test: $(STAMP)  ## the whole test suite, across the cores (pytest-xdist)
-	$(BIN)/python -m pytest -n auto
+PYTEST_N ?= auto
+test: $(STAMP)  ## the test suite without the cases marked slow, across the cores (pytest-xdist)
+	@echo "test: the cases not marked slow, across $(PYTEST_N) workers (about 2 minutes on 2 cores); make test-slow runs the rest"
+	$(BIN)/python -m pytest -n $(PYTEST_N) -m "not slow"
+
+test-slow: $(STAMP)  ## the cases marked slow (heavy end-to-end runs, browsers, viewers, the docs' slow pages)
+	$(BIN)/python -m pytest -n $(PYTEST_N) -m slow
+
+test-all: test test-slow  ## both
+
+system-deps:  ## the system packages the tests and the viewer use (apt; sudo when not root)
+	bash .ci/system-deps
+
+docs: $(STAMP)  ## the documentation site into site/ (warnings are errors)
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
 
 test-min:  ## the test suite against the oldest supported versions (requirements-min.txt), in a fresh venv
 	rm -rf $(VENV_MIN)
