@@ -17,6 +17,7 @@ from kr5sim.planning import paper_line
 
 nbclient = pytest.importorskip("nbclient")  # not in the oldest-versions suite
 nbformat = pytest.importorskip("nbformat")
+pytest.importorskip("ipykernel")  # the kernel the tour runs in
 
 TOUR = Path(__file__).resolve().parents[1] / "examples" / "tour.ipynb"
 CELL_TIMEOUT_S = 180  # per cell; each takes about a second here, more under load
