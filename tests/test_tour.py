@@ -25,11 +25,13 @@ WHERE = "import sys, kr5sim\nprint(sys.executable)\nprint(kr5sim.__file__)"  # a
 
 
 def kernel_env() -> dict[str, str]:
-    """The test's environment for the kernel: this kr5sim's source first on PYTHONPATH, no display."""
+    """The test's environment for the kernel: this kr5sim's source first on PYTHONPATH (unless it is
+    installed in site-packages, which the kernel finds anyway), no display."""
     env = dict(os.environ)
-    src = str(Path(kr5sim.__file__).resolve().parents[1])
-    rest = [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p and p != src]
-    env["PYTHONPATH"] = os.pathsep.join([src, *rest])
+    src = Path(kr5sim.__file__).resolve().parents[1]
+    if src.name != "site-packages":
+        rest = [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p and p != str(src)]
+        env["PYTHONPATH"] = os.pathsep.join([str(src), *rest])
     for name in ("DISPLAY", "WAYLAND_DISPLAY"):  # the tour renders off-screen
         env.pop(name, None)
     return env
