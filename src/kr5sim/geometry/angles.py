@@ -10,7 +10,14 @@ TWO_PI = 2.0 * np.pi
 
 
 def wrap_angle(theta: ArrayLike) -> Array:
-    """The paper's Algorithm 1: angles [rad] into (-pi, pi] (theta mod 2 pi, then minus 2 pi if > pi)."""
+    """The paper's Algorithm 1: angles [rad] into (-pi, pi] (theta mod 2 pi, then minus 2 pi if > pi).
+
+    Args:
+        theta: angles, any shape [rad]
+
+    Returns:
+        The angles in (-pi, pi] [rad], same shape.
+    """
     t = np.asarray(theta, dtype=np.float64)
     out: Array = t - TWO_PI * np.ceil((t - np.pi) / TWO_PI)
     return out
@@ -26,6 +33,12 @@ def equivalent_in_limits(
     by 360 deg. Without a reference the angle is wrapped by Algorithm 1 and, if that is outside the
     range, shifted by one turn (A2 at -180 deg becomes +180 deg). Where no equivalent is inside the
     range, `ok` is False and the angle nearest the reference (or the wrapped one) is returned.
+
+    Args:
+        theta: angles [rad]
+        lower: lower joint limits, broadcast against `theta` [rad]
+        upper: upper joint limits [rad]
+        reference: angles to stay nearest (a previous step's) [rad]; None: wrap by Algorithm 1
 
     Returns:
         (angles [rad], ok) broadcast over the inputs; NaN angles stay NaN with ok False.

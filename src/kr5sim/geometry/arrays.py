@@ -15,7 +15,16 @@ _BLOCK = 65536  # matrices per block in the batched rotation check (a few MB of 
 
 
 def as_array(x: ArrayLike, last_shape: tuple[int, ...], name: str) -> Array:
-    """Return `x` as a float array whose trailing axes are `last_shape`; reject NaN and inf."""
+    """Return `x` as a float array whose trailing axes are `last_shape`; reject NaN and inf.
+
+    Args:
+        x: the input (anything numpy reads as floats)
+        last_shape: the required trailing axes, e.g. (4, 4)
+        name: what `x` is, for the error message
+
+    Raises:
+        InputError: not numbers, the wrong trailing shape, or NaN/inf.
+    """
     try:
         arr = np.asarray(x, dtype=np.float64)
     except (TypeError, ValueError, OverflowError):
@@ -38,7 +47,16 @@ def _short(value: object) -> str:
 
 def check_rotation(rot: Array, name: str, tol: float = 1e-6) -> Array:
     """`rot` (..., 3, 3) if every matrix is a rotation (orthonormal to `tol`, determinant +1), else
-    InputError giving the deviation."""
+    InputError giving the deviation.
+
+    Args:
+        rot: rotation matrices (..., 3, 3)
+        name: what `rot` is, for the error message
+        tol: largest |R^T R - I| entry accepted
+
+    Raises:
+        InputError: not orthonormal to `tol`, or a reflection.
+    """
     deviation, det = _rotation_defects(rot)
     if deviation > tol:
         raise InputError(

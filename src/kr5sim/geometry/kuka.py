@@ -29,21 +29,42 @@ ABC_SINGULAR_COS = 1e-12
 
 
 def kuka_axes_to_theta(axes: ArrayLike) -> Array:
-    """KUKA axis values A1..A6 (..., 6) [deg] -> DH angles theta1..6 (..., 6) [rad]."""
+    """KUKA axis values A1..A6 (..., 6) [deg] -> DH angles theta1..6 (..., 6) [rad].
+
+    Args:
+        axes: KUKA axis values A1..A6 (..., 6) [deg]
+
+    Returns:
+        DH angles theta1..6 (..., 6) [rad].
+    """
     a = as_array(axes, (6,), "KUKA axis values A1..A6 [deg]")
     out: Array = np.radians(AXIS_SIGNS * a + AXIS_OFFSETS_DEG)
     return out
 
 
 def theta_to_kuka_axes(theta: ArrayLike) -> Array:
-    """DH angles theta1..6 (..., 6) [rad] -> KUKA axis values A1..A6 (..., 6) [deg]."""
+    """DH angles theta1..6 (..., 6) [rad] -> KUKA axis values A1..A6 (..., 6) [deg].
+
+    Args:
+        theta: DH angles theta1..6 (..., 6) [rad]
+
+    Returns:
+        KUKA axis values A1..A6 (..., 6) [deg].
+    """
     q = as_array(theta, (6,), "joint angles theta1..6 [rad]")
     out: Array = AXIS_SIGNS * (np.degrees(q) - AXIS_OFFSETS_DEG) + 0.0  # + 0.0: no -0.0
     return out
 
 
 def abc_to_matrix(abc: ArrayLike) -> Array:
-    """KUKA angles A, B, C (..., 3) [deg] -> rotation matrices (..., 3, 3), R = Rz(A) Ry(B) Rx(C)."""
+    """KUKA angles A, B, C (..., 3) [deg] -> rotation matrices (..., 3, 3), R = Rz(A) Ry(B) Rx(C).
+
+    Args:
+        abc: KUKA angles A, B, C (..., 3) [deg]
+
+    Returns:
+        Rotation matrices (..., 3, 3).
+    """
     angles = np.radians(as_array(abc, (3,), "KUKA angles A, B, C [deg]"))
     c, s = np.cos(angles), np.sin(angles)
     ca, cb, cc = c[..., 0], c[..., 1], c[..., 2]
@@ -62,6 +83,15 @@ def matrix_to_abc(rot: ArrayLike) -> Array:
     A and C in (-180, 180], B in [-90, 90]. At B = +-90 deg (cos B < 1e-12) C is set to 0 and A
     carries the whole turn about Z. A is read first; B and C then come from Rz(-A) R = Ry(B) Rx(C),
     so the angles reproduce R to rounding however close B is to +-90 deg.
+
+    Args:
+        rot: rotation matrices (..., 3, 3)
+
+    Returns:
+        KUKA angles A, B, C (..., 3) [deg].
+
+    Raises:
+        InputError: `rot` is not a rotation.
     """
     r = check_rotation(as_array(rot, (3, 3), "rotation matrix"), "rotation matrix")
     cos_b = np.hypot(r[..., 0, 0], r[..., 1, 0])
@@ -88,13 +118,30 @@ def _half_open(deg: Array) -> Array:
 
 
 def kuka_to_pose(xyzabc: ArrayLike) -> Array:
-    """KUKA poses [X, Y, Z, A, B, C] (..., 6) [mm, deg] -> homogeneous poses (..., 4, 4) [m]."""
+    """KUKA poses [X, Y, Z, A, B, C] (..., 6) [mm, deg] -> homogeneous poses (..., 4, 4) [m].
+
+    Args:
+        xyzabc: KUKA poses [X, Y, Z, A, B, C] (..., 6) [mm, deg]
+
+    Returns:
+        Homogeneous poses (..., 4, 4) [m].
+    """
     v = as_array(xyzabc, (6,), "KUKA pose [X, Y, Z, A, B, C] [mm, deg]")
     return make_pose(v[..., :3] * 1e-3, abc_to_matrix(v[..., 3:]))
 
 
 def pose_to_kuka(pose: ArrayLike) -> Array:
-    """Homogeneous poses (..., 4, 4) [m] -> KUKA poses [X, Y, Z, A, B, C] (..., 6) [mm, deg]."""
+    """Homogeneous poses (..., 4, 4) [m] -> KUKA poses [X, Y, Z, A, B, C] (..., 6) [mm, deg].
+
+    Args:
+        pose: homogeneous poses (..., 4, 4) [m]
+
+    Returns:
+        KUKA poses [X, Y, Z, A, B, C] (..., 6) [mm, deg].
+
+    Raises:
+        InputError: the last row is not (0, 0, 0, 1), or the rotation is not one.
+    """
     t = as_array(pose, (4, 4), "pose")
     if not np.allclose(t[..., 3, :], [0.0, 0.0, 0.0, 1.0], rtol=0.0, atol=1e-12):
         raise InputError("pose must be homogeneous: its last row must be (0, 0, 0, 1)")

@@ -21,7 +21,14 @@ ZYZ_SINGULAR_SIN = 1e-12
 
 
 def zyz_to_matrix(zyz: ArrayLike) -> Array:
-    """ZYZ Euler angles (..., 3) [rad] -> rotation matrices (..., 3, 3)."""
+    """ZYZ Euler angles (..., 3) [rad] -> rotation matrices (..., 3, 3).
+
+    Args:
+        zyz: ZYZ Euler angles (phi, theta, psi) (..., 3) [rad]
+
+    Returns:
+        Rotation matrices (..., 3, 3).
+    """
     a = as_array(zyz, (3,), "ZYZ angles")
     c, s = np.cos(a), np.sin(a)
     c1, c2, c3 = c[..., 0], c[..., 1], c[..., 2]
@@ -39,6 +46,12 @@ def matrix_to_zyz(rot: ArrayLike) -> Array:
 
     phi, psi in (-pi, pi]. At theta = 0 or pi (sin theta < 1e-12) phi is set to 0 and the whole
     turn about z goes to psi.
+
+    Args:
+        rot: rotation matrices (..., 3, 3)
+
+    Returns:
+        ZYZ angles (phi, theta, psi) (..., 3) [rad].
     """
     r = as_array(rot, (3, 3), "rotation matrix")
     sin_theta = np.hypot(r[..., 0, 2], r[..., 1, 2])
@@ -56,7 +69,17 @@ def matrix_to_zyz(rot: ArrayLike) -> Array:
 
 
 def quat_to_matrix(quat: ArrayLike) -> Array:
-    """Quaternions (..., 4) as (w, x, y, z), normalised here -> rotation matrices (..., 3, 3)."""
+    """Quaternions (..., 4) as (w, x, y, z), normalised here -> rotation matrices (..., 3, 3).
+
+    Args:
+        quat: quaternions (w, x, y, z) (..., 4), any non-zero norm
+
+    Returns:
+        Rotation matrices (..., 3, 3).
+
+    Raises:
+        InputError: a quaternion of zero norm.
+    """
     q = as_array(quat, (4,), "quaternion")
     q = q / np.maximum(np.abs(q).max(axis=-1, keepdims=True), 1e-300)  # scaled first: no overflow
     norm = np.linalg.norm(q, axis=-1, keepdims=True)
@@ -72,7 +95,14 @@ def quat_to_matrix(quat: ArrayLike) -> Array:
 
 
 def matrix_to_quat(rot: ArrayLike) -> Array:
-    """Rotation matrices (..., 3, 3) -> unit quaternions (..., 4) (w, x, y, z) with w >= 0."""
+    """Rotation matrices (..., 3, 3) -> unit quaternions (..., 4) (w, x, y, z) with w >= 0.
+
+    Args:
+        rot: rotation matrices (..., 3, 3)
+
+    Returns:
+        Unit quaternions (w, x, y, z) (..., 4), w >= 0.
+    """
     r = as_array(rot, (3, 3), "rotation matrix")
     # Largest of 4w^2, 4x^2, 4y^2, 4z^2 picks the well-conditioned formula (Shepperd's method).
     m00, m11, m22 = r[..., 0, 0], r[..., 1, 1], r[..., 2, 2]
@@ -108,7 +138,15 @@ def matrix_to_quat(rot: ArrayLike) -> Array:
 
 
 def rotation_angle(rot_a: ArrayLike, rot_b: ArrayLike) -> Array:
-    """Angle [rad] of the rotation taking `rot_a` to `rot_b`, (..., 3, 3) each; exact near 0."""
+    """Angle [rad] of the rotation taking `rot_a` to `rot_b`, (..., 3, 3) each; exact near 0.
+
+    Args:
+        rot_a: rotation matrices (..., 3, 3)
+        rot_b: rotation matrices (..., 3, 3), broadcast against `rot_a`
+
+    Returns:
+        The angles (...,) [rad], in [0, pi].
+    """
     rel = np.swapaxes(np.asarray(rot_a, dtype=np.float64), -1, -2) @ np.asarray(rot_b, np.float64)
     vee = np.stack(
         [
@@ -124,7 +162,15 @@ def rotation_angle(rot_a: ArrayLike, rot_b: ArrayLike) -> Array:
 
 
 def quat_angle(quat_a: ArrayLike, quat_b: ArrayLike) -> Array:
-    """Angle [rad] of the rotation between unit quaternions (..., 4) (w, x, y, z); exact near 0."""
+    """Angle [rad] of the rotation between unit quaternions (..., 4) (w, x, y, z); exact near 0.
+
+    Args:
+        quat_a: unit quaternions (w, x, y, z) (..., 4)
+        quat_b: unit quaternions (..., 4), broadcast against `quat_a`
+
+    Returns:
+        The angles (...,) [rad], in [0, pi].
+    """
     a, b = np.asarray(quat_a, dtype=np.float64), np.asarray(quat_b, dtype=np.float64)
     w = np.sum(a * b, axis=-1)  # real part of conj(a) b
     vec = a[..., :1] * b[..., 1:] - b[..., :1] * a[..., 1:] - np.cross(a[..., 1:], b[..., 1:])
@@ -133,7 +179,18 @@ def quat_angle(quat_a: ArrayLike, quat_b: ArrayLike) -> Array:
 
 
 def make_pose(position: ArrayLike, rotation: ArrayLike) -> Array:
-    """Position (..., 3) [m] and rotation matrix (..., 3, 3) -> homogeneous pose (..., 4, 4)."""
+    """Position (..., 3) [m] and rotation matrix (..., 3, 3) -> homogeneous pose (..., 4, 4).
+
+    Args:
+        position: positions (..., 3) [m]
+        rotation: rotation matrices (..., 3, 3), broadcast against `position`
+
+    Returns:
+        Homogeneous poses (..., 4, 4) [m].
+
+    Raises:
+        InputError: wrong shapes, NaN/inf, or shapes that do not broadcast.
+    """
     p = as_array(position, (3,), "position")
     r = as_array(rotation, (3, 3), "rotation matrix")
     try:
@@ -148,13 +205,27 @@ def make_pose(position: ArrayLike, rotation: ArrayLike) -> Array:
 
 
 def vector_to_pose(vec: ArrayLike) -> Array:
-    """The paper's pose vector [X, Y, Z, phi, theta, psi] (..., 6) [m, rad] -> pose (..., 4, 4)."""
+    """The paper's pose vector [X, Y, Z, phi, theta, psi] (..., 6) [m, rad] -> pose (..., 4, 4).
+
+    Args:
+        vec: pose vectors [X, Y, Z, phi, theta, psi] (..., 6) [m, rad]
+
+    Returns:
+        Homogeneous poses (..., 4, 4) [m].
+    """
     v = as_array(vec, (6,), "pose vector [X, Y, Z, phi, theta, psi]")
     return make_pose(v[..., :3], zyz_to_matrix(v[..., 3:]))
 
 
 def pose_to_vector(pose: ArrayLike) -> Array:
-    """Pose (..., 4, 4) -> the paper's [X, Y, Z, phi, theta, psi] (..., 6) [m, rad]."""
+    """Pose (..., 4, 4) -> the paper's [X, Y, Z, phi, theta, psi] (..., 6) [m, rad].
+
+    Args:
+        pose: homogeneous poses (..., 4, 4) [m]
+
+    Returns:
+        Pose vectors [X, Y, Z, phi, theta, psi] (..., 6) [m, rad].
+    """
     t = as_array(pose, (4, 4), "pose")
     return np.concatenate([t[..., :3, 3], matrix_to_zyz(t[..., :3, :3])], axis=-1)
 
@@ -169,7 +240,14 @@ def _skew(v: Array) -> Array:
 
 
 def rotvec_to_matrix(rotvec: ArrayLike) -> Array:
-    """Rotation vectors (axis times angle) (..., 3) [rad] -> rotation matrices (..., 3, 3) (Rodrigues)."""
+    """Rotation vectors (axis times angle) (..., 3) [rad] -> rotation matrices (..., 3, 3) (Rodrigues).
+
+    Args:
+        rotvec: rotation vectors (..., 3) [rad]
+
+    Returns:
+        Rotation matrices (..., 3, 3).
+    """
     v = as_array(rotvec, (3,), "rotation vector")
     angle = np.linalg.norm(v, axis=-1)[..., None, None]
     small = angle < 1e-6
@@ -183,7 +261,14 @@ def rotvec_to_matrix(rotvec: ArrayLike) -> Array:
 
 
 def matrix_to_rotvec(rot: ArrayLike) -> Array:
-    """Rotation matrices (..., 3, 3) -> rotation vectors (..., 3) [rad], angle in [0, pi]."""
+    """Rotation matrices (..., 3, 3) -> rotation vectors (..., 3) [rad], angle in [0, pi].
+
+    Args:
+        rot: rotation matrices (..., 3, 3)
+
+    Returns:
+        Rotation vectors (..., 3) [rad].
+    """
     quat = matrix_to_quat(rot)
     w, vec = quat[..., :1], quat[..., 1:]
     n = np.linalg.norm(vec, axis=-1, keepdims=True)
@@ -197,6 +282,11 @@ def slerp(rot_a: ArrayLike, rot_b: ArrayLike, u: ArrayLike) -> Array:
     """Rotations from `rot_a` (u = 0) to `rot_b` (u = 1) along the shortest great arc: (..., 3, 3).
 
     R(u) = R_a exp(u log(R_a^T R_b)); `u` (...,) broadcasts against the rotations.
+
+    Args:
+        rot_a: start rotations (..., 3, 3)
+        rot_b: end rotations (..., 3, 3)
+        u: fractions of the way (...,) [-], 0 at `rot_a`, 1 at `rot_b`
     """
     ra = as_array(rot_a, (3, 3), "start rotation")
     rb = as_array(rot_b, (3, 3), "end rotation")
@@ -213,6 +303,13 @@ def pose_error(desired: ArrayLike, actual: ArrayLike) -> Array:
     """Pose error (..., 6) in the base frame, rows [angular; linear] like the Jacobian's.
 
     Angular: the rotation vector of R_d R_a^T [rad]; linear: p_d - p_a [m]. Poses (..., 4, 4).
+
+    Args:
+        desired: desired poses (..., 4, 4) [m]
+        actual: actual poses (..., 4, 4) [m]
+
+    Returns:
+        [angular [rad]; linear [m]] (..., 6).
     """
     d = as_array(desired, (4, 4), "desired pose")
     a = as_array(actual, (4, 4), "actual pose")
@@ -222,7 +319,11 @@ def pose_error(desired: ArrayLike, actual: ArrayLike) -> Array:
 
 def describe_pose(pose: ArrayLike) -> str:
     """'position (x, y, z) m, ZYZ (phi, theta, psi) deg' of a (4, 4) pose, for messages; '?' if it is
-    not a pose."""
+    not a pose.
+
+    Args:
+        pose: a homogeneous pose (4, 4) [m]
+    """
     try:
         vec = pose_to_vector(pose)
     except (InputError, TypeError, ValueError):

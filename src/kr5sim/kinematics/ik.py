@@ -72,8 +72,11 @@ class IKResult:
         exists: (B, 8) the branch is a real solution.
         within_limits: (B, 8) it exists and every joint has an equivalent inside its range.
         violations: (B, 8, 6) joint j of the branch has no equivalent inside its range.
-        residual_m, residual_rad: (B, 8) FK position [m] and orientation [rad] error, NaN if absent.
-        wrist_singular, shoulder_singular, elbow_singular: (B, 8) flags (see module docstring).
+        residual_m: (B, 8) FK position error [m], NaN if absent.
+        residual_rad: (B, 8) FK orientation error [rad], NaN if absent.
+        wrist_singular: (B, 8) the wrist is singular (see module docstring).
+        shoulder_singular: (B, 8) the shoulder is singular.
+        elbow_singular: (B, 8) the elbow is singular.
         reason: (B,) object array: "" where some branch is usable, else why the pose is unreachable.
     """
 

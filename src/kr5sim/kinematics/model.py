@@ -66,7 +66,19 @@ def scene_xml() -> Path:
 
 @dataclass(frozen=True)
 class ModelFacts:
-    """What kr5sim knows about the arm, all SI: lengths [m], angles [rad], masses [kg]."""
+    """What kr5sim knows about the arm, all SI: lengths [m], angles [rad], masses [kg].
+
+    Attributes:
+        a: (6,) DH link lengths a_i [m].
+        b: (6,) DH offsets b_i along z_{i-1} [m]; b[5] is the MJCF's `ee` offset.
+        alpha: (6,) DH twists alpha_i [rad].
+        joint_limits: (6, 2) lower and upper joint limits [rad].
+        max_speed: (6,) maximum joint speeds [rad/s].
+        link_masses: (6,) masses of links 1..6 [kg].
+        base_mass: the base's mass [kg].
+        home: (6,) the `home` keyframe [rad].
+        timestep: the physics step [s].
+    """
 
     a: Array  # (6,) DH link lengths a_i [m]
     b: Array  # (6,) DH offsets b_i along z_{i-1} [m]; b[5] is the MJCF's `ee` offset
@@ -83,7 +95,16 @@ def load_mjmodel(
     path: Path | None = None, tool_offset: float | None = None, tool: Array | None = None
 ) -> mujoco.MjModel:
     """Compile an MJCF (default: the scene); `tool_offset` [m] moves the `ee` site along axis 6, or
-    `tool` (4, 4), the TCP in frame 6 [m] (`Tool.frame6`), puts it at the TCP with the TCP's axes."""
+    `tool` (4, 4), the TCP in frame 6 [m] (`Tool.frame6`), puts it at the TCP with the TCP's axes.
+
+    Args:
+        path: the MJCF file; None: the scene (models/scene.xml)
+        tool_offset: b6, the `ee` site's distance along axis 6 [m]; None: the file's
+        tool: the TCP in frame 6 (4, 4) [m]; wins over `tool_offset`
+
+    Raises:
+        ModelError: MuJoCo cannot load or compile the file.
+    """
     try:
         model = mujoco.MjModel.from_xml_path(str(path or scene_xml()))
     except (ValueError, TypeError) as exc:  # MuJoCo's parse and compile errors
@@ -101,7 +122,14 @@ def load_mjmodel(
 
 
 def check_tool_offset(tool_offset: float) -> float:
-    """Return the tool offset b6 [m] as a float if it is finite and >= 0, else raise InputError."""
+    """Return the tool offset b6 [m] as a float if it is finite and >= 0, else raise InputError.
+
+    Args:
+        tool_offset: b6 [m]
+
+    Raises:
+        InputError: not a number, not finite, negative or beyond the largest tool offset.
+    """
     if isinstance(tool_offset, bool | str | bytes):
         raise InputError(f"must be a length [m], got {tool_offset!r}", arg="tool_offset")
     try:
@@ -131,7 +159,14 @@ def _dh_row(pos: Array, quat: Array, where: str) -> tuple[float, float, float]:
 
 @functools.lru_cache(maxsize=8)
 def read_model_facts(path: Path | None = None) -> ModelFacts:
-    """Read DH table, limits, speeds, masses and home pose from the robot MJCF (cached per path)."""
+    """Read DH table, limits, speeds, masses and home pose from the robot MJCF (cached per path).
+
+    Args:
+        path: the robot MJCF; None: models/kr5_arc.xml
+
+    Raises:
+        ModelError: the MJCF lacks an element or does not follow the DH conventions.
+    """
     model = load_mjmodel(path or robot_xml())
     try:
         bodies = [model.body(name) for name in LINK_BODIES]

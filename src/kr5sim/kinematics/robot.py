@@ -52,14 +52,21 @@ class KR5:
             "point-c", "flange", "torch"), a TOML file, or a (4, 4) flange-to-TCP transform [m] in
             KUKA's flange frame. FK, the Jacobian, IK and everything built on them are of its TCP.
 
-    Attributes (all read-only arrays, SI units):
-        tool: the `Tool`; tool_offset: its TCP's distance along axis 6 from C [m] (b6).
-        a, b, alpha: DH table columns (6,) [m, m, rad]; b[5] is `tool_offset`: DH frame 6 is then the
-            TCP for the b6 shorthand; a tool off axis 6 or turned is the transform beyond it.
+    Attributes:
+        tool: the `Tool`.
+        tool_offset: its TCP's distance along axis 6 from C [m] (b6).
+        a: DH link lengths (6,) [m] (read-only, as all arrays here).
+        b: DH offsets (6,) [m]; b[5] is `tool_offset`: DH frame 6 is then the TCP for the b6
+            shorthand; a tool off axis 6 or turned is the transform beyond it.
+        alpha: DH twists (6,) [rad].
         joint_limits: (6, 2) lower and upper joint limits [rad] (the paper's Table 2).
         max_speed: (6,) KUKA data-sheet joint speeds [rad/s].
         link_masses: (6,) masses of links 1..6 [kg] (estimates; see models/README.md).
+        base_mass: the base's mass [kg].
         home: (6,) the `home` keyframe [rad].
+        weights: (3,) the eq. 8 link-mass weights of joints 1-3 [-].
+        dh_floats: the DH table (a, b, cos alpha, sin alpha) as plain floats, for the one-configuration
+            kinematics.
     """
 
     def __init__(
@@ -106,23 +113,42 @@ class KR5:
 
     def pose_and_jacobian_one(self, q: Sequence[float]) -> tuple[Array, Array]:
         """End pose (4, 4) and Jacobian (6, 6), rows [angular; linear], of ONE configuration q (6,)
-        [rad], in plain floats: for step-by-step planners, where numpy's per-call overhead dominates."""
+        [rad], in plain floats: for step-by-step planners, where numpy's per-call overhead dominates.
+
+        Args:
+            q: one configuration (6,) [rad]
+        """
         return chain.pose_and_jacobian_one(q, self.dh_floats, self._rest)
 
     def solve_jacobian_one(self, q: Sequence[float], dx: Sequence[float]) -> list[float] | None:
         """dq = J(q)^-1 dx [rad] for ONE configuration q (6,) [rad] and twist or increment dx (6,)
         [angular; linear]: two 3x3 solves on the wrist partition, the same dq as the 6x6 solve. None
-        where J is singular."""
+        where J is singular.
+
+        Args:
+            q: one configuration (6,) [rad]
+            dx: twist or pose increment (6,) [rad, m] ([angular; linear])
+        """
         return chain.solve_jacobian_one(q, dx, self.dh_floats, self._rest)
 
     def wrist_fk_one(self, q: Sequence[float]) -> chain.WristFK:
         """End frame (x, y, z, p) [m] of ONE configuration q (6,) [rad] in closed form, in plain floats,
-        with the terms `wrist_solve_one` reuses: for the closed-loop planner."""
+        with the terms `wrist_solve_one` reuses: for the closed-loop planner.
+
+        Args:
+            q: one configuration (6,) [rad]
+        """
         return chain.wrist_fk_one(q, self.dh_floats, self._rest)
 
     def wrist_solve_one(self, fk: chain.WristFK, dx: Sequence[float], sigma: float) -> list[float] | None:
         """dq = J^-1 dx [rad] at `wrist_fk_one`'s configuration, for dx (6,) [angular; linear], where a
-        cheap bound proves that J's smallest singular value is >= sigma; None where it may be smaller."""
+        cheap bound proves that J's smallest singular value is >= sigma; None where it may be smaller.
+
+        Args:
+            fk: `wrist_fk_one`'s result for the configuration
+            dx: twist or pose increment (6,) [rad, m] ([angular; linear])
+            sigma: the smallest singular value of J accepted [-]
+        """
         return chain.wrist_solve_one(fk, dx, sigma)
 
     def __repr__(self) -> str:
@@ -132,23 +158,42 @@ class KR5:
 
     def frames(self, q: ArrayLike) -> Array:
         """All DH frames 0..6 in the base frame (frame 6 at b6; `fk` is the TCP): q (..., 6) [rad] ->
-        (..., 7, 4, 4) [m]."""
+        (..., 7, 4, 4) [m].
+
+        Args:
+            q: joint angles (..., 6) [rad]
+        """
         q = as_array(q, (6,), "joint angles q")
         return chain.all_frames(q, self.a, self.b, self.alpha)
 
     def fk(self, q: ArrayLike) -> Array:
         """The TCP's pose T = T1...T6 (paper eq. 1-4), then the tool beyond frame 6: q (..., 6) [rad]
-        -> (..., 4, 4) [m]."""
+        -> (..., 4, 4) [m].
+
+        Args:
+            q: joint angles (..., 6) [rad]
+        """
         q = as_array(q, (6,), "joint angles q")
         end = chain.end_frame(q, self.a, self.b, self.alpha)
         return end if self._beyond is None else end @ self._beyond
 
     def wrist_center(self, q: ArrayLike) -> Array:
-        """Wrist centre C, where axes 4, 5, 6 meet: q (..., 6) [rad] -> (..., 3) [m]."""
+        """Wrist centre C, where axes 4, 5, 6 meet: q (..., 6) [rad] -> (..., 3) [m].
+
+        Args:
+            q: joint angles (..., 6) [rad]
+        """
         return self.frames(q)[..., 4, :3, 3]
 
     def jacobian(self, q: ArrayLike) -> Array:
-        """Geometric Jacobian (paper eq. 12), rows [angular; linear]: (..., 6) -> (..., 6, 6)."""
+        """Geometric Jacobian (paper eq. 12), rows [angular; linear]: (..., 6) -> (..., 6, 6).
+
+        Args:
+            q: joint angles (..., 6) [rad]
+
+        Returns:
+            J (..., 6, 6): angular rows [rad/rad], linear rows [m/rad].
+        """
         q = as_array(q, (6,), "joint angles q")
         if self._beyond is None:
             return chain.jacobian(q, self.a, self.b, self.alpha)
@@ -156,7 +201,11 @@ class KR5:
 
     def fk_and_jacobian(self, q: ArrayLike) -> tuple[Array, Array]:
         """`fk` (..., 4, 4) [m] and `jacobian` (..., 6, 6) of q (..., 6) [rad] from one walk of the DH
-        chain: the same values as the two calls, for a plan's diagnostics."""
+        chain: the same values as the two calls, for a plan's diagnostics.
+
+        Args:
+            q: joint angles (..., 6) [rad]
+        """
         q = as_array(q, (6,), "joint angles q")
         end, jac = chain.end_and_jacobian(q, self.a, self.b, self.alpha)
         if self._beyond is not None:  # the TCP off axis 6: v_tcp = v_6 + w x d, d = R6 (x, y, 0)
@@ -166,12 +215,23 @@ class KR5:
         return end, jac
 
     def manipulability(self, q: ArrayLike) -> Array:
-        """Yoshikawa's measure sqrt(det(J J^T)) (paper eq. 9), computed as |det J| (J is square)."""
+        """Yoshikawa's measure sqrt(det(J J^T)) (paper eq. 9), computed as |det J| (J is square).
+
+        Args:
+            q: joint angles (..., 6) [rad]
+
+        Returns:
+            The measure (...,) [m^3].
+        """
         measure: Array = np.abs(np.linalg.det(self.jacobian(q)))
         return measure
 
     def within_limits(self, q: ArrayLike) -> NDArray[np.bool_]:
-        """True where every joint of q (..., 6) [rad] lies inside its range."""
+        """True where every joint of q (..., 6) [rad] lies inside its range.
+
+        Args:
+            q: joint angles (..., 6) [rad]
+        """
         q = as_array(q, (6,), "joint angles q")
         lo, hi = self.joint_limits[:, 0], self.joint_limits[:, 1]
         inside: NDArray[np.bool_] = np.all((q >= lo) & (q <= hi), axis=-1)
@@ -185,6 +245,7 @@ class KR5:
             q_ref: previous joint angles (..., 6) [rad]: each joint is returned as its equivalent
                 nearest them, and angles undefined at an exact singularity keep their value.
             check: compute each branch's FK residual.
+
         Returns:
             `IKResult` with branches in the fixed slots of `kr5sim.kinematics.ik.BRANCH_LABELS`.
         """
@@ -214,7 +275,15 @@ class KR5:
         return ik_batch.solve(t, self.a, self.b, self.alpha, self.joint_limits, ref, check, self._tool_frame6)
 
     def check_configuration(self, q: ArrayLike, name: str = "q") -> Array:
-        """One configuration q (6,) [rad] inside the joint limits, else InputError naming the joint."""
+        """One configuration q (6,) [rad] inside the joint limits, else InputError naming the joint.
+
+        Args:
+            q: one configuration (6,) [rad]
+            name: the argument's name, for the error message
+
+        Raises:
+            InputError: not 6 finite angles, or a joint outside its range.
+        """
         arr = as_array(q, (6,), name)
         if arr.shape != (6,):
             raise InputError(f"must be one configuration of 6 joint angles, got shape {arr.shape}", arg=name)
@@ -231,13 +300,22 @@ class KR5:
 
     def classify(self, q: ArrayLike) -> tuple[NDArray[np.int_], NDArray[np.bool_]]:
         """Which IK branch each configuration q (N, 6) [rad] is on: slots (N,) (-1 if none matches to
-        1e-6 rad) and that branch's singularity flag (N,)."""
+        1e-6 rad) and that branch's singularity flag (N,).
+
+        Args:
+            q: configurations (N, 6) [rad]
+        """
         qn = as_array(q, (6,), "joint angles q").reshape(-1, 6)
         return self.classify_fk(qn, self.fk(qn))
 
     def classify_fk(self, q: ArrayLike, poses: Array) -> tuple[NDArray[np.int_], NDArray[np.bool_]]:
         """`classify` of q (N, 6) [rad] whose FK poses (N, 4, 4) [m] are given: `fk(q)` as it returns
-        them (or `fk_and_jacobian`), not computed again. Other poses give meaningless slots."""
+        them (or `fk_and_jacobian`), not computed again. Other poses give meaningless slots.
+
+        Args:
+            q: configurations (N, 6) [rad]
+            poses: their FK poses (N, 4, 4) [m]
+        """
         qn = as_array(q, (6,), "joint angles q").reshape(-1, 6)
         res = self._solve(np.reshape(poses, (-1, 4, 4)), qn, check=False)  # FK's poses need no checking
         gap = np.abs(wrap_angle(res.q - qn[:, None, :])).max(axis=-1)
@@ -248,7 +326,11 @@ class KR5:
 
     def status_turn(self, q: ArrayLike) -> tuple[NDArray[np.int_], NDArray[np.int_]]:
         """KUKA's status S and turn T of configurations q (..., 6) [rad]: two int arrays (...)
-        (`kr5sim.kinematics.status`)."""
+        (`kr5sim.kinematics.status`).
+
+        Args:
+            q: configurations (..., 6) [rad]
+        """
         return status.status_turn(self, q)
 
     def ik_status(
@@ -256,11 +338,22 @@ class KR5:
     ) -> Array:
         """The configuration (6,) [rad] a KRC takes for a pose (4, 4) [m] with status S and turn T
         (T None: the turn nearest `q_ref`, default `home`); UnreachableError naming why if none fits
-        (`kr5sim.kinematics.status.ik_status`)."""
+        (`kr5sim.kinematics.status.ik_status`).
+
+        Args:
+            pose: one pose (4, 4) [m]
+            s: KUKA's status S (0..255; bits 0..2 count)
+            t: KUKA's turn T (0..63), or None
+            q_ref: the configuration to stay nearest (6,) [rad]; None: `home`
+        """
         return status.ik_status(self, pose, s, t, q_ref)
 
     def solutions(self, pose: ArrayLike, q_ref: ArrayLike | None = None) -> dict[str, Array]:
         """The usable IK branches of one pose (4, 4): {label: q (6,) [rad]}, in slot order.
+
+        Args:
+            pose: one pose (4, 4) [m]
+            q_ref: the configuration (6,) [rad] whose nearest equivalents are returned; None: 0
 
         Raises:
             UnreachableError: no branch exists inside the joint limits; the message says why.
@@ -287,6 +380,7 @@ class KR5:
                 picks the first branch by eq. 9. Later samples use the criterion against the previous
                 sample (`manipulability` uses `all` there).
             criterion: one of `kr5sim.kinematics.selection.CRITERIA`.
+
         Raises:
             UnreachableError: naming the first sample with no usable branch, its pose and the reason.
         """

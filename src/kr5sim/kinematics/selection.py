@@ -38,7 +38,14 @@ def mass_weights(link_masses: Array) -> Array:
 
 
 def check_criterion(criterion: str) -> str:
-    """Return the criterion name if known, else raise InputError listing the known ones."""
+    """Return the criterion name if known, else raise InputError listing the known ones.
+
+    Args:
+        criterion: a criterion's name (`CRITERIA`)
+
+    Raises:
+        InputError: an unknown criterion.
+    """
     if not isinstance(criterion, str) or criterion not in CRITERIA:
         raise InputError(f"unknown selection criterion {criterion!r}; choose one of {', '.join(CRITERIA)}")
     return criterion

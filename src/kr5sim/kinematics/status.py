@@ -73,7 +73,11 @@ MAX_S, MAX_T = 255, 63  # S is a byte (bits 3..7 unused here); T has one bit per
 
 
 def stretched_a3(robot: Arm) -> float:
-    """A3s [deg]: KUKA's A3 at which arm and forearm are in line (S bit 1 switches there)."""
+    """A3s [deg]: KUKA's A3 at which arm and forearm are in line (S bit 1 switches there).
+
+    Args:
+        robot: the arm (a `KR5`)
+    """
     return float(np.degrees(np.arctan2(robot.a[2], robot.b[3])))
 
 
@@ -107,13 +111,27 @@ def _bits(robot: Arm, q: Array) -> tuple[Ints, Ints, Ints, Ints]:
 
 def status_turn(robot: Arm, q: ArrayLike) -> tuple[Ints, Ints]:
     """KUKA's S and T of configurations q (..., 6) [rad] (DH theta): two int arrays (...) (see the
-    module docstring for the bits)."""
+    module docstring for the bits).
+
+    Args:
+        robot: the arm (a `KR5`)
+        q: configurations (..., 6) [rad]
+    """
     s, t, _, _ = _bits(robot, as_array(q, (6,), "joint angles q"))
     return s, t
 
 
 def check_code(value: object, name: str, *, turn: bool = False) -> int:
-    """A status S (0..255) or, with `turn`, a turn T (0..63) as an int, else InputError naming `name`."""
+    """A status S (0..255) or, with `turn`, a turn T (0..63) as an int, else InputError naming `name`.
+
+    Args:
+        value: the status or turn given
+        name: the argument's name, for the error message
+        turn: check a turn T (0..63) instead of a status S (0..255)
+
+    Raises:
+        InputError: not an integer in range.
+    """
     top = MAX_T if turn else MAX_S
     if isinstance(value, bool) or not isinstance(value, int | np.integer) or not 0 <= int(value) <= top:
         what = "turn T: bits 0..5 for A1..A6 < 0" if top == MAX_T else "status S: bits 0..2"
@@ -122,7 +140,12 @@ def check_code(value: object, name: str, *, turn: bool = False) -> int:
 
 
 def kuka_bits(value: int, width: int) -> str:
-    """KUKA's binary form of an S or T: 2, 3 -> 'B010'."""
+    """KUKA's binary form of an S or T: 2, 3 -> 'B010'.
+
+    Args:
+        value: the status or turn
+        width: number of binary digits (3 for S, 6 for T)
+    """
     return f"B{value:0{width}b}"
 
 
@@ -146,6 +169,13 @@ def ik_status(
     one whose T is `t`; with `t` None (a PTP without T) the equivalent nearest `q_ref` (default
     `robot.home`), as a KRC takes the shortest way from where it stands. Where several fit (a bit
     on its boundary, the wrist singular) the nearest `q_ref` is taken.
+
+    Args:
+        robot: the arm (a `KR5`)
+        pose: one pose (4, 4) [m]
+        s: KUKA's status S (0..255; bits 0..2 count)
+        t: KUKA's turn T (0..63), or None: the turn nearest `q_ref`
+        q_ref: the configuration to stay nearest (6,) [rad]; None: `robot.home`
 
     Raises:
         InputError: s or t is not a status or turn (0..255, 0..63).

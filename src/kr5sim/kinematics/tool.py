@@ -83,7 +83,11 @@ class Tool:
         return bool(np.array_equal(self.frame6[:3, :3], np.eye(3)) and not self.frame6[:2, 3].any())
 
     def summary(self) -> dict[str, Any]:
-        """JSON-ready: name, b6 [m] if axial, the TCP in frame 6 and in the flange frame (4 x 4 rows)."""
+        """JSON-ready: name, b6 [m] if axial, the TCP in frame 6 and in the flange frame (4 x 4 rows).
+
+        Returns:
+            {"name", "b6_m" [m] or None, "frame6", "flange"} (the transforms as (4, 4) lists [m]).
+        """
         return {
             "name": self.name,
             "b6_m": float(self.frame6[2, 3]) if self.axial else None,
@@ -106,7 +110,14 @@ def _frozen(name: str, frame6: Array) -> Tool:
 
 
 def offset_tool(b6: float) -> Tool:
-    """The paper's shorthand: the TCP b6 [m] along axis 6 from the wrist centre, frame 6's axes."""
+    """The paper's shorthand: the TCP b6 [m] along axis 6 from the wrist centre, frame 6's axes.
+
+    Args:
+        b6: the TCP's distance beyond the wrist centre along axis 6 [m]
+
+    Raises:
+        InputError: b6 negative, not finite or too long.
+    """
     frame6 = np.eye(4)
     frame6[2, 3] = check_tool_offset(b6)
     return _frozen(f"b6 = {frame6[2, 3]:g} m", frame6)
@@ -114,7 +125,15 @@ def offset_tool(b6: float) -> Tool:
 
 def flange_tool(flange_to_tcp: ArrayLike, name: str = "custom") -> Tool:
     """A tool from its TCP in KUKA's flange frame (z out of the flange): a (4, 4) homogeneous
-    transform [m]."""
+    transform [m].
+
+    Args:
+        flange_to_tcp: the TCP in KUKA's flange frame (4, 4) [m]
+        name: the tool's name
+
+    Raises:
+        InputError: not one homogeneous (4, 4) rigid transform, or the TCP too far from the flange.
+    """
     t = as_array(flange_to_tcp, (4, 4), "tool (flange-to-TCP transform)")
     if t.ndim != 2:
         raise InputError(f"a tool is one (4, 4) transform, got shape {t.shape}", arg="tool")
@@ -131,7 +150,13 @@ def flange_tool(flange_to_tcp: ArrayLike, name: str = "custom") -> Tool:
 
 def kuka_tool(xyz_mm: ArrayLike, abc_deg: ArrayLike, name: str = "custom") -> Tool:
     """A tool from KUKA TOOL_DATA: X, Y, Z [mm] and A, B, C [deg] in KUKA's flange frame (z out of the
-    flange), TCP = FLANGE Trans(X, Y, Z) Rz(A) Ry(B) Rx(C)."""
+    flange), TCP = FLANGE Trans(X, Y, Z) Rz(A) Ry(B) Rx(C).
+
+    Args:
+        xyz_mm: X, Y, Z (3,) [mm]
+        abc_deg: A, B, C (3,) [deg]
+        name: the tool's name
+    """
     xyz = as_array(xyz_mm, (3,), "tool X, Y, Z [mm]")
     abc = as_array(abc_deg, (3,), "tool A, B, C [deg]")
     if xyz.ndim != 1 or abc.ndim != 1:
@@ -153,7 +178,16 @@ def get_tool(
     """A `Tool` from what users give (the rule in `kr5sim`'s docstring): a Tool; b6 [m], the paper's
     shorthand, as a number or its text ("0.115"); a library name (`tool_names`); a TOML file of one
     tool (a name ending in .toml, an existing file, or any os.PathLike); a (4, 4) flange-to-TCP
-    transform [m]. None: the b6 shorthand `tool_offset` [m]."""
+    transform [m]. None: the b6 shorthand `tool_offset` [m].
+
+    Args:
+        tool: a `Tool`, b6 [m], a library name, a TOML file or a (4, 4) flange-to-TCP transform [m];
+            None: `tool_offset`
+        tool_offset: b6 [m] when `tool` is None
+
+    Raises:
+        InputError: none of these forms, or both `tool` and a non-zero `tool_offset`.
+    """
     if tool is None:
         return offset_tool(tool_offset)
     if float(tool_offset) != 0.0:
