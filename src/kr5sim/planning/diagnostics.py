@@ -49,7 +49,15 @@ SUBSTEPS = 16  # interpolated configurations per refined stretch of a plan (ends
 
 class Margins(TypedDict):
     """How close the arm comes to its joint limits and to a singularity (`Plan.margins`; the same keys
-    are in a run's summary, from the measured angles)."""
+    are in a run's summary, from the measured angles).
+
+    Attributes:
+        joint_margin_deg: per joint, its smallest distance to its nearer limit [deg]; < 0 outside.
+        joint_margin_t_s: per joint, when [s].
+        joint_margin_side: per joint, which limit was the nearer then: "lower" or "upper" (DH theta's range).
+        sigma_min: the smallest singular value of the 6x6 Jacobian over the plan (`SIGMA_REFINE`) [-].
+        sigma_min_t_s: when [s].
+    """
 
     joint_margin_deg: list[float]  # per joint, its smallest distance to its nearer limit [deg]; < 0 outside
     joint_margin_t_s: list[float]  # when [s]
@@ -88,7 +96,8 @@ class Plan:
     """Joint targets for path samples, with per-sample diagnostics.
 
     Attributes:
-        planner, criterion: how it was made (`criterion` is None for the Jacobian planners).
+        planner: the planner that made it (`PLANNERS`).
+        criterion: the branch selection criterion (None for the Jacobian planners).
         samples: the path samples planned for.
         q: (N, 6) joint targets [rad].
         slot: (N,) IK branch slot of each configuration (`kr5sim.kinematics.ik.BRANCH_LABELS`), -1 if none.
@@ -107,9 +116,10 @@ class Plan:
         task: "pose", or "position" for pinv's reduced task.
         tool: the robot's `Tool` (its TCP): the simulation puts its `ee` site there (`tool_offset`: its
             distance along axis 6 [m], the b6 of the summary's `tool_offset_m`).
-        sigma_between, sigma_between_t_s: the smallest sigma_min at configurations interpolated
-            between the samples, and when [s] (`sigma_interpolated`; inf, 0 where none was needed);
-            `margins` takes it with the samples' (a plan whose q is replaced keeps the old one).
+        sigma_between: the smallest sigma_min at configurations interpolated between the samples
+            (`sigma_interpolated`; inf where none was needed); `margins` takes it with the samples'
+            (a plan whose q is replaced keeps the old one).
+        sigma_between_t_s: when [s] (0 where none was needed).
     """
 
     planner: str
@@ -292,7 +302,14 @@ def _slopes(robot: KR5) -> Array:
 
 def sigma_floor(robot: KR5, a: Array, b: Array, travel: Array) -> Array:
     """A lower bound (n,) on sigma_min along joint motions from sigma_min a (n,) to b (n,) with joint
-    travel (n, 6) [rad] (each joint's path length): (a + b - slopes . travel) / 2 (`SIGMA_REFINE`)."""
+    travel (n, 6) [rad] (each joint's path length): (a + b - slopes . travel) / 2 (`SIGMA_REFINE`).
+
+    Args:
+        robot: the arm
+        a: sigma_min at the motions' starts (n,) [-]
+        b: sigma_min at their ends (n,) [-]
+        travel: each joint's path length (n, 6) [rad]
+    """
     out: Array = (a + b - travel @ sigma_slopes(robot)) / 2
     return out
 
@@ -320,7 +337,12 @@ def sigma_interpolated(robot: KR5, t: Array, q: Array, sigma: Array) -> tuple[fl
 
 def smallest_singular(robot: KR5, q: Array) -> Array:
     """The smallest singular value (n,) of the 6x6 geometric Jacobian at joint angles q (n, 6) [rad]
-    (a plan's and a run's `sigma_min`)."""
+    (a plan's and a run's `sigma_min`).
+
+    Args:
+        robot: the arm
+        q: joint angles (n, 6) [rad]
+    """
     return smallest_of(robot.jacobian(q))
 
 
@@ -332,7 +354,12 @@ def smallest_of(jac: Array) -> Array:
 
 def joint_margins(q: Array, limits: Array) -> Array:
     """Each joint's distance to its nearer limit (n, 6) [rad] at joint angles q (n, 6), limits (6, 2):
-    negative beyond it (a plan's and a run's `joint_margin_deg`, in radians)."""
+    negative beyond it (a plan's and a run's `joint_margin_deg`, in radians).
+
+    Args:
+        q: joint angles (n, 6) [rad]
+        limits: lower and upper joint limits (6, 2) [rad]
+    """
     out: Array = np.minimum(q - limits[:, 0], limits[:, 1] - q)
     return out
 
@@ -340,7 +367,11 @@ def joint_margins(q: Array, limits: Array) -> Array:
 def near_warnings(summary: Mapping[str, Any]) -> list[str]:
     """Warning lines for a plan's or a run's summary (`PlanSummary`, `RunSummary`): each joint that
     comes within `NEAR_LIMIT_DEG` of a limit (or goes beyond it), and a smallest singular value of the
-    Jacobian below `NEAR_SINGULAR`. Keys that are missing (an older summary) give no line."""
+    Jacobian below `NEAR_SINGULAR`. Keys that are missing (an older summary) give no line.
+
+    Args:
+        summary: a `PlanSummary` or `RunSummary` (its joint_margin_* [deg, s] and sigma_min keys)
+    """
     lines = []
     margins: Sequence[float] = summary.get("joint_margin_deg") or []
     times: Sequence[float] = summary.get("joint_margin_t_s") or [float("nan")] * len(margins)

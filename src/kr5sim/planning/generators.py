@@ -260,7 +260,16 @@ def limit_lines(rng: np.random.Generator, count: int, table: dict[str, Any], rob
 
 
 def task_path(value: Any, file: Path, where: str) -> dict[str, Any]:
-    """The definition of a [[paths]] task file (relative to the spec `file`), read once to check it."""
+    """The definition of a [[paths]] task file (relative to the spec `file`), read once to check it.
+
+    Args:
+        value: the task file's name, relative to the spec file
+        file: the sweep's spec file
+        where: where in the spec, for the error message
+
+    Raises:
+        InputError: no such file, or the task file is broken.
+    """
     found = (file.parent / value).resolve() if isinstance(value, str) else None
     if found is None or not found.is_file():
         raise InputError(f"{file}: {where}: no task file {value!r}: give it relative to the spec file")
@@ -275,7 +284,14 @@ def task_path(value: Any, file: Path, where: str) -> dict[str, Any]:
 
 def path_of(definition: dict[str, Any]) -> CartesianPath | str:
     """What `kr5sim.run` takes for a path definition: a builtin's name, a task file's path as text, or
-    the line or circle at 0.25 m/s and 1 m/s^2 (a run's speed and accel retime it)."""
+    the line or circle at 0.25 m/s and 1 m/s^2 (a run's speed and accel retime it).
+
+    Args:
+        definition: a sweep's path definition: {"kind": builtin, task, line or circle, ...}
+
+    Raises:
+        InputError: an unknown kind.
+    """
     kind = definition.get("kind")
     if kind == "builtin":
         return str(definition["name"])

@@ -43,7 +43,11 @@ _BELOW_TOL = CLIK_TOL.__gt__  # x < CLIK_TOL, as a function for map()
 
 def pose_increments(poses: Array) -> Array:
     """Eq. 14's desired pose increments dx_k (N - 1, 6) between poses (N, 4, 4): [rotation vector of
-    R_k R_(k-1)^T [rad]; p_k - p_(k-1) [m]]."""
+    R_k R_(k-1)^T [rad]; p_k - p_(k-1) [m]].
+
+    Args:
+        poses: the path's poses (N, 4, 4) [m]
+    """
     rot = poses[:, :3, :3]
     angular = matrix_to_rotvec(rot[1:] @ np.swapaxes(rot[:-1], -1, -2))
     linear = np.diff(poses[:, :3, 3], axis=0)
@@ -154,6 +158,12 @@ def clik_solve(robot: KR5, q: list[float], target: Columns, iterations: int = CL
 
     In plain floats: FK, pose error and, where a bound proves sigma_min(J) >= DLS_SIGMA (no damping),
     dq = J^-1 e by the wrist partition; elsewhere numpy's SVD sets the damping (`dls_step`).
+
+    Args:
+        robot: the arm
+        q: the configuration to correct (6,) [rad]
+        target: the target pose's columns x, y, z (unit vectors) and p [m], as lists
+        iterations: the most corrections (>= 1)
     """
     for _ in range(iterations):
         fk = robot.wrist_fk_one(q)
@@ -168,7 +178,15 @@ def clik_solve(robot: KR5, q: list[float], target: Columns, iterations: int = CL
 
 
 def dls_step(jac: Array, err: Array) -> Array:
-    """Damped least-squares step J^T (J J^T + lambda^2 I)^-1 err, lambda from sigma_min (see module)."""
+    """Damped least-squares step J^T (J J^T + lambda^2 I)^-1 err, lambda from sigma_min (see module).
+
+    Args:
+        jac: the Jacobian (6, 6)
+        err: the pose error (6,) [rad, m] ([angular; linear])
+
+    Returns:
+        The joint step dq (6,) [rad].
+    """
     u, sigma, vt = np.linalg.svd(jac)
     smallest = sigma[-1]
     lam2 = 0.0 if smallest >= DLS_SIGMA else (1.0 - (smallest / DLS_SIGMA) ** 2) * DLS_LAMBDA**2

@@ -32,7 +32,13 @@ FrozenArray = TypeVar("FrozenArray", bound=NDArray[Any])
 @dataclass(frozen=True)
 class Schedule:
     """A path's timing as a table: times t (m,) [s] from 0, distances s (m,) [m] from 0 to the path's
-    length, path speeds sdot (m,) [m/s] >= 0, interpolated by cubic Hermite polynomials."""
+    length, path speeds sdot (m,) [m/s] >= 0, interpolated by cubic Hermite polynomials.
+
+    Attributes:
+        t: (m,) times from 0, increasing [s].
+        s: (m,) distances from 0, not decreasing [m].
+        sdot: (m,) path speeds, >= 0 [m/s].
+    """
 
     t: Array
     s: Array
@@ -51,7 +57,11 @@ class Schedule:
             object.__setattr__(self, name, value)
 
     def at(self, t: Array) -> tuple[Array, Array]:
-        """Distance s [m] and speed ds/dt [m/s] at times t (n,) [s] inside the table."""
+        """Distance s [m] and speed ds/dt [m/s] at times t (n,) [s] inside the table.
+
+        Args:
+            t: times (n,) [s]
+        """
         k = np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, len(self.t) - 2)
         h = self.t[k + 1] - self.t[k]
         u = (t - self.t[k]) / h
@@ -62,7 +72,11 @@ class Schedule:
         return np.clip(s, self.s[0], self.s[-1]), np.maximum(ds, 0.0)
 
     def time_at(self, s: Array) -> Array:
-        """The time [s] the table reaches distance s (n,) [m] (Newton on the Hermite pieces)."""
+        """The time [s] the table reaches distance s (n,) [m] (Newton on the Hermite pieces).
+
+        Args:
+            s: distances (n,) [m]
+        """
         k = np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, len(self.s) - 2)
         span = np.where(self.s[k + 1] > self.s[k], self.s[k + 1] - self.s[k], 1.0)
         t = self.t[k] + np.clip((s - self.s[k]) / span, 0.0, 1.0) * (self.t[k + 1] - self.t[k])
@@ -210,7 +224,11 @@ class CartesianPath:
 
     def timing(self, t: Array) -> tuple[Array, Array]:
         """Distance s [m] and speed ds/dt [m/s] at times t (n,) [s]; before 0 and after the end the
-        path is at rest at its start and end."""
+        path is at rest at its start and end.
+
+        Args:
+            t: times (n,) [s]
+        """
         t = np.asarray(t, dtype=np.float64)
         moving = (t >= 0.0) & (t <= self.duration)
         clipped = np.clip(t, 0.0, self.duration)
@@ -227,7 +245,11 @@ class CartesianPath:
         return offset + s, np.where(moving, speed, 0.0)
 
     def time_at(self, s: Array) -> Array:
-        """Inverse of `timing`: the time [s] the profile reaches distance s (n,) [m]."""
+        """Inverse of `timing`: the time [s] the profile reaches distance s (n,) [m].
+
+        Args:
+            s: distances along the path (n,) [m]
+        """
         s = np.clip(s, 0.0, self.length)
         if self.schedule is not None:
             return self.schedule.time_at(s)
@@ -251,7 +273,15 @@ class CartesianPath:
         return self.lengths[seg], self.speeds[seg], accel
 
     def evaluate(self, s: Array) -> tuple[Array, Array, Array, NDArray[np.int_]]:
-        """Poses, tangents, angular rates per metre and segment index at distances s (n,) [m]."""
+        """Poses, tangents, angular rates per metre and segment index at distances s (n,) [m].
+
+        Args:
+            s: distances along the path (n,) [m], clipped to [0, length]
+
+        Returns:
+            Poses (n, 4, 4) [m], tangents dp/ds (n, 3) [-], angular rates dw/ds (n, 3) [rad/m] and
+            segment indices (n,).
+        """
         s = np.clip(np.asarray(s, dtype=np.float64), 0.0, self.length)
         offsets, seg = self._ends, self._segment_of(s)
         poses, tangent, rate = np.empty((len(s), 4, 4)), np.empty((len(s), 3)), np.empty((len(s), 3))
@@ -262,13 +292,21 @@ class CartesianPath:
         return poses, tangent, rate, seg
 
     def poses_at(self, t: Array) -> Array:
-        """The desired poses (n, 4, 4) at times t (n,) [s]."""
+        """The desired poses (n, 4, 4) at times t (n,) [s].
+
+        Args:
+            t: times (n,) [s]
+        """
         s, _ = self.timing(t)
         poses, _, _, _ = self.evaluate(s)
         return poses
 
     def twists_at(self, t: Array) -> Array:
-        """The desired twists (n, 6) at times t (n,) [s]: [angular rad/s; linear m/s], base frame."""
+        """The desired twists (n, 6) at times t (n,) [s]: [angular rad/s; linear m/s], base frame.
+
+        Args:
+            t: times (n,) [s]
+        """
         s, speed = self.timing(t)
         _, tangent, rate, _ = self.evaluate(s)
         out: Array = np.concatenate([rate, tangent], axis=1) * speed[:, None]
@@ -283,7 +321,13 @@ def _frozen(values: FrozenArray) -> FrozenArray:
 
 def retime(path: CartesianPath, speed: float | None = None, accel: float | None = None) -> CartesianPath:
     """The same path with every segment's speed [m/s] and/or acceleration [m/s^2] replaced
-    (None keeps it; accel 0 means the constant-speed profile)."""
+    (None keeps it; accel 0 means the constant-speed profile).
+
+    Args:
+        path: the path
+        speed: the Cartesian speed of every segment [m/s]; None keeps the path's
+        accel: the acceleration limit of every segment [m/s^2]; 0: constant speed; None keeps the path's
+    """
     n = len(path.segments)
     speeds = path.speeds if speed is None else np.full(n, real(speed, "speed"))
     accel = None if accel is None else real(accel, "accel")
@@ -293,7 +337,15 @@ def retime(path: CartesianPath, speed: float | None = None, accel: float | None 
 
 def lasting(path: CartesianPath, duration: float) -> CartesianPath:
     """`path` at the one speed that makes it take `duration` [s] under its profile (see
-    `profiles.speed_for_duration`)."""
+    `profiles.speed_for_duration`).
+
+    Args:
+        path: a path of lines and circles
+        duration: the travel time wanted [s]
+
+    Raises:
+        InputError: the path has PTP moves, or its ramps cannot meet `duration`.
+    """
     if path.timed.any():
         raise InputError(
             "a duration applies to paths of lines and circles only: this one has PTP moves", arg="duration"
@@ -311,7 +363,15 @@ def lasting(path: CartesianPath, duration: float) -> CartesianPath:
 def line(
     start: ArrayLike, end: ArrayLike, speed: float, accel: float | None = None, name: str = "line"
 ) -> CartesianPath:
-    """A one-segment straight-line path between two poses (4, 4)."""
+    """A one-segment straight-line path between two poses (4, 4).
+
+    Args:
+        start: start pose (4, 4) [m]
+        end: end pose (4, 4) [m]; the orientation is slerped from start to end
+        speed: Cartesian speed [m/s]
+        accel: acceleration limit of the trapezoidal profile [m/s^2]; None: constant speed
+        name: shown in reports
+    """
     return CartesianPath((Line(np.asarray(start), np.asarray(end)),), np.array([speed]), _accels(accel), name)
 
 
@@ -326,7 +386,19 @@ def circle(  # noqa: PLR0913  (a circle's geometry and timing: each a documented
     end_rotation: ArrayLike | None = None,
     name: str = "circle",
 ) -> CartesianPath:
-    """A one-segment circular path (see `Circle`)."""
+    """A one-segment circular path (see `Circle`).
+
+    Args:
+        center: centre (3,) [m]
+        radius: radius [m], > 0
+        normal: axis (3,) (any length > 0); the arc runs counter-clockwise seen from its tip
+        start: start pose (4, 4) [m], its position on the circle
+        speed: Cartesian speed [m/s]
+        sweep: arc angle [rad]; negative runs clockwise
+        accel: acceleration limit of the trapezoidal profile [m/s^2]; None: constant speed
+        end_rotation: orientation at the end (3, 3), reached by slerp; None keeps the start's
+        name: shown in reports
+    """
     end = None if end_rotation is None else as_array(end_rotation, (3, 3), "circle end orientation")
     arc = Circle(np.asarray(center), radius, np.asarray(normal), np.asarray(start), sweep, end)
     return CartesianPath((arc,), np.array([speed]), _accels(accel), name)

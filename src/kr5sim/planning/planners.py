@@ -45,8 +45,16 @@ def plan(
     """Run one of `PLANNERS` on the samples; `options` go to it (see the plan_* functions).
 
     Args:
+        robot: the arm (its tool's TCP follows the path)
+        samples: the path samples (`sample`)
+        planner: one of `PLANNERS`: analytic, jacobian, pinv, clik
+        criterion: the analytic planner's branch selection criterion (`CRITERIA`); the Jacobian
+            planners use it for their start only
+        q_start: the configuration the arm starts from (6,) [rad]; None: `home`
         max_error_mm: PlanningError where the planner's own position error exceeds this [mm] (an
             open-loop planner off a path it cannot follow); None keeps any plan.
+        **options: the planner's own options: pinv's `null_gain` [rad/m] and `task` ("position" or
+            "pose"), clik's `iterations` (>= 1)
     """
     instance(robot, KR5, "robot")
     instance(samples, Samples, "samples", "from kr5sim.sample")
@@ -126,7 +134,14 @@ def start_configuration(
     robot: KR5, samples: Samples, criterion: str = "all", q_start: ArrayLike | None = None
 ) -> Array:
     """The Jacobian planners' start: the analytic branch at the first sample that `criterion` picks
-    from `q_start` (default `home`; eq. 9 for manipulability), so that the start is on the path."""
+    from `q_start` (default `home`; eq. 9 for manipulability), so that the start is on the path.
+
+    Args:
+        robot: the arm
+        samples: the path samples (the first is used)
+        criterion: the branch selection criterion (`CRITERIA`)
+        q_start: the configuration the arm starts from (6,) [rad]; None: `home`
+    """
     start = None if q_start is None else as_array(q_start, (6,), "q_start")
     first: Array = robot.follow(samples.pose[:1], start, criterion).q[0].copy()
     return first

@@ -59,7 +59,20 @@ Dynamics = Callable[[Array, Array, Array], Array]  # tau (n, 6) [N m] of q, qdot
 class JointTrajectory:
     """A planned PTP move: q_start and q_goal (6,) [rad], duration [s], the limits it was planned
     under (override applied): max_speed [rad/s], max_accel [rad/s^2], max_jerk [rad/s^3] (6,), and
-    ruckig's jerk phases, evaluated exactly by `at`."""
+    ruckig's jerk phases, evaluated exactly by `at`.
+
+    Attributes:
+        q_start: (6,) the start configuration [rad].
+        q_goal: (6,) the goal configuration [rad].
+        duration: the move's duration [s].
+        override: the speed override it was planned under, in (0, 1] [-].
+        max_speed: (6,) the speed limits, override applied [rad/s].
+        max_accel: (6,) the acceleration limits, override applied [rad/s^2].
+        max_jerk: (6,) the jerk limits, override applied [rad/s^3].
+        phases: (6, 8, 5) per axis and jerk phase: [t_begin [s], q [rad], qdot [rad/s], qddot [rad/s^2],
+            jerk [rad/s^3]].
+        drive_scale: the extra time scale sigma `within_drives` slowed it by (1: none) [-].
+    """
 
     q_start: Array
     q_goal: Array
@@ -73,7 +86,14 @@ class JointTrajectory:
 
     def at(self, t: ArrayLike) -> tuple[Array, Array, Array]:
         """q [rad], qdot [rad/s], qddot [rad/s^2], each (n, 6), at times t (n,) [s], clipped to
-        [0, duration] (at rest before and after)."""
+        [0, duration] (at rest before and after).
+
+        Args:
+            t: times (n,) [s]
+
+        Raises:
+            InputError: `t` not finite or not one-dimensional.
+        """
         times = np.asarray(t, dtype=np.float64)
         if times.ndim != 1 or not np.isfinite(times).all():
             raise InputError(f"must be finite times of shape (n,), got shape {times.shape}", arg="t")
@@ -168,9 +188,12 @@ def ptp_trajectory(
     """The time-optimal jerk-limited PTP move from q_start to q_goal (6,) [rad], at rest at both ends.
 
     Args:
-        override: in (0, 1]: speed x override, acceleration x override^2, jerk x override^3.
-        max_speed, max_accel, max_jerk: per-axis limits (6,) [rad/s, rad/s^2, rad/s^3]; default the
-            robot's `max_speed`, MAX_ACCEL and MAX_JERK.
+        q_start: the start configuration (6,) [rad]
+        q_goal: the goal configuration (6,) [rad]
+        override: in (0, 1]: speed x override, acceleration x override^2, jerk x override^3 [-].
+        max_speed: per-axis speed limits (6,) or one number [rad/s]; None: the robot's `max_speed`.
+        max_accel: per-axis acceleration limits (6,) or one number [rad/s^2]; None: MAX_ACCEL.
+        max_jerk: per-axis jerk limits (6,) or one number [rad/s^3]; None: MAX_JERK.
         robot: whose joint limits both ends must lie inside (default `KR5()`).
     """
     robot = KR5() if robot is None else robot
@@ -232,7 +255,16 @@ def within_drives(
     override stays applied under it); `traj` itself if it is within already. `robot`: whose joint
     limits guard the move (default `KR5()`).
 
-    Raises InputError where even at rest the load needs more (gravity alone over the share)."""
+    Args:
+        traj: the move
+        dynamics: inverse dynamics tau(q, qdot, qddot) (n, 6) [N m]
+        limit: the drives' torque limits (6,) [N m]
+        share: the share of `limit` a move may ask [-]
+        robot: whose joint limits guard the move; None: `KR5()`
+
+    Raises:
+        InputError: even at rest the load needs more (gravity alone over the share).
+    """
     tau_max = _vector(limit, "limit")
     terms = torque_terms(traj, dynamics)
     if peak_ratio(terms, tau_max).max() <= share:
@@ -256,7 +288,14 @@ def within_drives(
 
 
 def moves_within_drives(path: Any, dynamics: Dynamics, limit: ArrayLike, share: float = TORQUE_SHARE) -> Any:
-    """A path (`CartesianPath`) with each PTP move `within_drives` (its lines and circles as they are)."""
+    """A path (`CartesianPath`) with each PTP move `within_drives` (its lines and circles as they are).
+
+    Args:
+        path: the path
+        dynamics: inverse dynamics tau(q, qdot, qddot) (n, 6) [N m]
+        limit: the drives' torque limits (6,) [N m]
+        share: the share of `limit` a move may ask [-]
+    """
     segments = [
         PTP(within_drives(seg.trajectory, dynamics, limit, share, seg.robot), seg.robot)
         if isinstance(seg, PTP)
@@ -271,9 +310,11 @@ class PTP:
     """A PTP move as a path segment, travelled in its own time: s is the time in the move [s].
 
     Attributes:
-        trajectory: the `JointTrajectory`; robot: the `KR5` whose TCP it moves.
-        start, end: (4, 4) TCP poses at q_start and q_goal [m].
-        length, duration: the move's duration [s] (its s runs from 0 to it); timed: True.
+        trajectory: the `JointTrajectory`.
+        robot: the `KR5` whose TCP it moves.
+        start: (4, 4) TCP pose at q_start [m].
+        end: (4, 4) TCP pose at q_goal [m].
+        timed: True: s is the time in the move (`length` and `duration` are its duration [s]).
     """
 
     trajectory: JointTrajectory
@@ -302,7 +343,11 @@ class PTP:
 
     def evaluate(self, s: Array) -> tuple[Array, Array, Array]:
         """TCP poses (n, 4, 4) [m], velocities dp/ds (n, 3) [m/s] and angular velocities dw/ds (n, 3)
-        [rad/s] at times s (n,) [s] in the move."""
+        [rad/s] at times s (n,) [s] in the move.
+
+        Args:
+            s: times in the move (n,) [s]
+        """
         q, qdot, _ = self.trajectory.at(s)
         twist = np.einsum("nij,nj->ni", self.robot.jacobian(q), qdot)  # rows [angular; linear]
         return self.robot.fk(q), twist[:, 3:], twist[:, :3]
@@ -321,7 +366,16 @@ def ptp_to_pose(
     branch: a label of `kr5sim.kinematics.BRANCH_LABELS`; "nearest" (the solution nearest q_start by
     the `all` criterion, the sum of squared joint changes); or a criterion of
     `kr5sim.kinematics.CRITERIA` from q_start (`manipulability`: the branch of largest |det J|).
-    Raises UnreachableError if the pose, or that branch of it, has no solution inside the limits.
+
+    Args:
+        robot: the arm
+        q_start: the start configuration (6,) [rad]
+        pose: the goal pose (4, 4) [m]
+        branch: a branch label, "nearest" or a criterion (see above)
+        override: the speed override, in (0, 1] [-]
+
+    Raises:
+        UnreachableError: the pose, or that branch of it, has no solution inside the limits.
     """
     if not isinstance(branch, str) or branch not in BRANCHES:
         raise InputError(f"unknown branch {branch!r}; choose one of {', '.join(BRANCHES)}", arg="branch")

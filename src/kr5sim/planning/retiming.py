@@ -77,20 +77,27 @@ def feasible(  # noqa: PLR0913  (the IK branch, the joints' and the drives' limi
     """`path` re-timed time-optimally within the joint limits, at rest at each segment's ends.
 
     Args:
-        q_start, criterion: the IK branch, as the analytic planner (`KR5.follow`).
+        path: the path to re-time
+        robot: the arm
+        q_start: the configuration the arm starts from (6,) [rad], as the analytic planner's
+            (`KR5.follow`); None: `home`
+        criterion: the branch selection criterion (`CRITERIA`)
         max_speed: joint speed limits (6,) or one number [rad/s]; default the KR5's `max_speed`.
         max_accel: joint acceleration limits (6,) or one number [rad/s^2]; default `DEFAULT_MAX_ACCEL`.
         gridpoints: toppra's grid intervals over the whole path (default `GRIDPOINTS`).
         within_request: the path's own speed and acceleration [m/s, m/s^2] are limits too (never
             faster than asked, slower where a joint needs it); False: as fast as the joints allow.
         dynamics: the run's inverse dynamics, tau (n, 6) [N m] of q, qdot, qddot (n, 6)
-            (`kr5sim.sim.inverse_dynamics`), or None (kinematic limits only); torque_limit: the
-            drives' limits (6,) [N m] (default the callable's `force_limit`); torque_share: the share
-            of them the timing may ask.
+            (`kr5sim.sim.inverse_dynamics`), or None (kinematic limits only).
+        torque_limit: the drives' limits (6,) [N m] (default the callable's `force_limit`).
+        torque_share: the share of them the timing may ask [-].
+
     Returns:
-        the same segments with a `Schedule`.
+        The same segments with a `Schedule`.
+
     Raises:
-        UnreachableError: the IK fails along the path. PlanningError: no timing exists.
+        UnreachableError: the IK fails along the path.
+        PlanningError: no timing exists.
     """
     instance(path, CartesianPath, "path", "a line, circle or load_path()")
     instance(robot, KR5, "robot")
@@ -366,7 +373,21 @@ def timing_report(
 ) -> dict[str, float]:
     """Durations [s] before and after, and the peak joint speed and acceleration over their limits
     before and after (`joint_motion` at 1 ms; a constant-speed profile starts with a speed step,
-    whose acceleration so measured is speed / 1 ms). `robot` default: `KR5()`."""
+    whose acceleration so measured is speed / 1 ms). `robot` default: `KR5()`.
+
+    Args:
+        original: the path as given
+        retimed: the path re-timed (`feasible`)
+        robot: the arm; None: `KR5()`
+        q_start: the configuration the arm starts from (6,) [rad]; None: `home`
+        criterion: the branch selection criterion (`CRITERIA`)
+        max_speed: joint speed limits (6,) or one number [rad/s]; None: the KR5's
+        max_accel: joint acceleration limits (6,) or one number [rad/s^2]; None: `DEFAULT_MAX_ACCEL`
+
+    Returns:
+        {"duration_before", "duration_after" [s], "speed_ratio_before", "speed_ratio_after",
+        "accel_ratio_before", "accel_ratio_after" [-]}.
+    """
     instance(original, CartesianPath, "original")
     instance(retimed, CartesianPath, "retimed")
     robot = KR5() if robot is None else instance(robot, KR5, "robot")
@@ -424,7 +445,17 @@ def torque_ratio(
 ) -> Array:
     """(6,) each joint's peak |torque| along `path` over its drive's limit (`dynamics`'s inverse
     dynamics [N m] of the joint motion `path_joints` sampled every `step` [s], central differences;
-    `limit` (6,) [N m], default the callable's `force_limit`)."""
+    `limit` (6,) [N m], default the callable's `force_limit`).
+
+    Args:
+        path: the path
+        robot: the arm
+        dynamics: inverse dynamics tau(q, qdot, qddot) (n, 6) [N m]
+        limit: the drives' torque limits (6,) [N m]; None: `dynamics.force_limit`
+        q_start: the configuration the arm starts from (6,) [rad]; None: `home`
+        criterion: the branch selection criterion (`CRITERIA`)
+        step: the sampling step [s]
+    """
     given = getattr(dynamics, "force_limit", None) if limit is None else limit
     if given is None:
         raise InputError("give the drives' limits [N m] with the inverse dynamics", arg="limit")

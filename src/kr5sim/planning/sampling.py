@@ -58,6 +58,14 @@ def sample(path: CartesianPath, steps: int | None = None, rate: float | None = N
 
     Steps: N + 1 samples at s = k L / N, timed by the path's profile. Rate: samples at t = k / rate
     while t < duration, then the end (so the last interval may be shorter).
+
+    Args:
+        path: the path to sample
+        steps: the number of equal steps of distance
+        rate: the sampling rate in time [Hz]
+
+    Raises:
+        InputError: both or neither of `steps` and `rate`, or so many samples they would not fit in memory.
     """
     instance(path, CartesianPath, "path", "a line, circle or load_path()")
     if (steps is None) == (rate is None):

@@ -42,7 +42,12 @@ def _pose(value: ArrayLike, name: str) -> Array:
 
 @dataclass(frozen=True)
 class Line:
-    """Straight line from pose `start` to pose `end` (4, 4): position linear, orientation by slerp."""
+    """Straight line from pose `start` to pose `end` (4, 4): position linear, orientation by slerp.
+
+    Attributes:
+        start: (4, 4) start pose [m].
+        end: (4, 4) end pose [m].
+    """
 
     start: Array
     end: Array
@@ -65,7 +70,11 @@ class Line:
         return float(np.linalg.norm(self.end[:3, 3] - self.start[:3, 3]))
 
     def evaluate(self, s: Array) -> tuple[Array, Array, Array]:
-        """Poses (n, 4, 4), tangents dp/ds (n, 3) and angular rates dw/ds (n, 3) [rad/m] at s (n,) [m]."""
+        """Poses (n, 4, 4), tangents dp/ds (n, 3) and angular rates dw/ds (n, 3) [rad/m] at s (n,) [m].
+
+        Args:
+            s: distances from the start (n,) [m]
+        """
         u = s / self.length
         p0, p1 = self.start[:3, 3], self.end[:3, 3]
         r0 = self.start[:3, :3]
@@ -151,7 +160,11 @@ class Circle:
         return end
 
     def evaluate(self, s: Array) -> tuple[Array, Array, Array]:
-        """Poses (n, 4, 4), tangents dp/ds (n, 3) and angular rates dw/ds (n, 3) [rad/m] at s (n,) [m]."""
+        """Poses (n, 4, 4), tangents dp/ds (n, 3) and angular rates dw/ds (n, 3) [rad/m] at s (n,) [m].
+
+        Args:
+            s: distances along the arc (n,) [m]
+        """
         sign = np.sign(self.sweep)
         phi = sign * s / self.radius
         c, si = np.cos(phi)[:, None], np.sin(phi)[:, None]

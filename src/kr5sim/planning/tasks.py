@@ -97,14 +97,24 @@ BUILTIN = ("line", "circle")
 
 
 def paper_line(speed: float = DEFAULT_SPEED, accel: float | None = None) -> CartesianPath:
-    """The paper's straight line, [0.8, -0.4, 1, 0, 0, pi] to [0.6, 0.4, 1, 0, 0, pi]."""
+    """The paper's straight line, [0.8, -0.4, 1, 0, 0, pi] to [0.6, 0.4, 1, 0, 0, pi].
+
+    Args:
+        speed: Cartesian speed [m/s]
+        accel: acceleration limit [m/s^2]; None: constant speed
+    """
     start, end = (vector_to_pose(v) for v in PAPER_LINE)
     return paths.line(start, end, speed, accel, name="line")
 
 
 def paper_circle(speed: float = DEFAULT_SPEED, accel: float | None = None) -> CartesianPath:
     """The paper's circle: centre (0.8, 0, 0.9) m, radius 0.3 m, vertical axis, one turn, constant
-    orientation (0, 0, pi), starting at (1.1, 0, 0.9) and running counter-clockwise seen from above."""
+    orientation (0, 0, pi), starting at (1.1, 0, 0.9) and running counter-clockwise seen from above.
+
+    Args:
+        speed: Cartesian speed [m/s]
+        accel: acceleration limit [m/s^2]; None: constant speed
+    """
     start = vector_to_pose(PAPER_CIRCLE_START)
     return paths.circle(
         PAPER_CIRCLE_CENTER, PAPER_CIRCLE_RADIUS, PAPER_CIRCLE_NORMAL, start, speed, accel=accel
@@ -122,7 +132,20 @@ def load_path(
 ) -> CartesianPath:
     """`line`, `circle` (the paper's, at `DEFAULT_SPEED` with a `BUILTIN_ACCEL` ramp) or a TOML task
     file; `speed`/`accel` override the task's (accel 0: constant speed); the rest resolves its PTP
-    moves (see `parse_task`)."""
+    moves (see `parse_task`).
+
+    Args:
+        spec: "line", "circle" or a TOML task file's name
+        speed: Cartesian speed of every move [m/s]; None: the task's
+        accel: acceleration limit of every move [m/s^2]; 0: constant speed; None: the task's
+        robot: the kinematics its PTP moves are resolved with; None: `KR5` with the task's tool
+        criterion: the start's branch selection criterion (`CRITERIA`)
+        q_start: the configuration the arm starts from (6,) [rad]; None: `home`
+        override: the PTP moves' speed override [%]; None: the task's
+
+    Raises:
+        InputError: not a builtin nor an existing file, or the file is not a valid task (naming the key).
+    """
     if not isinstance(spec, str | os.PathLike):
         raise InputError(f"must be 'line', 'circle' or a task file's name, got {spec!r}", arg="path")
     spec = str(spec)
@@ -182,6 +205,18 @@ def parse_task(
     task's tool) gives the kinematics; `override` [%] replaces the task's PTP override. A relative
     tool file (`tool = "torch.toml"`) is taken from `folder` (`load_path`: the task file's folder;
     None: kept as given, so relative to the working directory).
+
+    Args:
+        data: the parsed TOML table
+        where: the task's name or file, for error messages
+        robot: the kinematics; None: `KR5` with the task's tool
+        criterion: the start's branch selection criterion (`CRITERIA`)
+        q_start: the configuration the arm starts from (6,) [rad]; None: `home`
+        override: the PTP moves' speed override [%]; None: the task's
+        folder: where a relative tool file is; None: the working directory
+
+    Raises:
+        InputError: naming the offending key.
     """
     if not isinstance(data, dict):
         raise InputError(f"{where}: a task is a TOML table (a dict), got {short(data)}")
