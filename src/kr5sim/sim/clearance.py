@@ -73,7 +73,12 @@ def _forget(key: tuple[int, float]) -> Callable[[weakref.ref[Plan]], None]:
 def plan_clearance(planned: Plan, margin_mm: float = 0.0) -> CollisionReport:
     """Each sample's closest distance [m] and pair, against the path's obstacles, the floor and the
     arm itself, over the sample and the motion from the previous one, with a margin [mm]. Kept per
-    plan and margin while the plan lives (a plan checked, then simulated, is measured once)."""
+    plan and margin while the plan lives (a plan checked, then simulated, is measured once).
+
+    Args:
+        planned: the plan
+        margin_mm: the clearance margin [mm], >= 0
+    """
     margin = real(margin_mm, "clearance_mm") * 1e-3
     if margin < 0:
         raise InputError(f"must be >= 0 mm, got {margin_mm:g}", arg="clearance_mm")
@@ -178,7 +183,16 @@ class _PerPair:
 
 def check_plan(planned: Plan, margin_mm: float = 0.0, allow: bool = False) -> CollisionReport:
     """`plan_clearance`, and a CollisionError at the first sample closer than the margin unless
-    `allow`."""
+    `allow`.
+
+    Args:
+        planned: the plan
+        margin_mm: the clearance margin [mm], >= 0
+        allow: report collisions instead of raising
+
+    Raises:
+        CollisionError: at the first sample closer than the margin (unless `allow`).
+    """
     report = plan_clearance(planned, margin_mm)
     k = first_collision(report)
     if k is not None and not allow:
@@ -195,7 +209,12 @@ def check_plan(planned: Plan, margin_mm: float = 0.0, allow: bool = False) -> Co
 
 def summary(report: CollisionReport, planned: Plan) -> dict[str, Any]:
     """The plan's clearance for summaries: the closest distance [mm], its pair, sample and time, the
-    colliding samples and the margin [mm]."""
+    colliding samples and the margin [mm].
+
+    Args:
+        report: the plan's `plan_clearance`
+        planned: the plan
+    """
     k = int(np.argmin(report.distance))
     hits = np.flatnonzero(report.colliding)
     return {
@@ -210,7 +229,13 @@ def summary(report: CollisionReport, planned: Plan) -> dict[str, Any]:
 
 
 class ContactWatch:
-    """The contacts of a run's steps near what its plan comes near (see the module)."""
+    """The contacts of a run's steps near what its plan comes near (see the module).
+
+    Args:
+        model: the simulated scene
+        clearance_m: the plan's clearance per sample (n,) [m]
+        allow: count contacts and go on instead of stopping the run
+    """
 
     def __init__(self, model: mujoco.MjModel, clearance_m: Array, allow: bool) -> None:
         self.model, self.data = model, mujoco.MjData(model)
@@ -222,7 +247,12 @@ class ContactWatch:
 
     def look(self, chunk: dict[str, Any], err_mm: Array) -> tuple[dict[str, Array], int | None, str | None]:
         """The chunk's contact columns (count, deepest [mm], largest force [N]) and the first step in
-        contact with its message (None if there is none, or contacts are allowed)."""
+        contact with its message (None if there is none, or contacts are allowed).
+
+        Args:
+            chunk: the simulated chunk's columns (its steps' state and tick)
+            err_mm: the chunk's TCP tracking error per step (m,) [mm]
+        """
         n = len(chunk["t"])
         count, depth, force = np.zeros(n), np.zeros(n), np.zeros(n)
         lag = np.abs(chunk["q"] - chunk["q_cmd"]).max(axis=1) * LEVER_MM  # links off their plan [mm]
@@ -258,7 +288,11 @@ class ContactWatch:
         return contacts(self.model, d)
 
     def keep(self, end: int) -> None:
-        """Count the last chunk's contacts at its steps before `end` (the run stops there)."""
+        """Count the last chunk's contacts at its steps before `end` (the run stops there).
+
+        Args:
+            end: the step index in the chunk the run stops at
+        """
         for k, t, pair, depth_mm, force_n in self.pending:
             if k >= end:
                 continue

@@ -48,7 +48,14 @@ TOOL_MIN_M = 0.01  # [m] a TCP closer than this to the flange's centre has no to
 class Obstacle:
     """A fixed obstacle: `shape` "box" (size: half sizes x, y, z), "cylinder" (radius, half height along
     its z) or "sphere" (radius), all [m]; `pose` (4, 4) its frame in the base frame [m]. Stored as
-    tuples (hashable); `matrix` gives the pose as an array."""
+    tuples (hashable); `matrix` gives the pose as an array.
+
+    Attributes:
+        name: its name (the geom is `obstacle:<name>`).
+        shape: "box", "cylinder" or "sphere".
+        size: the half sizes or radius (and half height) [m].
+        pose: its frame in the base frame (4, 4) [m].
+    """
 
     name: str
     shape: str
@@ -84,14 +91,23 @@ class Obstacle:
 
 
 def obstacles_of(path: Any) -> tuple[Obstacle, ...]:
-    """The obstacles a path's task file declares (`CartesianPath.obstacles`), or none."""
+    """The obstacles a path's task file declares (`CartesianPath.obstacles`), or none.
+
+    Args:
+        path: a `CartesianPath` (anything without `obstacles` has none)
+    """
     tables = getattr(path, "obstacles", ()) or ()
     return tuple(Obstacle(t["name"], t["shape"], t["size"], t["pose"]) for t in tables)
 
 
 def collision_scene(tool_frame6: ArrayLike | None, obstacles: Sequence[Obstacle] = ()) -> mujoco.MjModel:
     """The scene with the `ee` site at the TCP (`Tool.frame6` (4, 4) [m], None: frame 6) and each
-    obstacle a world geom `obstacle:<name>` colliding with the arm (cached: do not modify it)."""
+    obstacle a world geom `obstacle:<name>` colliding with the arm (cached: do not modify it).
+
+    Args:
+        tool_frame6: the TCP in frame 6 (4, 4) [m]; None: frame 6
+        obstacles: the obstacles (names must differ)
+    """
     tool = None if tool_frame6 is None else as_array(tool_frame6, (4, 4), "tool_frame6")
     key = None if tool is None else tuple(float(x) for x in tool.ravel())
     obstacles = tuple(obstacles)
@@ -135,7 +151,12 @@ def _add_tool(spec: Any, frame6: Array) -> None:
 
 
 def add_obstacles(spec: Any, obstacles: Sequence[Obstacle]) -> None:
-    """Each obstacle as a world geom `obstacle:<name>` of an MjSpec, colliding with the arm and drawn."""
+    """Each obstacle as a world geom `obstacle:<name>` of an MjSpec, colliding with the arm and drawn.
+
+    Args:
+        spec: the scene's `mujoco.MjSpec`
+        obstacles: the obstacles
+    """
     for obstacle in obstacles:
         pose = obstacle.matrix
         size = [*obstacle.size, 0.0, 0.0][:3]
@@ -203,7 +224,16 @@ def checked_pairs(model: mujoco.MjModel) -> list[tuple[int, int]]:
 class CollisionReport:
     """Per sample (n): `distance` the smallest signed distance over the checked pairs [m] (negative:
     penetration depth; at most `distmax`), `pair` its names ("link5/floor"), `colliding` distance <
-    margin. `distances` (n, P) every pair's, `pairs` (P,) their names, `margin` [m]."""
+    margin. `distances` (n, P) every pair's, `pairs` (P,) their names, `margin` [m].
+
+    Attributes:
+        distance: (n,) the smallest signed distance over the checked pairs [m]; negative: penetration.
+        pair: (n,) its pair's names ("link5/floor").
+        colliding: (n,) distance < margin.
+        distances: (n, P) every pair's distance [m].
+        pairs: (P,) the pairs' names.
+        margin: the clearance margin [m].
+    """
 
     distance: Array
     pair: NDArray[np.str_]
@@ -215,7 +245,14 @@ class CollisionReport:
 
 class CollisionChecker:
     """Signed distances of the arm's collision geoms to the floor, the obstacles and each other.
-    Owns one MjData: not for concurrent use from several threads."""
+    Owns one MjData: not for concurrent use from several threads.
+
+    Args:
+        tool_frame6: the TCP in frame 6 (4, 4) [m] (the tool's capsule ends there); None: frame 6
+        obstacles: the obstacles
+        margin: the clearance margin [m], >= 0
+        distmax: the largest distance measured [m], > margin
+    """
 
     def __init__(
         self,
@@ -236,7 +273,11 @@ class CollisionChecker:
         self.pairs = tuple(f"{label(self.model, a)}/{label(self.model, b)}" for a, b in self.geom_pairs)
 
     def check(self, q: ArrayLike) -> CollisionReport:
-        """Check joint angles q (n, 6) or (6,) [rad]."""
+        """Check joint angles q (n, 6) or (6,) [rad].
+
+        Args:
+            q: joint angles (n, 6) or (6,) [rad]
+        """
         qs = as_array(q, (6,), "joint angles q").reshape(-1, 6)
         m, d, distmax = self.model, self.data, self.distmax
         out = np.empty((len(qs), len(self.geom_pairs)))
@@ -252,13 +293,23 @@ class CollisionChecker:
 
 
 def first_collision(report: CollisionReport) -> int | None:
-    """The index of the first colliding sample, or None."""
+    """The index of the first colliding sample, or None.
+
+    Args:
+        report: a `CollisionReport`
+    """
     hits = np.flatnonzero(report.colliding)
     return int(hits[0]) if hits.size else None
 
 
 def describe(report: CollisionReport, k: int, t: float | None = None) -> str:
-    """Sample k in words: "sample 12 (t = 0.480 s): link5 hits floor, depth 3.2 mm"; `t` [s]."""
+    """Sample k in words: "sample 12 (t = 0.480 s): link5 hits floor, depth 3.2 mm".
+
+    Args:
+        report: a `CollisionReport`
+        k: the sample
+        t: its time [s], or None
+    """
     where = f"sample {k}" + ("" if t is None else f" (t = {t:.3f} s)")
     a, _, b = str(report.pair[k]).partition("/")
     dist = float(report.distance[k])
@@ -273,7 +324,12 @@ def describe(report: CollisionReport, k: int, t: float | None = None) -> str:
 
 def contacts(model: mujoco.MjModel, data: mujoco.MjData) -> list[tuple[str, str, float, float]]:
     """The active contacts of `data` after a step: (name1, name2, depth [m], normal force [N]), the
-    distal body first; depth > 0 is penetration."""
+    distal body first; depth > 0 is penetration.
+
+    Args:
+        model: the scene
+        data: its data after a step
+    """
     out = []
     force = np.zeros(6)
     for i in range(data.ncon):

@@ -35,7 +35,11 @@ TORQUE_FEED_FORWARD = ("pd-id", "cascade")  # the servo modes that feed the inve
 
 
 def check_interp(interp: str) -> str:
-    """The interpolation if known, else InputError listing the known ones."""
+    """The interpolation if known, else InputError listing the known ones.
+
+    Args:
+        interp: an interpolation's name (`INTERPOLATIONS`)
+    """
     if interp not in INTERPOLATIONS:
         raise InputError(
             f"unknown interpolation {interp!r}; choose one of {', '.join(INTERPOLATIONS)}", arg="interp"

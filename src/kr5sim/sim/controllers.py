@@ -63,18 +63,23 @@ class Tick:
     """What a controller sees at one control tick (SI units; poses (4, 4) of the TCP in the base frame).
 
     Attributes:
-        k: the tick whose target is asked for; t: [s] the tick's time (now); t_measured: [s] the time
-            the measured state is from (t less the plant's measurement delay); t_target: [s] the time
-            the target is for (the next tick's with `linear`, t itself with `hold`).
-        q, qdot: (6,) the measured joint angles [rad] and speeds [rad/s] at t_measured (noisy and
-            quantised as the plant's options say).
-        desired, twist: the desired pose at t_target and its twist (6,) [angular rad/s; linear m/s].
-        desired_measured: the path's desired pose at t_measured (the measured error's reference).
-        increment: (6,) eq. 14's dx from the previous target's desired pose to `desired`.
+        k: the tick whose target is asked for.
+        t: the tick's time (now) [s].
+        t_measured: the time the measured state is from (t less the plant's measurement delay) [s].
+        t_target: the time the target is for (the next tick's with `linear`, t itself with `hold`) [s].
+        q: (6,) the measured joint angles at t_measured [rad] (noisy and quantised as the plant's
+            options say).
+        qdot: (6,) the measured joint speeds at t_measured [rad/s].
+        desired: the desired pose at t_target (4, 4) [m].
+        twist: its twist (6,) [rad/s, m/s] ([angular; linear]).
+        desired_measured: the path's desired pose at t_measured (the measured error's reference) [m].
+        increment: (6,) eq. 14's dx from the previous target's desired pose to `desired` [rad, m].
         previous: (6,) the previous target [rad] (the start configuration at the first tick).
-        dt: [s] t_target minus the previous target's time (0 at the first); hold: the interpolation.
-        robot: the controller's own kinematics (the run's tool); inverse_dynamics: torques (n, 6)
-            [N m] of the controller's model for q, qdot, qacc (n, 6).
+        dt: t_target minus the previous target's time (0 at the first) [s].
+        hold: the interpolation is `hold`.
+        robot: the controller's own kinematics (the run's tool).
+        inverse_dynamics: torques (n, 6) [N m] of the controller's model for q [rad], qdot [rad/s],
+            qacc [rad/s^2] (n, 6).
     """
 
     k: int
@@ -100,7 +105,13 @@ class Command:
     qdot (6,) [rad/s] over the tick (default: the ramp's (q - previous) / dt with `linear`, the path's
     joint speed J(q)^-1 twist with `hold`) and the torque feed-forward tau (6,) [N m] at the target
     (default: the controller's model's inverse dynamics), used by the servo modes that feed them
-    forward."""
+    forward.
+
+    Attributes:
+        q: (6,) the joint target [rad].
+        qdot: (6,) the velocity feed-forward [rad/s], or None.
+        tau: (6,) the torque feed-forward [N m], or None.
+    """
 
     q: Array
     qdot: Array | None = None
@@ -111,12 +122,22 @@ class Controller(Protocol):
     """Any callable `controller(tick)` returning a `Command` or the joint target q (6,) [rad]; a
     `reset()` method, if it has one, is called before each run."""
 
-    def __call__(self, tick: Tick) -> Command | Array: ...
+    def __call__(self, tick: Tick) -> Command | Array:
+        """The target of one control tick.
+
+        Args:
+            tick: what the controller sees at this tick
+        """
+        ...
 
 
 class Replay:
     """The plan's own targets, ignoring the measurement: with it a closed-loop run is the precomputed
-    one (same velocity and inverse-dynamics feed-forward, tick by tick)."""
+    one (same velocity and inverse-dynamics feed-forward, tick by tick).
+
+    Args:
+        planned: the plan whose targets it replays
+    """
 
     name = "replay"
 
@@ -128,6 +149,11 @@ class Replay:
         self.tau = None
 
     def __call__(self, tick: Tick) -> Command:
+        """The target of one control tick.
+
+        Args:
+            tick: what the controller sees at this tick
+        """
         if self.tau is None:
             if len(self.q) == 1:
                 zero = np.zeros_like(self.q)
@@ -144,7 +170,13 @@ class Replay:
 
 
 class Analytic:
-    """Online closed-form IK (see the module); `criterion` one of `kr5sim.kinematics.CRITERIA`."""
+    """Online closed-form IK (see the module).
+
+    Args:
+        criterion: the branch selection criterion, one of `kr5sim.kinematics.CRITERIA`
+        against: choose the branch against the previous target ("command") or the measured angles
+            ("measured")
+    """
 
     name = "analytic"
 
@@ -153,6 +185,11 @@ class Analytic:
         self.against = text(against, "against", ("command", "measured"))
 
     def __call__(self, tick: Tick) -> Array:
+        """The target of one control tick.
+
+        Args:
+            tick: what the controller sees at this tick
+        """
         reference = tick.previous if self.against == "command" else tick.q
         criterion = "all" if self.criterion == "manipulability" else self.criterion
         q: Array = tick.robot.follow(tick.desired[None], reference, criterion).q[0]
@@ -161,7 +198,11 @@ class Analytic:
 
 class ResolvedRate:
     """Eq. 14 on the previous target plus the share (1 - exp(-gain dt)) of the measured pose error,
-    `gain` a rate [1/s] (see the module)."""
+    `gain` a rate [1/s] (see the module).
+
+    Args:
+        gain: the measured error's decay rate [1/s]; 0: open loop
+    """
 
     name = "resolved-rate"
 
@@ -177,6 +218,11 @@ class ResolvedRate:
             )
 
     def __call__(self, tick: Tick) -> Array:
+        """The target of one control tick.
+
+        Args:
+            tick: what the controller sees at this tick
+        """
         dx = tick.increment
         if self.gain:
             error = pose_error(tick.desired_measured, tick.robot.fk(tick.q))
@@ -199,7 +245,11 @@ class Jacobian(ResolvedRate):
 
 
 class Clik:
-    """The clik law from the measured angles toward x(t_target), up to `iterations` corrections."""
+    """The clik law from the measured angles toward x(t_target), up to `iterations` corrections.
+
+    Args:
+        iterations: the most damped least-squares corrections per tick (>= 1)
+    """
 
     name = "clik"
 
@@ -211,6 +261,11 @@ class Clik:
         self.iterations = iterations
 
     def __call__(self, tick: Tick) -> Array:
+        """The target of one control tick.
+
+        Args:
+            tick: what the controller sees at this tick
+        """
         target = tick.desired[:3].T.tolist()  # its columns x, y, z, p
         return np.array(clik_solve(tick.robot, tick.q.tolist(), target, self.iterations))
 

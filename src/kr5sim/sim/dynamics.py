@@ -38,7 +38,13 @@ Array = NDArray[np.float64]
 
 class InverseDynamics:
     """tau (n, 6) [N m] = self(q, qdot, qddot), each (n, 6) (or (6,): then (6,)), of a run's plant's
-    controller model; `force_limit` (6,) [N m] the drives' limits."""
+    controller model; `force_limit` (6,) [N m] the drives' limits.
+
+    Args:
+        plant: the run's plant
+        servo_inertia: the servo's answer to the ticks' velocity steps, added as an inertia per joint
+            (6,) [kg m^2]; None: none
+    """
 
     def __init__(self, plant: Plant, servo_inertia: ArrayLike | None = None) -> None:
         self.force_limit: Array = plant.force_limit.copy()
@@ -50,6 +56,13 @@ class InverseDynamics:
         self.data = mujoco.MjData(self.model)
 
     def __call__(self, q: ArrayLike, qdot: ArrayLike, qddot: ArrayLike) -> Array:
+        """The joint torques (n, 6) [N m] (or (6,) for one state).
+
+        Args:
+            q: joint angles (n, 6) or (6,) [rad]
+            qdot: joint speeds [rad/s]
+            qddot: joint accelerations [rad/s^2]
+        """
         arrays = [np.atleast_2d(np.asarray(x, dtype=np.float64)) for x in (q, qdot, qddot)]
         qs, vs, accs = np.broadcast_arrays(*arrays)
         out = np.empty(qs.shape)
@@ -75,7 +88,17 @@ def inverse_dynamics(
     controller believing `believed` (as `Plant`), on the plant `plant` (a preset's name, a TOML file
     or `PlantOptions`; None: ideal): a callable tau(q, qdot, qddot) [N m] with its `force_limit`.
     With the control `rate` [Hz], `interp` and `servo` (None: the plant's, else the default), the
-    servo's answer to the ticks' velocity steps too (`servo_inertia`; none for `hold` or `pd`)."""
+    servo's answer to the ticks' velocity steps too (`servo_inertia`; none for `hold` or `pd`).
+
+    Args:
+        tool: the tool; None: b6 = 0
+        payload: the load on the flange; None: none
+        believed: the controller's load (`KNOWN`, "none", a mass [kg] or a Payload)
+        plant: a preset's name, a TOML file or `PlantOptions`; None: ideal
+        rate: the control rate [Hz]; None: no servo term
+        interp: the interpolation (`INTERPOLATIONS`)
+        servo: the servo mode (`SERVOS`); None: the plant's, else the default
+    """
     options = load_plant(plant)
     arm = Plant(tool, "pd-id", payload, believed, options)
     mode = servo or options.servo or DEFAULT_SERVO

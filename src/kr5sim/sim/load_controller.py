@@ -33,7 +33,16 @@ CONTROLLERS = (*controllers.CONTROLLERS, "mink")
 def load_controller(spec: str | Controller, **options: Any) -> tuple[Controller, str]:
     """The controller `spec` names (or is) with its keyword options, and its name for messages: a
     user's `MODULE:ATTR` in its controller host (imported and made there; InputError if that fails
-    or takes longer than `host.setup_budget()`), the built-ins and objects in this process."""
+    or takes longer than `host.setup_budget()`), the built-ins and objects in this process.
+
+    Args:
+        spec: a built-in's name (`CONTROLLERS`), `path/to/file.py:ATTR` or `MODULE:ATTR`, or a
+            controller (a class, made with the options, or a callable `controller(tick)`)
+        **options: the controller's keyword options
+
+    Raises:
+        InputError: the controller cannot be found, imported or made.
+    """
     if isinstance(spec, str) and spec not in BUILT_IN and ":" in spec and can_host():
         return Hosted(functools.partial(load_in_process, spec, **options), spec).start(), spec
     return load_in_process(spec, **options)

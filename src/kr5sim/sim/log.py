@@ -121,17 +121,24 @@ class SimLog:
     """Per logged physics step (M of them), SI units unless named otherwise.
 
     Attributes:
-        t: (M,) time [s]; tick: (M,) the control tick in force.
-        q_cmd: (M, 6) the position command [rad]; ctrl: (M, 6) the servo input (with feed-forward).
-        q, qdot: (M, 6) measured joint angles [rad] and speeds [rad/s].
+        t: (M,) time [s].
+        tick: (M,) the control tick in force.
+        q_cmd: (M, 6) the position command [rad].
+        ctrl: (M, 6) the servo input (with feed-forward) [rad].
+        q: (M, 6) measured joint angles [rad].
+        qdot: (M, 6) measured joint speeds [rad/s].
         force: (M, 6) actuator forces [N m].
-        ee_pos, ee_quat: (M, 3) [m] and (M, 4) (w, x, y, z): the `ee` site, from MuJoCo's sensors.
-        desired_pos, desired_quat: the path's pose at t.
-        pos_err_mm, ori_err_deg: (M,) end-effector tracking error.
-        planner_err_mm: (M,) the planner's own kinematic error at its tick's first step, else NaN.
-        contacts, contact_depth_mm, contact_force_n: (M,) the step's contacts (floor, obstacles, the
-            arm itself), the deepest penetration [mm] and the largest normal force [N]; 0 where the
-            plan's clearance left nothing to touch (`kr5sim.sim.clearance`).
+        ee_pos: (M, 3) the `ee` site's position, from MuJoCo's sensors [m].
+        ee_quat: (M, 4) its orientation (w, x, y, z).
+        desired_pos: (M, 3) the path's position at t [m].
+        desired_quat: (M, 4) the path's orientation at t (w, x, y, z).
+        pos_err_mm: (M,) end-effector position error [mm].
+        ori_err_deg: (M,) end-effector orientation error [deg].
+        planner_err_mm: (M,) the planner's own kinematic error at its tick's first step, else NaN [mm].
+        contacts: (M,) the step's contacts (floor, obstacles, the arm itself); 0 where the plan's
+            clearance left nothing to touch (`kr5sim.sim.clearance`).
+        contact_depth_mm: (M,) the deepest penetration [mm].
+        contact_force_n: (M,) the largest normal force [N].
         summary: JSON-ready headline numbers (`RunSummary`).
         path: the Cartesian path the run followed.
     """
@@ -166,14 +173,28 @@ class SimLog:
     def write(self, target: str | Path, kuka: bool = False) -> list[Path]:
         """Write `<target>.csv`, `<target>.npz` and `<target>.json` (the summary) as one set (see
         `LogFiles`, and for `kuka` its KUKA columns); a suffix .csv, .npz or .json on `target` is
-        dropped first."""
+        dropped first.
+
+        Args:
+            target: the files' base name
+            kuka: add KUKA's columns (axis values [deg], X, Y, Z, A, B, C [mm, deg])
+
+        Returns:
+            The files written.
+        """
         with LogFiles(target, kuka) as files:
             for start in range(0, len(self), CHUNK_ROWS):
                 files.append(self.read(LOG_FIELDS, start, start + CHUNK_ROWS))
             return files.finish(self)
 
     def read(self, names: Sequence[str], start: int, stop: int) -> dict[str, NDArray[Any]]:
-        """Rows start:stop of the columns `names` (a `Reader`)."""
+        """Rows start:stop of the columns `names` (a `Reader`).
+
+        Args:
+            names: column names (`LOG_FIELDS`)
+            start: the first row
+            stop: the row after the last
+        """
         return {name: getattr(self, name)[start:stop] for name in names}
 
 
@@ -440,7 +461,14 @@ def first_of_tick(tick: NDArray[np.int_], previous: int = -1) -> NDArray[np.bool
 
 
 def check_log_target(target: str | Path) -> Path:
-    """The base name of a run's log files (PATH.csv, PATH.npz, PATH.json), checked before simulating."""
+    """The base name of a run's log files (PATH.csv, PATH.npz, PATH.json), checked before simulating.
+
+    Args:
+        target: the base name (a suffix .csv, .npz or .json is dropped)
+
+    Raises:
+        InputError: not a file name, a folder, or a folder that cannot be written.
+    """
     if not isinstance(target, str | os.PathLike):
         raise InputError(f"must be a file name, got {target!r}", arg="log_path")
     text = str(target)

@@ -30,19 +30,24 @@ class SimOptions:
     """How a plan is simulated; checked when made.
 
     Attributes:
-        servo: one of `SERVOS` (None: the plant's, else `DEFAULT_SERVO`); interp: `hold` or `linear`.
-        decimation: log every n-th physics step; settle: [s] simulated after the path's end.
-        max_error_mm: [mm] the end-effector's error that stops the run (inf: never);
-            speed_tolerance: a joint faster than this times its maximum stops it (None: never).
-        log_path: write `<log_path>.csv`, `.npz`, `.json`, streamed (`.failed.*` if the run stops early);
-            log_kuka: KUKA's columns in them too.
-        progress: called with the fraction done; log_budget_mb: [MB] the most the kept log may take
-            (past `SPILL_ROWS` rows it goes to an unnamed file in `tempfile.gettempdir()`: TMPDIR).
-        payload, believed_payload: a load on the flange (`make_payload`), and the controller model's
-            (`KNOWN`, None: unknown, or another).
+        servo: one of `SERVOS` (None: the plant's, else `DEFAULT_SERVO`).
+        interp: `hold` or `linear` (`INTERPOLATIONS`).
+        decimation: log every n-th physics step.
+        settle: simulated after the path's end [s].
+        max_error_mm: the end-effector's error that stops the run (inf: never) [mm].
+        speed_tolerance: a joint faster than this times its maximum stops it (None: never) [-].
+        log_path: write `<log_path>.csv`, `.npz`, `.json`, streamed (`.failed.*` if the run stops early).
+        progress: called with the fraction done.
+        log_budget_mb: the most the kept log may take [MB] (past `SPILL_ROWS` rows it goes to an
+            unnamed file in `tempfile.gettempdir()`: TMPDIR).
+        payload: a load on the flange (`make_payload`).
+        believed_payload: the controller model's load (`KNOWN`, None: unknown, or another).
+        log_kuka: KUKA's columns in the log files too.
         controller: `precomputed` (None: the plan's targets through MuJoCo's C rollout), a name in
-            `CONTROLLERS`, `MODULE:ATTR` or a callable (`kr5sim.sim.controllers`), with controller_options.
-        plant: `ideal` (None), `realistic`, a TOML file or `PlantOptions`; tick_budget_s: [s] per tick.
+            `CONTROLLERS`, `MODULE:ATTR` or a callable (`kr5sim.sim.controllers`).
+        controller_options: the controller's keyword options.
+        plant: `ideal` (None), `realistic`, a TOML file or `PlantOptions`.
+        tick_budget_s: a controller's time per tick [s].
         allow_collision: record the arm's contacts (floor, the path's obstacles, itself) and go on,
             instead of stopping at the first (`kr5sim.sim.clearance`).
         config: what the run was asked (`RunConfig.summary()`), kept as the summary's `config` block.
@@ -86,7 +91,11 @@ class SimOptions:
         real(self.log_budget_mb, "log_budget_mb", positive=True)
 
     def replace(self, **changes: Any) -> SimOptions:
-        """A copy with `changes` (checked like new options); an unknown name is an InputError."""
+        """A copy with `changes` (checked like new options); an unknown name is an InputError.
+
+        Args:
+            **changes: fields and their new values
+        """
         known = {f.name for f in dataclasses.fields(self)}
         unknown = sorted(set(changes) - known)
         if unknown:

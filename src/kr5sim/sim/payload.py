@@ -41,7 +41,14 @@ _SPHERE_RADIUS = 0.05  # [m] the default inertia: a solid sphere of this radius
 @dataclass(frozen=True)
 class Payload:
     """A load fixed to the flange: mass [kg], centre of mass in KUKA's flange frame (z out of the
-    flange) (3,) [m], principal moments of inertia about it along the flange axes (3,) [kg m^2]."""
+    flange) (3,) [m], principal moments of inertia about it along the flange axes (3,) [kg m^2].
+
+    Attributes:
+        mass: the mass [kg].
+        com: the centre of mass in the flange frame (3,) [m].
+        inertia: the principal moments of inertia along the flange axes (3,) [kg m^2].
+        name: shown in summaries.
+    """
 
     mass: float
     com: tuple[float, float, float]
@@ -66,7 +73,17 @@ def make_payload(
 ) -> Payload:
     """A `Payload` from LOAD_DATA's numbers: M [kg], the centre of mass X, Y, Z [mm] in KUKA's flange
     frame (Z out of the flange) and JX, JY, JZ [kg m^2] along its axes (default: a solid 50 mm-radius
-    sphere of that mass)."""
+    sphere of that mass).
+
+    Args:
+        mass_kg: the mass M [kg], > 0 and at most the rated load
+        com_mm: the centre of mass X, Y, Z in the flange frame (3,) [mm]
+        inertia_kg_m2: JX, JY, JZ (3,) [kg m^2]; None: a solid sphere of 50 mm radius
+        name: shown in summaries
+
+    Raises:
+        InputError: a mass out of range, a centre of mass beyond 1 m, or moments that are no body's.
+    """
     mass = real(mass_kg, "mass_kg", positive=True)
     if mass > RATED_KG:
         raise InputError(
@@ -302,7 +319,12 @@ def check_wrist_moment(payload: Payload, limits: Array) -> None:
 
 def believed_at(mass_kg: float, real_load: Payload | None) -> Payload:
     """A believed load of `mass_kg` [kg] at the real load's centre of mass, its inertia scaled by the
-    mass (no real load: at the flange, `make_payload`'s default inertia)."""
+    mass (no real load: at the flange, `make_payload`'s default inertia).
+
+    Args:
+        mass_kg: the believed mass [kg]
+        real_load: the real load, or None
+    """
     try:
         if real_load is None:
             return make_payload(mass_kg, name=f"{mass_kg:g} kg (believed)")

@@ -52,6 +52,13 @@ def compiled_scene(
     the share of its weight the compensation carries) and the obstacles in the world.
 
     Compiling takes ~20 ms, so runs share it; nothing changes the model after this.
+
+    Args:
+        tool_offset: b6 [m], or the tool's `frame6` as 16 numbers, row by row [m]
+        gravcomp: with MuJoCo's gravity compensation of the arm
+        payload: the load on the flange; None: none
+        payload_gravcomp: the share of the payload's weight the compensation carries [-]
+        obstacles: the obstacles in the world
     """
     if payload is not None or obstacles:
         frame6 = np.reshape(tool_offset, (4, 4)) if isinstance(tool_offset, tuple) else _axial(tool_offset)
@@ -72,7 +79,11 @@ def _axial(b6: float) -> Array:
 
 
 def check_servo(servo: str) -> str:
-    """The servo mode if known, else InputError listing the known ones."""
+    """The servo mode if known, else InputError listing the known ones.
+
+    Args:
+        servo: a servo mode's name (`SERVOS`)
+    """
     if servo not in SERVOS:
         raise InputError(f"unknown servo mode {servo!r}; choose one of {', '.join(SERVOS)}", arg="servo")
     return servo
@@ -154,14 +165,27 @@ def _scratch(model: mujoco.MjModel) -> mujoco.MjData:
 class Plant:
     """The MuJoCo scene with its servos set up for one mode.
 
+    Args:
+        tool: the `Tool` whose TCP the `ee` site is; None: b6 = 0 (the wrist centre)
+        servo: the servo mode (`SERVOS`)
+        payload: the load the arm carries (`make_payload`); None: none
+        believed_payload: the load the controller's model carries: a `Payload`, "known" (the real
+            one), "none", or a mass [kg] at the real load's centre of mass
+        options: how the simulated arm differs from the controller's model; None: the ideal plant
+        obstacles: the obstacles compiled into the scene
+
     Attributes:
-        model, data: MuJoCo's model and data.
-        kp, kv: (6,) servo gains [N m/rad], [N m s/rad] (kv: critical damping at `home`);
+        model: MuJoCo's model (the true arm).
+        data: MuJoCo's data.
+        kp: (6,) position servo gains [N m/rad].
+        kv: (6,) velocity gains [N m s/rad] (critical damping at `home`).
         force_limit: (6,) each joint's drive limit [N m] on its total actuator torque.
-        sensor_pos, sensor_quat: slices of `sensordata` holding the `ee` site's position and quaternion;
+        sensor_pos: the slice of `sensordata` holding the `ee` site's position [m].
+        sensor_quat: the slice of `sensordata` holding its quaternion.
         sensor_force: (6,) indices of the joints' actuator forces.
-        tool: the `Tool` whose TCP the `ee` site is; payload: the load the arm carries; believed: the
-            load its controller's model carries (inverse dynamics, gravity compensation, kv).
+        tool: the `Tool` whose TCP the `ee` site is.
+        payload: the load the arm carries.
+        believed: the load its controller's model carries (inverse dynamics, gravity compensation, kv).
     """
 
     def __init__(
@@ -213,7 +237,11 @@ class Plant:
         return float(self.model.opt.timestep)
 
     def reset(self, q0: Array) -> Array:
-        """At rest at q0 [rad] with ctrl = q0; returns the physics state vector."""
+        """At rest at q0 [rad] with ctrl = q0; returns the physics state vector.
+
+        Args:
+            q0: the configuration (6,) [rad]
+        """
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[:] = q0
         self.data.ctrl[:] = q0
@@ -225,7 +253,13 @@ class Plant:
     def inverse_dynamics(self, q: Array, qdot: Array, qacc: Array) -> Array:
         """Joint torques (n, 6) [N m] that give accelerations qacc at (q, qdot), all (n, 6): inertia,
         Coriolis, gravity and joint damping (MuJoCo's mj_inverse) of the controller's model (the believed
-        payload), in its own MjData (the simulation's is untouched)."""
+        payload), in its own MjData (the simulation's is untouched).
+
+        Args:
+            q: joint angles (n, 6) [rad]
+            qdot: joint speeds (n, 6) [rad/s]
+            qacc: joint accelerations (n, 6) [rad/s^2]
+        """
         scratch = _scratch(self.controller)
         out = np.empty_like(q)
         for k in range(len(q)):

@@ -43,17 +43,21 @@ FRICTION_SOLIMP = (0.99, 0.999, 0.001, 0.5, 2.0)  # its impedance: near-rigid, s
 class PlantOptions:
     """What makes the simulated arm differ from the controller's model; every default is the ideal plant.
 
-    Per-joint fields (joints 1-6) take one number for all six. Fields:
-        name: shown in summaries; seed: every random draw (mass errors, measurement noise) comes from it.
+    Per-joint fields (joints 1-6) take one number for all six.
+
+    Attributes:
+        name: shown in summaries.
+        seed: every random draw (mass errors, measurement noise) comes from it.
         coulomb_nm: Coulomb friction [N m], the true model's dof_frictionloss.
         viscous_nm_s_rad: viscous friction [N m s/rad], added to the true model's dof_damping.
         encoder_resolution_rad: quantisation step of the reported angles [rad] (0: none).
-        encoder_noise_rad, velocity_noise_rad_s: sd of white Gaussian noise on the reported angles
-            [rad] and speeds [rad/s].
-        measurement_delay_steps: the reported state is this many physics steps old.
-        command_delay_steps: the servo input takes effect this many physics steps late.
+        encoder_noise_rad: sd of white Gaussian noise on the reported angles [rad].
+        velocity_noise_rad_s: sd of white Gaussian noise on the reported speeds [rad/s].
+        measurement_delay_steps: the reported state is this many physics steps old [steps].
+        command_delay_steps: the servo input takes effect this many physics steps late [steps].
         mass_error: the controller's model scales each link's mass and inertia by 1 + u,
-            u ~ U(-mass_error, mass_error) per link 1-6 (`mass_factors`); the plant keeps the true ones.
+            u ~ U(-mass_error, mass_error) per link 1-6 (`mass_factors`); the plant keeps the true
+            ones [-].
         servo: the servo mode this plant asks for (None: the run's own).
     """
 
@@ -106,7 +110,11 @@ class PlantOptions:
 
         The friction constraint is made stiff (`FRICTION_SOLREF` steps, `FRICTION_SOLIMP`) so that a
         joint held below its Coulomb torque sticks: with MuJoCo's defaults (0.02 s, 0.9-0.95) it
-        creeps, and a proportional servo's offset decays to nothing within seconds."""
+        creeps, and a proportional servo's offset decays to nothing within seconds.
+
+        Args:
+            model: the compiled scene
+        """
         if not any(self.coulomb_nm) and not any(self.viscous_nm_s_rad):
             return model
         truth = copy.copy(model)
@@ -119,7 +127,11 @@ class PlantOptions:
 
     def apply_belief(self, model: mujoco.MjModel) -> mujoco.MjModel:
         """A copy of `model` with links 1-6's masses [kg] and inertias [kg m^2] scaled by `mass_factors`
-        and its derived constants recomputed (mj_setConst); `model` itself when mass_error is 0."""
+        and its derived constants recomputed (mj_setConst); `model` itself when mass_error is 0.
+
+        Args:
+            model: the compiled scene
+        """
         if self.mass_error == 0.0:
             return model
         belief = copy.copy(model)
@@ -147,6 +159,11 @@ class PlantOptions:
         q + N(0, encoder_noise_rad), rounded to the nearest multiple of encoder_resolution_rad (where it
         is > 0); qdot + N(0, velocity_noise_rad_s). Each state draws 12 standard normals from `rng`,
         whatever the sds: 6 for q (joints 1-6), then 6 for qdot; a batch (n, 6) draws as n calls do.
+
+        Args:
+            q: the true joint angles (..., 6) [rad]
+            qdot: the true joint speeds (..., 6) [rad/s]
+            rng: the generator to draw from (`measurement_rng`)
         """
         q_true = np.asarray(q, dtype=np.float64)
         qdot_true = np.asarray(qdot, dtype=np.float64)

@@ -61,7 +61,14 @@ SOURCES: dict[str, str] = {
 
 def load_plant(spec: PlantOptions | str | os.PathLike[str] | None) -> PlantOptions:
     """The plant options of `spec`: None or a preset's name (`PRESETS`), a `PlantOptions`, or a TOML
-    file (a name ending in .toml, or an existing file) whose keys are the fields plus `base`."""
+    file (a name ending in .toml, or an existing file) whose keys are the fields plus `base`.
+
+    Args:
+        spec: a preset's name, a `PlantOptions`, a TOML file, or None (the ideal plant)
+
+    Raises:
+        InputError: none of these, or a file that is not a valid plant.
+    """
     if spec is None:
         return PRESETS["ideal"]
     if isinstance(spec, PlantOptions):

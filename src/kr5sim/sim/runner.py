@@ -50,6 +50,11 @@ def simulate(planned: Plan, options: SimOptions | None = None, **changes: Any) -
     """Simulate a plan made on `sample(path, rate=...)` with `options` (`SimOptions`; `changes` on top,
     e.g. `simulate(plan, servo="pd")`); returns the log (and writes it if asked).
 
+    Args:
+        planned: the plan (`plan`), made on `sample(path, rate=...)`
+        options: the simulation's options; None: `SimOptions()`
+        **changes: `SimOptions` fields replaced on top of `options`
+
     Raises:
         SimulationError: the run stopped, with the log until then on the exception (and written, with
             `log_path`) and the simulated time and tick it stopped at (`.t`, `.tick`), as one of:
