@@ -71,7 +71,9 @@ class Option:
         commands: the commands that have the flag.
         axis: a sweep axis, a compare key and an input column of a sweep's results.
         compare: a compare key too (without being a sweep axis).
-        metavar, nargs, choices: argparse's.
+        metavar: argparse's metavar.
+        nargs: argparse's nargs.
+        choices: argparse's choices.
         companion: (flag, help) of a switch in the flag's group that the `cli` conversion reads
             (--allow-error beside --max-error).
         number: the command line's (and compare's) text is a number.
@@ -231,7 +233,14 @@ def _pairs(value: Any) -> dict[str, Any]:
 
 
 def option_pair(text: str) -> tuple[str, Any]:
-    """KEY=VALUE, the value a Python literal (number, True/False, quoted string, list) or else text."""
+    """KEY=VALUE, the value a Python literal (number, True/False, quoted string, list) or else text.
+
+    Args:
+        text: the KEY=VALUE text
+
+    Raises:
+        argparse.ArgumentTypeError: no "=", or a KEY that is not a Python name.
+    """
     key, sep, value = text.partition("=")
     if not sep or not key.strip().isidentifier():
         raise argparse.ArgumentTypeError(f"expected KEY=VALUE with KEY a Python name, got {text!r}")
@@ -292,6 +301,58 @@ class RunConfig:
 
     `RunConfig(path="line", rate=50)` is `kr5sim run --rate 50`. Each field's unit, flag and help text
     are in its metadata (`options()`); the module docstring says what the polymorphic fields accept.
+
+    Attributes:
+        path: the path: the paper's line or circle (a 1 m/s^2 trapezoidal profile) or a TOML task file
+            (`--path`).
+        planner: the planner (default analytic) (`--planner`).
+        controller: who sets the joint targets at each tick: precomputed, analytic, jacobian, resolved-rate,
+            clik, mink (default precomputed: the --planner's targets, open loop), or MODULE:ATTR (a class or
+            function; MODULE importable from the working directory, or path/to/file.py) (`--controller`).
+        criterion: branch selection for analytic; the Jacobian planners' start branch (default first3; plan:
+            all) (`--criterion`).
+        rate: control rate [Hz] (default 25) (`--rate`).
+        speed: Cartesian speed [m/s] (default: the task's; line and circle: 0.25) (`--speed`).
+        duration: travel time [s] instead of --speed (`--duration`).
+        accel: trapezoidal profile [m/s^2]; 0: the paper's constant speed (default: 1 for line and circle,
+            else the task's) (`--accel`).
+        timing: profile (default): the speed and acceleration asked for; feasible: re-timed time-optimally
+            so that no joint exceeds its speed and acceleration limits (the geometry kept) (`--timing`).
+        override: the task's PTP moves at this share of the axes' speed [%] (a pendant's override; the
+            acceleration scales with its square, the jerk with its cube; default: the task's, else 100)
+            (`--override`).
+        interp: between ticks (default linear) (`--interp`).
+        servo: the servo mode (default: the --plant's, else pd-id) (`--servo`).
+        tool: the tool: a number is b6, the TCP's offset beyond the wrist centre along axis 6 [m] (0.115 is
+            the flange point); a name from models/tools.toml (point-c, flange, torch); or a TOML file with a
+            [tool] table. Default: a task file's `tool`, else b6 = 0, the paper's point C (`--tool`).
+        payload: a load on the flange [kg], at most 5 (default: the task file's, if any) (`--payload`).
+        payload_com_mm: its centre of mass in KUKA's flange frame, Z out of the flange (LOAD_DATA's CM) [mm]
+            (default 0 0 0) (`--payload-com`).
+        payload_inertia_kg_m2: its principal moments about the centre of mass, flange axes [kg m^2]
+            (default: a 50 mm sphere) (`--payload-inertia`).
+        believed_payload: what the controller's model carries: the payload (known, the default), none, or KG
+            at the same centre of mass (`--believed-payload`).
+        plant: how the simulated arm differs from the controller's model: ideal (default), realistic
+            (friction, encoder, delays, mass error, cascade servo; see the README) or a TOML file
+            (`--plant`).
+        controller_options: the controller's keyword options, e.g. {"gain": 17} (resolved-rate's rate
+            [1/s]) (`--controller-option KEY=VALUE`, repeatable).
+        tick_budget_s: wall time a controller may take for one tick [s] (default 1) (`--tick-budget`).
+        q_start: the configuration the arm starts from, theta1..6 [rad] (`--q-start` takes degrees, or
+            A1..A6 with --kuka): the first sample's branch is the one nearest it (default: nearest home;
+            eq. 9 for criterion manipulability).
+        max_error_mm: fail where the plan's own error (and, for run, the simulated error) exceeds this [mm]
+            (default 100; compare: never) (`--max-error`).
+        clearance_mm: the margin the arm must keep from the floor, the task's obstacles and itself [mm]
+            (default 0) (`--clearance`).
+        allow_collision: report a colliding plan (and, for run, the simulated contacts) and go on, instead
+            of exit 2 (`--allow-collision`).
+        settle: simulated after the end [s] (default 0.5) (`--settle`).
+        speed_tolerance: stop where a joint exceeds this times its maximum speed [-] (default 1.1; None:
+            never, `--no-speed-check`).
+        decimation: log every N-th physics step (`--decimation`).
+        log_budget_mb: the most a run's kept log may take in its temporary file [MB] (Python API only).
     """
 
     path: Any = option(
@@ -617,7 +678,11 @@ class RunConfig:
             )
 
     def replace(self, **changes: Any) -> RunConfig:
-        """A copy with `changes` (checked like a new config)."""
+        """A copy with `changes` (checked like a new config).
+
+        Args:
+            **changes: fields and their new values
+        """
         return dataclasses.replace(self, **changes)
 
     def summary(self) -> dict[str, Any]:
@@ -652,27 +717,49 @@ def _plain(value: Any) -> Any:
 
 
 def options(cls: type[RunConfig] = RunConfig) -> dict[str, tuple[dataclasses.Field[Any], Option]]:
-    """Each field's name -> (the field, its `Option`), in the config's order."""
+    """Each field's name -> (the field, its `Option`), in the config's order.
+
+    Args:
+        cls: the config class
+    """
     return {f.name: (f, f.metadata["option"]) for f in dataclasses.fields(cls) if "option" in f.metadata}
 
 
 def axes(cls: type[RunConfig] = RunConfig) -> tuple[str, ...]:
-    """The sweep's axes (and a sweep's input columns), in the config's order."""
+    """The sweep's axes (and a sweep's input columns), in the config's order.
+
+    Args:
+        cls: the config class
+    """
     return tuple(name for name, (_, meta) in options(cls).items() if meta.axis)
 
 
 def compare_keys(cls: type[RunConfig] = RunConfig) -> tuple[str, ...]:
-    """compare's `KEY=VALUE` keys: the sweep's axes, the fields marked `compare`, and `label`."""
+    """compare's `KEY=VALUE` keys: the sweep's axes, the fields marked `compare`, and `label`.
+
+    Args:
+        cls: the config class
+    """
     return (*(name for name, (_, meta) in options(cls).items() if meta.axis or meta.compare), "label")
 
 
 def flags(cls: type[RunConfig] = RunConfig) -> dict[str, str]:
-    """Each field that has a flag -> its flag."""
+    """Each field that has a flag -> its flag.
+
+    Args:
+        cls: the config class
+    """
     return {name: meta.flag for name, (_, meta) in options(cls).items() if meta.flag is not None}
 
 
 def check_value(name: str, value: Any, cls: type[RunConfig] = RunConfig) -> Any:
-    """`value` checked as field `name`'s (InputError if it is not one): what the config would keep."""
+    """`value` checked as field `name`'s (InputError if it is not one): what the config would keep.
+
+    Args:
+        name: a field's name
+        value: the value given
+        cls: the config class
+    """
     found = options(cls).get(name)
     if found is None:
         raise InputError(f"unknown option {name!r} (known: {', '.join(options(cls))})")

@@ -52,7 +52,17 @@ class Setup:
     """What a config becomes before it is sampled: the timed path, the robot (with its tool) that
     follows it, the load on the flange (None: none), what the controller believes of it and the
     inverse dynamics its PTP moves and feasible timing were fitted to the drives with (None: none
-    were)."""
+    were).
+
+    Attributes:
+        config: the run's config.
+        path: the timed path the planner samples.
+        robot: the `KR5` (with its tool) that follows it.
+        payload: the load on the flange (None: none).
+        believed: what the controller believes of it (a `Payload`, "known", "none" or None).
+        dynamics: the inverse dynamics the PTP moves and feasible timing were fitted to the drives with
+            (None: none were).
+    """
 
     config: RunConfig
     path: CartesianPath
@@ -93,7 +103,15 @@ def prepare(config: RunConfig) -> Setup:
     moves resolved with this robot, the config's criterion and q_start, at its override, then each
     slowed to stay within the drives for this tool and load: `ptp.within_drives`), its speed,
     duration or acceleration and timing (`feasible`: within the joints' and the drives' limits); the
-    tool (the config's, else the task file's) and the load."""
+    tool (the config's, else the task file's) and the load.
+
+    Args:
+        config: the run's config
+
+    Raises:
+        InputError: a task file, tool or load that cannot be used.
+        UnreachableError: a PTP move's pose has no IK branch.
+    """
     given = None if config.tool is None else KR5(tool=config.tool)
     path = config.path
     if isinstance(path, CartesianPath):
@@ -176,7 +194,18 @@ def start_configuration(config: RunConfig, path: CartesianPath) -> tuple[float, 
 
 def plan_run(setup: Setup, steps: int | None = None, rate: float | None = None) -> Plan:
     """The setup's path sampled (at the config's control rate, or in `steps` equal steps, or at `rate`
-    [Hz]) and planned, its collision screen checked (a CollisionError unless `allow_collision`)."""
+    [Hz]) and planned, its collision screen checked (a CollisionError unless `allow_collision`).
+
+    Args:
+        setup: `prepare`'s result
+        steps: sample in this many equal steps of distance instead
+        rate: sample at this rate instead of the config's [Hz]
+
+    Raises:
+        CollisionError: a sample closer than `clearance_mm` (unless `allow_collision`).
+        PlanningError: the planner cannot follow the path.
+        UnreachableError: a sample has no IK branch.
+    """
     config = setup.config
     samples = sample(
         setup.path, steps=steps, rate=rate if steps is not None or rate is not None else config.rate
@@ -199,7 +228,14 @@ def sim_options(
     progress: Callable[[float], None] | None = None,
     log_kuka: bool = False,
 ) -> SimOptions:
-    """`simulate`'s options for the setup, writing the log to `log_path` (None: no files)."""
+    """`simulate`'s options for the setup, writing the log to `log_path` (None: no files).
+
+    Args:
+        setup: `prepare`'s result
+        log_path: the log files' base name (PATH.csv, .npz, .json); None: no files
+        progress: called with the fraction done (0 to 1)
+        log_kuka: add KUKA's columns to the log files
+    """
     c = setup.config
     return SimOptions(
         servo=c.servo,
@@ -240,6 +276,22 @@ def run(
     Outputs: `log_path` writes `<log_path>.csv`, `.npz` and `.json` as the run goes (with `log_kuka`,
     KUKA's columns too); `progress` is told the fraction done. The summary's `config` block is the
     config's own (`RunConfig.summary()`).
+
+    Args:
+        config: a `RunConfig`, a path (its name, a task file or a `CartesianPath`), or None
+        log_path: the log files' base name (PATH.csv, .npz, .json); None: no files
+        progress: called with the fraction done (0 to 1)
+        log_kuka: add KUKA's columns to the log files (axis values [deg], X, Y, Z, A, B, C [mm, deg])
+        **fields: `RunConfig` fields, on top of `config`
+
+    Returns:
+        The run's `SimLog`.
+
+    Raises:
+        InputError: an option that is not valid (naming it).
+        PlanningError: the plan fails (`CollisionError`: it collides).
+        UnreachableError: the path leaves the workspace.
+        SimulationError: the simulation stopped early, with the log until then.
     """
     if isinstance(config, RunConfig):
         config = config.replace(**fields) if fields else config
