@@ -16,6 +16,11 @@ class Kr5simError(Exception):
 class InputError(Kr5simError, ValueError):
     """An argument has the wrong shape, is not finite, or is out of its allowed range.
 
+    Args:
+        message: what is wrong and what to do
+        arg: the argument to blame, or None
+        value: the value given for it, or None (not repeated)
+
     Attributes:
         message: what is wrong and what to do, without the argument's name.
         arg: the argument's name in the Python API (`log_path`, `camera`, ...), if one is to blame.
@@ -37,10 +42,17 @@ class ModelError(Kr5simError):
 class UnreachableError(Kr5simError):
     """A pose (or a path sample) has no IK branch inside the joint limits.
 
+    Args:
+        reason: why, in words
+        index: the path sample's index, or None for a single pose
+        pose: the (4, 4) pose [m], if known
+        pose_text: the pose in words, for the message
+
     Attributes:
         reason: why, in words (outside the reachable shell, or which joints leave their limits).
         index: the path sample's index, or None for a single pose.
-        pose: the (4, 4) pose, if known; pose_text: the pose in words, as the message gives it.
+        pose: the (4, 4) pose [m], if known.
+        pose_text: the pose in words, as the message gives it.
     """
 
     def __init__(self, reason: str, index: int | None = None, pose: Any = None, pose_text: str = "") -> None:
@@ -53,6 +65,10 @@ class UnreachableError(Kr5simError):
 
 class PlanningError(Kr5simError):
     """A planner cannot continue at a path sample (for example, a singular Jacobian).
+
+    Args:
+        message: what went wrong
+        index: the path sample's index
 
     Attributes:
         index: the path sample's index.
@@ -68,8 +84,14 @@ class CollisionError(PlanningError):
     than the clearance margin): the plan's collision screen, before anything is simulated. A contact
     in the simulation itself is a `ContactError`.
 
+    Args:
+        message: what collides with what
+        index: the path sample's index
+        t: its time on the path [s], or None
+
     Attributes:
-        index: the path sample's index; t: its time on the path [s] (None if not known).
+        index: the path sample's index.
+        t: its time on the path [s] (None if not known).
     """
 
     def __init__(self, message: str, index: int, t: float | None = None) -> None:
@@ -79,6 +101,14 @@ class CollisionError(PlanningError):
 
 class SimulationError(Kr5simError):
     """A simulation stopped early; its subclasses say why (catch this for any of them).
+
+    Args:
+        message: why it stopped
+        log: the `SimLog` until then, or None
+        written: the log files written for it
+        t: the simulated time it stopped at [s], or None
+        tick: the control tick in force then, or None
+        **data: the subclass's own attributes (its `data`), by name
 
     Attributes:
         status: the sweep's status word for it (`"error"` here; each subclass has its own).
@@ -142,8 +172,9 @@ class ContactError(SimulationError):
     (`allow_collision`). A collision found in the plan, before the simulation, is a `CollisionError`.
 
     Attributes:
-        pair: the two geoms in contact, as "A/B"; depth_mm: their penetration [mm]; force_n: the
-            largest normal force then [N].
+        pair: the two geoms in contact, as "A/B".
+        depth_mm: their penetration [mm].
+        force_n: the largest normal force then [N].
     """
 
     status = "collision"

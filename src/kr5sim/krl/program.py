@@ -52,7 +52,8 @@ class Program:
         lines: the KRL line of each of the path's segments.
         statements: the KRL statement of each segment (its source line).
         q_start: (6,) the configuration [rad] it starts in (give it to `RunConfig.q_start`).
-        source: the .src file; notes: the warnings said while it was read.
+        source: the .src file.
+        notes: the warnings said while it was read.
     """
 
     path: CartesianPath
@@ -70,11 +71,19 @@ class Program:
         return {"path": self.path, "tool": self.tool, "q_start": tuple(float(q) for q in self.q_start)}
 
     def where(self, segment: int) -> str:
-        """'PROG.src line N (STATEMENT)' of path segment `segment`."""
+        """'PROG.src line N (STATEMENT)' of path segment `segment`.
+
+        Args:
+            segment: the path segment's index
+        """
         return f"{self.source} line {self.lines[segment]} ({self.statements[segment]!r})"
 
     def segment_near(self, pose: Any) -> int:
-        """The segment whose path passes nearest `pose`'s position (4, 4) [m]."""
+        """The segment whose path passes nearest `pose`'s position (4, 4) [m].
+
+        Args:
+            pose: a pose (4, 4) [m]
+        """
         target = np.asarray(pose, dtype=np.float64)[:3, 3]
         best, best_d = 0, np.inf
         for k, seg in enumerate(self.path.segments):
@@ -86,13 +95,22 @@ class Program:
 
     def segment_at(self, t: float, timed: CartesianPath | None = None) -> int:
         """The segment the arm is on at time t [s] of `timed` (this path as a run retimed it; default
-        the path itself)."""
+        the path itself).
+
+        Args:
+            t: the time [s]
+            timed: the path as the run timed it; None: `path`
+        """
         ends = np.cumsum((timed or self.path).durations)
         return min(int(np.searchsorted(ends, t, side="left")), len(ends) - 1)
 
     def explain(self, exc: Kr5simError) -> Kr5simError:
         """The error `exc` (an unreachable sample, a limit, a collision) naming the KRL line it came
-        from, where its pose says."""
+        from, where its pose says.
+
+        Args:
+            exc: the error a plan or run raised
+        """
         pose = getattr(exc, "pose", None)
         if pose is None or len(self.path.segments) == 0:
             return exc
@@ -108,7 +126,15 @@ def configuration(
     """The configuration [rad] a PTP to `pose` (4, 4) [m] with an E6POS's S and T moves to: the branch
     S names and the turn T names (`kinematics.ik_status`; without T the turn nearest `q_ref`), or
     without S the branch nearest `q_ref` (the configuration the arm is in). The one place S and T are
-    read."""
+    read.
+
+    Args:
+        robot: the arm (with the program's tool)
+        pose: the target pose (4, 4) [m]
+        status: KUKA's status S, or None
+        turn: KUKA's turn T, or None
+        q_ref: the configuration the arm is in (6,) [rad], or None: `home`
+    """
     if status is not None:
         return ik_status(robot, pose, status, turn, q_ref)
     q: Array = robot.follow(pose[None], q_ref, "all").q[0]
@@ -127,12 +153,16 @@ def load(
     it into kr5sim's task.
 
     Args:
+        path: the .src file
         config: a $config.dat with the controller's TOOL_DATA, BASE_DATA, LOAD_DATA, XHOME, DEF_*.
-        tool, base: TOOL_DATA[tool] (with LOAD_DATA[tool]) and BASE_DATA[base] in force where the
-            program does not set $TOOL and $BASE itself (default: the flange, the robot's base).
+        tool: TOOL_DATA[tool] (with LOAD_DATA[tool]) in force where the program does not set $TOOL
+            itself (default: the flange).
+        base: BASE_DATA[base] in force where the program does not set $BASE itself (default: the
+            robot's base).
         inputs: $IN[n] values (no I/O here: an input not given reads FALSE, and WAIT FOR on one is
             taken as satisfied, both said once).
         stubs: names of subprograms not in the file to treat as doing nothing.
+
     Raises:
         InputError: a statement outside the subset (file, line, column and statement named), a call
             to a subprogram not in the file, a point outside the arm's reach (its KRL line named).

@@ -52,7 +52,17 @@ def export_text(  # noqa: C901  (one branch per kind of segment and setting writ
     path: CartesianPath, name: str, tool: Tool | None = None, source: str = ""
 ) -> tuple[str, str]:
     """The .src and .dat texts of `path` as program `name`, with `tool` (default: the path's own, else
-    b6 = 0) as $TOOL."""
+    b6 = 0) as $TOOL.
+
+    Args:
+        path: the path
+        name: the program's name (a letter, then letters, digits or _, at most 24)
+        tool: the tool written as $TOOL; None: the path's, else b6 = 0
+        source: where the path came from, named in the header comment
+
+    Raises:
+        InputError: a name KRL does not take.
+    """
     if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]{0,23}", name):
         raise InputError(
             "a KRL program name is a letter then letters, digits or _, at most 24", arg="name", value=name
@@ -140,7 +150,14 @@ def export(
     tool: Any = None,
 ) -> tuple[Path, Path]:
     """Write `spec` (a task file, `line`, `circle` or a CartesianPath) as NAME.src and NAME.dat into
-    the folder `out` (made if missing); NAME defaults to the task's name. Returns the two paths."""
+    the folder `out` (made if missing); NAME defaults to the task's name. Returns the two paths.
+
+    Args:
+        spec: a task file, "line", "circle" or a `CartesianPath`
+        out: the folder to write into
+        name: the program's name (a letter, then letters, digits or _, at most 24); None: the task's
+        tool: the tool written as $TOOL (as `get_tool` takes it); None: the task's, else b6 = 0
+    """
     path = spec if isinstance(spec, CartesianPath) else load_path(str(spec))
     stem = name or re.sub(r"[^A-Za-z0-9_]", "_", path.name)[:24] or "kr5sim"
     if not re.match(r"[A-Za-z_]", stem):
