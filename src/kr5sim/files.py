@@ -150,6 +150,10 @@ def safe_name(text: object, max_length: int = SAFE_NAME_LENGTH) -> str:
     are dropped, so the name is never "..", hidden or empty ("unnamed"). A name longer than
     `max_length` is cut and ends in 8 hex digits of the whole text's SHA-1, and so does the name of a
     text that had other characters than those and "_", so two texts that differ give two names.
+
+    Args:
+        text: the user data (its `str`)
+        max_length: the longest name returned [characters]
     """
     raw = str(text)
     name = re.sub(r"[^A-Za-z0-9.-]+", "_", raw).strip("_").lstrip(".")

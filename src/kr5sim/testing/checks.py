@@ -19,7 +19,14 @@ from kr5sim.sim import SimLog
 
 class TrackingFailure(AssertionError):
     """A run tracked worse than asked: `worst` is the index of its worst logged step, `controller` what
-    drove the run (`precomputed`: the planner's targets), `plot` the plot written (or None)."""
+    drove the run (`precomputed`: the planner's targets), `plot` the plot written (or None).
+
+    Args:
+        message: the failure's message
+        worst: the index of the worst logged step
+        plot: the plot written, or None
+        controller: what drove the run
+    """
 
     def __init__(self, message: str, worst: int, plot: Path | None, controller: str = "precomputed") -> None:
         super().__init__(message)
@@ -52,7 +59,17 @@ def assert_tracks(
     time, control tick, error, desired and reached TCP positions; with `plot_dir` a plot of the error
     over the run, the worst moment marked, is saved there and named in the message (its file name
     from the path and the planner or controller, made safe by `safe_name`; its title names the pytest
-    test, the path and what drove the run)."""
+    test, the path and what drove the run).
+
+    Args:
+        log: the run's log (`kr5sim.run`, `kr5sim.simulate`)
+        max_mm: the largest position error allowed at any logged step [mm]
+        rms_mm: the largest rms position error allowed [mm]; None: not checked
+        plot_dir: the folder for the failure's plot; None: no plot
+
+    Raises:
+        TrackingFailure: the run tracked worse than asked.
+    """
     __tracebackhide__ = True  # pytest shows the caller's line, not this function's
     instance(log, SimLog, "log", "from kr5sim.run or kr5sim.simulate")
     limit = real(max_mm, "max_mm", positive=True)
@@ -147,7 +164,15 @@ def random_lines(
     """`n` straight paths of `length` [m] at `speed` [m/s], seeded: each starts at the TCP of random
     joint angles inside the limits, runs in a random direction with the orientation held, and is kept
     only if the analytic IK follows it inside the limits, away from singularities, on one branch and
-    within the joints' speeds (planned at 25 Hz)."""
+    within the joints' speeds (planned at 25 Hz).
+
+    Args:
+        n: the number of paths
+        seed: the random generator's seed
+        robot: the arm; None: `KR5()`
+        length: each line's length [m]
+        speed: its Cartesian speed [m/s]
+    """
     robot = robot or KR5()
     rng = np.random.default_rng(seed)
     lo, hi = robot.joint_limits.T
