@@ -38,7 +38,13 @@ def grid(count: int) -> tuple[int, int]:
 
 
 def video_size(count: int, layout: str, size: tuple[int, int]) -> tuple[int, int]:
-    """The video's (width, height) [px] for `count` runs: `size` is a pane's with `layout` "side"."""
+    """The video's (width, height) [px] for `count` runs: `size` is a pane's with `layout` "side".
+
+    Args:
+        count: the number of runs
+        layout: "side" or "overlay" (`LAYOUTS`)
+        size: a pane's (width, height) with "side", the frame's with "overlay" [px]
+    """
     if layout != "side":
         return size
     rows, cols = grid(count)
@@ -49,7 +55,15 @@ def write_comparison_video(
     logs: Sequence[SimLog], labels: Sequence[str], target: str | Path, layout: str = "side", **options: Any
 ) -> Path:
     """Render the runs `logs` (named `labels`) into one H.264 MP4 at `target`, atomically (see
-    `encode_comparison` for `layout` and the options); returns the path."""
+    `encode_comparison` for `layout` and the options); returns the path.
+
+    Args:
+        logs: the runs
+        labels: their names, one per run
+        target: the .mp4 file
+        layout: "side" (the arms side by side, 2-4 runs) or "overlay" (in one scene, 2 runs)
+        **options: `encode_comparison`'s fps, size, camera, error_scale, progress, overlay
+    """
     target = check_output(target, ".mp4", "video")
     with atomic_path(target) as tmp:
         encode_comparison(logs, labels, tmp, layout, name=target, **options)
@@ -71,7 +85,21 @@ def encode_comparison(  # noqa: PLR0913  (the video's options, each a documented
 ) -> None:
     """Render the runs `logs` (named `labels`) into the MP4 file `path` (not atomically); `size` is a
     pane's (width, height) [px] with `layout` "side", the whole frame's with "overlay"; `name` is the
-    file messages speak of; `overlay`: each run's text and colour bar on the frames."""
+    file messages speak of; `overlay`: each run's text and colour bar on the frames.
+
+    Args:
+        logs: the runs
+        labels: their names, one per run
+        path: the .mp4 file
+        layout: "side" or "overlay" (`LAYOUTS`)
+        fps: frames per second of simulation time [1/s]
+        size: a pane's (width, height) with "side", the frame's with "overlay" [px]
+        camera: the camera
+        error_scale: the trails' error scale [mm], or "auto" (one for all the runs)
+        progress: called with the fraction of frames rendered
+        name: the file messages speak of; None: `path`
+        overlay: draw each run's overlay
+    """
     logs = [instance(log, SimLog, "logs", "from kr5sim.run or kr5sim.compare") for log in logs]
     if not 2 <= len(logs) <= 4 or len(labels) != len(logs):
         raise InputError(

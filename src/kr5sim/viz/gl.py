@@ -82,7 +82,12 @@ def backend() -> str:
 def context(width: int, height: int) -> Any:
     """This process's GL context for rendering at width x height [px] (mujoco's `GLContext` of the
     backend), made on first use and kept until the process ends. A forked child does not use or free
-    the ones it inherited (see `opened`)."""
+    the ones it inherited (see `opened`).
+
+    Args:
+        width: the frame's width [px]
+        height: its height [px]
+    """
     key = (os.getpid(), width, height)
     if key not in _contexts:
         import mujoco

@@ -51,7 +51,11 @@ def error_colours(err_mm: NDArray[np.float64], scale: float = ERR_SCALE_MM) -> N
 
 
 def check_error_scale(value: float | str) -> float | str:
-    """`"auto"`, or the trail's error scale as a finite number of mm > 0; else InputError."""
+    """`"auto"`, or the trail's error scale as a finite number of mm > 0; else InputError.
+
+    Args:
+        value: "auto" or the scale [mm]
+    """
     hint = "give 'auto' (fitted to the run) or the error in mm (> 0) at which the trail turns red"
     if isinstance(value, str) and value == AUTO_SCALE:
         return AUTO_SCALE
@@ -64,7 +68,11 @@ def check_error_scale(value: float | str) -> float | str:
 
 def auto_error_scale(err_mm: NDArray[np.float64]) -> float:
     """The scale "auto" means [mm]: the largest finite error rounded up to the next 1-2-5 step, at
-    least AUTO_FLOOR_MM; an error on a step keeps it (2.0 -> 2, 2.01 -> 5, 0.03 -> 0.1)."""
+    least AUTO_FLOOR_MM; an error on a step keeps it (2.0 -> 2, 2.01 -> 5, 0.03 -> 0.1).
+
+    Args:
+        err_mm: the run's position errors [mm]
+    """
     err = np.asarray(err_mm, dtype=np.float64).ravel()
     err = err[np.isfinite(err)]
     peak = max(float(err.max()) if err.size else 0.0, AUTO_FLOOR_MM)
@@ -82,7 +90,11 @@ def fit_scale(logs: Sequence[SimLog], value: float | str) -> float:
 
 
 def check_label(label: str | None) -> str | None:
-    """`label` if it is None or one line of printable text, else InputError."""
+    """`label` if it is None or one line of printable text, else InputError.
+
+    Args:
+        label: the label, or None
+    """
     if label is not None and (not isinstance(label, str) or not label.isprintable()):
         raise InputError(f"must be one line of printable text or None, got {label!r}", arg="label")
     return label
@@ -211,10 +223,13 @@ class Overlay:
     """Text and a colour bar drawn over the frames of one run (or one pane of a comparison).
 
     Args:
-        log: the run (its summary gives the set-up); steps: the logged step each frame shows
-            (`Scene.steps`): frame k shows `log.t`, `log.pos_err_mm`, `log.ori_err_deg` at steps[k].
-        width, height: the frame's (pane's) size [px]; err_scale: the trail's [mm] (a `Scene`'s
-            `err_scale`), or "auto"; label: a first line in bold (for comparisons, "A: analytic").
+        log: the run (its summary gives the set-up).
+        steps: the logged step each frame shows (`Scene.steps`): frame k shows `log.t`,
+            `log.pos_err_mm`, `log.ori_err_deg` at steps[k].
+        width: the frame's (pane's) width [px].
+        height: its height [px].
+        err_scale: the trail's error scale [mm] (a `Scene`'s `err_scale`), or "auto".
+        label: a first line in bold (for comparisons, "A: analytic").
         corner: where the text's box goes, "right" (the top right) or "left" (the top left: for the
             left one of two overlays side by side on one frame).
 
@@ -251,11 +266,23 @@ class Overlay:
 
     @classmethod
     def for_scene(cls, scene: Any, width: int, height: int, label: str | None = None) -> Overlay:
-        """The overlay of a `Scene`'s frames: its log, steps and error scale."""
+        """The overlay of a `Scene`'s frames: its log, steps and error scale.
+
+        Args:
+            scene: the `Scene`
+            width: the frame's width [px]
+            height: its height [px]
+            label: a first line in bold, or None
+        """
         return cls(scene.log, scene.steps, width, height, scene.err_scale, label)
 
     def apply(self, frame: Frame, k: int) -> Frame:
-        """Draw the overlay of frame k on `frame` ((height, width, 3) uint8, changed in place); returns it."""
+        """Draw the overlay of frame k on `frame` ((height, width, 3) uint8, changed in place); returns it.
+
+        Args:
+            frame: the frame (height, width, 3), uint8
+            k: the frame's index
+        """
         if not isinstance(frame, np.ndarray) or frame.dtype != np.uint8 or frame.shape != self.shape:
             got = getattr(frame, "shape", type(frame).__name__)
             raise InputError(f"must be a uint8 array of shape {self.shape}, got {got}", arg="frame")

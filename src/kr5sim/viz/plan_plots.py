@@ -146,7 +146,13 @@ def plan_figure(plan: Plan, title: str | None = None) -> Figure:
 
 def plot_plan(plan: Plan, target: str | Path, title: str | None = None) -> Path:
     """The planner's own error, branch changes, singular samples, joint speeds and angles against the
-    KR5's limits per sample, the worst sample marked, as a PNG at `target` (atomically)."""
+    KR5's limits per sample, the worst sample marked, as a PNG at `target` (atomically).
+
+    Args:
+        plan: the plan
+        target: the .png file
+        title: a first line of the figure's title, above the set-up and headline numbers; None: none
+    """
     instance(plan, Plan, "plan", "from kr5sim.plan")
     path = check_plot_target(target)
     return save(plan_figure(plan, title), path)
@@ -190,7 +196,14 @@ def plot_errors(
     logs: Sequence[SimLog], labels: Sequence[str], target: str | Path, title: str | None = None
 ) -> Path:
     """The position and orientation errors of several runs of one task on shared axes, one colour per
-    run, each run's max and rms in the legend, as a PNG at `target` (atomically)."""
+    run, each run's max and rms in the legend, as a PNG at `target` (atomically).
+
+    Args:
+        logs: the runs
+        labels: their names, one per run
+        target: the .png file
+        title: a first line of the figure's title, above the paths' names; None: none
+    """
     logs, labels = list(logs), list(labels)
     if not logs:
         raise InputError("give at least one run to plot", arg="logs")

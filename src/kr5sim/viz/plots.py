@@ -46,7 +46,11 @@ LEGEND: dict[str, Any] = {
 
 
 def check_plot_target(target: str | Path) -> Path:
-    """The PNG file to write, checked (a name ending in .png, not a folder), else InputError (arg="plot")."""
+    """The PNG file to write, checked (a name ending in .png, not a folder), else InputError (arg="plot").
+
+    Args:
+        target: the file's name
+    """
     return check_output(target, ".png", "plot")
 
 
@@ -327,7 +331,13 @@ def run_figure(log: SimLog, title: str | None = None) -> Figure:
 
 def plot_run(log: SimLog, target: str | Path, title: str | None = None) -> Path:
     """The run's tracking error, joint angles, speeds and torques against the KR5's limits over time,
-    the worst moment (largest position error) marked in each, as a PNG at `target` (atomically)."""
+    the worst moment (largest position error) marked in each, as a PNG at `target` (atomically).
+
+    Args:
+        log: the run
+        target: the .png file
+        title: a first line of the figure's title, above the set-up and headline numbers; None: none
+    """
     instance(log, SimLog, "log", "from kr5sim.simulate or kr5sim.run")
     path = check_plot_target(target)
     return save(run_figure(log, title), path)

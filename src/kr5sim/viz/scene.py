@@ -47,7 +47,15 @@ GHOST_RGB, GHOST_ALPHA = (0.55, 0.8, 1.0), 0.35  # their arms: light blue, trans
 @dataclass(frozen=True)
 class Camera:
     """A named camera of the scene, or a free camera looking at `lookat` [m] from azimuth and
-    elevation [deg] at `distance` [m]."""
+    elevation [deg] at `distance` [m].
+
+    Attributes:
+        name: a camera of models/scene.xml, or None: the free camera.
+        azimuth: the free camera's azimuth [deg].
+        elevation: its elevation [deg].
+        distance: its distance from `lookat` [m].
+        lookat: the point it looks at (x, y, z) [m].
+    """
 
     name: str | None = DEFAULT_CAMERA
     azimuth: float = -140.0
@@ -69,7 +77,15 @@ class Camera:
 
     @staticmethod
     def parse(text: str) -> Camera:
-        """`NAME` or `AZ,EL,DIST,X,Y,Z` (a free camera)."""
+        """`NAME` or `AZ,EL,DIST,X,Y,Z` (a free camera).
+
+        Args:
+            text: a camera's name, or azimuth, elevation [deg], distance [m] and the point looked at
+                [m], comma-separated
+
+        Raises:
+            InputError: neither form.
+        """
         if not isinstance(text, str):
             raise InputError(f"must be a camera's name or AZ,EL,DIST,X,Y,Z, got {text!r}", arg="camera")
         parts = text.split(",")
@@ -90,7 +106,11 @@ DEFAULT = Camera()
 
 
 def parse_size(text: str) -> tuple[int, int]:
-    """`WxH` -> (width, height)."""
+    """`WxH` -> (width, height).
+
+    Args:
+        text: the size as WIDTHxHEIGHT [px]
+    """
     try:
         w, h = (int(v) for v in text.lower().split("x"))
     except ValueError:
@@ -99,7 +119,11 @@ def parse_size(text: str) -> tuple[int, int]:
 
 
 def parse_error_scale(text: str) -> float | str:
-    """`auto` or a number of mm (the command line's `--error-scale`), checked (`check_error_scale`)."""
+    """`auto` or a number of mm (the command line's `--error-scale`), checked (`check_error_scale`).
+
+    Args:
+        text: "auto" or the scale [mm]
+    """
     try:
         value: float | str = text if text == AUTO_SCALE else float(text)
     except (TypeError, ValueError):
@@ -160,6 +184,16 @@ class Scene:
     `err_scale`: the error [mm] at which the trails turn red, or "auto" (`auto_error_scale`, over the
     run and its ghosts); the number used is `self.err_scale`. `steps[k]`: the logged step frame k
     shows (`ghost_steps[j][k]`: ghost j's). The frames cover the longest of the runs.
+
+    Args:
+        log: the run to draw
+        fps: frames per second of simulated time [1/s]
+        err_scale: the trails' error scale [mm], or "auto"
+        to_end: a last frame at the last logged step, after the last whole frame time
+        ghosts: runs of the same task drawn translucent with it
+
+    Raises:
+        InputError: a log with no path (not from `kr5sim.simulate`).
     """
 
     def __init__(
@@ -225,7 +259,11 @@ class Scene:
         self.model.geom_group[self.static_ids] = STATIC_GROUP
 
     def set_frame(self, k: int) -> None:
-        """Put the arms, the target and the trails at frame k."""
+        """Put the arms, the target and the trails at frame k.
+
+        Args:
+            k: the frame's index
+        """
         step = self.steps[k]
         self.data.qpos[:6] = self.log.q[step]
         for ghost, steps, qpos in zip(self.ghosts, self.ghost_steps, self.ghost_qpos, strict=True):

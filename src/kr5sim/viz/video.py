@@ -58,7 +58,22 @@ def check_request(
     label: str | None = None,
 ) -> None:
     """Refuse a bad size, fps, camera, file name, error scale, label or (with `gl`) GL backend before
-    anything is simulated."""
+    anything is simulated.
+
+    Args:
+        size: (width, height) [px]
+        video: the .mp4 file asked for, or None
+        still: the .png file asked for, or None
+        camera: the camera, or None
+        fps: frames per second of simulation time [1/s]
+        gl: check the GL backend too
+        error_scale: the trail's error scale [mm], or "auto"
+        label: the overlay's first line, or None
+
+    Raises:
+        InputError: a bad size, fps, camera, file name, error scale or label.
+        RenderError: no usable GL backend (with `gl`).
+    """
     check_fps(fps)
     check_error_scale(error_scale)
     check_label(label)
@@ -90,7 +105,11 @@ def write_video(  # noqa: PLR0913  (the video's options, each a documented keywo
     file); returns the path.
 
     Args:
-        fps: frames per second of simulation time; size: (width, height) [px], even.
+        log: the run (from `kr5sim.simulate` or `kr5sim.run`).
+        target: the .mp4 file.
+        fps: frames per second of simulation time [1/s].
+        size: (width, height) [px], even.
+        camera: the camera.
         progress: called with the fraction of frames rendered.
         error_scale: the error [mm] at which the trail (and the colour bar) turns red, or "auto"
             (fitted to the run: `kr5sim.viz.overlay.auto_error_scale`).
@@ -133,7 +152,20 @@ def encode_video(  # noqa: PLR0913  (the video's options, each a documented keyw
 ) -> None:
     """Render the run into the MP4 file `path` (not atomically: `write_video` is) and read it back:
     RenderError unless it decodes to every frame at `size`. `name` is the file messages speak of;
-    `error_scale`, `overlay` and `label` as in `write_video`."""
+    `error_scale`, `overlay` and `label` as in `write_video`.
+
+    Args:
+        log: the run
+        path: the .mp4 file
+        fps: frames per second of simulation time [1/s]
+        size: (width, height) [px], even
+        camera: the camera
+        progress: called with the fraction of frames rendered
+        name: the file messages speak of; None: `path`
+        error_scale: the trail's error scale [mm], or "auto"
+        overlay: draw the overlay on each frame
+        label: the overlay's first line, or None
+    """
     scene = Scene(log, fps, error_scale)
     text = Overlay.for_scene(scene, *size, check_label(label)) if overlay else None
     renderer = FrameRenderer(scene, *size, camera)
@@ -253,7 +285,18 @@ def write_still(
     label: str | None = None,
 ) -> Path:
     """One PNG frame at the last logged step (the whole trail drawn), atomically; returns the path.
-    `error_scale`, `overlay` and `label` as in `write_video`."""
+    `error_scale`, `overlay` and `label` as in `write_video`.
+
+    Args:
+        log: the run (from `kr5sim.simulate` or `kr5sim.run`)
+        target: the .png file
+        size: (width, height) [px], even
+        camera: the camera
+        fps: frames per second the trail is cut into [1/s]
+        error_scale: the trail's error scale [mm], or "auto"
+        overlay: draw the overlay on the frame
+        label: the overlay's first line, or None
+    """
     import imageio.v3 as iio
 
     instance(log, SimLog, "log", "from kr5sim.simulate or kr5sim.run")

@@ -87,7 +87,11 @@ def view(
     time [s] the window was open. Blocks until the window is closed, or for `exit_after` [s].
 
     Args:
+        log: the run to show, or None: the arm at `q`.
+        q: joint angles (6,) [rad] to show without a log; None: all zero.
+        playback: the speed, times real time [-].
         loop: start again at the end (else the last frame stays).
+        exit_after: close the window after this wall time [s]; None: when the user closes it.
         camera: where the free camera starts (a scene camera's name: from where it looks).
     """
     request = _request(log, q, playback, loop, exit_after, camera)
