@@ -82,13 +82,15 @@ def sections(doc: str | None) -> dict[str, dict[str, str]]:
 
 
 def parameters(func: Callable[..., Any]) -> list[str]:
-    """The parameters a caller names: all but self/cls and *args/**kwargs."""
+    """The parameters a caller names: all but *args/**kwargs and a method's self or cls."""
     try:
         signature = inspect.signature(func)
     except (TypeError, ValueError):  # a builtin without a signature
         return []
     skip = (inspect.Parameter.VAR_POSITIONAL, inspect.Parameter.VAR_KEYWORD)
-    return [p.name for p in signature.parameters.values() if p.kind not in skip and p.name not in ("self", "cls")]
+    names = [p.name for p in signature.parameters.values() if p.kind not in skip]
+    method = inspect.isfunction(func) and "." in func.__qualname__  # a class's (a function's qualname has none)
+    return names[1:] if method and names[:1] in (["self"], ["cls"]) else names
 
 
 def callables(path: str, obj: Any) -> Iterator[tuple[str, Callable[..., Any], dict[str, str], bool]]:

@@ -59,7 +59,14 @@ class Config:
 
 @dataclass(frozen=True)
 class Comparison:
-    """The runs of a comparison, in the order given: `configs[i]` gave `logs[i]`."""
+    """The runs of a comparison, in the order given: `configs[i]` gave `logs[i]`.
+
+    Attributes:
+        path: the task's name.
+        configs: the configurations, each its label and its `RunConfig` fields.
+        logs: their runs' `SimLog`s (a run that stopped early: its log until then).
+        shared: the options under every configuration (those `shared` set apart from the defaults).
+    """
 
     path: str
     configs: tuple[Config, ...]
@@ -68,6 +75,7 @@ class Comparison:
 
     @property
     def labels(self) -> list[str]:
+        """The configurations' labels, in order."""
         return [c.label for c in self.configs]
 
 
@@ -178,7 +186,20 @@ def compare(
     **fields: Any,
 ) -> Comparison:
     """Run each configuration (`check_configs`) on top of `shared` (a `RunConfig`, or a path and
-    `RunConfig` `fields`); a run that fails raises its error, naming the configuration."""
+    `RunConfig` `fields`); a run that fails raises its error, naming the configuration.
+
+    Args:
+        configs: 2 to `MAX_CONFIGS` configurations: mappings of `RunConfig` fields (and `label`), or
+            text such as "planner=jacobian,rate=10,label=eq. 14"
+        shared: what every configuration runs on: a `RunConfig`, or a path ("line", "circle", a
+            task file)
+        progress: called with the fraction done of all the runs (0 to 1), or None
+        **fields: `RunConfig` fields every configuration shares, on top of `shared`
+
+    Raises:
+        InputError: fewer than 2 or more than `MAX_CONFIGS` configurations, or an option not valid.
+        Kr5simError: a run that fails before it is simulated, naming its configuration.
+    """
     checked = check_configs(configs)
     base = shared.replace(**fields) if isinstance(shared, RunConfig) else RunConfig(path=shared, **fields)
     logs = []

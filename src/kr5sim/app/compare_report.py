@@ -64,7 +64,17 @@ def write_comparison(
     **render: Any,
 ) -> list[Path]:
     """Write `FILES` (and, with `video`, compare.mp4: see `write_comparison_video` for `layout` and the
-    `render` options fps, size, camera, error_scale) into `out_dir` as one set; returns the paths."""
+    `render` options fps, size, camera, error_scale) into `out_dir` as one set; returns the paths.
+
+    Args:
+        comparison: `compare`'s result
+        out_dir: the folder to write into
+        layout: the video's layout, "side" or "overlay"
+        video: write compare.mp4 too
+        progress: called with the fraction of the video rendered, or None
+        size: a pane's (width, height) with "side", the frame's with "overlay" [px]
+        **render: the video's fps, camera, error_scale (`encode_comparison`)
+    """
     from kr5sim.viz import encode_comparison, plot_errors, video_size  # the renderer loads when used
 
     out = Path(out_dir)

@@ -92,7 +92,16 @@ def check_plan_target(target: str | Path) -> Path:
 
 def write_plan(plan: Plan, target: str | Path, kuka: bool = False) -> Path:
     """Write the plan to `target`; the format follows the suffix (.csv, .json or .npz). `kuka` adds the
-    KUKA columns (A1..A6 [deg]; the desired TCP's X, Y, Z [mm], A, B, C [deg]) after the others."""
+    KUKA columns (A1..A6 [deg]; the desired TCP's X, Y, Z [mm], A, B, C [deg]) after the others.
+
+    Args:
+        plan: the plan (`kr5sim.plan`)
+        target: the file: .csv, .json or .npz
+        kuka: add KUKA's columns
+
+    Raises:
+        InputError: another suffix, or a file that cannot be written.
+    """
     instance(plan, Plan, "plan", "from kr5sim.plan")
     target = check_plan_target(target)
     suffix = target.suffix.lower()
