@@ -45,12 +45,25 @@ def directives() -> list[str]:
 
 def resolve(path: str) -> Any:
     """The object at a dotted path: attributes from the top package down (a package's name wins over
-    its module of that name, as users see it), importing the modules on the way."""
+    its module of that name, as users see it), else the longest importable module, then attributes
+    (a function documented at its module's path: `kr5sim.sim.load_controller.load_controller`)."""
     parts = path.split(".")
     obj: Any = importlib.import_module(parts[0])
-    for n, part in enumerate(parts[1:], start=2):
-        obj = getattr(obj, part) if hasattr(obj, part) else importlib.import_module(".".join(parts[:n]))
-    return obj
+    try:
+        for n, part in enumerate(parts[1:], start=2):
+            obj = getattr(obj, part) if hasattr(obj, part) else importlib.import_module(".".join(parts[:n]))
+        return obj
+    except (AttributeError, ImportError):
+        pass
+    for n in range(len(parts), 0, -1):
+        try:
+            obj = importlib.import_module(".".join(parts[:n]))
+        except ImportError:
+            continue
+        for part in parts[n:]:
+            obj = getattr(obj, part)
+        return obj
+    raise ImportError(path)
 
 
 def sections(doc: str | None) -> dict[str, dict[str, str]]:
@@ -89,7 +102,7 @@ def parameters(func: Callable[..., Any]) -> list[str]:
         return []
     skip = (inspect.Parameter.VAR_POSITIONAL, inspect.Parameter.VAR_KEYWORD)
     names = [p.name for p in signature.parameters.values() if p.kind not in skip]
-    method = inspect.isfunction(func) and "." in func.__qualname__  # a class's (a function's qualname has none)
+    method = inspect.isfunction(func) and "." in func.__qualname__  # a module function's qualname has no "."
     return names[1:] if method and names[:1] in (["self"], ["cls"]) else names
 
 
@@ -139,13 +152,14 @@ def test_every_public_name_is_on_a_page() -> None:
     class on one page only (at the path users import it from)."""
     on_pages = directives()
     shown = [resolve(p) for p in on_pages]
-    twice = [p for p, obj in zip(on_pages, shown) if callable(obj) and sum(o is obj for o in shown) > 1]
+    ids = [id(obj) for obj in shown]  # by identity: `==` on arrays is no answer
+    twice = [p for p, obj in zip(on_pages, shown, strict=True) if callable(obj) and ids.count(id(obj)) > 1]
     assert not twice, f"documented at more than one path: {twice}"
     missing = []
     for package in PACKAGES:
         module = importlib.import_module(package)
-        own = [n for n, v in vars(module).items() if not n.startswith("_") and getattr(v, "__module__", "") == package]
-        for name in getattr(module, "__all__", own):
+        defined = [n for n, v in vars(module).items() if getattr(v, "__module__", "") == package]
+        for name in getattr(module, "__all__", [n for n in defined if not n.startswith("_")]):
             value = getattr(module, name)
             if not inspect.ismodule(value) and not any(obj is value for obj in shown):
                 missing.append(f"{package}.{name}")
@@ -160,7 +174,9 @@ def test_the_pages_cover_the_api() -> None:
 
 
 @pytest.mark.parametrize(("name", "func", "args", "strict"), CALLABLES, ids=[c[0] for c in CALLABLES])
-def test_every_parameter_is_documented(name: str, func: Callable[..., Any], args: dict[str, str], strict: bool) -> None:
+def test_every_parameter_is_documented(
+    name: str, func: Callable[..., Any], args: dict[str, str], strict: bool
+) -> None:
     """Every parameter of the signature has an Args entry, and every Args entry is a parameter."""
     params = parameters(func)
     missing = [p for p in params if p not in args]
@@ -185,3 +201,15 @@ def test_the_parser_reads_google_sections() -> None:
     found = sections(doc)
     assert found["Args"] == {"x": "first [m] still x", "y": "second"}
     assert list(found["Returns"]) == ["z"]
+
+
+def test_run_config_documents_each_field_with_its_help_and_unit() -> None:
+    """RunConfig's Attributes give each field its flag's help text (with its unit) and nothing else."""
+    from kr5sim.experiment import RunConfig, config_options
+
+    attributes = sections(RunConfig.__doc__)["Attributes"]
+    fields = config_options()
+    assert list(attributes) == list(fields)
+    for name, (_, option) in fields.items():
+        assert not option.unit or f"[{option.unit}]" in attributes[name], name
+        assert option.flag is None or f"`{option.flag}" in attributes[name], name
