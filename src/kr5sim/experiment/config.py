@@ -55,9 +55,13 @@ from kr5sim.sim import (
 )
 
 TIMINGS = ("profile", "feasible")  # the path's own speed profile, or re-timed within the joints' limits
+"""`timing`: the path's own speed profile, or re-timed within the joints' (and drives') limits."""
 TASK = "task"  # payload: the task file's load, if it has one
+"""`payload`: the task file's load, if it has one (the default)."""
 NONE = "none"  # payload, believed_payload: no load
+"""`payload`, `believed_payload`: no load."""
 COMMANDS = ("run", "view", "compare", "plan")  # the commands whose flags come from `RunConfig`
+"""The commands whose flags come from `RunConfig`: run, view, compare, plan."""
 
 
 @dataclass(frozen=True)

@@ -7,6 +7,7 @@ from numpy.typing import ArrayLike, NDArray
 
 Array = NDArray[np.float64]
 TWO_PI = 2.0 * np.pi
+"""2 pi [rad]."""
 
 
 def wrap_angle(theta: ArrayLike) -> Array:

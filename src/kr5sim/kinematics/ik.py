@@ -48,6 +48,8 @@ Mask = NDArray[np.bool_]
 
 SHOULDERS, ELBOWS, WRISTS = ("front", "back"), ("up", "down"), ("noflip", "flip")
 BRANCH_LABELS = tuple(f"{s}-{e}-{w}" for s in SHOULDERS for e in ELBOWS for w in WRISTS)
+"""The eight IK branches' labels in their fixed slots 0..7: shoulder (front, back), elbow (up, down), wrist
+(noflip, flip)."""
 
 WRIST_TOL = 1e-6  # |sin theta5| below this: wrist singular
 SHOULDER_TOL = 1e-6  # wrist centre this close to axis 1 [m]: shoulder singular

@@ -24,6 +24,7 @@ Array = NDArray[np.float64]
 LINK_BODIES = tuple(f"link{i}" for i in range(1, 7))
 JOINT_NAMES = tuple(f"joint{i}" for i in range(1, 7))
 EE_SITE = "ee"
+"""The MJCF site at the TCP (frame 6 at b6, or the tool's TCP)."""
 WRIST_SITE = "wrist_center"
 SPEED_FIELD = "max_joint_speed_deg_s"
 MAX_TOOL_OFFSET = 2.0  # [m] longer than the arm's reach: no tool of a 5 kg-payload arm

@@ -28,6 +28,9 @@ from kr5sim.kinematics.ik import IKResult
 Array = NDArray[np.float64]
 
 CRITERIA = ("all", "first3", "weighted", "manipulability", "linf")
+"""The branch selection criteria: all (the sum of squared joint changes), first3 (joints 1-3), weighted
+(joints 1-3 by the eq. 8 link-mass weights), manipulability (eq. 9 at the start) and linf (the largest
+joint change)."""
 
 
 def mass_weights(link_masses: Array) -> Array:

@@ -69,6 +69,8 @@ class Arm(Protocol):
 
 
 STATUS_TOL = 1e-9  # [m] for the overhead test, [rad] for angles: closer to a boundary, a bit fits both ways
+"""Closer than this to a status or turn bit's boundary a bit fits both ways [m for the overhead test, rad
+for angles]."""
 MAX_S, MAX_T = 255, 63  # S is a byte (bits 3..7 unused here); T has one bit per axis A1..A6
 
 

@@ -32,14 +32,19 @@ from kr5sim.kinematics.model import MAX_TOOL_OFFSET, check_tool_offset, models_d
 Array = NDArray[np.float64]
 
 FLANGE_OFFSET = 0.115  # [m] the flange face beyond the wrist centre along axis 6
+"""The flange face beyond the wrist centre along axis 6 [m]."""
 # KUKA's flange frame in frame 6: Tz(FLANGE_OFFSET) Rz(180 deg), z out of the flange (columns: its x, y, z)
 FLANGE_IN_FRAME6 = np.eye(4)
+"""KUKA's flange frame in DH frame 6 (4, 4) [m]: Tz(FLANGE_OFFSET) Rz(180 deg), z out of the flange
+(read-only)."""
 FLANGE_IN_FRAME6[:3, :3] = np.diag([-1.0, -1.0, 1.0])
 FLANGE_IN_FRAME6[2, 3] = FLANGE_OFFSET
 FLANGE_IN_FRAME6.flags.writeable = False
 # ROS REP-199's `flange` link in frame 6, x out of the flange (its x, y, z = frame-6 z, -y, x): KUKA's
 # flange frame turned by Ry(-90 deg); ROS-Industrial's `tool0` is that link turned by Ry(+90 deg) back
 ROS_FLANGE_IN_FRAME6 = np.eye(4)
+"""ROS REP-199's `flange` link in DH frame 6 (4, 4) [m], x out of the flange: KUKA's flange frame turned by
+Ry(-90 deg)."""
 ROS_FLANGE_IN_FRAME6[:3, :3] = [[0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]]
 ROS_FLANGE_IN_FRAME6[2, 3] = FLANGE_OFFSET
 ROS_FLANGE_IN_FRAME6.flags.writeable = False

@@ -26,12 +26,15 @@ Mask = NDArray[np.bool_]
 # on the circle; joint 3 24.6 deg), `random_lines` starts 11.5 deg inside; 5 deg of joint 2 or 3 is
 # about 80 mm at the TCP (a 0.9 m lever): room a controller's correction or a re-timed path still has.
 NEAR_LIMIT_DEG = 5.0
+"""A joint this close to a limit is warned about [deg]."""
 # A smallest singular value of the 6x6 Jacobian (rows [angular; linear], so mixed units) below this is
 # warned about. On the KR5 at `home` it is 0.44 sin(theta5) next to the wrist singularity (0.05 at
 # |theta5| = 6.5 deg), 0.044 with the elbow 10 deg from stretched, 0.059 with the wrist centre 82 mm
 # from axis 1; the paper's line stays at 0.32 or more, its circle at 0.26 or more. clik starts
 # damping at 0.04 (`DLS_SIGMA`), just below.
 NEAR_SINGULAR = 0.05
+"""A smallest singular value of the 6x6 Jacobian below this is warned about [-] (mixed units: rows
+[angular; linear])."""
 # Between two samples (a plan: the servos follow the straight joint-space line between them) or two
 # control ticks (a run: the logged physics steps between them), sigma_min is computed as well where
 # it may fall below this, so a reported sigma_min below it is the smallest over every configuration
@@ -44,6 +47,8 @@ NEAR_SINGULAR = 0.05
 # is faster than its maximum speeds. 0.2 (4 x NEAR_SINGULAR) keeps the work small: the paper's line
 # (0.32 or more) and circle (0.26 or more) have no stretch to refine at 25 Hz.
 SIGMA_REFINE = 0.2
+"""Where a bound on sigma_min between two samples or ticks is below this, it is computed at interpolated
+configurations too [-]."""
 SUBSTEPS = 16  # interpolated configurations per refined stretch of a plan (ends excluded: 15)
 
 

@@ -328,3 +328,5 @@ GENERATORS: dict[str, Generator] = {
     "singular_lines": singular_lines,
     "limit_lines": limit_lines,
 }
+"""A sweep's seeded random path generators by name: random_lines, random_circles, singular_lines,
+limit_lines."""

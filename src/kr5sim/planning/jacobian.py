@@ -37,6 +37,7 @@ NULL_GAIN = 1.0  # [rad/m] pinv's null-space step: joint travel toward mid-range
 DLS_SIGMA = 0.04  # clik: damping starts below this smallest singular value of J
 DLS_LAMBDA = 0.04  # clik: the damping factor at sigma_min = 0
 CLIK_ITERATIONS = 3  # clik: corrections per sample (fewer when the error is already below CLIK_TOL)
+"""clik's corrections per sample (fewer when the error is already below its tolerance)."""
 CLIK_TOL = 1e-12  # [m and rad]
 _BELOW_TOL = CLIK_TOL.__gt__  # x < CLIK_TOL, as a function for map()
 

@@ -30,7 +30,10 @@ from kr5sim.planning.sampling import Samples, blocks
 Array = NDArray[np.float64]
 
 PLANNERS = ("analytic", "jacobian", "pinv", "clik")
+"""The planners of `plan`: analytic (closed-form IK), jacobian (eq. 14), pinv (eq. 15), clik (closed-loop
+IK)."""
 MAX_ERROR_MM = 100.0  # a plan whose own error exceeds this has not followed the path (the sim's limit too)
+"""A plan whose own position error exceeds this has not followed the path [mm] (`plan`'s default)."""
 
 
 def plan(

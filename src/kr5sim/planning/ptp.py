@@ -45,10 +45,14 @@ from kr5sim.kinematics import BRANCH_LABELS, CRITERIA, KR5
 Array = NDArray[np.float64]
 
 MAX_ACCEL = np.array([46.2, 15.7, 16.9, 130.0, 81.7, 58.4])  # [rad/s^2], see the module docstring
+"""The PTP moves' joint acceleration limits (6,) [rad/s^2] (see the module docstring)."""
 JERK_RAMP = 0.05  # [s] time for the jerk limit to build the full acceleration
 MAX_JERK = MAX_ACCEL / JERK_RAMP  # [rad/s^3]
+"""The PTP moves' joint jerk limits (6,) [rad/s^3]: MAX_ACCEL built up in 0.05 s."""
 BRANCHES = ("nearest", *BRANCH_LABELS, *CRITERIA)  # what ptp_to_pose's `branch` may name
 TORQUE_SHARE = 0.9  # the share of each drive's limit a planned motion may ask (the rest: the servo's
+"""The share of each drive's torque limit a planned motion may ask [-] (the rest: the servo's feedback,
+interpolation between ticks, friction and model error)."""
 # feedback, interpolation between control ticks, friction and model error on a realistic plant)
 TORQUE_STEP = 2e-3  # [s] the sampling of a move's torque (plus every jerk phase's start)
 SCALE_TOL = 1e-4  # the bisection's tolerance on the time scale sigma

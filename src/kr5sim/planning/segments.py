@@ -192,3 +192,4 @@ def _turned(r0: Array, local: Array, u: Array) -> Array:
 
 
 Segment = Line | Circle
+"""A path segment's type: a `Line` or a `Circle` (a `CartesianPath` takes `PTP` moves too)."""

@@ -86,6 +86,8 @@ DEFAULT_SPEED = 0.25  # [m/s] the paper's paths in kr5sim's simulations (the pap
 # [m/s^2] the built-in paths' profile by name (a LIN move's ramp; accel 0: the paper's constant speed,
 # which `paper_line()` and `paper_circle()` keep)
 BUILTIN_ACCEL = 1.0
+"""The built-in paths' acceleration by name [m/s^2] (a LIN move's ramp; `paper_line()` and `paper_circle()`
+keep the paper's constant speed)."""
 MAX_MOVES = 10_000  # a task with more [[moves]] than this is refused before any is read
 
 # The paper's experiments (section 3), in metres and radians.
@@ -94,6 +96,7 @@ PAPER_CIRCLE_CENTER, PAPER_CIRCLE_RADIUS = (0.8, 0.0, 0.9), 0.3
 PAPER_CIRCLE_NORMAL = (0.0, 0.0, 1.0)  # parallel to joint axis 1
 PAPER_CIRCLE_START = [1.1, 0.0, 0.9, 0.0, 0.0, np.pi]  # not given by the paper: our choice
 BUILTIN = ("line", "circle")
+"""The built-in paths: the paper's line and circle."""
 
 
 def paper_line(speed: float = DEFAULT_SPEED, accel: float | None = None) -> CartesianPath:
@@ -184,6 +187,8 @@ _TOP_KEYS = {
     "override",
 }
 SHAPES = {"box": 3, "cylinder": 2, "sphere": 1}  # shape -> sizes: half sizes; radius, half height; radius
+"""An obstacle's shapes and their number of sizes: box (half sizes x, y, z), cylinder (radius, half
+height), sphere (radius) [m]."""
 _PAYLOAD_KEYS = {"mass_kg", "com_mm", "inertia_kg_m2"}
 
 

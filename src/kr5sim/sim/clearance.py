@@ -44,6 +44,7 @@ from kr5sim.sim.collisions import (
 Array = NDArray[np.float64]
 
 SCREEN_MM = 20.0  # [mm] a step is checked where the plan's clearance is below this (+ 3 x its error)
+"""A step's contacts are looked up where the plan's clearance is below this (plus 3 x its error) [mm]."""
 LEVER_MM = 1000.0  # [mm/rad] a joint's error moves the links this much per radian, at most (the reach)
 SUBSTEP_RAD = 0.005  # [rad] a plan is checked between its samples too, at steps of at most this
 BLOCK = 4096  # samples per block of a plan's collision screen

@@ -31,6 +31,7 @@ from kr5sim.sim.plant import Plant
 Array = NDArray[np.float64]
 
 INTERPOLATIONS = ("hold", "linear")
+"""Between control ticks: hold (the target as it is) or linear (a ramp to the next)."""
 TORQUE_FEED_FORWARD = ("pd-id", "cascade")  # the servo modes that feed the inverse dynamics forward
 
 

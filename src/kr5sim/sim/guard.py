@@ -29,6 +29,7 @@ from kr5sim.sim.host import SETUP_ENV, Hosted, HostFailure, setup_budget
 Array = NDArray[np.float64]
 
 TICK_BUDGET_S = 1.0  # [s] of wall time a controller may take for one tick
+"""The wall time a controller may take for one tick [s]."""
 FAILURE_CHARS = 500  # a controller's failure is said in one line of at most this many characters
 
 

@@ -28,6 +28,8 @@ from kr5sim.sim.mink_controller import Mink
 
 BUILT_IN: dict[str, Any] = {**controllers.BUILT_IN, "mink": Mink}
 CONTROLLERS = (*controllers.CONTROLLERS, "mink")
+"""The controllers by name: precomputed (the plan's targets), analytic, jacobian, resolved-rate, clik and
+mink."""
 
 
 def load_controller(spec: str | Controller, **options: Any) -> tuple[Controller, str]:

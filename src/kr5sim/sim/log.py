@@ -47,6 +47,7 @@ LOG_FIELDS = (
     "contact_depth_mm",
     "contact_force_n",
 )
+"""The log's columns, in the order of its files (`SimLog`'s arrays)."""
 
 
 class _RunSummary(TypedDict):

@@ -23,7 +23,9 @@ from kr5sim.errors import DivergedError, InfeasibleError, SimulationError
 Array = NDArray[np.float64]
 
 MAX_ERROR_MM = 100.0  # a run whose end-effector strays this far from the path has diverged
+"""A run whose end-effector strays this far from the path has diverged [mm]."""
 SPEED_TOLERANCE = 1.1  # a joint faster than this times the KR5's maximum speed is infeasible
+"""A joint faster than this times the KR5's maximum speed is infeasible [-]."""
 # MuJoCo clamps each joint's actuator torque to its limit exactly: a peak this close to it saturated
 SATURATION_RATIO = 1.0 - 1e-9
 DEFAULT_CONTROLLER = "precomputed"  # the plan's targets followed by the servos: the path is to blame

@@ -19,8 +19,10 @@ from kr5sim.sim.payload import KNOWN, Payload
 from kr5sim.sim.plant_options import PlantOptions
 
 SETTLE_S = 0.5  # [s] simulated after the last tick, holding the final target
+"""Simulated after the last tick, holding the final target [s]."""
 MAX_SETTLE_S = 1e6  # [s] longer is a typing mistake (11.6 days)
 LOG_BUDGET_MB = 16384.0  # [MB] the most a run's kept log may take in its temporary file
+"""The most a run's kept log may take in its temporary file [MB]."""
 
 Progress = Callable[[float], None]  # told the fraction done, 0..1
 

@@ -32,8 +32,12 @@ from kr5sim.sim.collisions import Obstacle, add_obstacles
 Array = NDArray[np.float64]
 
 RATED_KG = 5.0  # the KR5 arc's rated payload (KUKA's data sheet)
+"""The KR5 arc's rated payload [kg] (KUKA's data sheet)."""
 KNOWN = "known"  # the controller believes the real payload
+"""`believed_payload`: the controller believes the real payload."""
 NONE = "none"  # the controller believes there is no payload (None's name in files and on the command line)
+"""`believed_payload`: the controller believes there is no payload (None's name in files and on the command
+line)."""
 PAYLOAD_BODY = "payload"
 _SPHERE_RADIUS = 0.05  # [m] the default inertia: a solid sphere of this radius
 

@@ -35,7 +35,10 @@ from kr5sim.sim.plant_options import PlantOptions, arm_bodies
 Array = NDArray[np.float64]
 
 SERVOS = ("pd", "pd-ff", "pd-ff-g", "pd-id", "cascade")
+"""The servo modes: pd, pd-ff (velocity feed-forward), pd-ff-g (and MuJoCo's gravity compensation), pd-id
+(inverse-dynamics feed-forward), cascade."""
 DEFAULT_SERVO = "pd-id"
+"""The servo mode when neither the run nor its plant names one."""
 SENSORS = ("ee_pos", "ee_quat", *(f"force{i}" for i in range(1, 7)))
 
 

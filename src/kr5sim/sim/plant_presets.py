@@ -35,6 +35,8 @@ PRESETS: dict[str, PlantOptions] = {
         servo="cascade",
     ),
 }
+"""The plant presets: ideal (the controller's model) and realistic (friction, encoder, delays, mass error,
+cascade servo)."""
 
 SOURCES: dict[str, str] = {
     "coulomb_nm": "Assumed: 3 % of each joint's drive limit. Identified industrial joints show Coulomb"

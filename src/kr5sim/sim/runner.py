@@ -43,6 +43,7 @@ from kr5sim.sim.recorder import Recorder
 Array = NDArray[np.float64]
 
 RATE_RANGE = (10.0, 50.0)  # [Hz] the paper's controller update rates; others run with a warning
+"""The paper's controller update rates [Hz]; others run with a warning."""
 CHUNK_S = 2.0  # [s] simulated per rollout call (checks, progress and log writes between chunks)
 
 

@@ -29,6 +29,7 @@ from kr5sim.viz.video import Progress, encode_frames
 
 MAX_VIDEO = (3840, 2160)  # [px] the largest H.264 frame that browsers and players decode (4K UHD)
 LAYOUTS = ("side", "overlay")  # the arms side by side (2-4 runs), or overlaid in one scene (2 runs)
+"""A comparison video's layouts: side (the arms side by side, 2-4 runs) or overlay (in one scene, 2 runs)."""
 Frame = NDArray[np.uint8]
 
 

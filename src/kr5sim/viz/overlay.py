@@ -33,6 +33,7 @@ Frame = NDArray[np.uint8]
 Mask = NDArray[np.float32]  # coverage 0..1
 
 ERR_SCALE_MM = 2.0  # trail colour: green at 0, red at this error and above
+"""The trail's colour scale: green at 0, red at this error and above [mm]."""
 AUTO_SCALE, AUTO_FLOOR_MM = "auto", 0.1  # error_scale fitted to the run; the smallest it picks [mm]
 FONT_PX, FONT_ROWS, FONT_POWER, MIN_FONT_PX = 13, 360, 0.75, 8  # text [px]: 13 (rows / 360) ** 0.75, >= 8
 BOX_RGB, BOX_ALPHA = (16.0, 18.0, 24.0), 0.72  # the boxes behind the text

@@ -35,8 +35,11 @@ from kr5sim.viz.scene_geoms import add_ghost, add_path, add_target, add_trail, p
 Array = NDArray[np.float64]
 
 DEFAULT_FPS = 30
+"""Frames per second of simulation time of videos [1/s]."""
 DEFAULT_SIZE = (640, 360)
+"""Videos' and stills' (width, height) [px]."""
 DEFAULT_CAMERA = "overview"
+"""The scene camera videos and stills use."""
 MIN_FPS, MAX_FPS = 1.0, 240.0
 TRAIL_SEGMENTS = 600  # a longer run draws its trail with fewer, longer segments (render cost)
 STATIC_GROUP = 5  # geom group of what never moves or changes (floor, path): drawn once per video

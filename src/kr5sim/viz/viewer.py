@@ -53,8 +53,10 @@ from kr5sim.viz.scene import DEFAULT, Camera
 FPS = 60.0  # frames per second of simulation time the run is cut into (its trail has a segment per frame)
 FRAME_S = 1.0 / 60  # [s] wall time between two updates of the window
 MAX_PLAYBACK = 100.0
+"""The fastest `view` plays, times real time [-]."""
 SPACE, RIGHT, LEFT, BACKSPACE = 32, 262, 263, 259  # GLFW key codes
 KEYS = "Space pauses and resumes, Right and Left step one frame when paused, Backspace restarts"
+"""The viewer's keys, in words."""
 NO_DISPLAY = "use kr5sim run --video (kr5sim.write_video) instead, or run under xvfb-run"
 FIT_MARGIN = 0.9  # the framed arm and path fill at most this share of the window's half-angles
 FIT_FRAMES = 120  # frames of a run whose arm poses are framed (spread over the run, the last included)
