@@ -65,7 +65,7 @@ def sample(path: CartesianPath, steps: int | None = None, rate: float | None = N
         rate: the sampling rate in time [Hz]
 
     Raises:
-        InputError: both or neither of `steps` and `rate`, or so many samples they would not fit in memory.
+        InputError: both or neither of `steps` and `rate`, or more than `MAX_SAMPLES` samples.
     """
     instance(path, CartesianPath, "path", "a line, circle or load_path()")
     if (steps is None) == (rate is None):
