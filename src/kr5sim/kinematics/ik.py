@@ -48,6 +48,8 @@ Mask = NDArray[np.bool_]
 
 SHOULDERS, ELBOWS, WRISTS = ("front", "back"), ("up", "down"), ("noflip", "flip")
 BRANCH_LABELS = tuple(f"{s}-{e}-{w}" for s in SHOULDERS for e in ELBOWS for w in WRISTS)
+"""The eight IK branches' labels in their fixed slots 0..7: shoulder (front, back), elbow (up, down), wrist
+(noflip, flip)."""
 
 WRIST_TOL = 1e-6  # |sin theta5| below this: wrist singular
 SHOULDER_TOL = 1e-6  # wrist centre this close to axis 1 [m]: shoulder singular
@@ -72,8 +74,11 @@ class IKResult:
         exists: (B, 8) the branch is a real solution.
         within_limits: (B, 8) it exists and every joint has an equivalent inside its range.
         violations: (B, 8, 6) joint j of the branch has no equivalent inside its range.
-        residual_m, residual_rad: (B, 8) FK position [m] and orientation [rad] error, NaN if absent.
-        wrist_singular, shoulder_singular, elbow_singular: (B, 8) flags (see module docstring).
+        residual_m: (B, 8) FK position error [m], NaN if absent.
+        residual_rad: (B, 8) FK orientation error [rad], NaN if absent.
+        wrist_singular: (B, 8) the wrist is singular (see module docstring).
+        shoulder_singular: (B, 8) the shoulder is singular.
+        elbow_singular: (B, 8) the elbow is singular.
         reason: (B,) object array: "" where some branch is usable, else why the pose is unreachable.
     """
 

@@ -28,6 +28,9 @@ from kr5sim.kinematics.ik import IKResult
 Array = NDArray[np.float64]
 
 CRITERIA = ("all", "first3", "weighted", "manipulability", "linf")
+"""The branch selection criteria: all (the sum of squared joint changes), first3 (joints 1-3), weighted
+(joints 1-3 by the eq. 8 link-mass weights), manipulability (eq. 9 at the start) and linf (the largest
+joint change)."""
 
 
 def mass_weights(link_masses: Array) -> Array:
@@ -38,7 +41,14 @@ def mass_weights(link_masses: Array) -> Array:
 
 
 def check_criterion(criterion: str) -> str:
-    """Return the criterion name if known, else raise InputError listing the known ones."""
+    """Return the criterion name if known, else raise InputError listing the known ones.
+
+    Args:
+        criterion: a criterion's name (`CRITERIA`)
+
+    Raises:
+        InputError: an unknown criterion.
+    """
     if not isinstance(criterion, str) or criterion not in CRITERIA:
         raise InputError(f"unknown selection criterion {criterion!r}; choose one of {', '.join(CRITERIA)}")
     return criterion

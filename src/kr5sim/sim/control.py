@@ -31,11 +31,16 @@ from kr5sim.sim.plant import Plant
 Array = NDArray[np.float64]
 
 INTERPOLATIONS = ("hold", "linear")
+"""Between control ticks: hold (the target as it is) or linear (a ramp to the next)."""
 TORQUE_FEED_FORWARD = ("pd-id", "cascade")  # the servo modes that feed the inverse dynamics forward
 
 
 def check_interp(interp: str) -> str:
-    """The interpolation if known, else InputError listing the known ones."""
+    """The interpolation if known, else InputError listing the known ones.
+
+    Args:
+        interp: an interpolation's name (`INTERPOLATIONS`)
+    """
     if interp not in INTERPOLATIONS:
         raise InputError(
             f"unknown interpolation {interp!r}; choose one of {', '.join(INTERPOLATIONS)}", arg="interp"

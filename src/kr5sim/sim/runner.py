@@ -43,12 +43,18 @@ from kr5sim.sim.recorder import Recorder
 Array = NDArray[np.float64]
 
 RATE_RANGE = (10.0, 50.0)  # [Hz] the paper's controller update rates; others run with a warning
+"""The paper's controller update rates [Hz]; others run with a warning."""
 CHUNK_S = 2.0  # [s] simulated per rollout call (checks, progress and log writes between chunks)
 
 
 def simulate(planned: Plan, options: SimOptions | None = None, **changes: Any) -> SimLog:
     """Simulate a plan made on `sample(path, rate=...)` with `options` (`SimOptions`; `changes` on top,
     e.g. `simulate(plan, servo="pd")`); returns the log (and writes it if asked).
+
+    Args:
+        planned: the plan (`plan`), made on `sample(path, rate=...)`
+        options: the simulation's options; None: `SimOptions()`
+        **changes: `SimOptions` fields replaced on top of `options`
 
     Raises:
         SimulationError: the run stopped, with the log until then on the exception (and written, with
