@@ -22,7 +22,9 @@ validation:
   links: {not_found: warn, anchors: warn, absolute_links: warn, unrecognized_links: warn}
 plugins:
   - search
+  - autorefs
   - mkdocstrings:
+      default_handler: python
       handlers:
         python:
           paths: [src]
@@ -34,6 +36,7 @@ plugins:
             separate_signature: true
             show_signature_annotations: true
             signature_crossrefs: true
+            heading_level: 3
 nav:
   - Home: index.md
   - Getting started: getting-started.md

@@ -45,8 +45,7 @@ def directives() -> list[str]:
 
 def resolve(path: str) -> Any:
     """The object at a dotted path: attributes from the top package down (a package's name wins over
-    its module of that name, as users see it), else the longest importable module, then attributes
-    (a function documented at its module's path: `kr5sim.sim.load_controller.load_controller`)."""
+    its module of that name, as users see it), else the longest importable module, then attributes."""
     parts = path.split(".")
     obj: Any = importlib.import_module(parts[0])
     try:

@@ -1,7 +1,8 @@
 """kr5sim: a MuJoCo testbed for robot manipulation through inverse kinematics on the KUKA KR5 Arc.
 
-Layers, each importing only those below it (`make lint` checks the contract): geometry ->
-kinematics -> planning -> sim -> viz -> app. `errors` and `files` sit under all of them.
+Layers, each importing only those below it (`make lint` checks the contract): testing -> app ->
+experiment -> krl -> viz -> sim -> planning -> kinematics -> geometry; `files`, `processes`,
+`checks`, `lazy` and `errors` sit under all of them.
 
 The public names load on first use (`kr5sim.KR5` imports the kinematics, and mujoco with it), so
 `import kr5sim` is quick and an interrupt while loading is the command line's to report.

@@ -20,7 +20,7 @@ from kr5sim.sim.collisions import obstacles_of
 from kr5sim.sim.control import ControlLaw
 from kr5sim.sim.controllers import Controller, Replay
 from kr5sim.sim.host import MAX_BUDGET_S
-from kr5sim.sim.load_controller import load_controller
+from kr5sim.sim.controller_loading import load_controller
 from kr5sim.sim.monitor import Stop
 from kr5sim.sim.plant import Plant
 

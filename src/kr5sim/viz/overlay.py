@@ -34,7 +34,10 @@ Mask = NDArray[np.float32]  # coverage 0..1
 
 ERR_SCALE_MM = 2.0  # trail colour: green at 0, red at this error and above
 """The trail's colour scale: green at 0, red at this error and above [mm]."""
-AUTO_SCALE, AUTO_FLOOR_MM = "auto", 0.1  # error_scale fitted to the run; the smallest it picks [mm]
+AUTO_SCALE = "auto"
+"""The `error_scale` of a video or still fitted to the run (`auto_error_scale`: the largest position
+error rounded up to a 1-2-5 step [mm], at least `AUTO_FLOOR_MM`)."""
+AUTO_FLOOR_MM = 0.1  # the smallest error_scale "auto" picks [mm]
 FONT_PX, FONT_ROWS, FONT_POWER, MIN_FONT_PX = 13, 360, 0.75, 8  # text [px]: 13 (rows / 360) ** 0.75, >= 8
 BOX_RGB, BOX_ALPHA = (16.0, 18.0, 24.0), 0.72  # the boxes behind the text
 TEXT_RGB, DIM_RGB = (255.0, 255.0, 255.0), (190.0, 200.0, 215.0)  # dim: the set-up and names
