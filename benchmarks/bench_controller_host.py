@@ -27,9 +27,9 @@ import mujoco
 import numpy as np
 
 import kr5sim
+from kr5sim.sim.controller_loading import load_controller
 from kr5sim.sim.guard import ask
 from kr5sim.sim.host import isolated
-from kr5sim.sim.controller_loading import load_controller
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "dls_controller.py"

@@ -14,8 +14,8 @@ from kr5sim import KR5, InputError, PlantOptions, get_tool, simulate
 from kr5sim.geometry import make_pose, vector_to_pose
 from kr5sim.planning import line, plan, sample
 from kr5sim.sim import PRESETS, Plant, load_controller, load_plant, make_payload
-from kr5sim.sim.controllers import Analytic
 from kr5sim.sim.controller_loading import load_in_process
+from kr5sim.sim.controllers import Analytic
 from kr5sim.sim.payload import check_belief
 
 LOAD = make_payload(3.0, [-80.0, 0.0, 0.0], [0.005, 0.01, 0.01], name="3 kg")

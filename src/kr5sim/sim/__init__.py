@@ -17,6 +17,7 @@ from kr5sim.sim.collisions import (
     obstacles_of,
 )
 from kr5sim.sim.control import INTERPOLATIONS, check_interp
+from kr5sim.sim.controller_loading import CONTROLLERS, load_controller
 from kr5sim.sim.controllers import (
     Analytic,
     Clik,
@@ -29,7 +30,6 @@ from kr5sim.sim.controllers import (
 )
 from kr5sim.sim.dynamics import InverseDynamics, inverse_dynamics
 from kr5sim.sim.guard import TICK_BUDGET_S
-from kr5sim.sim.controller_loading import CONTROLLERS, load_controller
 from kr5sim.sim.log import LOG_FIELDS, RunSummary, SimLog, check_log_target
 from kr5sim.sim.monitor import MAX_ERROR_MM, SPEED_TOLERANCE
 from kr5sim.sim.options import LOG_BUDGET_MB, SETTLE_S, SimOptions

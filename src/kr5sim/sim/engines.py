@@ -18,9 +18,9 @@ from kr5sim.planning import Plan
 from kr5sim.sim.closed_loop import ClosedLoop
 from kr5sim.sim.collisions import obstacles_of
 from kr5sim.sim.control import ControlLaw
+from kr5sim.sim.controller_loading import load_controller
 from kr5sim.sim.controllers import Controller, Replay
 from kr5sim.sim.host import MAX_BUDGET_S
-from kr5sim.sim.controller_loading import load_controller
 from kr5sim.sim.monitor import Stop
 from kr5sim.sim.plant import Plant
 
