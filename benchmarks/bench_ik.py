@@ -1,8 +1,8 @@
 """Benchmark kr5sim's batched closed-form IK against py-opw-kinematics' `Robot.reach`.
 
-Run:  .venv/bin/python benchmarks/bench_ik.py [--n 100000] [--seed 0] [--repeat 5] [--tool 0.0]
-(needs the `bench` extra for py-opw-kinematics: pip install -e '.[bench]'; without it, it says so and
-exits 2)
+Run:  .venv/bin/python benchmarks/bench_ik.py [--n 100000] [--seed 0] [--repeat 5] [--tool 0.0] [--smoke]
+(needs the `bench` extra for py-opw-kinematics: pip install 'kr5sim[bench]'; without it, it says so in
+one line and exits 2; --smoke: 1,000 poses, best of 1, the Table 4 job best of 10)
 
 Both solvers get the same N random reachable poses (robot.fk of q drawn uniformly inside the joint
 limits) in the same process, on one thread, and return all eight IK branches per pose. Timed (best
@@ -25,9 +25,9 @@ import sys
 import time
 from importlib.metadata import version
 
+import _common
 import numpy as np
 from opw_model import opw_robot as make_opw_robot
-from opw_model import require_opw
 from scipy.spatial.transform import RigidTransform
 
 from kr5sim import KR5, vector_to_pose
@@ -94,8 +94,9 @@ def main():
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--repeat", type=int, default=5, help="timed runs per method (best is kept)")
     parser.add_argument("--tool", type=float, default=0.0, metavar="B6", help="tool offset b6 [m]")
-    args = parser.parse_args()
-    require_opw("bench_ik.py")
+    parser.add_argument("--job-repeat", type=int, default=1000, help="timed runs of the Table 4 job")
+    args = _common.parse(parser, n=1000, repeat=1, job_repeat=10)
+    _common.require("py_opw_kinematics", "bench")
 
     robot = KR5(tool_offset=args.tool)
     limits = np.array(robot.joint_limits)
@@ -129,14 +130,14 @@ def main():
     start, end = np.array([0.8, -0.4, 1.0, 0.0, 0.0, np.pi]), np.array([0.6, 0.4, 1.0, 0.0, 0.0, np.pi])
     line = vector_to_pose((1 - s) * start + s * end)
     line_rt = RigidTransform.from_matrix(line)
-    print("\npaper Table 4 job (101 poses, 100 steps), IK only, best of 1000:")
+    print(f"\npaper Table 4 job (101 poses, 100 steps), IK only, best of {args.job_repeat}:")
     jobs = {
         "kr5sim ik.solve(check=False)": lambda: ik.solve(line, *dh, check=False),
         "kr5sim ik.solve(check=True)": lambda: ik.solve(line, *dh, check=True),
         "opw reach(joint_limits)": lambda: opw_robot.reach(line_rt, joint_limits=limits, threads=1),
     }
     for name, fn in jobs.items():
-        t = best_of(fn, 1000)
+        t = best_of(fn, args.job_repeat)
         print(f"{name:<34} {t * 1e3:>9.3f} ms  {PAPER_SECONDS / t:>10,.0f}x faster than the paper's 4.338 s")
 
 

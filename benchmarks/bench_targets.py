@@ -1,14 +1,15 @@
 """Every performance target of kr5sim in one run: each job against its baseline in the same process.
 
-Run:  .venv/bin/python benchmarks/bench_targets.py [--rounds 5] [--quick] [--no-opw]
-(needs the `bench` extra for py-opw-kinematics: pip install -e '.[bench]'; without it, it says so in
-one line and exits 2, unless --no-opw runs the rows that need no opw: 4-6, with row 3's analytic
-plan and KR5.follow timed alone)
+Run:  .venv/bin/python benchmarks/bench_targets.py [--rounds 5] [--poses 100000] [--quick] [--no-opw]
+      [--smoke]
+(rows 1-3 need the `bench` extra for py-opw-kinematics: pip install 'kr5sim[bench]'; without it, or
+with --no-opw, it runs the rows that need no opw: 4-6, with row 3's analytic plan and KR5.follow timed
+alone, and says in one line what it left out; --smoke: rows 1-4 on 2,000 poses, one round)
 
 One thread (BLAS pinned), time.perf_counter, the minimum over --rounds interleaved rounds (each round
 times every method of a row one after the other, so a machine that gets busier slows both). Rows:
 
-1. 100k random reachable poses, all branches: the default call `KR5.ik(T)` (FK residuals included)
+1. 100k (--poses) random reachable poses, all branches: the default call `KR5.ik(T)` (FK residuals included)
    against py-opw-kinematics `reach(joint_limits)`. Target: >= 2x opw's throughput.
 2. One pose per call, `KR5.ik(T)` on a (4, 4), against opw `inverse(RigidTransform.from_matrix(T))`,
    as a user holding a matrix calls it (opw's call on a prebuilt RigidTransform is printed too).
@@ -31,7 +32,6 @@ angles, same files); any mismatch prints CROSS-CHECK FAILED and the script exits
 import os
 
 os.environ.update(dict.fromkeys(("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"), "1"))
-os.environ.setdefault("MUJOCO_GL", "egl")
 
 import argparse
 import hashlib
@@ -44,8 +44,9 @@ from datetime import date
 from importlib.metadata import version
 from pathlib import Path
 
+import _common
 import numpy as np
-from opw_model import opw_robot, require_opw
+from opw_model import opw_robot
 from scipy.spatial.transform import RigidTransform
 
 from kr5sim import KR5, plan
@@ -81,10 +82,11 @@ def wrap(x):
     return (x + np.pi) % (2 * np.pi) - np.pi
 
 
-def ik_rows(robot, opw, rounds):
+def ik_rows(robot, opw, rounds, count):
+    """Rows 1 and 2 on `count` random reachable poses."""
     limits = np.array(robot.joint_limits)
     rng = np.random.default_rng(0)
-    q_true = rng.uniform(limits[:, 0], limits[:, 1], (100_000, 6))
+    q_true = rng.uniform(limits[:, 0], limits[:, 1], (count, 6))
     poses = robot.fk(q_true)
     rts = RigidTransform.from_matrix(poses)
     mine = robot.ik(poses)
@@ -104,16 +106,16 @@ def ik_rows(robot, opw, rounds):
     )
     ratio = t["opw"] / t["kr5sim"]
     row(
-        "100k poses, all branches, KR5.ik(T)",
-        f"{1e5 / t['kr5sim'] / 1e3:.0f}k/s",
-        f"{1e5 / t['opw'] / 1e3:.0f}k/s reach(joint_limits)",
+        f"{count / 1e3:g}k poses, all branches, KR5.ik(T)",
+        f"{count / t['kr5sim'] / 1e3:.0f}k/s",
+        f"{count / t['opw'] / 1e3:.0f}k/s reach(joint_limits)",
         f"{ratio:.2f}x",
         ">= 2x",
         ratio >= 2.0,
     )
 
     one = poses[:1000]
-    for k in range(0, 1000, 50):  # the single-pose path gives opw's solutions too
+    for k in range(0, len(one), 50):  # the single-pose path gives opw's solutions too
         sols = np.array(opw.inverse(RigidTransform.from_matrix(one[k])))
         res = robot.ik(one[k])
         for s in sols:
@@ -123,7 +125,7 @@ def ik_rows(robot, opw, rounds):
     it = {"i": 0}
 
     def step():
-        it["i"] = (it["i"] + 1) % 1000
+        it["i"] = (it["i"] + 1) % len(one)
         return it["i"]
 
     t = rounds_min(
@@ -295,9 +297,11 @@ def main():
     parser.add_argument("--paper-rounds", type=int, default=2, help="runs of kr5sim paper, each way")
     parser.add_argument("--quick", action="store_true", help="rows 1-4 only (no rendering)")
     parser.add_argument("--no-opw", action="store_true", help="only the rows that need no py-opw-kinematics")
-    args = parser.parse_args()
+    parser.add_argument("--poses", type=int, default=100_000, help="random poses of rows 1 and 2")
+    args = _common.parse(parser, rounds=1, poses=2000, quick=True)
     if not args.no_opw:
-        require_opw("bench_targets.py", " (or run the rows that need no opw with --no-opw)")
+        left_out = "rows 1-3 against opw left out, as with --no-opw"
+        args.no_opw = _common.optional("py_opw_kinematics", "bench", left_out) is None
     with open("/proc/cpuinfo") as f:
         cpu = next((ln.split(":", 1)[1].strip() for ln in f if ln.startswith("model name")), "unknown")
     names = ("numpy", "mujoco") if args.no_opw else ("numpy", "mujoco", "py-opw-kinematics")
@@ -307,7 +311,7 @@ def main():
     robot = KR5()
     opw = None if args.no_opw else opw_robot(robot)
     if opw is not None:
-        ik_rows(robot, opw, args.rounds)
+        ik_rows(robot, opw, args.rounds, args.poses)
     plan_rows(robot, opw, args.rounds)
     if not args.quick:
         for name in ("line", "circle"):

@@ -6,34 +6,17 @@ random q (b6 = 0 and 0.115). Two settings match, related by the wrist identity (
 this is the one with fewer flips. c4 = b6 (OPW's c4 is the DH b6).
 """
 
-import sys
-
+import _common
 import numpy as np
-
-try:
-    import py_opw_kinematics as opw
-except ImportError:  # the `bench` extra is not installed: `require_opw` says so
-    opw = None
-
-EXTRA = "pip install -e '.[bench]'"
 
 OPW_OFFSETS = (0.0, -np.pi / 2, -np.pi / 2, np.pi, 0.0, 0.0)
 OPW_FLIPS = (False, True, True, False, False, False)
 
 
-def require_opw(script, without=""):
-    """Exit with status 2 and one line naming the extra to install where py-opw-kinematics is missing
-    (`without`: what the script can still do without it, e.g. an option)."""
-    if opw is None:
-        print(
-            f"{script}: py-opw-kinematics is not installed; it is the `bench` extra: {EXTRA}{without}",
-            file=sys.stderr,
-        )
-        sys.exit(2)
-
-
 def opw_robot(robot):
-    """An opw `Robot` (radians) with the geometry of a `kr5sim.KR5`."""
+    """An opw `Robot` (radians) with the geometry of a `kr5sim.KR5`; without py-opw-kinematics, one line
+    naming the `bench` extra and exit 2 (`_common.require`)."""
+    opw = _common.require("py_opw_kinematics", "bench")
     a, b = robot.a.tolist(), robot.b.tolist()  # OPW: a1=0.18, a2=-0.12, c1=0.4, c2=0.6, c3=0.62, c4=b6
     geometry = dict(a1=a[0], a2=-a[2], b=0.0, c1=b[0], c2=a[1], c3=b[3], c4=b[5])
     model = opw.KinematicModel(**geometry, offsets=OPW_OFFSETS, flip_axes=OPW_FLIPS)
