@@ -1,18 +1,21 @@
 """The cell's numbers: collision checking's cost per sample, feasible timing's durations, PTP moves.
 
-Run:  .venv/bin/python benchmarks/bench_cell.py
+Run:  .venv/bin/python benchmarks/bench_cell.py [--repeat 5] [--smoke]
+(--smoke: the collision check timed once, the line alone re-timed at one speed)
 
 - CollisionChecker.check on the paper line's 101 samples, without obstacles and with the pick-and-place
-  cell's two (examples/pick_and_place.toml), per sample (the best of 5);
+  cell's two (examples/pick_and_place.toml), per sample (the best of --repeat);
 - `--timing feasible` on the paper line and circle at several requested speeds: the duration asked
   for, the re-timed one, and the peak joint speed and acceleration over their limits after;
 - the cell's PTP moves at override 100 % and 40 %, and its run at 50 Hz (tracking, clearance,
   contacts, torque peaks).
 """
 
+import argparse
 import time
 from pathlib import Path
 
+import _common
 import numpy as np
 
 from kr5sim import KR5, run
@@ -22,7 +25,7 @@ from kr5sim.sim import CollisionChecker, obstacles_of, plan_clearance
 CELL = str(Path(__file__).resolve().parents[1] / "examples" / "pick_and_place.toml")
 
 
-def best_of(job, repeat=5):
+def best_of(job, repeat):
     times = []
     for _ in range(repeat):
         tic = time.perf_counter()
@@ -31,17 +34,20 @@ def best_of(job, repeat=5):
     return min(times)
 
 
-def checking():
+SPEEDS = ((0.25, 1.0), (1.0, 0.0), (3.0, 0.0), (3.0, 10.0))  # [m/s], [m/s^2] (0: constant speed)
+
+
+def checking(repeat):
     q = plan(KR5(), sample(paper_line(), steps=100), "analytic", "all").q
     cell = obstacles_of(load_path(CELL))
     print("| collision check | pairs | per sample [us] |\n|---|---|---|")
     for label, obstacles in (("no obstacles", ()), ("the cell's 2 obstacles", cell)):
         checker = CollisionChecker(obstacles=obstacles)
-        per = best_of(lambda checker=checker: checker.check(q)) / len(q) * 1e6
+        per = best_of(lambda checker=checker: checker.check(q), repeat) / len(q) * 1e6
         print(f"| {label} | {len(checker.pairs)} | {per:.0f} |")
 
 
-def timing():
+def timing(paths, speeds):
     robot = KR5()
     columns = [
         "path, requested",
@@ -52,8 +58,8 @@ def timing():
         "accel / limit",
     ]
     print("\n| " + " | ".join(columns) + " |\n|" + "---|" * len(columns))
-    for name, build in (("line", paper_line), ("circle", paper_circle)):
-        for speed, accel in ((0.25, 1.0), (1.0, 0.0), (3.0, 0.0), (3.0, 10.0)):
+    for name, build in paths:
+        for speed, accel in speeds:
             asked = retime(build(), speed, accel)
             r = timing_report(asked, feasible(asked, robot), robot)
             profile = "constant" if accel == 0 else f"{accel:g} m/s^2 ramps"
@@ -88,7 +94,15 @@ def plan_clearance_of(task):
     return float(np.min(plan_clearance(planned).distance) * 1e3)
 
 
-if __name__ == "__main__":
-    checking()
-    timing()
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=5, help="timed collision checks (the best is kept)")
+    args = _common.parse(parser, repeat=1)
+    checking(args.repeat)
+    paths = (("line", paper_line), ("circle", paper_circle))
+    timing(paths[:1] if args.smoke else paths, SPEEDS[:1] if args.smoke else SPEEDS)
     cell()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,7 +1,8 @@
 """Benchmark the controller host (`kr5sim.sim.host`): a controller asked in its own process against the
 same controller asked in this one.
 
-Run:  .venv/bin/python benchmarks/bench_controller_host.py [--repeat 5] [--ticks 2000] [--rate 50]
+Run:  .venv/bin/python benchmarks/bench_controller_host.py [--repeat 5] [--ticks 2000] [--rate 50] [--smoke]
+(--smoke: --repeat 1 --ticks 20)
 
 Per tick: `guard.ask` of one tick (the paper's line's first, with the pd-id plant's inverse dynamics)
 `--ticks` times, for a controller that answers at once (`tick.previous`) and for examples/dls_controller.py
@@ -23,6 +24,7 @@ import platform
 import time
 from pathlib import Path
 
+import _common
 import mujoco
 import numpy as np
 
@@ -93,7 +95,7 @@ def main():
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--ticks", type=int, default=2000)
     parser.add_argument("--rate", type=float, default=50.0)
-    args = parser.parse_args()
+    args = _common.parse(parser, repeat=1, ticks=20)
     print(f"{platform.machine()}, Python {platform.python_version()}, MuJoCo {mujoco.__version__}")
     os.chdir(ROOT)
     found = importlib.util.spec_from_file_location("dls_controller_bench", EXAMPLE)

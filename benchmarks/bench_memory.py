@@ -1,6 +1,8 @@
 """Peak memory of a simulated run against its length, each run in a fresh process.
 
 Run:  .venv/bin/python benchmarks/bench_memory.py [--decimation 100] [--cli-only | --settle-only | --stages]
+      [--speeds 0.0032 0.0008 0.0002] [--settles 0 60 300 1800] [--smoke]
+(--smoke: all three tables at --speeds 0.25 --settles 0, a few thousand steps each)
 
 Three tables:
 - `kr5sim run --path circle --speed S --json` (no log asked, every step kept) at 0.3, 1.2 and 4.8 M
@@ -19,6 +21,8 @@ from __future__ import annotations
 import argparse
 import subprocess
 import sys
+
+import _common
 
 CLI = """
 import io, json, resource, sys
@@ -92,12 +96,13 @@ def _python(code: str, *args: str) -> list[str]:
     ).stdout.split()
 
 
-def cli_table() -> None:
-    """Peak RSS of `kr5sim run --path circle --speed S --json` at 0.3, 1.2 and 4.8 M steps."""
+def cli_table(speeds: list[str]) -> None:
+    """Peak RSS of `kr5sim run --path circle --speed S --json` at each of `speeds` [m/s] (0.3, 1.2 and 4.8 M
+    steps by default)."""
     print("kr5sim run --path circle --speed S --json (no log asked; every step kept)")
     header = ("speed [m/s]", "physics steps", "at sim start [MB]", "peak [MB]", "run's own [MB]", "wall [s]")
     print("  ".join(f"{h:>{len(h)}}" for h in header))
-    for speed in ("0.0032", "0.0008", "0.0002"):
+    for speed in speeds:
         code, start, end, steps, wall = _python(CLI, speed)
         assert code == "0", code
         print(
@@ -106,27 +111,28 @@ def cli_table() -> None:
         )
 
 
-def stages_table() -> None:
+def stages_table(speeds: list[str]) -> None:
     """Peak RSS after each stage of `kr5sim run --path circle --speed S`'s preparation, and its work."""
     print("the preparation of kr5sim run --path circle --speed S, stage by stage (no simulation)")
     print("VmHWM after the stage [MB] (its work memory above what it keeps, and what it keeps [MB])")
     names = ("sample", "plan", "check_plan", "tick_torques")
     print(f"{'speed [m/s]':>11}  {'ticks':>7}  {'imports':>7}  " + "  ".join(f"{n:>20}" for n in names))
-    for speed in ("0.0032", "0.0008", "0.0002"):
+    for speed in speeds:
         values = [float(v) for v in _python(STAGES, speed)]
         cells = [f"{values[i]:4.0f} ({values[i + 1]:4.1f}, {values[i + 2]:4.1f})" for i in range(1, 13, 3)]
         print(f"{speed:>11}  {int(values[13]):7,}  {values[0]:7.0f}  " + "  ".join(f"{c:>20}" for c in cells))
 
 
-def settle_table(decimation: int) -> None:
-    """Peak RSS of the paper's line with 0 s to 30 min of settling, every `decimation`-th step kept."""
+def settle_table(decimation: int, settles: list[float]) -> None:
+    """Peak RSS of the paper's line with `settles` [s] of settling (0 s to 30 min by default), every
+    `decimation`-th step kept."""
     from kr5sim.sim.log import ROW_BYTES
 
     base = float(_python(SETTLE, "-1", "1")[0])
     print(f"baseline process (imports and plan, no run): {base:.0f} MB peak; a kept log row is {ROW_BYTES} B")
     header = ("settle [s]", "physics steps", "kept rows", "peak [MB]", "over baseline")
     print("  ".join(f"{h:>{w}}" for h, w in zip(header, (10, 13, 9, 9, 13), strict=True)))
-    for settle in (0.0, 60.0, 300.0, 1800.0):
+    for settle in settles:
         mb, steps = (float(v) for v in _python(SETTLE, str(settle), str(decimation)))
         rows = -(-int(steps) // decimation)
         print(f"{settle:10.0f}  {int(steps):13,}  {rows:9,}  {mb:9.0f}  {mb - base:13.0f}")
@@ -138,14 +144,17 @@ def main() -> None:
     parser.add_argument("--cli-only", action="store_true", help="only the kr5sim run table")
     parser.add_argument("--settle-only", action="store_true", help="only the settling table")
     parser.add_argument("--stages", action="store_true", help="only the preparation's stages table")
-    args = parser.parse_args()
-    if args.stages:
-        stages_table()
-        return
+    parser.add_argument("--speeds", nargs="+", default=["0.0032", "0.0008", "0.0002"], help="[m/s]")
+    parser.add_argument("--settles", type=float, nargs="+", default=[0.0, 60.0, 300.0, 1800.0], help="[s]")
+    args = _common.parse(parser, speeds=["0.25"], settles=[0.0])
+    if args.stages or args.smoke:
+        stages_table(args.speeds)
+        if not args.smoke:
+            return
     if not args.settle_only:
-        cli_table()
+        cli_table(args.speeds)
     if not args.cli_only:
-        settle_table(args.decimation)
+        settle_table(args.decimation, args.settles)
 
 
 if __name__ == "__main__":

@@ -1,7 +1,8 @@
 """Time against the number of moves: tasks of 100, 400 and 1,600 short LIN and PTP moves, each stage apart.
 
 Run:  .venv/bin/python benchmarks/bench_moves.py [--moves 100 400 1600] [--repeat 1] [--rate 25]
-      [--ptp-every 4] [--stages load sample plan simulate [run]]
+      [--ptp-every 4] [--stages load sample plan simulate [run]] [--smoke]
+(--smoke: --moves 4 8, every stage, `run` too)
 
 Each task zigzags 2 cm LIN moves round (0.9, 0, 0.9) m, the tool pointing down, 0.25 m/s, 1 m/s^2;
 every `--ptp-every`-th move is a PTP move back to the start pose (0: none). Stages, timed apart in this
@@ -24,6 +25,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import _common
 import mujoco
 
 from kr5sim.experiment import RunConfig, prepare, run
@@ -82,7 +84,7 @@ def main() -> None:
     parser.add_argument("--rate", type=float, default=25.0)
     parser.add_argument("--ptp-every", type=int, default=4, help="every N-th move is PTP (0: none)")
     parser.add_argument("--stages", nargs="+", choices=STAGES, default=list(STAGES[:4]))
-    args = parser.parse_args()
+    args = _common.parse(parser, moves=[4, 8], stages=list(STAGES))
     print(f"{platform.machine()}, Python {platform.python_version()}, MuJoCo {mujoco.__version__}")
     print(f"rate {args.rate:g} Hz, every {args.ptp_every}th move PTP, best of {args.repeat}")
     sizes = sorted(args.moves)

@@ -1,6 +1,8 @@
 """Benchmark the on-frame overlay: the same video with it (the default) and without it.
 
 Run:  .venv/bin/python benchmarks/bench_overlay.py [--size 640x360] [--fps 30] [--repeat 5] [--path circle]
+      [--smoke]
+(--smoke: --size 160x90 --fps 5 --repeat 1 --path line)
 
 Both are `video.write_video` on the same run (the paper's circle or line, `kr5sim run` defaults) at the
 same size, camera and fps, in the same process, alternately (with, without, without, with, ...) so that both
@@ -11,7 +13,7 @@ both, their ratio (target >= 0.9: the overlay costs at most 10 %), the same rati
 CPU time per frame (rendering, the overlay, feeding ffmpeg: steadier than wall time when other work
 shares the cores), the overlay's own time per frame (`Overlay.apply`) and to build it, and the ratio
 those predict (the frame time without it against that plus the overlay's work a frame: the steadiest
-on a busy machine). MUJOCO_GL picks the backend (egl by default).
+on a busy machine). MUJOCO_GL picks the backend (unset: egl, else osmesa, as kr5sim chooses).
 """
 
 import argparse
@@ -21,6 +23,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import _common
 import numpy as np
 
 from kr5sim import run
@@ -34,7 +37,7 @@ def main():
     parser.add_argument("--fps", type=float, default=30.0)
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--path", default="circle", choices=("line", "circle"))
-    args = parser.parse_args()
+    args = _common.parse(parser, size="160x90", fps=5.0, repeat=1, path="line")
     size = parse_size(args.size)
     log = run(args.path)
     frames = len(Scene(log, args.fps))

@@ -1,6 +1,8 @@
 """Benchmark the video pipeline against a bare update_scene + render loop at the same size.
 
-Run:  .venv/bin/python benchmarks/bench_render.py [--size 640x360] [--fps 30]
+Run:  .venv/bin/python benchmarks/bench_render.py [--size 640x360] [--fps 30] [--repeat 3] [--path circle]
+      [--smoke]
+(--smoke: --size 160x90 --fps 5 --repeat 1 --path line)
 
 Both render the same render scene (the paper's circle or line, its trail and target, `kr5sim run`
 defaults) with the same camera and settings, in the same process: the bare loop is MuJoCo's own
@@ -9,18 +11,16 @@ one mid-run state (half the trail drawn), keeping nothing; the pipeline is `vide
 render scene built, frames placed at k / fps, the static background drawn once and the moving part
 per frame, H.264 encoding by ffmpeg fed from a writer thread, the file read back, atomic file; the
 process's GL context reused after the first repeat). Prints frames/s of both and their ratio (target
->= 0.9). MUJOCO_GL picks the backend (egl by default).
+>= 0.9). MUJOCO_GL picks the backend (unset: egl, else osmesa, as kr5sim chooses).
 """
 
-import os
-
-os.environ.setdefault("MUJOCO_GL", "egl")  # before anything imports mujoco: headless by default
-
 import argparse
+import os
 import tempfile
 import time
 from pathlib import Path
 
+import _common
 import mujoco
 
 from kr5sim import run
@@ -34,7 +34,7 @@ def main():
     parser.add_argument("--fps", type=float, default=30.0)
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--path", default="circle", choices=("line", "circle"))
-    args = parser.parse_args()
+    args = _common.parse(parser, size="160x90", fps=5.0, repeat=1, path="line")
     size = parse_size(args.size)
     log = run(args.path)
     scene = Scene(log, args.fps)
