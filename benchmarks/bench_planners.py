@@ -1,6 +1,7 @@
 """Benchmark the planners on the paper's jobs, against the paper's seconds and a plain numpy baseline.
 
-Run:  .venv/bin/python benchmarks/bench_planners.py [--rounds 3] [--repeat 10]
+Run:  .venv/bin/python benchmarks/bench_planners.py [--rounds 3] [--repeat 10] [--smoke]
+(--smoke: --rounds 1 --repeat 1)
 
 Jobs (the paper's Tables 3 and 4, b6 = 0, one thread, time.perf_counter; kr5sim and its baseline
 get the same calls: the best of --repeat calls in a row, the minimum over --rounds rounds that each
@@ -26,6 +27,7 @@ import platform
 import sys
 import time
 
+import _common
 import numpy as np
 
 from kr5sim import KR5, plan
@@ -86,7 +88,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=10, help="calls in a row per round (the best kept)")
     parser.add_argument("--rounds", type=int, default=3, help="interleaved rounds (the minimum kept)")
-    args = parser.parse_args()
+    args = _common.parse(parser, rounds=1, repeat=1)
     robot = KR5()
     paths = {"line": paper_line(), "circle": paper_circle()}
     print(

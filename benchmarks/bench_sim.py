@@ -1,6 +1,7 @@
 """Benchmark the simulation runner against a bare Python mj_step loop on the same model and duration.
 
-Run:  .venv/bin/python benchmarks/bench_sim.py [--repeat 10] [--rate 25]
+Run:  .venv/bin/python benchmarks/bench_sim.py [--repeat 10] [--rate 25] [--smoke]
+(--smoke: --repeat 1)
 
 The runner (`kr5sim.simulate`, every physics step logged, servo pd-id, linear interpolation) on
 the paper's line at 0.25 m/s against a bare loop `d.ctrl[:] = ctrl[j]; mujoco.mj_step(m, d)` on the
@@ -21,6 +22,7 @@ import argparse
 import platform
 import time
 
+import _common
 import mujoco
 import numpy as np
 
@@ -34,7 +36,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=10)
     parser.add_argument("--rate", type=float, default=25.0)
-    args = parser.parse_args()
+    args = _common.parse(parser, repeat=1)
     print(f"{platform.machine()}, Python {platform.python_version()}, MuJoCo {mujoco.__version__}")
     path = paper_line(0.25, 1.0)
     tic = time.perf_counter()

@@ -1,7 +1,9 @@
 """The sweep engine's targets: the local pool on 2 cores against one worker, the per-task overhead,
 memory per worker, and the digest from 1 and 2 workers (and a Dask LocalCluster, if installed).
 
-Run:  .venv/bin/python benchmarks/bench_sweep.py [--runs 600]
+Run:  .venv/bin/python benchmarks/bench_sweep.py [--runs 600] [--smoke]
+(--smoke: --runs 4; the dask row needs the `sweep` extra: without dask.distributed it says so in one
+line and leaves that row out)
 
 The runs are the first N of the shipped study (examples/sweeps/paper_methods.toml), written to a
 temporary folder; each engine's wall time, the sum of the runs' own wall times (their `wall_s`),
@@ -13,6 +15,8 @@ import resource
 import tempfile
 import time
 from pathlib import Path
+
+import _common
 
 from kr5sim.app.sweep import engine, results, spec
 
@@ -30,7 +34,7 @@ def timed(runs, out, meta, **options):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=600)
-    args = parser.parse_args()
+    args = _common.parse(parser, runs=4)
     sweep = spec.load_spec(STUDY)
     runs = spec.expand(sweep)[: args.runs]
     meta = {"name": sweep.name, "spec": str(sweep.file), "spec_digest": sweep.digest, "seed": sweep.seed}
@@ -54,11 +58,9 @@ def main():
         )
         print(f"worker processes' peak resident memory {worker_mb:.0f} MB")
         print(f"digests equal (1 and 2 workers): {one[2] == two[2]}")
-        try:
+        if _common.optional("distributed", "sweep", "the dask LocalCluster row left out"):
             dask = timed(runs, Path(folder) / "dask.csv", meta, workers=2, engine="dask")
             print(f"dask LocalCluster, 2 workers: {dask[0]:6.1f} s wall; digest equal: {dask[2] == one[2]}")
-        except Exception as exc:  # the sweep extra is optional
-            print(f"dask: {exc}")
 
 
 if __name__ == "__main__":

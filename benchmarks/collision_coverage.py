@@ -1,7 +1,8 @@
 """How well the MJCF's collision geoms (class "collision": boxes, cylinders, capsules) cover the arm's
 visual geometry (class "visual": boxes and cylinders), and what the collision check costs.
 
-Run:  .venv/bin/python benchmarks/collision_coverage.py [--configs 20000] [--seed 0]
+Run:  .venv/bin/python benchmarks/collision_coverage.py [--configs 20000] [--seed 0] [--points 4000] [--smoke]
+(--smoke: --configs 40 --points 200: 200 surface and 20,000 volume points per link)
 
 A collision checker must be conservative: each link's collision geoms must hold its visual geoms.
 Per link, in the link's own frame (a link is rigid: its own collision geoms cover its own visual
@@ -29,6 +30,7 @@ cost per sample.
 import argparse
 import time
 
+import _common
 import mujoco
 import numpy as np
 
@@ -42,9 +44,9 @@ BOX, CYLINDER, CAPSULE, SPHERE = (
     int(t) for t in (_G.mjGEOM_BOX, _G.mjGEOM_CYLINDER, _G.mjGEOM_CAPSULE, _G.mjGEOM_SPHERE)
 )
 HOME = np.deg2rad([0.0, 90.0, 0.0, 0.0, 0.0, 0.0])
-SURFACE_POINTS = 4000  # per link
+SURFACE_POINTS = 4000  # per link (--points)
 ON = 1e-9  # [m] a point this close to a collision geom's surface is on it (covered)
-VOLUME_POINTS = 400_000  # per link, in the box around its geoms
+VOLUME_SHARE = 100  # volume points per surface point: 400,000 per link, in the box around its geoms
 
 
 def local_frame(model, g):
@@ -119,11 +121,11 @@ def union_distance(model, geoms, pts):
     )
 
 
-def link_coverage(model, visual, collision, rng):
+def link_coverage(model, visual, collision, rng, points=SURFACE_POINTS):
     """skin and volume coverage, worst signed distance [m], collision and visual volumes [m^3], empty
-    share; skin points."""
+    share; skin points (`points` on the surface, VOLUME_SHARE times as many in the volume)."""
     areas = np.array([area(model.geom_type[g], model.geom_size[g]) for g in visual])
-    counts = rng.multinomial(SURFACE_POINTS, areas / areas.sum())
+    counts = rng.multinomial(points, areas / areas.sum())
     skin = np.vstack(
         [
             surface_points(model.geom_type[g], model.geom_size[g], k, rng) @ local_frame(model, g)[:3, :3].T
@@ -135,7 +137,7 @@ def link_coverage(model, visual, collision, rng):
     corners = np.vstack([local_frame(model, g)[:3, 3] for g in (*visual, *collision)])
     reach = max(float(np.linalg.norm(model.geom_size[g])) + 0.01 for g in (*visual, *collision))
     lo, hi = corners.min(axis=0) - reach, corners.max(axis=0) + reach
-    pts = rng.uniform(lo, hi, (VOLUME_POINTS, 3))
+    pts = rng.uniform(lo, hi, (VOLUME_SHARE * points, 3))
     in_vis, in_col = union_distance(model, visual, pts) <= 0, union_distance(model, collision, pts) <= 0
     box = float(np.prod(hi - lo))
     vis_vol, col_vol = in_vis.mean() * box, in_col.mean() * box
@@ -236,11 +238,13 @@ def cost(qs):
     rows = []
     for obs in ((), obstacles):
         checker = CollisionChecker(obstacles=obs)
-        for n in (100, 2000):
+        for batch in (qs[:100], qs[:2000]):
             start = time.perf_counter()
             for _ in range(5):
-                checker.check(qs[:n])
-            rows.append((len(obs), len(checker.pairs), n, (time.perf_counter() - start) / (5 * n)))
+                checker.check(batch)
+            rows.append(
+                (len(obs), len(checker.pairs), len(batch), (time.perf_counter() - start) / (5 * len(batch)))
+            )
     return rows
 
 
@@ -248,7 +252,8 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--configs", type=int, default=20000, help="random configurations")
     parser.add_argument("--seed", type=int, default=0)
-    args = parser.parse_args()
+    parser.add_argument("--points", type=int, default=SURFACE_POINTS, help="surface points per link")
+    args = _common.parse(parser, configs=40, points=200)
     rng = np.random.default_rng(args.seed)
     model = collision_scene(None)
     qs = rng.uniform(model.jnt_range[:, 0], model.jnt_range[:, 1], (args.configs, 6))
@@ -257,7 +262,7 @@ def main():
     col_total = vis_total = empty_total = 0.0
     for name, (visual, collision) in link_geoms(model).items():
         skin_share, vol_share, worst, col_vol, vis_vol, empty, skin = link_coverage(
-            model, visual, collision, rng
+            model, visual, collision, rng, args.points
         )
         anyone = covered_by_any(model, model.body(name).id, skin, qs[:200])
         ratio = col_vol / vis_vol

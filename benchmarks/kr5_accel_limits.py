@@ -1,6 +1,7 @@
 """The PTP acceleration and jerk limits of `kr5sim.planning.ptp`, derived from the MJCF with MuJoCo.
 
-Run:  .venv/bin/python benchmarks/kr5_accel_limits.py [--safety 0.5] [--ramp 0.05] [--samples 20000]
+Run:  .venv/bin/python benchmarks/kr5_accel_limits.py [--safety 0.5] [--ramp 0.05] [--samples 5000] [--smoke]
+(--smoke: --samples 20)
 
 The KR5's design data has no axis accelerations, so each joint's is derived from its drive:
 
@@ -22,6 +23,9 @@ from __future__ import annotations
 
 import argparse
 
+import kr5sim  # noqa: F401  (first: it chooses MUJOCO_GL before anything imports mujoco)
+
+# isort: split
 import mujoco
 import numpy as np
 
@@ -90,11 +94,13 @@ def worst_over_workspace(samples: int, seed: int = 0) -> tuple[np.ndarray, np.nd
 
 
 def main() -> None:
+    import _common  # here: tests/test_ptp.py loads this file without benchmarks/ on sys.path
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--safety", type=float, default=SAFETY)
     parser.add_argument("--ramp", type=float, default=RAMP, help="jerk ramp time [s]")
     parser.add_argument("--samples", type=int, default=5000, help="random poses for the worst case")
-    args = parser.parse_args()
+    args = _common.parse(parser, samples=20)
     d = derive(args.safety, args.ramp)
     speed = KR5().max_speed
     print(f"a_i = {args.safety:g} (tau_i - |g_i|) / M_ii at home, j_i = a_i / {args.ramp:g} s\n")

@@ -2,8 +2,13 @@
 and realistic plant, 10 / 25 / 50 Hz (linear interpolation, the default servo, 0.25 m/s with 1 m/s^2
 ramps: `kr5sim run`'s defaults).
 
-Run:  .venv/bin/python benchmarks/mink_table.py
+Run:  .venv/bin/python benchmarks/mink_table.py [--paths line circle] [--plants ideal realistic]
+      [--rates 10 25 50] [--smoke]
       .venv/bin/python benchmarks/mink_table.py --gains 5 10 20 40   (mink's gain [1/s], both plants)
+(--smoke: --paths line --plants ideal --rates 10)
+
+mink is the `mink` extra (pip install 'kr5sim[mink]'): without it the table leaves its row out and says
+so in one line; --gains needs it (one line and exit 2).
 
 Rows: the planners analytic (first3), jacobian (the paper's eq. 14), pinv and clik, precomputed (open
 loop); the controllers resolved-rate and clik in the loop (from the measured state); mink in the loop
@@ -15,6 +20,8 @@ from __future__ import annotations
 
 import argparse
 import time
+
+import _common
 
 from kr5sim import RunConfig, run
 
@@ -48,29 +55,36 @@ def cell(path: str, planner: str, controller: str, plant: str, rate: int, **opti
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--gains", type=float, nargs="+", help="instead: mink's gain [1/s], one row each")
-    args = parser.parse_args()
+    parser.add_argument("--paths", nargs="+", choices=PATHS, default=list(PATHS))
+    parser.add_argument("--plants", nargs="+", choices=PLANTS, default=list(PLANTS))
+    parser.add_argument("--rates", type=int, nargs="+", default=list(RATES), help="[Hz]")
+    args = _common.parse(parser, paths=["line"], plants=["ideal"], rates=[10])
     start = time.perf_counter()
-    heads = [f"{plant}, {rate} Hz" for plant in PLANTS for rate in RATES]
+    heads = [f"{plant}, {rate} Hz" for plant in args.plants for rate in args.rates]
     if args.gains:
-        for path in PATHS:
+        _common.require("mink", "mink")
+        for path in args.paths:
             print(f"\nmink on the paper's {path} by its gain: max / rms position error [mm]\n")
             print("| gain [1/s] | " + " | ".join(heads) + " |\n|---|" + "---|" * len(heads))
             for gain in args.gains:
                 cells = [
                     cell(path, "analytic", "mink", plant, rate, gain=gain)
-                    for plant in PLANTS
-                    for rate in RATES
+                    for plant in args.plants
+                    for rate in args.rates
                 ]
                 print(f"| {gain:g} | " + " | ".join(cells) + " |", flush=True)
         return
-    for path in PATHS:
+    rows = ROWS if _common.optional("mink", "mink", "its row left out") else ROWS[:-1]
+    for path in args.paths:
         print(f"\nthe paper's {path}: max / rms position error [mm]\n")
         print("| method | " + " | ".join(heads) + " |")
         print("|---|" + "---|" * len(heads))
-        for label, planner, controller in ROWS:
-            cells = [cell(path, planner, controller, plant, rate) for plant in PLANTS for rate in RATES]
+        for label, planner, controller in rows:
+            cells = [
+                cell(path, planner, controller, plant, rate) for plant in args.plants for rate in args.rates
+            ]
             print(f"| {label} | " + " | ".join(cells) + " |", flush=True)
-    runs = len(PATHS) * len(ROWS) * len(PLANTS) * len(RATES)
+    runs = len(args.paths) * len(rows) * len(heads)
     print(f"\n({runs} runs in {time.perf_counter() - start:.0f} s)")
 
 
