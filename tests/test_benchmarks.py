@@ -14,45 +14,35 @@ import pytest
 
 BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 HELPERS = ("_common.py", "opw_model.py")  # imported by the scripts, not run
-NUMBER = r"-?\d[\d,]*(?:\.\d+)?"
+NUMBER = r"-?\d[\d,]*(?:\.\d*)?"  # 1,234 and 0.25, and numpy's 27.
 
-# script: (its smoke arguments, a regex its stdout must match, whether it takes over ~1.5 s)
-SMOKE = {
-    "bench_cell.py": (
-        [],
-        rf"\| the cell's 2 obstacles \| \d+ \| {NUMBER} \|\n(.|\n)*cell at 50 Hz: max / rms",
-        True,
-    ),
-    "bench_controller_host.py": (
-        [],
-        rf"\n  hosted +{NUMBER} ms +\({NUMBER}x; same states bit for bit\)",
-        True,
-    ),
-    "bench_ik.py": ([], rf"kr5sim ik \(check=False\) / opw reach\(limits\) = {NUMBER}x", False),
-    "bench_memory.py": ([], rf"\n +0\.25 +[\d,]+ +{NUMBER} +{NUMBER} +{NUMBER} +{NUMBER}\n", True),
-    "bench_moves.py": ([], r"\n\| 8 \| .*\(\d+\.\d\dx\) \| \d+\.\d\d \|\n", False),
-    "bench_overlay.py": ([], rf"with / without, median of the repeats' pairs = {NUMBER}", True),
-    "bench_planners.py": ([], rf"slowest 800-step run: {NUMBER} ms the joint angles", False),
-    "bench_render.py": ([], rf"pipeline / bare = {NUMBER} \(target >= 0\.9", True),
-    "bench_sim.py": ([], rf"runner / bare loop = {NUMBER}x", False),
-    "bench_sweep.py": ([], r"digests equal \(1 and 2 workers\): True", True),
-    "bench_targets.py": ([], rf"\n\| paper 100-step line, plan\(\.\.\., 'clik'\) \| {NUMBER} ms \|", False),
-    "collision_coverage.py": ([], rf"3 obstacles, \d+ pairs, +40 samples: +{NUMBER} us per sample", True),
-    "kr5_accel_limits.py": ([], rf"MAX_ACCEL = \[{NUMBER}(, {NUMBER}){{5}}\]", False),
-    "mink_table.py": ([], rf"\n\| `--controller mink` \| {NUMBER} / {NUMBER} \|\n", True),
-    "torque_limits.py": ([], rf"over 50 poses: \[ *{NUMBER}( +{NUMBER}){{5}}\]", True),
-    "torque_ptp_plan.py": ([], r"override 1\.0: before: over 1\.0 \d/3 .*after: max \d\.\d{4}", False),
-    "torque_ptp_runs.py": (
-        [],
-        rf"rate 50\.0: 2 runs \(\d+ skipped for contact\), saturated \d, peak ratio max {NUMBER}",
-        True,
-    ),
-    "tracking_table.py": (
-        [],
-        rf"\n\| line \| analytic \| {NUMBER} / {NUMBER} \| {NUMBER} / {NUMBER} \|\n",
-        False,
-    ),
+# script: a regex its stdout with --smoke must match (its table's or its ratio's line)
+PRINTS = {
+    "bench_cell.py": rf"\| the cell's 2 obstacles \| \d+ \| {NUMBER} \|\n(.|\n)*cell at 50 Hz: max / rms",
+    "bench_controller_host.py": rf"\n  hosted +{NUMBER} ms +\({NUMBER}x; same states bit for bit\)",
+    "bench_ik.py": rf"kr5sim ik \(check=False\) / opw reach\(limits\) = {NUMBER}x",
+    "bench_memory.py": rf"\n +0\.25 +[\d,]+ +{NUMBER} +{NUMBER} +{NUMBER} +{NUMBER}\n",
+    "bench_moves.py": r"\n\| 8 \| .*\(\d+\.\d\dx\) \| \d+\.\d\d \|\n",
+    "bench_overlay.py": rf"with / without, median of the repeats' pairs = {NUMBER}",
+    "bench_planners.py": rf"slowest 800-step run: {NUMBER} ms the joint angles",
+    "bench_render.py": rf"pipeline / bare = {NUMBER} \(target >= 0\.9",
+    "bench_sim.py": rf"runner / bare loop = {NUMBER}x",
+    "bench_sweep.py": r"digests equal \(1 and 2 workers\): True",
+    "bench_targets.py": rf"\n\| paper 100-step line, plan\(\.\.\., 'clik'\) \| {NUMBER} ms \|",
+    "collision_coverage.py": rf"3 obstacles, \d+ pairs, +40 samples: +{NUMBER} us per sample",
+    "kr5_accel_limits.py": rf"MAX_ACCEL = \[{NUMBER}(, {NUMBER}){{5}}\]",
+    "mink_table.py": rf"\n\| `--controller mink` \| {NUMBER} / {NUMBER} \|\n",
+    "torque_limits.py": rf"over 50 poses: \[ *{NUMBER}( +{NUMBER}){{5}}\]",
+    "torque_ptp_plan.py": r"override 1\.0: before: over 1\.0 \d/3 .*after: max \d\.\d{4}",
+    "torque_ptp_runs.py": rf"rate 50\.0: 2 runs \(\d+ skipped .*, peak ratio max {NUMBER} median {NUMBER}",
+    "tracking_table.py": rf"\n\| line \| analytic \| {NUMBER} / {NUMBER} \| {NUMBER} / {NUMBER} \|\n",
 }
+FAST = {
+    "bench_ik.py",
+    "bench_moves.py",
+    "kr5_accel_limits.py",
+    "torque_ptp_plan.py",
+}  # under a second; the rest slow
 
 # runs a script with the named modules absent (None in sys.modules: importing them raises ImportError)
 WITHOUT = (
@@ -80,8 +70,8 @@ def scripts() -> list[str]:
 
 
 def test_every_script_has_a_smoke_case() -> None:
-    """Each script under benchmarks/ is in SMOKE (a new one needs its smoke arguments and its line)."""
-    assert scripts() == sorted(SMOKE)
+    """Each script under benchmarks/ is in PRINTS (a new one needs its smoke run's line), FAST of them."""
+    assert scripts() == sorted(PRINTS) and FAST <= set(PRINTS)
 
 
 @pytest.mark.parametrize("name", [*scripts(), *HELPERS])
@@ -100,15 +90,14 @@ def test_kr5sim_is_imported_before_anything_that_may_import_mujoco(name: str) ->
 
 @pytest.mark.parametrize(
     "name",
-    [pytest.param(name, marks=[pytest.mark.slow] if SMOKE[name][2] else []) for name in sorted(SMOKE)],
+    [pytest.param(name, marks=[] if name in FAST else [pytest.mark.slow]) for name in sorted(PRINTS)],
 )
 def test_script_runs_headless_at_its_smallest_size(name: str, tmp_path: Path) -> None:
     """The script with --smoke, MUJOCO_GL unset and no display, exits 0 and prints its table."""
-    args, pattern, _ = SMOKE[name]
-    done = run([str(BENCHMARKS / name), "--smoke", *args], tmp_path)
+    done = run([str(BENCHMARKS / name), "--smoke"], tmp_path)
     assert done.returncode == 0, done.stderr
     assert "Traceback" not in done.stderr, done.stderr
-    assert re.search(pattern, done.stdout), done.stdout
+    assert re.search(PRINTS[name], done.stdout), done.stdout
 
 
 def test_a_script_needing_an_absent_extra_says_so_in_one_line(tmp_path: Path) -> None:
@@ -127,6 +116,7 @@ def test_an_option_needing_an_absent_extra_exits_2(tmp_path: Path) -> None:
     assert (done.returncode, done.stderr) == (2, "mink_table.py needs mink: pip install 'kr5sim[mink]'\n")
 
 
+@pytest.mark.slow
 def test_bench_targets_without_opw_runs_its_other_rows(tmp_path: Path) -> None:
     """bench_targets.py without py-opw-kinematics runs the rows that need none and says what it left out."""
     done = run(
@@ -137,7 +127,7 @@ def test_bench_targets_without_opw_runs_its_other_rows(tmp_path: Path) -> None:
         "bench_targets.py needs py-opw-kinematics: pip install 'kr5sim[bench]';"
         " rows 1-3 against opw left out, as with --no-opw\n"
     )
-    assert re.search(SMOKE["bench_targets.py"][1], done.stdout), done.stdout
+    assert re.search(PRINTS["bench_targets.py"], done.stdout), done.stdout
     assert "reach(joint_limits)" not in done.stdout and "batch_inverse" not in done.stdout
 
 
