@@ -1,5 +1,5 @@
-"""What the benchmark scripts share: MuJoCo's GL backend chosen first, the optional extras' check, and
-`--smoke` (each script at its smallest size).
+"""What the benchmark scripts share: MuJoCo's GL backend chosen first, the optional extras' and
+rendering's checks, and `--smoke` (each script at its smallest size).
 
 Import it before anything that may import mujoco: importing it imports kr5sim, which sets MUJOCO_GL
 for this process (egl, else osmesa, where the user did not), so that every script runs headless.
@@ -46,6 +46,21 @@ def require(module: str, extra: str) -> ModuleType:
     except ImportError as error:
         print(missing(module, extra, error), file=sys.stderr)
         raise SystemExit(2) from None
+
+
+def render_problem() -> str | None:
+    """Why this process cannot render (MUJOCO_GL disabled or unusable, no GL library), or None."""
+    from kr5sim.viz import gl
+
+    return gl.problem
+
+
+def require_rendering() -> None:
+    """Where this process cannot render, one line on stderr saying why and what to do, and exit 2."""
+    problem = render_problem()
+    if problem:
+        print(f"{script()} cannot render: {problem}", file=sys.stderr)
+        raise SystemExit(2)
 
 
 def parse(parser: argparse.ArgumentParser, **smoke: object) -> argparse.Namespace:

@@ -38,6 +38,7 @@ def main():
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--path", default="circle", choices=("line", "circle"))
     args = _common.parse(parser, size="160x90", fps=5.0, repeat=1, path="line")
+    _common.require_rendering()
     size = parse_size(args.size)
     log = run(args.path)
     frames = len(Scene(log, args.fps))

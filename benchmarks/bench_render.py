@@ -35,6 +35,7 @@ def main():
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--path", default="circle", choices=("line", "circle"))
     args = _common.parse(parser, size="160x90", fps=5.0, repeat=1, path="line")
+    _common.require_rendering()
     size = parse_size(args.size)
     log = run(args.path)
     scene = Scene(log, args.fps)

@@ -26,7 +26,8 @@ times every method of a row one after the other, so a machine that gets busier s
 
 Before timing, each row checks that both sides compute the same thing (same branches, same joint
 angles, same files); any mismatch prints CROSS-CHECK FAILED and the script exits 1 at the end.
---quick runs rows 1-4 only (no rendering).
+--quick runs rows 1-4 only (no rendering); where this process cannot render (MUJOCO_GL disabled, no GL
+library), it says so in one line and does the same.
 """
 
 import os
@@ -302,6 +303,13 @@ def main():
     if not args.no_opw:
         left_out = "rows 1-3 against opw left out, as with --no-opw"
         args.no_opw = _common.optional("py_opw_kinematics", "bench", left_out) is None
+    problem = None if args.quick else _common.render_problem()
+    if problem:  # rows 5 and 6 render videos
+        print(
+            f"{_common.script()} cannot render: {problem}; rows 5-6 left out, as with --quick",
+            file=sys.stderr,
+        )
+        args.quick = True
     with open("/proc/cpuinfo") as f:
         cpu = next((ln.split(":", 1)[1].strip() for ln in f if ln.startswith("model name")), "unknown")
     names = ("numpy", "mujoco") if args.no_opw else ("numpy", "mujoco", "py-opw-kinematics")

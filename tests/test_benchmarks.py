@@ -4,6 +4,7 @@ ratio lines; a script whose optional extra is absent says so in one line (exit 2
 from __future__ import annotations
 
 import ast
+import importlib
 import os
 import re
 import subprocess
@@ -57,10 +58,15 @@ def headless() -> dict[str, str]:
     return {k: v for k, v in os.environ.items() if k not in gone}
 
 
-def run(args: list[str], cwd: Path) -> subprocess.CompletedProcess[str]:
-    """`python ARGS` in `cwd`, headless, its output captured."""
+def run(args: list[str], cwd: Path, **env: str) -> subprocess.CompletedProcess[str]:
+    """`python ARGS` in `cwd`, headless (plus `env`), its output captured."""
     return subprocess.run(
-        [sys.executable, *args], capture_output=True, text=True, env=headless(), cwd=cwd, timeout=600
+        [sys.executable, *args],
+        capture_output=True,
+        text=True,
+        env={**headless(), **env},
+        cwd=cwd,
+        timeout=600,
     )
 
 
@@ -131,6 +137,16 @@ def test_bench_targets_without_opw_runs_its_other_rows(tmp_path: Path) -> None:
     assert "reach(joint_limits)" not in done.stdout and "batch_inverse" not in done.stdout
 
 
+def test_a_script_that_cannot_render_says_so_in_one_line(tmp_path: Path) -> None:
+    """bench_render.py with rendering disabled prints one line saying why and what to do, and exits 2."""
+    done = run([str(BENCHMARKS / "bench_render.py"), "--smoke"], tmp_path, MUJOCO_GL="disable")
+    assert (done.returncode, done.stdout) == (2, "")
+    assert done.stderr == (
+        "bench_render.py cannot render: rendering is disabled (MUJOCO_GL='disable'):"
+        " set MUJOCO_GL=egl or osmesa\n"
+    )
+
+
 @pytest.mark.slow
 def test_mink_table_without_mink_leaves_its_row_out(tmp_path: Path) -> None:
     """mink_table.py without mink prints the other rows and one line saying the mink row is left out."""
@@ -148,10 +164,9 @@ def test_a_broken_extra_names_why_it_did_not_import(
     monkeypatch.syspath_prepend(str(tmp_path))
     monkeypatch.syspath_prepend(str(BENCHMARKS))
     monkeypatch.setattr(sys, "argv", ["bench_x.py"])
-    import _common
-
+    common = importlib.import_module("_common")
     with pytest.raises(SystemExit) as info:
-        _common.require("broken_extra", "bench")
+        common.require("broken_extra", "bench")
     assert info.value.code == 2
     assert capsys.readouterr().err == (
         "bench_x.py needs broken_extra: pip install 'kr5sim[bench]'"
