@@ -28,7 +28,7 @@ from importlib.metadata import version
 import _common
 import numpy as np
 from opw_model import opw_robot as make_opw_robot
-from scipy.spatial.transform import RigidTransform
+from opw_model import rigid_transform
 
 from kr5sim import KR5, vector_to_pose
 from kr5sim.kinematics import ik_batch as ik
@@ -56,6 +56,7 @@ def fail(msg):
 
 def verify(robot, opw_robot, poses, q_true, limits, rng):
     """Exit unless both solvers solve the same problem on `poses` (made from `q_true`)."""
+    RigidTransform = rigid_transform()  # scipy's class, imported once the extra is known to be there
     lo, hi = limits.T
     q = rng.uniform(lo, hi, (1000, 6))
     fk_err = np.abs(opw_robot.batch_forward(q).as_matrix() - robot.fk(q)).max()
@@ -97,6 +98,7 @@ def main():
     parser.add_argument("--job-repeat", type=int, default=1000, help="timed runs of the Table 4 job")
     args = _common.parse(parser, n=1000, repeat=1, job_repeat=10)
     _common.require("py_opw_kinematics", "bench")
+    RigidTransform = rigid_transform()  # scipy's class, imported once the extra is known to be there
 
     robot = KR5(tool_offset=args.tool)
     limits = np.array(robot.joint_limits)

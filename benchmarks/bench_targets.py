@@ -47,8 +47,7 @@ from pathlib import Path
 
 import _common
 import numpy as np
-from opw_model import opw_robot
-from scipy.spatial.transform import RigidTransform
+from opw_model import opw_robot, rigid_transform
 
 from kr5sim import KR5, plan
 from kr5sim.planning import paper_line, sample
@@ -85,6 +84,7 @@ def wrap(x):
 
 def ik_rows(robot, opw, rounds, count):
     """Rows 1 and 2 on `count` random reachable poses."""
+    RigidTransform = rigid_transform()  # scipy's class, imported once the extra is known to be there
     limits = np.array(robot.joint_limits)
     rng = np.random.default_rng(0)
     q_true = rng.uniform(limits[:, 0], limits[:, 1], (count, 6))
@@ -160,7 +160,7 @@ def plan_rows(robot, opw, rounds):
         "clik": lambda: plan(robot, samples, "clik"),
     }
     if opw is not None:
-        rts = RigidTransform.from_matrix(samples.pose)
+        rts = rigid_transform().from_matrix(samples.pose)
         home = robot.home.tolist()
         theirs = np.asarray(opw.batch_inverse(rts, current_joints=home))
         gap = np.abs(analytic.q - theirs).max()

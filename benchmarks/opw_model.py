@@ -21,3 +21,11 @@ def opw_robot(robot):
     geometry = dict(a1=a[0], a2=-a[2], b=0.0, c1=b[0], c2=a[1], c3=b[3], c4=b[5])
     model = opw.KinematicModel(**geometry, offsets=OPW_OFFSETS, flip_axes=OPW_FLIPS)
     return opw.Robot(model, degrees=False)
+
+
+def rigid_transform():
+    """scipy's RigidTransform class, as opw takes poses (scipy >= 1.16, which py-opw-kinematics brings;
+    imported here, not at a script's top, so that a script without the extra says so first)."""
+    from scipy.spatial.transform import RigidTransform
+
+    return RigidTransform

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import ast
 import importlib
+import importlib.util
 import os
 import re
 import subprocess
@@ -38,6 +39,7 @@ PRINTS = {
     "torque_ptp_runs.py": rf"rate 50\.0: 2 runs \(\d+ skipped .*, peak ratio max {NUMBER} median {NUMBER}",
     "tracking_table.py": rf"\n\| line \| analytic \| {NUMBER} / {NUMBER} \| {NUMBER} / {NUMBER} \|\n",
 }
+NEEDS = {"bench_ik.py": "py_opw_kinematics", "mink_table.py": "mink"}  # the extras their tables need
 FAST = {
     "bench_ik.py",
     "bench_moves.py",
@@ -77,7 +79,7 @@ def scripts() -> list[str]:
 
 def test_every_script_has_a_smoke_case() -> None:
     """Each script under benchmarks/ is in PRINTS (a new one needs its smoke run's line), FAST of them."""
-    assert scripts() == sorted(PRINTS) and FAST <= set(PRINTS)
+    assert scripts() == sorted(PRINTS) and FAST | set(NEEDS) <= set(PRINTS)
 
 
 @pytest.mark.parametrize("name", [*scripts(), *HELPERS])
@@ -100,6 +102,8 @@ def test_kr5sim_is_imported_before_anything_that_may_import_mujoco(name: str) ->
 )
 def test_script_runs_headless_at_its_smallest_size(name: str, tmp_path: Path) -> None:
     """The script with --smoke, MUJOCO_GL unset and no display, exits 0 and prints its table."""
+    if name in NEEDS and importlib.util.find_spec(NEEDS[name]) is None:
+        pytest.skip(f"{NEEDS[name]} is not installed (the tests below run the script without it)")
     done = run([str(BENCHMARKS / name), "--smoke"], tmp_path)
     assert done.returncode == 0, done.stderr
     assert "Traceback" not in done.stderr, done.stderr
