@@ -20,11 +20,11 @@ $(RUN_STAMP): pyproject.toml  # what the main job needs: a plain install (pip sa
 	touch $(RUN_STAMP)
 
 $(STAMP): pyproject.toml  # the test, developer and docs tools and the extras the tests cover
-	@echo "test: installing kr5sim with its test, dev, docs, sweep and mink extras into $(VENV)"
+	@echo "test: installing kr5sim with its test, dev, docs, sweep, mink and bench extras into $(VENV)"
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --progress-bar off --upgrade pip
-	$(BIN)/python -m pip install --progress-bar off -e '.[test,dev,docs,sweep,mink]'
-	$(BIN)/python -c 'import kr5sim, pytest, xdist, mkdocs, nbclient'
+	$(BIN)/python -m pip install --progress-bar off -e '.[test,dev,docs,sweep,mink,bench]'
+	$(BIN)/python -c 'import kr5sim, pytest, xdist, mkdocs, nbclient, py_opw_kinematics'
 	touch $(STAMP) $(RUN_STAMP)
 
 demo: $(RUN_STAMP)  ## the main job (a plain install: no test or developer tools)

@@ -45,7 +45,7 @@ def test_task_files_load() -> None:
 
 
 def test_benchmark_scripts_import() -> None:
-    """Every benchmarks/*.py imports what it names from kr5sim (they are not run here: too slow)."""
+    """Every benchmarks/*.py imports what it names from kr5sim (tests/test_benchmarks.py runs each one)."""
     import ast
     import importlib
 
