@@ -135,6 +135,18 @@ def test_the_polymorphic_fields_are_kept_in_one_form() -> None:
     assert RunConfig().payload == "task" and RunConfig(believed_payload="none").believed_payload is None
 
 
+def test_replace_keeps_a_payload_given_as_a_mass_with_its_centre() -> None:
+    """A config whose payload is a mass at a centre of mass can be replaced: untouched, the load is the
+    same; with a new centre, the load moves."""
+    config = RunConfig(payload=2.0, payload_com_mm=(0.0, 0.0, 50.0))
+    same = config.replace(planner="jacobian")
+    assert same.planner == "jacobian" and same.payload == config.payload
+    moved = config.replace(payload_com_mm=(0.0, 0.0, 80.0))
+    assert moved.payload.mass == 2.0 and moved.payload.com == pytest.approx((0.0, 0.0, 0.08))
+    with pytest.raises(InputError, match="give its mass too"):
+        RunConfig(payload_com_mm=(0.0, 0.0, 50.0))
+
+
 def test_simulate_takes_one_options_value() -> None:
     """simulate(plan, options) takes at most four parameters; its keywords override the options."""
     assert len(inspect.signature(kr5sim.simulate).parameters) <= 4

@@ -684,9 +684,15 @@ class RunConfig:
     def replace(self, **changes: Any) -> RunConfig:
         """A copy with `changes` (checked like a new config).
 
+        A payload given as a mass with `payload_com_mm` or `payload_inertia_kg_m2` is built again from
+        its mass, so those two fields can be changed alone.
+
         Args:
             **changes: fields and their new values
         """
+        folded = self.payload_com_mm is not None or self.payload_inertia_kg_m2 is not None
+        if folded and "payload" not in changes and isinstance(self.payload, Payload):
+            changes["payload"] = self.payload.mass  # the mass it was made from, at the (new) centre
         return dataclasses.replace(self, **changes)
 
     def summary(self) -> dict[str, Any]:
