@@ -359,6 +359,17 @@ def test_simulate_overrunning_its_budget(line_plan: kr5sim.Plan) -> None:
     assert len(caught.value.log.t) > 0
 
 
+@pytest.mark.parametrize("controller", ["precomputed", "resolved-rate"])
+def test_a_built_in_controller_has_no_tick_budget(line_plan: kr5sim.Plan, controller: str) -> None:
+    """kr5sim's own controllers are not timed (a loaded machine must not stop them); a user's
+    controller with the same budget is."""
+    log = simulate(line_plan, controller=controller, plant="realistic", tick_budget_s=1e-9)
+    assert not log.summary["stopped"]
+    overrun = r"at tick 0 .*(took longer than 1e-09 s|over the 1e-09 s budget)"
+    with pytest.raises(SimulationError, match=overrun):
+        simulate(line_plan, controller=lambda tick: tick.q_plan, plant="realistic", tick_budget_s=1e-9)
+
+
 def test_simulate_writes_the_failed_log_files(line_plan: kr5sim.Plan, tmp_path: Path) -> None:
     """With log_path a failed run writes `<log_path>.failed.*` (and not the run's own names)."""
     base = tmp_path / "run"

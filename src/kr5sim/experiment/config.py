@@ -342,7 +342,8 @@ class RunConfig:
             (`--plant`).
         controller_options: the controller's keyword options, e.g. {"gain": 17} (resolved-rate's rate
             [1/s]) (`--controller-option KEY=VALUE`, repeatable).
-        tick_budget_s: wall time a controller may take for one tick [s] (default 1) (`--tick-budget`).
+        tick_budget_s: wall time a user's controller may take for one tick [s] (default 1; built-in
+            controllers have none) (`--tick-budget`).
         q_start: the configuration the arm starts from, theta1..6 [rad] (`--q-start` takes degrees, or
             A1..A6 with --kuka): the first sample's branch is the one nearest it (default: nearest home;
             eq. 9 for criterion manipulability).
@@ -561,7 +562,8 @@ class RunConfig:
         metavar="S",
         number=True,
         commands=("run", "view"),
-        help=f"wall time a controller may take for one tick [s] (default {TICK_BUDGET_S:g})",
+        help=f"wall time a user's controller may take for one tick [s] (default {TICK_BUDGET_S:g};"
+        " built-in controllers have none)",
     )
     q_start: tuple[float, ...] | None = option(
         None,

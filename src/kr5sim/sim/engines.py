@@ -5,6 +5,7 @@ runs a precomputed plan on the `cascade` servo (its integrator needs the state a
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterator
 from typing import Any
 
@@ -18,7 +19,7 @@ from kr5sim.planning import Plan
 from kr5sim.sim.closed_loop import ClosedLoop
 from kr5sim.sim.collisions import obstacles_of
 from kr5sim.sim.control import ControlLaw
-from kr5sim.sim.controller_loading import load_controller
+from kr5sim.sim.controller_loading import CONTROLLERS, load_controller
 from kr5sim.sim.controllers import Controller, Replay
 from kr5sim.sim.host import MAX_BUDGET_S
 from kr5sim.sim.monitor import Stop
@@ -38,7 +39,8 @@ def engine(
 ) -> tuple[str, dict[str, Any], Callable[[int, float], Chunks], Array]:
     """The controller's name and options, its run's chunks (a function of the step count and the
     chunks' length [s]) and its targets' position error per tick [m] (filled as the run goes). The
-    `analytic` controller takes the plan's criterion unless its options name one."""
+    `analytic` controller takes the plan's criterion unless its options name one. `budget_s` [s] holds
+    a user's controller only: a built-in one is kr5sim's own code, and a loaded machine must not stop it."""
     if real(budget_s, "tick_budget_s", positive=True) > MAX_BUDGET_S:
         raise InputError(f"at most {MAX_BUDGET_S:g} s (a day) per tick", arg="tick_budget_s", value=budget_s)
     if controller is None or controller == "precomputed":
@@ -51,7 +53,7 @@ def engine(
                 return _precomputed(plant, law, planned.q[0], nstep, seconds)
 
             return "precomputed", {}, rolled, planned.pos_error
-        controller, name = Replay(planned), "precomputed"
+        controller, name, budget_s = Replay(planned), "precomputed", math.inf  # kr5sim's own: no budget
     else:
         options = dict(options or {})
         if controller == "analytic" and planned.criterion and "criterion" not in options:
@@ -59,7 +61,9 @@ def engine(
         extra: dict[str, Any] = {}  # what a built-in takes from the plan, not one of the run's options
         if controller == "mink" and "obstacles" not in options:
             extra["obstacles"] = obstacles_of(planned.samples.path)  # kept away from as constraints
+        builtin = isinstance(controller, str) and controller in CONTROLLERS
         controller, name = load_controller(controller, **options, **extra)
+        budget_s = math.inf if builtin else budget_s
     loop = ClosedLoop(plant, controller, name, planned, interp, budget_s)
     target_error = np.full(len(planned.samples), np.nan)
 

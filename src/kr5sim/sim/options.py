@@ -49,7 +49,7 @@ class SimOptions:
             `CONTROLLERS`, `MODULE:ATTR` or a callable (`kr5sim.sim.controllers`).
         controller_options: the controller's keyword options.
         plant: `ideal` (None), `realistic`, a TOML file or `PlantOptions`.
-        tick_budget_s: a controller's time per tick [s].
+        tick_budget_s: a user's controller's time per tick [s] (built-in controllers have none).
         allow_collision: record the arm's contacts (floor, the path's obstacles, itself) and go on,
             instead of stopping at the first (`kr5sim.sim.clearance`).
         config: what the run was asked (`RunConfig.summary()`), kept as the summary's `config` block.
