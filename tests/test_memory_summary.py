@@ -226,7 +226,7 @@ def test_a_log_that_would_not_fit_in_the_temporary_folder_is_refused(monkeypatch
     monkeypatch.setattr(runner.shutil, "disk_usage", lambda folder: Usage())
     with pytest.raises(
         InputError,
-        match=r"more than the 10 MB free in the temporary folder .* \(TMPDIR\): log every \d+\. step",
+        match=r"more than the 10 MB free in the temporary folder .* \(TMPDIR\): log one step in \d+ or fewer",
     ):
         run(settle=60.0)
     run(settle=60.0, decimation=20)  # 1,589 rows: held in memory, no file

@@ -141,7 +141,8 @@ def test_memory_does_not_grow_with_the_run_length(tmp_path: Path) -> None:
 
 def test_a_run_whose_log_would_not_fit_is_refused_before_it_starts() -> None:
     """`settle=1e6` keeps 5e8 rows: refused at once, saying how long the run is and how to shorten it."""
-    with pytest.raises(InputError, match=r"500,00[0-9],[0-9]{3} physics steps.*decimation"):
+    refusal = r"decimation=1: the run is 500,00[0-9],[0-9]{3} physics steps.*log one step in \d+ or fewer"
+    with pytest.raises(InputError, match=refusal):
         run(settle=1e6)
 
 

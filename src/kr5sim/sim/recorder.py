@@ -129,7 +129,9 @@ class Recorder:
         """Fold sigma_min at the steps t (n,) [s], q (n, 6) [rad] (`at_tick`: a tick's first step) into
         the smallest: at each tick, and at every step between two ticks whose `sigma_floor` (from the
         joints' travel between them) is below `SIGMA_REFINE`. The steps from the last tick on wait for
-        the next chunk (its next tick), or, `last`, are checked against the last tick alone."""
+        the next chunk (its next tick), or, `last`, are checked against the last tick alone; more than
+        `SIGMA_ROWS` of them (a settle, which has no ticks) are checked so at once, their last step
+        taken as a tick, so that memory does not grow with the settle time."""
         held = np.zeros(len(self.tail_t), dtype=bool)
         held[:1] = True  # the tail starts at a tick's first step
         t, q, at_tick = (
@@ -161,6 +163,11 @@ class Recorder:
             self._fold(sigma_min(self.robot, q[part]), t[part])
         keep = len(t) if last else starts[-1]
         self.tail_t, self.tail_q = t[keep:], q[keep:]
+        if len(self.tail_t) > SIGMA_ROWS:  # a long stretch with no tick (a settle): checked as it goes
+            tail_t, tail_q = self.tail_t, self.tail_q
+            self.tail_t, self.tail_q = np.empty(0), np.empty((0, 6))
+            self._sigma(tail_t[:-1], tail_q[:-1], np.zeros(len(tail_t) - 1, dtype=bool), last=True)
+            self.tail_t, self.tail_q = tail_t[-1:], tail_q[-1:]  # its last step starts the next stretch
 
     def end(self) -> None:
         """The run is over: fold sigma_min at the steps after its last tick (`summary` does it)."""

@@ -172,10 +172,13 @@ def _check_budget(nstep: int, decimation: int, dt: float, budget_mb: float) -> N
             else f"more than the {free_mb:,.0f} MB free in the temporary folder {folder} (TMPDIR)"
         )
         enough = math.ceil(nstep * ROW_BYTES / 1e6 / max(room_mb, ROW_BYTES / 1e6))
+        logging = "logging every step" if decimation == 1 else f"logging one step in {decimation}"
         raise InputError(
-            f"the run is {nstep:,} physics steps ({nstep * dt:,.1f} s simulated); logging every"
-            f" {decimation}. step keeps {rows:,} rows, {need_mb:,.0f} MB, {room}: log every {enough}."
-            " step or more (decimation), or shorten the run (its duration or speed, the settle time)"
+            f"the run is {nstep:,} physics steps ({nstep * dt:,.1f} s simulated); {logging} keeps"
+            f" {rows:,} rows, {need_mb:,.0f} MB, {room}: log one step in {enough} or fewer,"
+            " or shorten the run (its duration or speed, the settle time)",
+            arg="decimation",
+            value=decimation,
         )
 
 

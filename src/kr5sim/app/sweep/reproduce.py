@@ -60,7 +60,8 @@ class Reproducer:
         except Kr5simError as exc:
             self.refused.append(f"{name}: {exc}")
             return
-        self.written.append(src)
+        if src not in self.written:  # a run in two of the report's tables is written once
+            self.written.append(src)
 
 
 def reproducer(
