@@ -25,7 +25,8 @@ def _same_path(program_file: Path, task: str) -> None:
 def test_the_sweep_report_writes_the_worst_runs_as_krl(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """Each worst run's path is krl/R<run_id>.src beside the report, and it loads back to that path."""
+    """Each worst run's path is krl/R<run_id>.src beside the report, counted once, and it loads back
+    to that path."""
     spec = tmp_path / "small.toml"
     spec.write_text(SPEC, encoding="utf-8")
     out = tmp_path / "small.csv"
@@ -37,6 +38,7 @@ def test_the_sweep_report_writes_the_worst_runs_as_krl(
     assert "as KRL programs" in said and str(folder / "krl") in said
     programs = sorted((folder / "krl").glob("R*.src"))
     assert programs and all(p.with_suffix(".dat").is_file() for p in programs)
+    assert f"as KRL programs: {len(programs)} in" in said  # each program counted once
     text = (folder / "report.md").read_text(encoding="utf-8")
     for program in programs:
         run_id = program.stem[1:]
