@@ -9,6 +9,7 @@ Rules (docs/development.md, "Code blocks are tests"):
   must appear, in order, in what the block printed, its numbers within a tolerance (`...` matches any
   text). Other `text` blocks (usage synopses, file listings) are not run.
 - `<!-- docs: skip REASON -->` before a block keeps it from running; the reason says where it runs instead.
+- `<!-- docs: needs MODULE -->` before a block runs it only where MODULE (an extra's library) is installed.
 - `<!-- docs: slow -->` anywhere on a page marks the page's test `slow`; `<!-- docs: rtol=X -->` before an
   output block sets its relative tolerance (default 0.01).
 Every page's blocks run in a fresh temporary folder holding links to the checkout's examples/, models/
@@ -17,6 +18,7 @@ and tests/data/.
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import math
 import os
@@ -44,6 +46,7 @@ class Block:
     code: str
     skip: str | None = None
     file: str | None = None
+    needs: str | None = None  # a module the block runs only with (an extra's)
     rtol: float = DEFAULT_RTOL
     output: Block | None = None  # the text block that shows what this one prints
 
@@ -90,6 +93,8 @@ def read_page(path: Path) -> Page:
                 pending["skip"] = rest or "no reason given"
             elif word == "file":
                 pending["file"] = rest
+            elif word == "needs":
+                pending["needs"] = rest
             elif word.startswith("rtol="):
                 pending["rtol"] = word[5:]
             else:
@@ -120,6 +125,7 @@ def read_page(path: Path) -> Page:
         )
         if "rtol" in pending:
             block.rtol = float(pending["rtol"])
+        block.needs = pending.get("needs")
         pending = {}
         if lang == "text" and previous_runnable is not None and gap_only_blank:
             previous_runnable.output = block
@@ -223,7 +229,7 @@ def run_page(page: Page, folder: Path, timeout: float = 600.0) -> None:
     python: subprocess.Popen[str] | None = None
     try:
         for block in page.blocks:
-            if block.skip is not None:
+            if block.skip is not None or (block.needs and importlib.util.find_spec(block.needs) is None):
                 continue
             if block.lang == "toml":
                 _check_toml(block, folder)

@@ -30,6 +30,13 @@ def test_a_skipped_block_says_where_it_runs_instead():
         assert len(block.skip) > 10, f"{block.where}: say why it is skipped and where it runs"
 
 
+def test_a_block_that_needs_a_module_names_an_extras_library():
+    """`docs: needs` is only for the libraries of kr5sim's extras (a plain install runs the rest)."""
+    extras = {"mink", "dask", "distributed", "pyarrow", "py_opw_kinematics"}
+    for block in (block for page in PAGES for block in page.blocks if block.needs):
+        assert block.needs in extras, f"{block.where}: {block.needs} is no extra's library"
+
+
 def test_output_lines_compare_numbers_within_a_tolerance():
     """The output check: words must be equal, numbers within rtol or half a printed digit, ... is any text."""
     assert line_matches("max error 1.235 mm (rms 0.152)", "max error   1.2351 mm (rms 0.1523)", DEFAULT_RTOL)
