@@ -25,7 +25,8 @@ from kr5sim.errors import InputError, RenderError
 from kr5sim.viz.viewer import BACKSPACE, LEFT, RIGHT, SPACE, Player, view
 
 XVFB = shutil.which("Xvfb")
-WAIT_S = 25.0  # [s] at most, for Xvfb to start and for the window to show what is looked for
+WAIT_S = 90.0  # [s] at most, for Xvfb to start and for the window to show what is looked for (a
+# deadline, not a speed: software GL on a loaded 2-core machine can take tens of seconds)
 # `kr5sim view ARGS` through the real entry point (signals, errors), registered if it is not yet
 CHILD = """
 import sys
@@ -190,7 +191,7 @@ def _watch(display: str, argv: list[str], glfw: bool, ready: Callable[[np.ndarra
     if glfw:
         env["MUJOCO_GL"] = "glfw"
     viewer = subprocess.Popen(
-        [sys.executable, "-c", CHILD, "view", *argv, "--exit-after", "60"],
+        [sys.executable, "-c", CHILD, "view", *argv, "--exit-after", "240"],
         env=env,
         stdin=subprocess.DEVNULL,
         stdout=subprocess.PIPE,
@@ -306,7 +307,7 @@ def test_a_killed_viewer_leaves_no_window(display: str) -> None:
     }
     env["DISPLAY"] = display
     viewer = subprocess.Popen(
-        [sys.executable, "-c", CHILD, "view", "--q", *"0 0 0 0 0 0".split(), "--exit-after", "60"],
+        [sys.executable, "-c", CHILD, "view", "--q", *"0 0 0 0 0 0".split(), "--exit-after", "240"],
         env=env,
         stdin=subprocess.DEVNULL,
         stdout=subprocess.DEVNULL,
