@@ -48,7 +48,7 @@ def test_the_wrist_adds_its_own_weight_and_inertia() -> None:
     ("mass", "com", "inertia"),
     [
         (5.0, [0.0, 0.0, 0.0], None),  # the rated load at the flange
-        (5.0, [0.0, 0.0, 100.0], [0.012, 0.012, 0.01]),  # the README's 5 kg, 100 mm out
+        (5.0, [0.0, 0.0, 100.0], [0.012, 0.012, 0.01]),  # the docs' 5 kg, 100 mm out (guide/simulation.md)
         (3.5, [-40.0, 0.0, 150.0], [0.03, 0.03, 0.01]),  # examples/arc_weld.toml's torch
         (2.0, [100.0, 0.0, 50.0], None),
     ],

@@ -201,8 +201,9 @@ README_COMPARES = [
 ]
 
 
-def test_the_readmes_comparisons_get_folders_of_their_own() -> None:
-    """The README's three `compare` commands write three folders, named by what they compare."""
+def test_the_docs_comparisons_get_folders_of_their_own() -> None:
+    """The docs' three `compare` commands (guide/outputs.md) write three folders, named by what they
+    compare."""
     names = [folder_name(configs, path) for configs, path in README_COMPARES]
     assert names == [
         "circle_planner=analytic_vs_planner=jacobian-rate=10",

@@ -142,7 +142,8 @@ def test_plan_json_reports_the_torque_and_each_move(capsys: pytest.CaptureFixtur
 @pytest.mark.parametrize("path", ["line", "circle"])
 @pytest.mark.parametrize("payload", ["none", 5.0])
 def test_fast_feasible_runs_never_saturate(path: str, payload: object) -> None:
-    """The README's fast `--timing feasible` runs (3 m/s, constant speed, 50 Hz) never saturate a drive."""
+    """The docs' fast `--timing feasible` runs (guide/motion.md: 3 m/s, constant speed, 50 Hz) never
+    saturate a drive."""
     log = kr5sim.run(path=path, speed=3, accel=0, timing="feasible", rate=50, payload=payload)
     assert not log.summary["torque_saturated"]
     assert log.summary["torque_peak_ratio"] < 0.95

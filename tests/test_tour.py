@@ -120,4 +120,4 @@ def test_printed_numbers_are_the_apis(executed: Any) -> None:
         eq14, rel=1e-3
     )
     assert number(r"tracking error: max ([0-9.e+-]+) mm", text) == pytest.approx(run, rel=1e-3)
-    assert 4 < eq14 < 6  # the README's 4.93 mm (the paper's 6.49 mm)
+    assert 4 < eq14 < 6  # the docs' 4.93 mm (the paper's 6.49 mm)

@@ -338,7 +338,7 @@ class RunConfig:
         believed_payload: what the controller's model carries: the payload (known, the default), none, or KG
             at the same centre of mass (`--believed-payload`).
         plant: how the simulated arm differs from the controller's model: ideal (default), realistic
-            (friction, encoder, delays, mass error, cascade servo; see the README) or a TOML file
+            (friction, encoder, delays, mass error, cascade servo; see docs/guide/plants.md) or a TOML file
             (`--plant`).
         controller_options: the controller's keyword options, e.g. {"gain": 17} (resolved-rate's rate
             [1/s]) (`--controller-option KEY=VALUE`, repeatable).
@@ -544,7 +544,7 @@ class RunConfig:
         axis=True,
         commands=("run", "view"),
         help="how the simulated arm differs from the controller's model: ideal (default), realistic"
-        " (friction, encoder, delays, mass error, cascade servo; see the README) or a TOML file",
+        " (friction, encoder, delays, mass error, cascade servo; see docs/guide/plants.md) or a TOML file",
     )
     controller_options: Mapping[str, Any] = option(
         None,

@@ -64,8 +64,8 @@ def parse(text: str, where: str) -> Tree[Any]:
                 f" what is open; the last statement is {statement!r}"
             ) from None
         got = getattr(getattr(exc, "token", None), "value", None)
-        detail = f" at {got!r}" if got not in (None, "", "\n") else ""
+        detail = f" at {got!r}" if isinstance(got, str) and got.strip() else ""
         raise InputError(
             f"{where} line {line}, column {column}: {statement!r} is outside the KRL subset kr5sim"
-            f" runs{detail} (see the table in the README's KRL section)"
+            f" runs{detail} (see 'The subset' in docs/guide/krl.md)"
         ) from None

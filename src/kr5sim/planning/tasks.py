@@ -1,6 +1,6 @@
 """Task files: paths written in TOML, and the paper's two paths built in as `line` and `circle`.
 
-A task file (see examples/ and the README's "Task files" section)::
+A task file (see examples/ and "Task files" in docs/guide/paths.md)::
 
     name = "square"            # optional, shown in reports
     speed = 0.25               # Cartesian speed [m/s] for every move (default 0.25)

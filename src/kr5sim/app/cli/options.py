@@ -93,7 +93,7 @@ def add_kuka(p: argparse.ArgumentParser, what: str) -> None:
         action="store_true",
         help=f"speak KUKA: {what}; joint angles as axis values A1..A6 [deg] (theta = -A1, -A2, 90 - A3,"
         " -A4, -A5, -A6), poses as X, Y, Z [mm], A, B, C [deg] (R = Rz(A) Ry(B) Rx(C)) of the TCP in the"
-        " base frame; --json adds kuka_* keys (see the README)",
+        " base frame; --json adds kuka_* keys (see docs/guide/cli.md)",
     )
 
 

@@ -121,7 +121,7 @@ ABOUT = {
     "krl": (
         "KUKA KRL programs: run or plan a .src, export a path to .src + .dat",
         "Run KRL programs (a .src with its .dat) on the simulated KR5 Arc, or write a path as a KRL"
-        " program. The KRL subset and what is approximated are in the README.",
+        " program. The KRL subset and what is approximated are in docs/guide/krl.md.",
     ),
 }
 
