@@ -35,7 +35,7 @@ demo: $(RUN_STAMP)  ## the main job (a plain install: no test or developer tools
 
 PYTEST_N ?= auto
 test: $(STAMP)  ## the test suite without the cases marked slow, across the cores (pytest-xdist)
-	@echo "test: the cases not marked slow, across $(PYTEST_N) workers (about 2 minutes on 2 cores); make test-slow runs the rest"
+	@echo "test: the cases not marked slow, across $(PYTEST_N) workers (about 2-3 minutes on 2 cores); make test-slow runs the rest"
 	$(BIN)/python -m pytest -n $(PYTEST_N) -m "not slow"
 
 test-slow: $(STAMP)  ## the cases marked slow (heavy end-to-end runs, browsers, viewers, the docs' slow pages)

@@ -45,11 +45,11 @@ nav:
       - Python: guide/python.md
       - Model and KUKA conventions: guide/model.md
       - Inverse kinematics: guide/ik.md
-      - Paths, planners and task files: guide/paths.md
-      - PTP moves, obstacles and timing: guide/motion.md
+      - Paths and planners: guide/paths.md
+      - PTP moves, obstacles and feasible timing: guide/motion.md
       - KRL programs: guide/krl.md
       - The paper reproduced: guide/paper.md
-      - Simulation and payloads: guide/simulation.md
+      - Simulation: guide/simulation.md
       - Controllers in the loop: guide/controllers.md
       - Plants and the testbed's tables: guide/plants.md
       - ISO 9283 and path deviation: guide/iso9283.md

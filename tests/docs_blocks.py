@@ -7,7 +7,8 @@ Rules (docs/development.md, "Code blocks are tests"):
   written to NAME (a python one is then not run but compiled), so the blocks after it can use it.
 - A `text` block right after a `python` or `sh` block is that block's printed output: each of its lines
   must appear, in order, in what the block printed, its numbers within a tolerance (`...` matches any
-  text). Other `text` blocks (usage synopses, file listings) are not run.
+  text; a line of `...` alone marks lines left out, as any line not shown may be). Other `text`
+  blocks (usage synopses, file listings) are not run.
 - `<!-- docs: skip REASON -->` before a block keeps it from running; the reason says where it runs instead.
 - `<!-- docs: needs MODULE -->` before a block runs it only where MODULE (an extra's library) is installed.
 - `<!-- docs: slow -->` anywhere on a page marks the page's test `slow`; `<!-- docs: rtol=X -->` before an
@@ -176,7 +177,7 @@ def check_output(block: Block, printed: str) -> None:
     assert block.output is not None
     got = [line for line in printed.splitlines() if line.strip()]
     at = 0
-    for want in (line for line in block.output.code.splitlines() if line.strip()):
+    for want in (line for line in block.output.code.splitlines() if line.strip() not in ("", "...")):
         while at < len(got) and not line_matches(want, got[at], block.output.rtol):
             at += 1
         if at == len(got):

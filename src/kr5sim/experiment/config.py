@@ -304,20 +304,21 @@ class RunConfig:
     """Every option of a run (`kr5sim.run`, `kr5sim run`): one frozen value, checked when it is made.
 
     `RunConfig(path="line", rate=50)` is `kr5sim run --rate 50`. Each field's unit, flag and help text
-    are in its metadata (`options()`); the module docstring says what the polymorphic fields accept.
+    are in its metadata (`options()`); the API reference's overview (and
+    `kr5sim.experiment.config`'s docstring) says what the polymorphic fields accept.
 
     Attributes:
         path: the path: the paper's line or circle (a 1 m/s^2 trapezoidal profile) or a TOML task file
-            (`--path`).
-        planner: the planner (default analytic) (`--planner`).
+            (default line) (`--path`).
+        planner: the planner: analytic, jacobian, pinv or clik (default analytic) (`--planner`).
         controller: who sets the joint targets at each tick: precomputed, analytic, jacobian, resolved-rate,
             clik, mink (default precomputed: the --planner's targets, open loop), or MODULE:ATTR (a class or
             function; MODULE importable from the working directory, or path/to/file.py) (`--controller`).
-        criterion: branch selection for analytic; the Jacobian planners' start branch (default first3; plan:
-            all) (`--criterion`).
+        criterion: branch selection for analytic (all, first3, weighted, manipulability, linf); the Jacobian
+            planners' start branch (default first3; plan: all) (`--criterion`).
         rate: control rate [Hz] (default 25) (`--rate`).
         speed: Cartesian speed [m/s] (default: the task's; line and circle: 0.25) (`--speed`).
-        duration: travel time [s] instead of --speed (`--duration`).
+        duration: travel time [s] instead of --speed (default None: from the speed) (`--duration`).
         accel: trapezoidal profile [m/s^2]; 0: the paper's constant speed (default: 1 for line and circle,
             else the task's) (`--accel`).
         timing: profile (default): the speed and acceleration asked for; feasible: re-timed time-optimally
@@ -325,12 +326,14 @@ class RunConfig:
         override: the task's PTP moves at this share of the axes' speed [%] (a pendant's override; the
             acceleration scales with its square, the jerk with its cube; default: the task's, else 100)
             (`--override`).
-        interp: between ticks (default linear) (`--interp`).
-        servo: the servo mode (default: the --plant's, else pd-id) (`--servo`).
+        interp: the joint targets between ticks: hold or linear (default linear) (`--interp`).
+        servo: the servo mode: pd, pd-ff, pd-ff-g, pd-id or cascade (default: the --plant's, else pd-id)
+            (`--servo`).
         tool: the tool: a number is b6, the TCP's offset beyond the wrist centre along axis 6 [m] (0.115 is
             the flange point); a name from models/tools.toml (point-c, flange, torch); or a TOML file with a
             [tool] table. Default: a task file's `tool`, else b6 = 0, the paper's point C (`--tool`).
-        payload: a load on the flange [kg], at most 5 (default: the task file's, if any) (`--payload`).
+        payload: a load on the flange: a mass [kg], at most 5 (at `payload_com_mm`), a `Payload`, "none",
+            or "task" (default: the task file's load, if any) (`--payload`).
         payload_com_mm: its centre of mass in KUKA's flange frame, Z out of the flange (LOAD_DATA's CM) [mm]
             (default 0 0 0) (`--payload-com`).
         payload_inertia_kg_m2: its principal moments about the centre of mass, flange axes [kg m^2]
@@ -341,7 +344,7 @@ class RunConfig:
             (friction, encoder, delays, mass error, cascade servo; see docs/guide/plants.md) or a TOML file
             (`--plant`).
         controller_options: the controller's keyword options, e.g. {"gain": 17} (resolved-rate's rate
-            [1/s]) (`--controller-option KEY=VALUE`, repeatable).
+            [1/s]) (default None: none) (`--controller-option KEY=VALUE`, repeatable).
         tick_budget_s: wall time a user's controller may take for one tick [s] (default 1; built-in
             controllers have none) (`--tick-budget`).
         q_start: the configuration the arm starts from, theta1..6 [rad] (`--q-start` takes degrees, or
@@ -352,12 +355,13 @@ class RunConfig:
         clearance_mm: the margin the arm must keep from the floor, the task's obstacles and itself [mm]
             (default 0) (`--clearance`).
         allow_collision: report a colliding plan (and, for run, the simulated contacts) and go on, instead
-            of exit 2 (`--allow-collision`).
+            of exit 2 (default False) (`--allow-collision`).
         settle: simulated after the end [s] (default 0.5) (`--settle`).
         speed_tolerance: stop where a joint exceeds this times its maximum speed [-] (default 1.1; None:
             never, `--no-speed-check`).
-        decimation: log every N-th physics step (`--decimation`).
-        log_budget_mb: the most a run's kept log may take in its temporary file [MB] (Python API only).
+        decimation: log every N-th physics step (default 1: every step) (`--decimation`).
+        log_budget_mb: the most a run's kept log may take in its temporary file [MB] (default 16384)
+            (Python API only).
     """
 
     path: Any = option(
